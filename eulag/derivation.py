@@ -1,0 +1,406 @@
+"""Symbolic derivation: the single source of eulag's equations.
+
+Everything numeric in eulag is derived here from one expression, the
+Lagrangian of the sliding model,
+
+    L(h, r, r') = r**2 * sqrt(1 + r'**2) * (H - h),
+
+and then written out as plain-``math`` Python by :func:`generate` into
+``eulag/_rhs.py``.  The numeric path never imports this module (nor sympy).
+
+Regenerate the right-hand sides with::
+
+    python -m eulag.derivation
+
+Notation: ``w = H - h`` is the depth below the free surface, ``phi`` the angle
+of the band's tangent in the (r, h) half-plane, ``s`` arc length.
+
+Examples
+--------
+>>> from eulag import derivation as d
+>>> d.euler_lagrange_rhs()
+(p**2 + 1)*(2*w + p*r)/(r*w)
+>>> d.transversality_at_free_end()
+0
+>>> d.indicial_polynomial('open'), d.indicial_polynomial('closed')
+(sigma**2, sigma*(sigma + 1))
+>>> d.open_series(3)[0]
+R_c + w**2/(2*R_c) - w**6/(72*R_c**5)
+"""
+from __future__ import annotations
+
+import functools
+import pathlib
+import sys
+
+import sympy as sp
+from sympy.calculus.euler import euler_equations
+from sympy.printing.pycode import pycode
+
+# Independent variables and parameters.
+h, H = sp.symbols("h H", positive=True)
+w = sp.Symbol("w", positive=True)          # depth below the surface, H - h
+R_c = sp.Symbol("R_c", positive=True)      # top radius of an open band
+u_0 = sp.Symbol("u_0", positive=True)      # depth of a closed band's apex, H - h_top
+rho = sp.Symbol("rho", positive=True)      # radius used as the variable of h(rho)
+phi = sp.Symbol("phi", real=True)          # tangent angle in the (r, h) plane
+sigma = sp.Symbol("sigma")                 # Frobenius exponent
+# Dependent variable and its slope as plain symbols.
+r_, p = sp.symbols("r p", real=True)
+r = sp.Function("r")
+h_of_r = sp.Function("h")
+
+#: Default number of non-constant series terms written to ``_rhs.py``.
+SERIES_TERMS = 12
+
+GENERATED_PATH = pathlib.Path(__file__).with_name("_rhs.py")
+REGENERATE_COMMAND = "python -m eulag.derivation"
+
+
+def weight(radius, height):
+    """The integrand per unit arc length, r**2 (H - h): lever arm times pressure."""
+    return radius**2 * (H - height)
+
+
+def lagrangian():
+    """L(h, r, r') = r**2 sqrt(1 + r'**2) (H - h), the band as a graph r(h)."""
+    return weight(r(h), h) * sp.sqrt(1 + r(h).diff(h) ** 2)
+
+
+def lagrangian_closed():
+    """The same functional with the band written as a graph h(rho) (the cupola)."""
+    return weight(rho, h_of_r(rho)) * sp.sqrt(1 + h_of_r(rho).diff(rho) ** 2)
+
+
+def _to_plain(expr):
+    """Replace r(h), r'(h) by plain symbols r, p and H - h by w."""
+    expr = expr.subs(r(h).diff(h), p).subs(r(h), r_)
+    return sp.simplify(expr.subs(h, H - w))
+
+
+@functools.lru_cache(maxsize=None)
+def euler_lagrange_equation():
+    """The Euler-Lagrange equation of :func:`lagrangian` as SymPy gives it."""
+    return euler_equations(lagrangian(), r(h), h)[0]
+
+
+@functools.lru_cache(maxsize=None)
+def euler_lagrange_rhs():
+    """r'' = f(w, r, p) from the Euler-Lagrange equation (p = r', w = H - h)."""
+    eq = euler_lagrange_equation()
+    (rpp,) = sp.solve(eq, r(h).diff(h, 2))
+    return sp.factor(_to_plain(rpp))
+
+
+def momentum():
+    """The canonical momentum dL/dr' (the transversality expression)."""
+    return _to_plain(sp.diff(lagrangian(), r(h).diff(h)))
+
+
+def transversality_at_free_end():
+    """dL/dr' at the free end h = H: identically zero, whatever r and r' are.
+
+    The weight r**2 (H - h) vanishes there, so the natural boundary condition
+    carries no information; the end condition comes from regularity instead
+    (see :func:`indicial_polynomial`).
+    """
+    return sp.simplify(momentum().subs(w, 0))
+
+
+def transversality_at_apex():
+    """dL/dh' of the closed parametrisation at the axis rho = 0: identically zero."""
+    hr = h_of_r(rho).diff(rho)
+    mom = sp.diff(lagrangian_closed(), hr)
+    return sp.simplify(mom.subs(rho, 0))
+
+
+@functools.lru_cache(maxsize=None)
+def depth_equation():
+    """The Euler-Lagrange equation in depth, r_ww = g(w, r, r_w), for r(w) = r(H - w)."""
+    q = sp.Symbol("q", real=True)    # r_w = -r'
+    return q, sp.factor(euler_lagrange_rhs().subs(p, -q))
+
+
+@functools.lru_cache(maxsize=None)
+def closed_equation():
+    """The Euler-Lagrange equation of the cupola as u_rr = g(rho, u, u_r), u = H - h."""
+    eq = euler_equations(lagrangian_closed(), h_of_r(rho), rho)[0]
+    (hrr,) = sp.solve(eq, h_of_r(rho).diff(rho, 2))
+    u, q = sp.symbols("u q", real=True)
+    # h = H - u: h_r = -u_r, h_rr = -u_rr.
+    expr = -hrr.subs(h_of_r(rho).diff(rho), -q).subs(h_of_r(rho), H - u)
+    return u, q, sp.factor(sp.simplify(expr))
+
+
+def indicial_polynomial(end):
+    """Frobenius indicial polynomial of the linearised equation at a free end.
+
+    ``'open'``: at the surface w = 0 about r = R_c, r'(H) = 0.  The roots are
+    0, 0: the local solutions are 1 and log(w), so only a one-parameter family
+    (the one without log(w), i.e. with r'(H) = 0) is regular.
+    ``'closed'``: at the axis rho = 0 about u = u_0.  The roots are 0 and -1;
+    regularity excludes 1/rho, leaving h'(0) = 0.
+    """
+    eta = sp.Function("eta")
+    eps = sp.Symbol("epsilon")
+    if end == "open":
+        q, g = depth_equation()
+        x = w
+        base, sym = R_c, r_
+        residual_of = lambda y: sp.diff(y, x, 2) - g.subs({q: sp.diff(y, x), sym: y})
+    elif end == "closed":
+        u, q, g = closed_equation()
+        x = rho
+        base, sym = u_0, u
+        residual_of = lambda y: sp.diff(y, x, 2) - g.subs({q: sp.diff(y, x), u: y})
+    else:
+        raise ValueError(f"end must be 'open' or 'closed', not {end!r}")
+    lin = sp.diff(residual_of(base + eps * eta(x)), eps).subs(eps, 0)
+    lin = lin.subs(eta(x), x**sigma).doit()
+    lead = sp.simplify(lin * x**(2 - sigma))
+    return sp.factor(sp.limit(lead, x, 0))
+
+
+def _truncate(expr, var, order):
+    """The polynomial expr with every power of var above ``order`` dropped."""
+    P = sp.Poly(sp.expand(expr), var)
+    return sum(c * var**m for (m,), c in P.terms() if m <= order)
+
+
+def _sqrt1p(z, var, order):
+    """sqrt(1 + z) as a polynomial in var to ``order``, for a polynomial z = O(var**2)."""
+    total, power = sp.Integer(1), sp.Integer(1)
+    for n in range(1, order // 2 + 1):
+        power = _truncate(power * z, var, order)
+        total += sp.binomial(sp.Rational(1, 2), n) * power
+    return sp.expand(total)
+
+
+def _solve_even_series(residual, var, base, terms):
+    """y = base + sum_k c_k var**(2k) solving residual(y) = 0 order by order.
+
+    ``residual`` is polynomial in y and its derivatives; c_k enters linearly
+    at the lowest order not yet satisfied, var**(2k - 1).
+    """
+    y = base
+    c = sp.Symbol("c")
+    for k in range(1, terms + 1):
+        trial = y + c * var ** (2 * k)
+        lowest = sp.Poly(sp.expand(residual(trial)), var).coeff_monomial(var ** (2 * k - 1))
+        (ck,) = sp.solve(lowest, c)
+        y = y + sp.simplify(ck) * var ** (2 * k)
+    return sp.expand(y)
+
+
+def _cleared(g, y_sym, slope_sym):
+    """residual(y) = y'' * den - num for the equation y'' = num/den (polynomial in y, y')."""
+    num, den = sp.fraction(sp.together(g))
+
+    def residual(y, var):
+        yv = sp.diff(y, var)
+        return sp.diff(y, var, 2) * den.subs({y_sym: y, slope_sym: yv}) - num.subs({y_sym: y, slope_sym: yv})
+
+    return residual
+
+
+@functools.lru_cache(maxsize=None)
+def open_series(terms=SERIES_TERMS):
+    """Regular solution at the surface: r(w) = R_c + w**2/(2 R_c) + ..., and D(w).
+
+    Returns ``(r_series, dissipation_series)``; the second is the integral of
+    r**2 w sqrt(1 + r_w**2) dw from the surface down to depth w, correct to
+    the order w**(2 terms + 2) that the truncated r(w) supports.
+    """
+    q, g = depth_equation()
+    residual = _cleared(g, r_, q)
+    series = _solve_even_series(lambda y: residual(y, w), w, R_c, terms)
+    order = 2 * terms + 1
+    integrand = _truncate(sp.expand(series**2 * w) * _sqrt1p(sp.diff(series, w) ** 2, w, order), w, order)
+    return series, sp.expand(sp.integrate(integrand, (w, 0, w)))
+
+
+@functools.lru_cache(maxsize=None)
+def closed_series(terms=SERIES_TERMS):
+    """Regular cupola at the axis: u(rho) = u_0 + rho**2/(6 u_0) + ..., and D(rho).
+
+    ``u = H - h`` is the depth; so h = h_top - rho**2/(6 (H - h_top)) + ...
+    The dissipation series is the integral of rho**2 u sqrt(1 + u_rho**2) from the apex.
+    """
+    u, q, g = closed_equation()
+    residual = _cleared(g, u, q)
+    series = _solve_even_series(lambda y: residual(y, rho), rho, u_0, terms)
+    order = 2 * terms + 3
+    integrand = _truncate(sp.expand(rho**2 * series) * _sqrt1p(sp.diff(series, rho) ** 2, rho, order), rho, order)
+    return series, sp.expand(sp.integrate(integrand, (rho, 0, rho)))
+
+
+@functools.lru_cache(maxsize=None)
+def arc_length_curvature():
+    """d(phi)/ds for the band as a curve (r(s), h(s)), finite where r(h) turns horizontal.
+
+    Derived from the Euler-Lagrange equation: with r' = cot(phi) and
+    ds = dh / sin(phi), d(phi)/ds = -sin(phi)**3 r''.
+    """
+    f = euler_lagrange_rhs().subs(p, sp.cot(phi))
+    return sp.simplify(sp.expand_trig(-sp.sin(phi) ** 3 * f))
+
+
+def arc_length_system():
+    """The first-order system in arc length for the state (r, w, phi, D)."""
+    return {
+        "r": sp.cos(phi),
+        "w": -sp.sin(phi),            # w = H - h, dh/ds = sin(phi)
+        "phi": arc_length_curvature(),
+        "D": r_**2 * w,               # dissipation per unit arc length
+    }
+
+
+def small_height_limit():
+    """Leading order for H << R_s: r = R_s - (H h - h**2/2)/R_s, so R_c = R_s - H**2/(2 R_s).
+
+    Scale depth as w = eps*omega and the radius as r = R_s + eps**2 y(omega);
+    the depth equation at order eps**0 is linear, y'' = 2/R_s - y'/omega.  Its
+    general solution is C1 + C2 log(omega) + omega**2/(2 R_s); regularity at
+    the surface removes the log and r(h = 0) = R_s fixes the constant.
+    Returns ``(profile r(h), R_c, leading-order equation)``.
+    """
+    Rs, eps, omega = sp.symbols("R_s epsilon omega", positive=True)
+    y = sp.Function("y")
+    q, g = depth_equation()
+    scaled = g.subs({q: eps * y(omega).diff(omega), r_: Rs + eps**2 * y(omega)}).subs(w, eps * omega)
+    leading = sp.limit(sp.simplify(scaled), eps, 0)
+    ode = sp.Eq(y(omega).diff(omega, 2), leading)
+    general = sp.expand(sp.dsolve(ode, y(omega)).rhs)
+    constants = sorted(general.free_symbols - {omega, Rs}, key=str)
+    log_const = [c for c in constants if general.coeff(sp.log(omega)).has(c)][0]
+    (free_const,) = [c for c in constants if c != log_const]
+    regular = general.subs(log_const, 0)
+    # eps**2 y(omega) with y quadratic in omega is y evaluated at the depth itself.
+    radius = Rs + regular.subs(omega, H - h)
+    (cval,) = sp.solve(sp.Eq(radius.subs(h, 0), Rs), free_const)
+    profile = sp.expand(radius.subs(free_const, cval))
+    return profile, sp.expand(profile.subs(h, H)), ode
+
+
+def large_height_limit():
+    """Cupola for H >> h_top: h = h_top - rho**2/(6 H), h_top = R_s**2/(6 H).
+
+    The leading terms of :func:`closed_series` with u_0 = H - h_top ~ H, and
+    h(R_s) = 0.
+    """
+    Rs, htop = sp.symbols("R_s h_top", positive=True)
+    series, _ = closed_series(1)
+    height = sp.expand(htop - (series - u_0).subs(u_0, H))
+    (top,) = sp.solve(sp.Eq(height.subs(rho, Rs), 0), htop)
+    return height, top
+
+
+# ---------------------------------------------------------------- code generation
+
+def _horner_coefficients(poly, var):
+    """Float coefficients of poly in var**2, lowest power first (poly is even in var)."""
+    P = sp.Poly(sp.expand(poly), var)
+    deg = P.degree()
+    return [float(P.coeff_monomial(var ** k)) for k in range(0, deg + 1, 2)]
+
+
+def _emit_horner(name, coeffs, xname):
+    """Python source for sum_k coeffs[k] * x2**k by Horner's rule."""
+    body = repr(coeffs[-1])
+    for c in reversed(coeffs[:-1]):
+        body = f"({body}) * {xname} + {c!r}"
+    return f"{name} = {body}"
+
+
+def generated_source(terms=SERIES_TERMS):
+    """The full text of ``_rhs.py``."""
+    system = arc_length_system()
+    names = ["r", "w", "phi", "D"]
+    exprs = [system[k] for k in names]
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    r_sym = r_
+
+    lines = [
+        f"# GENERATED by `{REGENERATE_COMMAND}` from eulag/derivation.py -- do not edit.",
+        '"""Right-hand sides and free-end series of the shear-band equations.',
+        "",
+        "Generated from the Lagrangian r**2 sqrt(1 + r'**2) (H - h) by eulag.derivation;",
+        "plain `math` arithmetic so that the numeric path does not import sympy.",
+        '"""',
+        "import math",
+        "",
+        "import numpy",
+        "",
+        f"SERIES_TERMS = {terms}",
+        "",
+        "",
+        "def arc_rhs(s, y):",
+        '    """d/ds of (r, w, phi, D): arc-length form, w = H - h, phi the tangent angle."""',
+        "    r, w, phi, D = y",
+    ]
+    for sym, ex in subs:
+        lines.append(f"    {sym} = {pycode(ex)}")
+    lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
+    lines += [
+        "",
+        "",
+        "def arc_rhs_batch(s, y):",
+        '    """Vectorised arc_rhs for n shots stacked as y = (r[0:n], w[0:n], phi[0:n], D[0:n])."""',
+        "    r, w, phi, D = numpy.reshape(y, (4, -1))",
+    ]
+    np_print = lambda e: pycode(e).replace("math.", "numpy.")
+    for sym, ex in subs:
+        lines.append(f"    {sym} = {np_print(ex)}")
+    lines.append("    return numpy.concatenate([" + ", ".join(
+        f"numpy.broadcast_to({np_print(e)}, r.shape)" for e in reduced) + "])")
+
+    # Series, written in the scale-free variable x = w / R_c (open) or rho / u_0 (closed).
+    x = sp.Symbol("x", positive=True)
+    r_ser, d_ser = open_series(terms)
+    delta = sp.expand(((r_ser - R_c) / R_c).subs(w, x * R_c))
+    slope = sp.expand(sp.diff(r_ser, w).subs(w, x * R_c))
+    diss = sp.expand((d_ser / R_c**4).subs(w, x * R_c))
+    u_ser, dc_ser = closed_series(terms)
+    u_delta = sp.expand(((u_ser - u_0) / u_0).subs(rho, x * u_0))
+    u_slope = sp.expand(sp.diff(u_ser, rho).subs(rho, x * u_0))
+    cdiss = sp.expand((dc_ser / u_0**4).subs(rho, x * u_0))
+
+    def emit_series(fname, doc, parts):
+        out = ["", "", f"def {fname}(x):", f'    """{doc}"""', "    x2 = x * x"]
+        for var, expr, shift in parts:
+            # expr = x**shift * (even polynomial in x)
+            even = sp.expand(expr / x**shift)
+            coeffs = _horner_coefficients(even, x)
+            out.append("    " + _emit_horner(var, coeffs, "x2"))
+            if shift:
+                out.append(f"    {var} *= x{'' if shift == 1 else ' ** ' + str(shift)}")
+        out.append("    return " + ", ".join(v for v, _, _ in parts))
+        return out
+
+    lines += emit_series(
+        "open_series",
+        "Regular band at the surface, x = w/R_c: ((r - R_c)/R_c, dr/dw, D/R_c**4 from the top).",
+        [("delta", delta, 2), ("slope", slope, 1), ("dissipation", diss, 2)],
+    )
+    lines += emit_series(
+        "closed_series",
+        "Regular cupola at the axis, x = rho/u_0: ((u - u_0)/u_0, du/drho, D/u_0**4 from the apex).",
+        [("delta", u_delta, 2), ("slope", u_slope, 1), ("dissipation", cdiss, 3)],
+    )
+    return "\n".join(lines) + "\n"
+
+
+def generate(path=GENERATED_PATH):
+    """Write the generated module; returns its path."""
+    path = pathlib.Path(path)
+    path.write_text(generated_source())
+    return path
+
+
+def main(argv=None):
+    path = generate()
+    print(f"wrote {path}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
