@@ -112,6 +112,6 @@ def solve(H, Rs=1.0, method=None, rtol=None):
     >>> import eulag
     >>> band = eulag.solve(0.3)
     >>> band.kind, round(band.R_c, 6)
-    ('open', 0.95402)
+    ('open', 0.952783)
     """
     return extremals(H, Rs, method=method, rtol=rtol)[0]

@@ -19,7 +19,7 @@ Examples
 --------
 >>> from eulag import derivation as d
 >>> d.euler_lagrange_rhs()
-(p**2 + 1)*(2*w + p*r)/(r*w)
+(p**2 + 1)*(p*r + 2*w)/(r*w)
 >>> d.transversality_at_free_end()
 0
 >>> d.indicial_polynomial('open'), d.indicial_polynomial('closed')

@@ -131,10 +131,9 @@ class Band:
             i = int(np.clip(np.searchsorted(self.h / self.Rs, target), 1, grid.size - 1))
             f = lambda t: self._curve(t)[1] - target
             a, b = grid[i - 1], grid[i]
-            if f(a) == 0:
-                t = a
-            elif f(b) == 0:
-                t = b
+            fa, fb = f(a), f(b)
+            if fa * fb >= 0:        # at an end point (up to rounding)
+                t = a if abs(fa) <= abs(fb) else b
             else:
                 t = brentq(f, a, b, xtol=1e-15, rtol=1e-15)
             out.append(self._curve(t)[0] * self.Rs)

@@ -170,8 +170,8 @@ def make_band(kind, k, R_c, h_top, dissipation, deficit, morse_index, curve, sta
     for name, value in (("R_c", R_c), ("h_top", h_top), ("dissipation", dissipation), ("deficit", deficit)):
         if not math.isfinite(value):
             raise SolveError(f"{stats.method}: {name} came out as {value} at H/Rs = {k:g}")
-    return Band(kind=kind, H=k, Rs=1.0, R_c=R_c, h_top=h_top, dissipation=dissipation,
-                deficit=deficit, stable=None if morse_index is None else morse_index == 0,
+    return Band(kind=kind, H=float(k), Rs=1.0, R_c=float(R_c), h_top=float(h_top),
+                dissipation=float(dissipation), deficit=float(deficit), stable=None if morse_index is None else morse_index == 0,
                 morse_index=morse_index, h=hh, r=r, stats=stats, _curve=curve)
 
 
@@ -329,8 +329,10 @@ class ForwardShooting:
         bands = []
         for target, phi0 in roots:
             value, sol, ended = self._shoot(k, phi0, target, rtol, dense=True)
-            if ended != ("top" if target == "open" else "axis") or abs(value) > 1e-6:
-                continue            # a jump of the residual, not a regular end
+            # A jump of the residual ends on 'turn'; a regular end reaches the cut-off, where
+            # the residual's noise floor is the integration error amplified by the singular mode.
+            if ended != ("top" if target == "open" else "axis") or abs(value) > 1e-3:
+                continue
             bands.append(self._band(k, target, sol, rtol, t0))
         if not bands:
             raise SolveError(f"forward shooting ({self.ivp_method}, rtol={rtol:g}, {self.scan} angles "

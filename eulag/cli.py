@@ -1,0 +1,138 @@
+"""The ``eulag`` command line: solve, derive (and the transition commands)."""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+
+from . import branches
+from .model import RATIO_MAX, RATIO_MIN, SolveError
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}")
+
+
+def build_parser():
+    parser = _Parser(prog="eulag", description=(
+        "Shear bands in a split-bottom cell from least dissipation "
+        "(Unger, Torok, Kertesz & Wolf). Lengths are in any unit; only H/Rs matters."))
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("solve", help="the band (and every extremal) of one cell", description=(
+        "Find every extremal band of the cell (H, Rs) and report the one of least "
+        f"dissipation first. Supported: {RATIO_MIN:g} <= H/Rs <= {RATIO_MAX:g}."))
+    p.add_argument("--H", type=_number, required=True, help="filling height H")
+    p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
+    p.add_argument("--method", default=None, choices=sorted(branches.METHODS), metavar="M",
+                   help=f"solver: {', '.join(sorted(branches.METHODS))} (default {branches.DEFAULT_METHOD})")
+    p.add_argument("--rtol", type=_number, default=None, help="integrator tolerance (default: the method's)")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout instead of a summary")
+    p.add_argument("--csv", metavar="FILE", help="write the least-dissipation profile (h, r) as CSV")
+    p.add_argument("--plot", metavar="FILE", help="draw the bands in the cell (.png, .pdf or .svg)")
+    p.set_defaults(run=run_solve)
+
+    p = sub.add_parser("derive", help="print the derived equations", description=(
+        "Print the Euler-Lagrange equation, the transversality condition, the regularity "
+        "condition that replaces it at the free ends, the arc-length form and the series, "
+        "all derived by SymPy from the Lagrangian."))
+    p.add_argument("--latex", action="store_true", help="print LaTeX instead of plain text")
+    p.set_defaults(run=run_derive)
+    return parser
+
+
+def run_solve(args):
+    if args.plot:
+        from .figures import check_figure_path
+        check_figure_path(args.plot)
+    bands = branches.extremals(args.H, args.Rs, method=args.method, rtol=args.rtol)
+    best = bands[0]
+    if args.json:
+        json.dump({"best": best.summary(), "extremals": [b.summary() for b in bands]},
+                  sys.stdout, indent=2)
+        print()
+    else:
+        print(f"H = {best.H:g}, Rs = {best.Rs:g} (H/Rs = {best.ratio:.10g}), method {best.stats.method}")
+        print(f"least dissipation: {_line(best)}")
+        if len(bands) > 1:
+            print(f"all {len(bands)} extremals, by dissipation:")
+            for b in bands:
+                print(f"  {_line(b)}")
+    if args.csv:
+        with open(args.csv, "w", newline="") as f:
+            out = csv.writer(f)
+            out.writerow(["h", "r"])
+            out.writerows(zip(best.h.tolist(), best.r.tolist()))
+    if args.plot:
+        from .figures import plot_bands
+        plot_bands(bands, args.plot)
+    return 0
+
+
+def _line(b):
+    state = {True: "minimum", False: f"saddle (index {b.morse_index})", None: "unclassified"}[b.stable]
+    return (f"{b.kind:6s} R_c = {b.R_c:.12f}  h_top = {b.h_top:.12f}  "
+            f"D = {b.dissipation:.12g}  {state}")
+
+
+def run_derive(args):
+    from . import derivation as d
+    import sympy as sp
+    show = sp.latex if args.latex else sp.sstr
+    r_ser, d_ser = d.open_series(4)
+    u_ser, c_ser = d.closed_series(4)
+    profile, R_c, _ = d.small_height_limit()
+    height, top = d.large_height_limit()
+    items = [
+        ("Lagrangian L(h, r, r')", d.lagrangian()),
+        ("Euler-Lagrange: r'' (p = r', w = H - h)", d.euler_lagrange_rhs()),
+        ("momentum dL/dr'", d.momentum()),
+        ("transversality dL/dr' at h = H (degenerate)", d.transversality_at_free_end()),
+        ("indicial polynomial at the surface (roots 0, 0: r'(H) = 0 is regular)", d.indicial_polynomial("open")),
+        ("indicial polynomial at the apex (roots 0, -1: h'(0) = 0 is regular)", d.indicial_polynomial("closed")),
+        ("arc-length form d(phi)/ds", d.arc_length_curvature()),
+        ("open band near the surface r(w)", r_ser),
+        ("closed band near the apex u(rho) = H - h", u_ser),
+        ("small H: r(h)", profile),
+        ("small H: R_c", R_c),
+        ("large H: h(rho)", height),
+        ("large H: h_top", top),
+    ]
+    for title, expr in items:
+        print(f"{title}:\n    {show(expr)}")
+    return 0
+
+
+def main(argv=None):
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.run(args)
+    except UsageError as exc:
+        print(f"eulag: error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"eulag: error: {exc}", file=sys.stderr)
+        return 2
+    except SolveError as exc:
+        print(f"eulag: solve failed: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""The eulag command line with good and bad input."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "eulag", *args], capture_output=True, text=True)
+
+
+def test_solve_summary():
+    out = run("solve", "--H", "0.3")
+    assert out.returncode == 0
+    assert "open" in out.stdout and "R_c = 0.9527825251" in out.stdout
+
+
+def test_solve_lists_every_extremal_in_the_coexistence_region():
+    out = run("solve", "--H", "0.72")
+    assert out.returncode == 0 and "all 3 extremals" in out.stdout and "closed" in out.stdout
+
+
+def test_solve_json_csv_plot(tmp_path):
+    csv_file, png = tmp_path / "band.csv", tmp_path / "band.svg"
+    out = run("solve", "--H", "2.4", "--Rs", "2", "--json", "--csv", str(csv_file), "--plot", str(png))
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["best"]["kind"] == "closed" and data["best"]["Rs"] == 2.0
+    lines = csv_file.read_text().splitlines()
+    assert lines[0] == "h,r" and len(lines) > 200
+    assert png.read_text().lstrip().startswith("<?xml")
+
+
+@pytest.mark.parametrize("args, word", [
+    (["solve", "--H", "-1"], "H"), (["solve", "--H", "abc"], "--H"), (["solve", "--H", "nan"], "H"),
+    (["solve", "--H", "1e6"], "H/Rs"), (["solve", "--H", "1", "--Rs", "0"], "Rs"),
+    (["solve", "--H", "1", "--method", "foo"], "method"), (["solve", "--H", "1", "--rtol", "2"], "rtol"),
+    (["solve", "--H", "1", "--plot", "x.txt"], "plot"), (["solve"], "--H"), ([], "COMMAND"),
+])
+def test_bad_input_is_one_line_and_status_2(args, word):
+    out = run(*args)
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0]
+
+
+def test_derive_and_help():
+    out = run("derive")
+    assert out.returncode == 0 and "cos(phi)/w" in out.stdout and "sigma**2" in out.stdout
+    assert "\\frac" in run("derive", "--latex").stdout
+    for cmd in ([], ["solve"], ["derive"]):
+        h = run(*cmd, "--help")
+        assert h.returncode == 0 and "usage" in h.stdout
