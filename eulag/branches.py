@@ -12,11 +12,15 @@ The default method, ``family``, computes the two shots once per process
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
+import math
 import time
 
+from scipy.optimize import brentq
+
 from . import shooting
-from .model import SolveError, SolverStats, check_cell, check_rtol
+from .model import Band, SolveError, SolverStats, check_cell, check_positive, check_rtol
 
 
 @functools.lru_cache(maxsize=8)
@@ -115,3 +119,96 @@ def solve(H, Rs=1.0, method=None, rtol=None):
     ('open', 0.952783)
     """
     return extremals(H, Rs, method=method, rtol=rtol)[0]
+
+
+# ----------------------------------------------------------------- the transition
+
+@dataclasses.dataclass(frozen=True)
+class Transition:
+    """The open-closed transition of the cell with slip radius Rs.
+
+    ``H1`` is the fold of the closed branch (below it no closed minimum),
+    ``H2`` the fold of the open branch (above it no open minimum), and
+    ``H_star`` the Maxwell point where the two minima dissipate equally.
+    ``band_H1`` (closed) and ``band_H2`` (open) are the marginal bands at the
+    folds, ``bands_H_star`` the open and closed minima at H_star.
+    """
+    Rs: float
+    H1: float
+    H2: float
+    H_star: float
+    band_H1: Band
+    band_H2: Band
+    bands_H_star: tuple
+
+
+def _fold_band(kind, rtol):
+    shot = scale_free_shot(kind, rtol)
+    s = shot.folds[0]
+    r_u, w_u = shot.sol(s)[:2]
+    k = float(w_u / r_u)
+    stats = SolverStats("family", 0, 0, 0.0, cached=True)
+    band = shooting.band_on_shot(shot, k, s=s, stats=stats)
+    # Exactly at the fold the Jacobi field vanishes at the bottom: marginal, not a saddle.
+    return dataclasses.replace(band, morse_index=0, stable=True)
+
+
+def _stable(kind, k, rtol):
+    return [b for b in FamilyMethod().extremals(k, rtol) if b.kind == kind and b.stable][0]
+
+
+def transition(Rs=1.0, rtol=None):
+    """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
+
+    The folds are the first stationary points of H/R_s = w/r along the
+    scale-free shots (solve_ivp events on r**2 d(w/r)/ds); H_star is the root
+    of D_open - D_closed on [H1, H2] (brentq).
+    """
+    Rs = check_positive("Rs", Rs)
+    rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
+    b1, b2 = _fold_band("closed", rtol), _fold_band("open", rtol)
+    H1, H2 = b1.H, b2.H
+    # Stay strictly inside [H1, H2]: at the folds the marginal branch is degenerate.
+    gap = lambda k: _stable("open", k, rtol).dissipation - _stable("closed", k, rtol).dissipation
+    lo, hi = H1 + 1e-9, H2 - 1e-9
+    k_star = brentq(gap, lo, hi, xtol=1e-15, rtol=1e-15)
+    star = (_stable("open", k_star, rtol), _stable("closed", k_star, rtol))
+    return Transition(Rs=Rs, H1=H1 * Rs, H2=H2 * Rs, H_star=k_star * Rs, band_H1=b1.scaled(Rs),
+                      band_H2=b2.scaled(Rs), bands_H_star=tuple(b.scaled(Rs) for b in star))
+
+
+def effective_exponent(H, Rs=1.0, rtol=None):
+    """alpha_eff = d ln(1 - R_c/R_s) / d ln(H/R_s) on the stable open branch, from derivatives.
+
+    Along the scale-free open shot, deficit = 1 - 1/r and H/R_s = w/r, so
+    alpha = [r_s / (r (r - 1))] / [w_s / w - r_s / r] with (r_s, w_s) the
+    tangent (cos phi, -sin phi); in the series segment the same with x = w.
+    """
+    H, Rs, k = check_cell(H, Rs)
+    rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
+    band = _stable_or_raise("open", k, rtol)
+    shot = scale_free_shot("open", rtol)
+    x = shot.series_crossing(k)
+    if x is not None:
+        delta, slope, _ = shooting._rhs.open_series(x)
+        r = 1.0 + delta
+        return (slope / (r * delta)) / (1.0 / x - slope / r)
+    s = shot.crossings(k)[0]
+    r, w, phi, _ = shot.sol(s)
+    rs, ws = math.cos(phi), -math.sin(phi)
+    return float((rs / (r * (r - 1.0))) / (ws / w - rs / r)) if band else None
+
+
+def _stable_or_raise(kind, k, rtol):
+    bands = [b for b in FamilyMethod().extremals(k, rtol) if b.kind == kind and b.stable]
+    if not bands:
+        raise ValueError(f"H/Rs = {k:g} has no stable {kind} band (open minima exist up to H2)")
+    return bands[0]
+
+
+def sweep(ratios, rtol=None):
+    """Every extremal at each H/R_s in ``ratios`` (R_s = 1), from the cached family."""
+    out = []
+    for k in ratios:
+        out.append(extremals(k, rtol=rtol))
+    return out

@@ -119,14 +119,21 @@ class ScaleFreeShot:
         return brentq(g, lo, SERIES_HANDOVER, xtol=1e-300, rtol=1e-15)
 
     def crossings(self, k):
-        """Arc lengths s where w - k r changes sign on the ODE part (refined on the dense output)."""
-        g = self.y[1] - k * self.y[0]
+        """Arc lengths s where the shot meets w = k r (refined on the dense output).
+
+        H/R_s = w/r is monotone between folds, so with the folds added to the
+        step nodes every crossing shows as one sign change of w/r - k.
+        """
+        if not hasattr(self, "_breaks"):
+            s = np.union1d(self.s, self.folds)
+            y = self.sol(s)
+            self._breaks = (s, y[1] / y[0])
+        s, ratio = self._breaks
+        g = ratio - k
         idx = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
-        out = []
-        for i in idx:
-            f = lambda s: (lambda y: y[1] - k * y[0])(self.sol(s))
-            out.append(brentq(f, self.s[i], self.s[i + 1], xtol=1e-14 * max(1.0, self.s[i]), rtol=1e-15))
-        out += [s for s, gg in zip(self.s, g) if gg == 0.0]
+        f = lambda t: (lambda y: y[1] / y[0] - k)(self.sol(t))
+        out = [brentq(f, s[i], s[i + 1], xtol=1e-15 * max(1.0, s[i]), rtol=1e-15) for i in idx]
+        out += [t for t, gg in zip(s, g) if gg == 0.0]
         return sorted(out)
 
     def morse_index(self, s):

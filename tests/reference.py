@@ -60,3 +60,28 @@ def band(kind, k, guess):
         return 1 / radius, k, D / radius**4
     rho, D = mp.exp(t), y[2]
     return mp.mpf(0), (y[0] - 1) / rho, D / rho**4
+
+
+def fold(kind, guess):
+    """Reference fold of H/R_s along a branch: d ln(H/R_s)/dt = 0, i.e. v = r (open) or v = u (closed).
+
+    Returns (H/R_s, D/R_s**4) at the fold; ``guess`` as in :func:`band`.
+    """
+    sol = _solution(kind)
+    t = mp.findroot(lambda t: sol(t)[1] - sol(t)[0], mp.log(mp.mpf(guess)), tol=mp.mpf(10) ** -26)
+    y = sol(t)
+    if kind == "open":
+        return mp.exp(t) / y[0], y[2] / y[0] ** 4
+    rho = mp.exp(t)
+    return y[0] / rho, y[2] / rho**4
+
+
+def maxwell_offset(k, guess_open, guess_closed):
+    """Reference estimate of H*/R_s - k: one Newton step on D_open - D_closed from k."""
+    def gap(kk):
+        d_open = band("open", kk, guess_open)[2]
+        d_closed = band("closed", kk, guess_closed)[2]
+        return d_open - d_closed
+    k, dk = mp.mpf(k), mp.mpf("1e-8")
+    slope = (gap(k + dk) - gap(k - dk)) / (2 * dk)
+    return -gap(k) / slope

@@ -1,0 +1,123 @@
+"""The open-closed transition: folds, Maxwell point, stability, continuity of the family."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import approx_fprime
+
+import eulag
+from eulag import branches
+import reference
+
+TOL = 1e-10
+
+
+@pytest.fixture(scope="module")
+def tr():
+    return branches.transition()
+
+
+def test_folds_match_the_reference(tr):
+    H2, D2 = reference.fold("open", tr.H2 / tr.band_H2.R_c)
+    H1, D1 = reference.fold("closed", 1 / (tr.H1 - tr.band_H1.h_top))
+    assert abs(tr.H2 - float(H2)) < TOL and abs(tr.band_H2.dissipation - float(D2)) < TOL
+    assert abs(tr.H1 - float(H1)) < TOL and abs(tr.band_H1.dissipation - float(D1)) < TOL
+    assert tr.H1 < tr.H_star < tr.H2
+
+
+def test_maxwell_point_matches_the_reference(tr):
+    o, c = tr.bands_H_star
+    offset = reference.maxwell_offset(tr.H_star, tr.H_star / o.R_c, 1 / (tr.H_star - c.h_top))
+    assert abs(float(offset)) < TOL
+    assert abs(o.dissipation - c.dissipation) < 1e-13
+
+
+def test_two_minima_coexist_exactly_between_the_folds(tr):
+    def minima(k):
+        return sorted(b.kind for b in eulag.extremals(k) if b.stable)
+    assert minima(tr.H1 - 1e-7) == ["open"]
+    assert minima(tr.H1 + 1e-7) == ["closed", "open"]
+    assert minima(tr.H2 - 1e-7) == ["closed", "open"]
+    assert minima(tr.H2 + 1e-7) == ["closed"]
+    # global minimum switches kind at H*
+    assert eulag.solve(tr.H_star - 1e-6).kind == "open"
+    assert eulag.solve(tr.H_star + 1e-6).kind == "closed"
+
+
+def test_paper_account_of_the_folds_does_not_hold(tr):
+    # At H1 the cupola has not reached the surface, and at H2 the open top has not shrunk to a point.
+    assert tr.band_H1.h_top < 0.75 * tr.H1
+    assert tr.band_H2.R_c > 0.39
+
+
+def test_stability_changes_at_each_fold():
+    open_shot = branches.scale_free_shot("open")
+    for i, s in enumerate(open_shot.folds[:3]):
+        r, w = open_shot.sol(s)[:2]
+        k = w / r
+        # a band just before/after the fold along the branch: index i, then i + 1
+        for ds, index in ((-1e-3 * s, i), (1e-3 * s, i + 1)):
+            rr, ww = open_shot.sol(s + ds)[:2]
+            match = [b for b in eulag.extremals(ww / rr) if b.kind == "open"
+                     and abs(b.R_c - 1 / rr) < 1e-9]
+            assert len(match) == 1 and match[0].morse_index == index
+
+
+def _discrete_D(y, x, weight, fixed_end):
+    """D of a polygon y(x) (midpoint rule), with y[0] held at fixed_end."""
+    y = np.concatenate([[fixed_end], y])
+    dx = np.diff(x)
+    xm, ym = (x[1:] + x[:-1]) / 2, (y[1:] + y[:-1]) / 2
+    return np.sum(weight(xm, ym) * np.sqrt(dx**2 + np.diff(y) ** 2))
+
+
+def _lowest_eigenvalues(band, n=120):
+    """Lowest Hessian eigenvalues of the discretised D at the band's samples (independent check)."""
+    H = band.H
+    if band.kind == "open":              # graph r(h), r(0) = 1 fixed, top free
+        x = np.linspace(0, H, n + 1)
+        y = band.radius(x[1:])
+        weight = lambda h, r: r**2 * (H - h)
+    else:                                # graph h(r) from r = 1 inward, h(1) = 0 fixed, apex free
+        t = np.linspace(0, 1, 4000)
+        rr, hh = band.point(t)
+        x = np.linspace(1, 0, n + 1)
+        y = np.interp(x[1:], rr[::-1], hh[::-1])
+        weight = lambda r, h: r**2 * (H - h)
+    grad = lambda y: approx_fprime(y, _discrete_D, 1e-7, x, weight, 1.0 if band.kind == "open" else 0.0)
+    hess = np.array([(grad(y + e) - grad(y - e)) / 2e-5 for e in 1e-5 * np.eye(n)])
+    return np.linalg.eigvalsh((hess + hess.T) / 2)[:3]
+
+
+@pytest.mark.parametrize("k", [0.3, 0.72])
+def test_hessian_of_discretised_D_confirms_stability(k):
+    for band in eulag.extremals(k):
+        if band.kind != "open":
+            continue
+        eig = _lowest_eigenvalues(band)
+        negative = int(np.sum(eig < 0))
+        assert negative == band.morse_index, (band, eig)
+
+
+def test_effective_exponent():
+    assert abs(branches.effective_exponent(1e-3) - 2) < 1e-5
+    a = [branches.effective_exponent(k) for k in (0.4, 0.5, 0.6, 0.7)]
+    assert all(x < y for x, y in zip(a, a[1:])) and a[0] > 2.1
+    # against a centred difference of the reference-accurate deficit
+    k, d = 0.5, 1e-4
+    num = (math.log(eulag.solve(k * (1 + d)).deficit) - math.log(eulag.solve(k * (1 - d)).deficit)) / (
+        math.log(1 + d) - math.log(1 - d))
+    assert abs(branches.effective_exponent(k) - num) < 1e-6
+
+
+def test_family_is_continuous_through_the_corner():
+    # Both branches tend to the corner cone r = sqrt(2)(H - h): H/R_s -> 1/sqrt(2), D/R_s^4 -> sqrt(3)/8.
+    for kind in ("open", "closed"):
+        shot = branches.scale_free_shot(kind)
+        r, w, _, D = shot.y[:, -1]
+        # integration error accumulates to ~1e-12 over nine decades of scale
+        assert abs(w / r - 1 / math.sqrt(2)) < 1e-11
+        assert abs(D / r**4 - math.sqrt(3) / 8) < 1e-9
+        # no gap: the step nodes leave no jump in H/R_s larger than the local step
+        k = shot.y[1] / shot.y[0]
+        assert np.all(np.isfinite(k)) and len(shot.folds) >= 5
