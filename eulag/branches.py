@@ -17,6 +17,7 @@ import functools
 import math
 import time
 
+import numpy as np
 from scipy.optimize import brentq
 
 from . import shooting
@@ -207,8 +208,25 @@ def _stable_or_raise(kind, k, rtol):
 
 
 def sweep(ratios, rtol=None):
-    """Every extremal at each H/R_s in ``ratios`` (R_s = 1), from the cached family."""
-    out = []
-    for k in ratios:
-        out.append(extremals(k, rtol=rtol))
+    """Every extremal at each H/R_s in ``ratios`` (R_s = 1), traced on the cached family.
+
+    All crossings of both scale-free shots are located together (one
+    vectorised Newton iteration), not by a root search per ratio.  Returns a
+    list (one entry per ratio) of bands sorted by dissipation.
+    """
+    ks = np.array([check_cell(k, 1.0)[2] for k in ratios])
+    rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
+    out = [[] for _ in ks]
+    for kind in ("open", "closed"):
+        t0 = time.perf_counter()
+        shot = scale_free_shot(kind, rtol)
+        stats = SolverStats("family-sweep", 0, 0, 0.0, cached=True)
+        for i, k in enumerate(ks):
+            x = shot.series_crossing(k)
+            if x is not None:
+                out[i].append(shooting.band_on_shot(shot, k, x=x, stats=stats))
+        for i, s in zip(*shot.crossings_many(ks)):
+            out[i].append(shooting.band_on_shot(shot, ks[i], s=s, stats=stats))
+    for bands in out:
+        bands.sort(key=lambda b: b.dissipation)
     return out

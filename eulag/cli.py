@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import sys
+import time
 
 from . import branches
 from .model import RATIO_MAX, RATIO_MIN, SolveError
@@ -53,6 +54,26 @@ def build_parser():
         "all derived by SymPy from the Lagrangian."))
     p.add_argument("--latex", action="store_true", help="print LaTeX instead of plain text")
     p.set_defaults(run=run_derive)
+
+    p = sub.add_parser("phase", help="the open-closed transition: H1, H2, H*", description=(
+        "Locate the folds H1 < H2 that bound the coexistence of open and closed minima and "
+        "the Maxwell point H* of equal dissipation, with R_c and h_top there."))
+    p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
+    p.add_argument("--plot", metavar="FILE", help=(
+        "draw the paper's Fig. 5 (branches near the transition) to FILE and Fig. 4 (profiles, "
+        "upper radius, h_top with Rs^2/(6H)) to FILE with '-profiles' added to its name"))
+    p.set_defaults(run=run_phase)
+
+    p = sub.add_parser("sweep", help="every extremal over a range of H/Rs", description=(
+        "Kind, R_c, h_top, dissipation and stability of every extremal at NUM values of H/Rs "
+        "(Rs = 1), read off the traced family."))
+    p.add_argument("--from", dest="start", type=_number, required=True, help="first H/Rs")
+    p.add_argument("--to", dest="stop", type=_number, required=True, help="last H/Rs")
+    p.add_argument("--num", type=int, default=50, help="number of values (default 50)")
+    p.add_argument("--log", action="store_true", help="space the values logarithmically")
+    p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    p.add_argument("--plot", metavar="FILE", help="draw R_c and h_top of every extremal (.png, .pdf, .svg)")
+    p.set_defaults(run=run_sweep)
     return parser
 
 
@@ -115,6 +136,62 @@ def run_derive(args):
     ]
     for title, expr in items:
         print(f"{title}:\n    {show(expr)}")
+    return 0
+
+
+def run_phase(args):
+    if args.plot:
+        from .figures import check_figure_path
+        check_figure_path(args.plot)
+    tr = branches.transition(args.Rs)
+    o, c = tr.bands_H_star
+    print(f"Rs = {tr.Rs:g}")
+    print(f"H1 = {tr.H1:.12f}  (closed fold: h_top = {tr.band_H1.h_top:.12f}, D = {tr.band_H1.dissipation:.12g})")
+    print(f"H* = {tr.H_star:.12f}  (open R_c = {o.R_c:.12f}; closed h_top = {c.h_top:.12f}; "
+          f"D = {o.dissipation:.12g})")
+    print(f"H2 = {tr.H2:.12f}  (open fold: R_c = {tr.band_H2.R_c:.12f}, D = {tr.band_H2.dissipation:.12g})")
+    if args.plot:
+        import pathlib
+        from .figures import plot_phase, plot_profiles_and_limits
+        path = pathlib.Path(args.plot)
+        plot_phase(tr, path)
+        plot_profiles_and_limits(path.with_name(path.stem + "-profiles" + path.suffix))
+    return 0
+
+
+def run_sweep(args):
+    import numpy as np
+    if args.num < 1:
+        raise ValueError(f"num must be at least 1, not {args.num}")
+    for name, value in (("from", args.start), ("to", args.stop)):
+        if not (math.isfinite(value) and RATIO_MIN <= value <= RATIO_MAX):
+            raise ValueError(f"--{name} must lie in [{RATIO_MIN:g}, {RATIO_MAX:g}], not {value:g}")
+    if args.plot:
+        from .figures import check_figure_path
+        check_figure_path(args.plot)
+    space = np.geomspace if args.log else np.linspace
+    ratios = space(args.start, args.stop, args.num)
+    chunks = np.array_split(ratios, max(1, args.num // 2000))
+    result, t0 = [], time.perf_counter()
+    for i, chunk in enumerate(chunks):
+        result += branches.sweep(chunk)
+        if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
+            print(f"eulag sweep: {len(result)}/{len(ratios)} values", file=sys.stderr)
+    header = ["H_over_Rs", "kind", "R_c", "h_top", "dissipation", "stable", "morse_index"]
+    rows = [[k, b.kind, b.R_c, b.h_top, b.dissipation, b.stable, b.morse_index]
+            for k, bands in zip(ratios, result) for b in bands]
+    if args.csv:
+        with open(args.csv, "w", newline="") as f:
+            out = csv.writer(f)
+            out.writerow(header)
+            out.writerows(rows)
+    else:
+        print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s}".format(*header[:6]))
+        for k, kind, R_c, h_top, D, stable, _ in rows:
+            print(f"{k:14.10g} {kind:>7s} {R_c:16.12f} {h_top:16.12f} {D:16.12g} {str(stable):>7s}")
+    if args.plot:
+        from .figures import plot_sweep
+        plot_sweep(ratios, result, args.plot)
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import pathlib
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -48,7 +49,140 @@ def plot_bands(bands, path):
         ax.set_xlabel("$r/R_s$")
         ax.set_ylabel("$h/R_s$")
         ax.set_title(f"Extremal shear bands, $H/R_s$ = {H / Rs:.4g}")
-        ax.legend(loc="upper right", frameon=False)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+        fig.savefig(path)
+        plt.close(fig)
+    return path
+
+
+def branch_curves(kind, rtol=None):
+    """Dense samples of one branch for plotting: H/R_s, R_c/R_s, h_top/R_s and Morse index.
+
+    Sampled along the cached scale-free shot (log-spaced in arc length, as
+    its structure is geometric) plus its series segment; only what is drawn.
+    """
+    import numpy as np
+    from . import branches, shooting
+    shot = branches.scale_free_shot(kind, *(() if rtol is None else (rtol,)))
+    x = np.linspace(1e-3, shooting.SERIES_HANDOVER, 60)
+    r_s, w_s = shooting.series_point(kind, x)
+    s = np.unique(np.concatenate([np.geomspace(1e-4, shot.s[-1], 4000), shot.folds]))
+    r, w = shot.sol(s)[:2]
+    r, w = np.concatenate([r_s, r]), np.concatenate([w_s, w])
+    index = np.concatenate([np.zeros(x.size, int), np.searchsorted(shot.folds, s, side="left")])
+    k = w / r
+    R_c = 1 / r if kind == "open" else np.zeros_like(r)
+    h_top = k if kind == "open" else (w - 1) / r
+    return k, R_c, h_top, index
+
+
+def _draw_branch(ax, k, y, index, color, label):
+    import numpy as np
+    for i in range(int(index.max()) + 1):
+        m = index == i
+        if not np.any(m):
+            continue
+        # include the fold point itself in both neighbouring segments
+        j = np.nonzero(m)[0]
+        j = np.unique(np.clip(np.concatenate([j, [j[-1] + 1]]), 0, k.size - 1))
+        ax.plot(k[j], y[j], color=color, ls="-" if i == 0 else "--", lw=1.6 if i == 0 else 1.0,
+                label=label if i == 0 else (label.replace("minimum", "saddle") if i == 1 else None))
+
+
+def plot_phase(transition, path, window=(0.6, 0.8)):
+    """The paper's Fig. 5: upper radius and h_top against H/R_s, all branches, H1, H2, H*."""
+    path = check_figure_path(path)
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
+        for kind, color in (("open", "tab:blue"), ("closed", "tab:red")):
+            k, R_c, h_top, index = branch_curves(kind)
+            _draw_branch(a, k, R_c, index, color, f"{kind}, minimum")
+            _draw_branch(b, k, h_top, index, color, f"{kind}, minimum")
+        Rs = transition.Rs
+        for ax in (a, b):
+            for H, name, ls in ((transition.H1, "$H_1$", ":"), (transition.H2, "$H_2$", ":"),
+                                (transition.H_star, "$H^*$", "-.")):
+                ax.axvline(H / Rs, color="0.4", ls=ls, lw=0.9)
+                ax.text(H / Rs, 1.01, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom")
+            ax.set_xlim(*window)
+            ax.set_xlabel("$H/R_s$")
+        a.set_ylim(-0.02, 0.8)
+        b.set_ylim(0, 0.85)
+        a.set_ylabel("upper radius $R_c/R_s$")
+        b.set_ylabel("band height $h_\\mathrm{top}/R_s$")
+        a.set_title("(a)", loc="left")
+        b.set_title("(b)", loc="left")
+        a.legend(frameon=False, loc="lower left")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+    return path
+
+
+def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, 7.0)):
+    """The paper's Fig. 4: (a) upper radius, (b) bulk profiles, (c, d) h_top with R_s**2/(6H)."""
+    import numpy as np
+    from . import branches
+    path = check_figure_path(path)
+    grid = np.concatenate([np.geomspace(1e-3, 0.6, 60), np.linspace(0.6, 0.9, 200), np.geomspace(0.9, 7, 60)])
+    best = [bands[0] for bands in branches.sweep(grid)]
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(2, 2, figsize=(8.0, 6.4))
+        a, b, c, d = ax.ravel()
+        a.plot(grid, [x.R_c for x in best], color="tab:blue")
+        a.set_xlabel("$H/R_s$")
+        a.set_ylabel("upper radius $R_c/R_s$")
+        cmap = plt.get_cmap("viridis")
+        for i, band in enumerate(branches.sweep(ratios)):
+            x = band[0]
+            b.plot(x.r, x.h, color=cmap(i / max(1, len(ratios) - 1)), label=f"{x.ratio:g}")
+        b.set_xlabel("$r/R_s$")
+        b.set_ylabel("$h/R_s$")
+        b.set_xlim(0, 1.05)
+        b.legend(title="$H/R_s$", fontsize=7, ncol=2, frameon=False, loc="upper right")
+        htop = np.array([x.h_top for x in best])
+        c.plot(grid, htop, color="tab:red", label="least dissipation")
+        c.plot(grid, grid, color="0.6", ls=":", lw=0.9, label="$h_\\mathrm{top} = H$")
+        c.set_xlabel("$H/R_s$")
+        c.set_ylabel("$h_\\mathrm{top}/R_s$")
+        c.legend(frameon=False)
+        closed = grid > 1.0
+        d.loglog(grid[closed], htop[closed], color="tab:red", label="computed")
+        d.loglog(grid[closed], 1 / (6 * grid[closed]), color="k", ls="--", lw=1, label="$R_s^2/(6H)$")
+        d.set_xlabel("$H/R_s$")
+        d.set_ylabel("$h_\\mathrm{top}/R_s$")
+        d.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        d.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        d.legend(frameon=False)
+        for label, axis in zip("abcd", (a, b, c, d)):
+            axis.set_title(f"({label})", loc="left")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+    return path
+
+
+def plot_sweep(ratios, sweep, path):
+    """Every extremal of a sweep: upper radius and h_top against H/R_s, stable solid markers."""
+    path = check_figure_path(path)
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
+        for stable, marker in ((True, "o"), (False, "x")):
+            for kind, color in (("open", "tab:blue"), ("closed", "tab:red")):
+                pts = [(k, x) for k, bands in zip(ratios, sweep) for x in bands
+                       if x.kind == kind and x.stable == stable]
+                if not pts:
+                    continue
+                ks = [p[0] for p in pts]
+                lab = f"{kind}, {'minimum' if stable else 'saddle'}"
+                a.plot(ks, [p[1].R_c for p in pts], marker, ms=2.5, color=color, label=lab)
+                b.plot(ks, [p[1].h_top for p in pts], marker, ms=2.5, color=color, label=lab)
+        a.set_ylabel("upper radius $R_c/R_s$")
+        b.set_ylabel("band height $h_\\mathrm{top}/R_s$")
+        for ax in (a, b):
+            ax.set_xlabel("$H/R_s$")
+        a.legend(frameon=False, fontsize=8)
+        fig.tight_layout()
         fig.savefig(path)
         plt.close(fig)
     return path

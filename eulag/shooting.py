@@ -119,22 +119,32 @@ class ScaleFreeShot:
         return brentq(g, lo, SERIES_HANDOVER, xtol=1e-300, rtol=1e-15)
 
     def crossings(self, k):
-        """Arc lengths s where the shot meets w = k r (refined on the dense output).
+        """Arc lengths s where the shot meets w = k r, sorted."""
+        return sorted(self.crossings_many(np.array([float(k)]))[1].tolist())
+
+    def crossings_many(self, ks):
+        """Every crossing for every k in ``ks`` at once: (index into ks, arc length s).
 
         H/R_s = w/r is monotone between folds, so with the folds added to the
-        step nodes every crossing shows as one sign change of w/r - k.
+        step nodes each crossing shows as one sign change of w/r - k (found for
+        all k at once), refined by brentq on the dense output.
         """
+        ks = np.asarray(ks, dtype=float)
         if not hasattr(self, "_breaks"):
             s = np.union1d(self.s, self.folds)
             y = self.sol(s)
             self._breaks = (s, y[1] / y[0])
         s, ratio = self._breaks
-        g = ratio - k
-        idx = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
-        f = lambda t: (lambda y: y[1] / y[0] - k)(self.sol(t))
-        out = [brentq(f, s[i], s[i + 1], xtol=1e-15 * max(1.0, s[i]), rtol=1e-15) for i in idx]
-        out += [t for t, gg in zip(s, g) if gg == 0.0]
-        return sorted(out)
+        g = ratio[None, :] - ks[:, None]
+        ki, si = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
+        t = np.empty(si.size)
+        for j, (i, n) in enumerate(zip(si, ki)):
+            f = lambda u, k=ks[n]: (lambda y: y[1] / y[0] - k)(self.sol(u))
+            t[j] = brentq(f, s[i], s[i + 1], xtol=1e-15 * max(1.0, s[i]), rtol=1e-15)
+        exact = np.nonzero(g == 0.0)
+        ki = np.concatenate([ki, exact[0]])
+        t = np.concatenate([t, s[exact[1]]])
+        return ki, t
 
     def morse_index(self, s):
         """Folds strictly between the singular end and arc length s."""

@@ -53,3 +53,25 @@ def test_derive_and_help():
     for cmd in ([], ["solve"], ["derive"]):
         h = run(*cmd, "--help")
         assert h.returncode == 0 and "usage" in h.stdout
+
+
+def test_phase_prints_the_special_points_and_draws_both_figures(tmp_path):
+    fig = tmp_path / "phase.pdf"
+    out = run("phase", "--plot", str(fig))
+    assert out.returncode == 0, out.stderr
+    assert "H1 = 0.6968031116" in out.stdout and "H2 = 0.7426791858" in out.stdout
+    assert "H* = 0.7256343535" in out.stdout
+    assert fig.read_bytes().startswith(b"%PDF") and (tmp_path / "phase-profiles.pdf").exists()
+
+
+def test_sweep_table_csv_and_bad_range(tmp_path):
+    out = run("sweep", "--from", "0.69", "--to", "0.75", "--num", "7")
+    assert out.returncode == 0
+    lines = out.stdout.splitlines()
+    assert len(lines) == 1 + 17 and "False" in out.stdout
+    f = tmp_path / "s.csv"
+    assert run("sweep", "--from", "0.01", "--to", "10", "--num", "30", "--log", "--csv", str(f)).returncode == 0
+    assert f.read_text().splitlines()[0].startswith("H_over_Rs,kind,R_c")
+    for bad in (["--from", "0", "--to", "1"], ["--from", "0.1", "--to", "1", "--num", "0"]):
+        r = run("sweep", *bad)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1

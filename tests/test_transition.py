@@ -121,3 +121,13 @@ def test_family_is_continuous_through_the_corner():
         # no gap: the step nodes leave no jump in H/R_s larger than the local step
         k = shot.y[1] / shot.y[0]
         assert np.all(np.isfinite(k)) and len(shot.folds) >= 5
+
+
+def test_sweep_matches_independent_solves():
+    ks = np.linspace(0.65, 0.8, 31)
+    for k, bands in zip(ks, branches.sweep(ks)):
+        rev = eulag.extremals(k, method="reverse")
+        assert [(b.kind, b.morse_index) for b in bands] == [(b.kind, b.morse_index) for b in rev]
+        for a, b in zip(bands, rev):
+            assert abs(a.R_c - b.R_c) < 1e-12 and abs(a.h_top - b.h_top) < 1e-12
+            assert abs(a.dissipation - b.dissipation) < 1e-12
