@@ -100,7 +100,7 @@ def test_band_fields_and_profile():
 @settings(max_examples=40, deadline=None)
 @given(st.floats(min_value=math.log(1e-3), max_value=math.log(100.0)))
 def test_least_dissipation_band_is_a_sensible_minimum(log_k):
-    k = math.exp(log_k)
+    k = min(max(math.exp(log_k), 1e-3), 100.0)   # exp(log(100)) rounds above 100
     bands = eulag.extremals(k)
     best = bands[0]
     assert best.stable and 0 < best.dissipation
