@@ -27,6 +27,16 @@ def arc_rhs_batch(s, y):
     return numpy.concatenate([numpy.broadcast_to(t0, r.shape), numpy.broadcast_to(-t1, r.shape), numpy.broadcast_to(-t0/w - 2*t1/r, r.shape), numpy.broadcast_to(r**2*w, r.shape)])
 
 
+def open_graph_regular(w, r, q):
+    """r_ww + r_w/w as a function of (w, r, q = r_w); the band as r(w)."""
+    return -q**3/w + 2*q**2/r + 2/r
+
+
+def closed_graph_regular(rho, u, q):
+    """u_rr + 2 u_r/rho as a function of (rho, u, q = u_r); the cupola as u(rho)."""
+    return -2*q**3/rho + q**2/u + 1/u
+
+
 def open_series(x):
     """Regular band at the surface, x = w/R_c: ((r - R_c)/R_c, dr/dw, D/R_c**4 from the top)."""
     x2 = x * x

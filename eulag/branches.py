@@ -20,7 +20,7 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from . import shooting
+from . import collocation, shooting
 from .model import Band, SolveError, SolverStats, check_cell, check_positive, check_rtol
 
 
@@ -55,12 +55,25 @@ class FamilyMethod:
         return bands
 
 
+    def minimum(self, kind, k, rtol):
+        bands = [b for b in self.extremals(k, rtol) if b.kind == kind and b.stable]
+        return bands[0] if bands else None
+
+
+def _forward(ivp_method):
+    return lambda: shooting.ForwardShooting(ivp_method)
+
+
 METHODS = {
     "family": FamilyMethod,
     "reverse": shooting.ReverseShooting,
     "forward": shooting.ForwardShooting,
+    "forward-RK45": _forward("RK45"),
+    "forward-LSODA": _forward("LSODA"),
+    "forward-Radau": _forward("Radau"),
+    "bvp": collocation.Collocation,
 }
-DEFAULT_METHOD = "family"
+DEFAULT_METHOD = "reverse"
 
 
 def get_method(method):
@@ -79,9 +92,12 @@ def extremals(H, Rs=1.0, method=None, rtol=None):
     ----------
     H, Rs : float
         Filling height and slip radius; 1e-3 <= H/Rs <= 100.
-    method : {'family', 'reverse', 'forward'}, optional
-        ``family`` (default) reuses the cached scale-free shots; ``reverse``
-        integrates them afresh for this cell; ``forward`` shoots from (Rs, 0).
+    method : str, optional
+        One of :data:`METHODS`.  ``reverse`` (default) integrates the
+        scale-free shots from the singular ends for this cell; ``family``
+        reuses shots cached for the process; ``forward`` (DOP853) and
+        ``forward-RK45/LSODA/Radau`` shoot from (Rs, 0); ``bvp`` is
+        scipy's solve_bvp.
     rtol : float, optional
         Relative tolerance of the integrator (default: the method's).
 
@@ -110,7 +126,12 @@ def extremals(H, Rs=1.0, method=None, rtol=None):
 
 
 def solve(H, Rs=1.0, method=None, rtol=None):
-    """The band of least dissipation in the cell (H, Rs): ``extremals(...)[0]``.
+    """The band of least dissipation in the cell (H, Rs).
+
+    It is a local minimum, so only the minimum of each kind is computed
+    (``method.minimum``; for the default this stops each shot at its first
+    crossing) and the one with the smaller D is returned.  Parameters and
+    errors as for :func:`extremals`.
 
     Examples
     --------
@@ -119,7 +140,14 @@ def solve(H, Rs=1.0, method=None, rtol=None):
     >>> band.kind, round(band.R_c, 6)
     ('open', 0.952783)
     """
-    return extremals(H, Rs, method=method, rtol=rtol)[0]
+    H, Rs, k = check_cell(H, Rs)
+    solver = get_method(method)
+    rtol = check_rtol(rtol, solver.default_rtol)
+    minima = [b for b in (solver.minimum(kind, k, rtol) for kind in ("open", "closed")) if b is not None]
+    if not minima:
+        raise SolveError(f"{solver.name}: no minimum of either kind found at H/Rs = {k:g} (rtol={rtol:g})")
+    best = min(minima, key=lambda b: b.dissipation)
+    return best.scaled(Rs) if Rs != 1.0 else best
 
 
 # ----------------------------------------------------------------- the transition

@@ -354,6 +354,19 @@ def generated_source(terms=SERIES_TERMS):
     lines.append("    return numpy.concatenate([" + ", ".join(
         f"numpy.broadcast_to({np_print(e)}, r.shape)" for e in reduced) + "])")
 
+    # Graph forms for collocation: y'' = -m y'/x + regular(x, y, y'), the linear singular
+    # part split off for solve_bvp's S term (m = 1 at the surface, 2 at the apex).
+    q, g = depth_equation()
+    u, qc, gc = closed_equation()
+    parts = (("open_graph_regular", "w, r, q", sp.expand(g + q / w),
+              "r_ww + r_w/w as a function of (w, r, q = r_w); the band as r(w)."),
+             ("closed_graph_regular", "rho, u, q", sp.expand(gc + 2 * qc / rho),
+              "u_rr + 2 u_r/rho as a function of (rho, u, q = u_r); the cupola as u(rho)."))
+    for fname, args, expr, doc in parts:
+        expr = expr.subs({sp.Symbol("q", real=True): sp.Symbol("q")})
+        lines += ["", "", f"def {fname}({args}):", f'    """{doc}"""',
+                  f"    return {np_print(sp.simplify(expr))}"]
+
     # Series, written in the scale-free variable x = w / R_c (open) or rho / u_0 (closed).
     x = sp.Symbol("x", positive=True)
     r_ser, d_ser = open_series(terms)

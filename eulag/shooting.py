@@ -85,12 +85,13 @@ class ScaleFreeShot:
     ``folds`` (arc lengths where H/R_s = w/r is stationary), ``nfev``.
     """
 
-    def __init__(self, kind, rtol=DEFAULT_RTOL, events=()):
+    def __init__(self, kind, rtol=DEFAULT_RTOL, events=(), stop_at_fold=False):
         self.kind = kind
         self.rtol = rtol
         far = lambda s, y: y[0] - FAR_RADIUS
         far.terminal = True
         fold = lambda s, y: fold_function(y)
+        fold.terminal = stop_at_fold     # the branch of minima ends at its first fold
         sol = solve_ivp(_rhs.arc_rhs, (0.0, 10 * FAR_RADIUS), regular_start(kind, SERIES_HANDOVER),
                         method="DOP853", rtol=rtol, atol=rtol * 1e-3, dense_output=True,
                         events=[far, fold, *events])
@@ -232,24 +233,46 @@ def _series_piece(kind, x_from, x_to, lam, k):
 class ReverseShooting:
     """Shoot from the singular end (series start) for this H/R_s alone.
 
-    One scale-free IVP per kind with an event at w = k r; every event is an
-    extremal.  Well conditioned: the regular solution is the stable direction
-    when integrating away from the singular point.
+    One scale-free IVP per kind; every crossing of w = k r is an extremal.  Well conditioned: the regular solution is the stable direction
+    when integrating away from the singular point.  The minimum of a kind is
+    its first crossing, before the first fold, so :meth:`minimum` stops there.
     """
     name = "reverse"
     default_rtol = DEFAULT_RTOL
+
+    def minimum(self, kind, k, rtol):
+        """The local minimum of ``kind`` at H/R_s = k, or None if that branch has none."""
+        t0 = time.perf_counter()
+        probe = ScaleFreeShot.__new__(ScaleFreeShot)
+        probe.kind = kind
+        x = probe.series_crossing(k)
+        if x is not None:
+            stats = SolverStats(self.name, 0, 0, time.perf_counter() - t0)
+            return band_on_shot(probe, k, x=x, stats=stats)
+        event = lambda s, y: y[1] - k * y[0]
+        event.terminal = True
+        shot = ScaleFreeShot(kind, rtol, events=[event], stop_at_fold=True)
+        stats = SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t0)
+        # The event can miss a crossing just before the fold (no sign change across the
+        # last step), so read crossings off the nodes plus the fold as well.
+        found = shot.crossings(k)
+        if not found:
+            return None                     # the branch folded back before reaching k
+        return band_on_shot(shot, k, s=found[0], stats=stats)
 
     def extremals(self, k, rtol):
         bands = []
         for kind in ("open", "closed"):
             t0 = time.perf_counter()
-            event = lambda s, y: y[1] - k * y[0]
-            shot = ScaleFreeShot(kind, rtol, events=[event])
+            # Crossings from the step nodes plus folds, not solve_ivp events: two crossings
+            # astride a fold can fall inside one step with no sign change at its ends.
+            shot = ScaleFreeShot(kind, rtol)
             x = shot.series_crossing(k)
+            crossings = shot.crossings(k)
             stats = SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t0)
             if x is not None:
                 bands.append(band_on_shot(shot, k, x=x, stats=stats))
-            bands += [band_on_shot(shot, k, s=s, stats=stats) for s in shot.event_times[0]]
+            bands += [band_on_shot(shot, k, s=s, stats=stats) for s in crossings]
         return bands
 
 
@@ -326,13 +349,21 @@ class ForwardShooting:
             u0 = w / (1.0 + _rhs.closed_series(r / u0)[0])
         return u0
 
-    def extremals(self, k, rtol):
+    def minimum(self, kind, k, rtol):
+        """The least-dissipation regular band of ``kind`` this scan finds, or None."""
+        try:
+            bands = [b for b in self.extremals(k, rtol, kinds=(kind,)) if b.stable]
+        except SolveError:
+            return None
+        return min(bands, key=lambda b: b.dissipation) if bands else None
+
+    def extremals(self, k, rtol, kinds=("open", "closed")):
         t0 = time.perf_counter()
         self.nfev = self.shots = 0
         z = np.linspace(-9.0, 9.0, self.scan)
         angles = math.pi / 2 + (math.pi / 2) / (1.0 + np.exp(-z))
         roots = []
-        for target in ("open", "closed"):
+        for target in kinds:
             values = [self._shoot(k, a, target, max(rtol, self.scan_rtol))[0] for a in angles]
             for a, b, fa, fb in zip(angles[:-1], angles[1:], values[:-1], values[1:]):
                 if fa is None or fb is None or fa * fb > 0:

@@ -4,7 +4,7 @@ import math
 import pytest
 
 import eulag
-import reference
+from eulag import reference
 
 TOL = 1e-10
 # H/R_s points spread over both branches, the coexistence region and the ends of the range.

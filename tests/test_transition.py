@@ -7,7 +7,7 @@ from scipy.optimize import approx_fprime
 
 import eulag
 from eulag import branches
-import reference
+from eulag import reference
 
 TOL = 1e-10
 
@@ -131,3 +131,17 @@ def test_sweep_matches_independent_solves():
         for a, b in zip(bands, rev):
             assert abs(a.R_c - b.R_c) < 1e-12 and abs(a.h_top - b.h_top) < 1e-12
             assert abs(a.dissipation - b.dissipation) < 1e-12
+
+
+@pytest.mark.parametrize("method", ["reverse", "family"])
+def test_minima_just_inside_the_folds_are_found(method, tr):
+    # 1e-9 inside a fold the two crossings astride it are ~1e-4 apart in arc length.
+    assert eulag.solve(tr.H2 - 1e-9, method=method).kind == "closed"
+    just_inside = [b for b in eulag.extremals(tr.H2 - 1e-9, method=method) if b.kind == "open" and b.stable]
+    assert len(just_inside) == 1
+    closed = [b for b in eulag.extremals(tr.H1 + 1e-9, method=method) if b.kind == "closed"]
+    assert [b.stable for b in closed] == [True, False]
+    from eulag.shooting import ReverseShooting
+    assert ReverseShooting().minimum("open", tr.H2 - 1e-9, 1e-13) is not None
+    assert ReverseShooting().minimum("closed", tr.H1 + 1e-9, 1e-13) is not None
+    assert ReverseShooting().minimum("open", tr.H2 + 1e-9, 1e-13) is None

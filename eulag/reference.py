@@ -1,7 +1,7 @@
 """Independent high-precision reference (mpmath, 30 digits), written by hand.
 
-It shares no code with eulag: the equations are the Euler-Lagrange equations
-re-derived on paper in graph form, in a logarithmic variable that removes the
+Used by the tests and `eulag bench`; it shares no code with the rest of
+eulag: the equations are the Euler-Lagrange equations re-derived on paper in graph form, in a logarithmic variable that removes the
 singular end, started on the two-term Frobenius series very close to it:
 
 open, R_c = 1, depth w = exp(t), v = w dr/dw:
