@@ -20,7 +20,7 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from . import collocation, shooting
+from . import collocation, direct, shooting
 from .model import Band, SolveError, SolverStats, check_cell, check_positive, check_rtol
 
 
@@ -72,6 +72,8 @@ METHODS = {
     "forward-LSODA": _forward("LSODA"),
     "forward-Radau": _forward("Radau"),
     "bvp": collocation.Collocation,
+    "direct-gradient": direct.DirectGradient,
+    "direct-random": direct.DirectRandom,
 }
 DEFAULT_METHOD = "reverse"
 
@@ -97,7 +99,8 @@ def extremals(H, Rs=1.0, method=None, rtol=None):
         scale-free shots from the singular ends for this cell; ``family``
         reuses shots cached for the process; ``forward`` (DOP853) and
         ``forward-RK45/LSODA/Radau`` shoot from (Rs, 0); ``bvp`` is
-        scipy's solve_bvp.
+        scipy's solve_bvp; ``direct-gradient`` and ``direct-random``
+        minimise the discretised D (one minimum, resolution from rtol).
     rtol : float, optional
         Relative tolerance of the integrator (default: the method's).
 

@@ -74,6 +74,15 @@ def build_parser():
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
     p.add_argument("--plot", metavar="FILE", help="draw R_c and h_top of every extremal (.png, .pdf, .svg)")
     p.set_defaults(run=run_sweep)
+
+    p = sub.add_parser("bench", help="work-precision chart, stability map and sweep timing", description=(
+        "Time every method against the mpmath reference on the same problems, map where each "
+        "fails over 1e-3 <= H/Rs <= 100 and across the transition, and time a 1000-point sweep "
+        "against a solve_bvp loop. Writes work_precision.png/.svg, stability_map.png/.svg, "
+        "runs.csv, stability_map.csv and summary.txt."))
+    p.add_argument("--quick", action="store_true", help="fewer settings and points (about a minute)")
+    p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
+    p.set_defaults(run=run_bench)
     return parser
 
 
@@ -192,6 +201,12 @@ def run_sweep(args):
     if args.plot:
         from .figures import plot_sweep
         plot_sweep(ratios, result, args.plot)
+    return 0
+
+
+def run_bench(args):
+    from . import bench
+    bench.run(args.out, quick=args.quick)
     return 0
 
 

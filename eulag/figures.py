@@ -64,7 +64,7 @@ def branch_curves(kind, rtol=None):
     import numpy as np
     from . import branches, shooting
     shot = branches.scale_free_shot(kind, *(() if rtol is None else (rtol,)))
-    x = np.linspace(1e-3, shooting.SERIES_HANDOVER, 60)
+    x = np.linspace(1e-3, shooting.SERIES_HANDOVER[kind], 60)
     r_s, w_s = shooting.series_point(kind, x)
     s = np.unique(np.concatenate([np.geomspace(1e-4, shot.s[-1], 4000), shot.folds]))
     r, w = shot.sol(s)[:2]

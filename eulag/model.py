@@ -86,7 +86,8 @@ class Band:
     ``deficit`` is 1 - R_c/R_s, computed without cancellation (1 for closed).
     ``morse_index`` counts the independent directions in which D decreases
     (0 for a local minimum); ``stable`` is ``morse_index == 0``.
-    ``h`` and ``r`` sample the band from the bottom (R_s, 0) to its top end.
+    ``h`` and ``r`` sample the band from the bottom (R_s, 0) to its top end;
+    :meth:`point` and :meth:`radius` evaluate it anywhere.
     """
     kind: str
     H: float
@@ -97,11 +98,30 @@ class Band:
     deficit: float
     stable: Optional[bool]
     morse_index: Optional[int]
-    h: np.ndarray = dataclasses.field(repr=False)
-    r: np.ndarray = dataclasses.field(repr=False)
     stats: SolverStats = dataclasses.field(repr=False)
-    # curve(t) -> (r, h) at arc-length fraction t in [0, 1] from the bottom, at R_s = 1.
+    # curve(t) -> (r, h) at curve parameter t in [0, 1] from the bottom, at R_s = 1.
     _curve: Callable = dataclasses.field(repr=False, compare=False)
+    # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
+    _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def _profile(self):
+        if not self._samples:
+            r, h = self._curve(np.linspace(0.0, 1.0, PROFILE_POINTS))
+            r, h = r * self.Rs, h * self.Rs
+            r[0], h[0] = self.Rs, 0.0
+            r[-1], h[-1] = (self.R_c, self.H) if self.kind == "open" else (0.0, self.h_top)
+            self._samples.update(h=h, r=r)
+        return self._samples
+
+    @property
+    def h(self):
+        """Heights of PROFILE_POINTS samples from the bottom (0) to the top end."""
+        return self._profile()["h"]
+
+    @property
+    def r(self):
+        """Radii at :attr:`h`, from R_s to R_c (open) or 0 (closed)."""
+        return self._profile()["r"]
 
     @property
     def ratio(self):
@@ -145,7 +165,7 @@ class Band:
         f = Rs / self.Rs
         return dataclasses.replace(
             self, H=self.H * f, Rs=Rs, R_c=self.R_c * f, h_top=self.h_top * f,
-            dissipation=self.dissipation * f**4, h=self.h * f, r=self.r * f)
+            dissipation=self.dissipation * f**4)
 
     def summary(self):
         """A dict of the scalar fields (for JSON and CSV)."""

@@ -32,9 +32,10 @@ from scipy.optimize import brentq
 from . import _rhs
 from .model import CORNER_RATIO, PROFILE_POINTS, Band, SolveError, SolverStats
 
-#: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE;
-#: the truncation error of the 12-term series there is below 1e-25.
-SERIES_HANDOVER = 0.1
+#: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
+#: The 12-term series' last terms there are 5e-19 (open, radius of convergence
+#: about 1.7) and 2e-19 (closed, about 3); the test suite checks the hand-over.
+SERIES_HANDOVER = {"open": 0.3, "closed": 0.5}
 #: Scale-free shots stop when r reaches this: bands with R_c (or apex depth)
 #: below 1e-9 R_s are not resolved; their H/R_s differs from 1/sqrt(2) by < 1e-17.
 FAR_RADIUS = 1e9
@@ -92,7 +93,7 @@ class ScaleFreeShot:
         far.terminal = True
         fold = lambda s, y: fold_function(y)
         fold.terminal = stop_at_fold     # the branch of minima ends at its first fold
-        sol = solve_ivp(_rhs.arc_rhs, (0.0, 10 * FAR_RADIUS), regular_start(kind, SERIES_HANDOVER),
+        sol = solve_ivp(_rhs.arc_rhs, (0.0, 10 * FAR_RADIUS), regular_start(kind, SERIES_HANDOVER[kind]),
                         method="DOP853", rtol=rtol, atol=rtol * 1e-3, dense_output=True,
                         events=[far, fold, *events])
         if sol.status != 1:
@@ -106,18 +107,17 @@ class ScaleFreeShot:
 
     def series_crossing(self, k):
         """Series parameter x of a crossing w = k r inside the series segment, or None."""
-        r0, w0 = series_point(self.kind, SERIES_HANDOVER)
+        x0 = SERIES_HANDOVER[self.kind]
         if self.kind == "open":
             g = lambda x: x - k * series_point("open", x)[0]
-            if g(SERIES_HANDOVER) <= 0:
+            if g(x0) <= 0:
                 return None
-            return brentq(g, 0.0, SERIES_HANDOVER, xtol=1e-300, rtol=1e-15)
+            return brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15)
         g = lambda x: series_point("closed", x)[1] - k * x
-        if g(SERIES_HANDOVER) >= 0:
+        if g(x0) >= 0:
             return None
-        # g -> +inf as x -> 0; start from x = 1/k (the leading-order root).
-        lo = min(SERIES_HANDOVER, 0.5 / k)
-        return brentq(g, lo, SERIES_HANDOVER, xtol=1e-300, rtol=1e-15)
+        # g > 0 at x = 1/(2k), half the leading-order root 1/k.
+        return brentq(g, min(x0, 0.5 / k), x0, xtol=1e-300, rtol=1e-15)
 
     def crossings(self, k):
         """Arc lengths s where the shot meets w = k r, sorted."""
@@ -177,20 +177,14 @@ class PiecewiseCurve:
 
 
 def make_band(kind, k, R_c, h_top, dissipation, deficit, morse_index, curve, stats):
-    """A Band at R_s = 1 with profile samples from ``curve``."""
-    t = np.linspace(0.0, 1.0, PROFILE_POINTS)
-    r, hh = curve(t)
-    r[0], hh[0] = 1.0, 0.0
-    if kind == "open":
-        r[-1], hh[-1] = R_c, k
-    else:
-        r[-1], hh[-1] = 0.0, h_top
+    """A Band at R_s = 1; its profile samples come from ``curve`` when first asked for."""
     for name, value in (("R_c", R_c), ("h_top", h_top), ("dissipation", dissipation), ("deficit", deficit)):
         if not math.isfinite(value):
             raise SolveError(f"{stats.method}: {name} came out as {value} at H/Rs = {k:g}")
     return Band(kind=kind, H=float(k), Rs=1.0, R_c=float(R_c), h_top=float(h_top),
-                dissipation=float(dissipation), deficit=float(deficit), stable=None if morse_index is None else morse_index == 0,
-                morse_index=morse_index, h=hh, r=r, stats=stats, _curve=curve)
+                dissipation=float(dissipation), deficit=float(deficit),
+                stable=None if morse_index is None else morse_index == 0,
+                morse_index=morse_index, stats=stats, _curve=curve)
 
 
 def band_on_shot(shot, k, s=None, x=None, stats=None):
@@ -208,7 +202,7 @@ def band_on_shot(shot, k, s=None, x=None, stats=None):
         delta = r_u - 1.0 if kind == "open" else w_u - 1.0
         lam = 1.0 / r_u
         ode = lambda tau, s=s: _scaled(shot.sol(s * (1.0 - np.asarray(tau))), lam, k)
-        pieces = [(s, ode), (SERIES_HANDOVER, _series_piece(kind, SERIES_HANDOVER, 0.0, lam, k))]
+        pieces = [(s, ode), (SERIES_HANDOVER[kind], _series_piece(kind, SERIES_HANDOVER[kind], 0.0, lam, k))]
         index = shot.morse_index(s)
     if kind == "open":
         R_c, h_top, deficit = lam, k, delta / (1.0 + delta)
@@ -255,7 +249,7 @@ class ReverseShooting:
         stats = SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t0)
         # The event can miss a crossing just before the fold (no sign change across the
         # last step), so read crossings off the nodes plus the fold as well.
-        found = shot.crossings(k)
+        found = list(shot.event_times[0]) or shot.crossings(k)
         if not found:
             return None                     # the branch folded back before reaching k
         return band_on_shot(shot, k, s=found[0], stats=stats)

@@ -1,0 +1,294 @@
+"""Benchmarks: work-precision of every method, where each fails, and sweep speed.
+
+Every method is driven through the same protocol call, ``minimum(kind, k,
+rtol)`` (the local minimum of one kind at H/R_s = k), on the same three
+problems, and judged by the same error against the mpmath reference
+(:mod:`eulag.reference`, 30 digits):
+
+* R_c/R_s of the open band at H/R_s = 0.3 and 0.6,
+* h_top/R_s of the closed band at H/R_s = 1.2,
+* and D/R_s**4 of each.
+
+A run's error is the largest of those six; its time the sum of the three
+solves, each the minimum over repeats after a warm-up.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import pathlib
+import platform
+import sys
+import time
+
+import numpy as np
+
+from . import branches, reference
+from .model import CORNER_RATIO, SolveError
+
+PROBLEMS = (("open", 0.3), ("open", 0.6), ("closed", 1.2))
+
+#: method name in METHODS -> accuracy knobs (rtol, or solve_bvp tol; resolution for direct).
+SETTINGS = {
+    "reverse": [1e-4, 1e-6, 1e-8, 1e-10, 1e-12, 1e-13],
+    "family": [1e-6, 1e-8, 1e-10, 1e-13],
+    "forward": [1e-6, 1e-8, 1e-10, 1e-12],
+    "forward-RK45": [1e-5, 1e-7, 1e-9, 1e-11],
+    "forward-LSODA": [1e-6, 1e-8, 1e-10, 1e-12],
+    "forward-Radau": [1e-4, 1e-6, 1e-8],
+    "bvp": [1e-3, 1e-4, 1e-6, 1e-8, 1e-10],
+    "direct-gradient": [1e-2, 2.5e-3, 6e-4, 1.5e-4, 4e-5],
+    "direct-random": [1e-2, 2.5e-3],
+}
+QUICK_SETTINGS = {
+    "reverse": [1e-6, 1e-10, 1e-13], "family": [1e-13], "forward": [1e-12],
+    "bvp": [1e-4, 1e-8, 1e-10],
+    "direct-gradient": [1e-2, 6e-4], "direct-random": [1e-2],
+}
+LABELS = {"reverse": "eulag default (reverse shooting)", "family": "family (cached shots)",
+          "forward": "forward DOP853"}
+#: map setting and the tolerance a result must meet to count as converged
+MAP_SETTINGS = {
+    "reverse": (None, 1e-8), "family": (None, 1e-8), "forward": (1e-10, 1e-6),
+    "forward-RK45": (1e-9, 1e-6), "forward-LSODA": (1e-10, 1e-6), "forward-Radau": (1e-7, 1e-5),
+    "bvp": (1e-8, 1e-6), "direct-gradient": (2.5e-5, 1e-3), "direct-random": (2.5e-3, 5e-2),
+}
+OUTCOMES = ("converged", "wrong extremal", "reported failure", "wrong, unreported")
+TARGETS = (1e-6, 1e-8, 1e-10)
+
+
+@dataclasses.dataclass
+class Run:
+    method: str
+    setting: float
+    error: float
+    seconds: float
+    nfev: int
+    failed: str = ""
+
+
+def _log(msg):
+    print(f"eulag bench: {msg}", file=sys.stderr, flush=True)
+
+
+def reference_values():
+    """(quantity, D) of each problem from the mpmath reference, guessed from eulag."""
+    out = []
+    for kind, k in PROBLEMS:
+        band = branches.solve(k) if kind == "closed" or k < 0.69 else None
+        band = band or branches.solve(k)
+        guess = k / band.R_c if kind == "open" else 1.0 / (band.H - band.h_top)
+        R_c, h_top, D = reference.band(kind, k, guess)
+        out.append((float(R_c if kind == "open" else h_top), float(D)))
+    return out
+
+
+def _time_one(solver, kind, k, setting, repeats, cold):
+    best, band = math.inf, None
+    for i in range(repeats + 1):          # the first call is the warm-up
+        if cold:
+            branches.scale_free_shot.cache_clear()
+        t0 = time.perf_counter()
+        band = solver.minimum(kind, k, setting)
+        dt = time.perf_counter() - t0
+        if i:
+            best = min(best, dt)
+    return band, best
+
+
+def work_precision(settings, repeats, refs):
+    runs = []
+    for name, knobs in settings.items():
+        for setting in knobs:
+            solver = branches.get_method(name)
+            error, seconds, nfev, failed = 0.0, 0.0, 0, ""
+            for (kind, k), (q_ref, d_ref) in zip(PROBLEMS, refs):
+                try:
+                    band, dt = _time_one(solver, kind, k, setting, repeats, cold=(name == "reverse"))
+                except SolveError as exc:
+                    band, dt, failed = None, math.nan, str(exc)
+                if band is None or band.kind != kind:
+                    failed = failed or f"no {kind} minimum at H/Rs = {k}"
+                    break
+                q = band.R_c if kind == "open" else band.h_top
+                error = max(error, abs(q - q_ref), abs(band.dissipation - d_ref))
+                seconds += dt
+                nfev += band.stats.nfev
+            runs.append(Run(name, setting, error if not failed else math.nan,
+                            seconds if not failed else math.nan, nfev, failed))
+            _log(f"{name:16s} setting {setting:8.1e}: error {runs[-1].error:9.2e}, "
+                 f"{runs[-1].seconds * 1e3:9.2f} ms{'  FAILED: ' + failed[:60] if failed else ''}")
+    return runs
+
+
+def time_to_reach(runs, method, target):
+    ok = [r.seconds for r in runs if r.method == method and not r.failed and r.error <= target]
+    return min(ok) if ok else math.nan
+
+
+def stability_map(ratios, methods, log=_log):
+    """Outcome of eulag.solve with each method at each H/R_s, judged against the reference."""
+    grid = []
+    for k in ratios:
+        truth = branches.extremals(k, method="family")
+        best = truth[0]
+        guess = k / best.R_c if best.kind == "open" else 1.0 / (best.H - best.h_top)
+        R_c, h_top, D = (float(v) for v in reference.band(best.kind, k, guess))
+        grid.append((k, best.kind, R_c, h_top, D, truth))
+    outcomes = {}
+    for name in methods:
+        setting, tol = MAP_SETTINGS[name]
+        row = []
+        for k, kind, R_c, h_top, D, truth in grid:
+            try:
+                band = branches.solve(k, method=name, rtol=setting)
+            except SolveError:
+                row.append("reported failure")
+                continue
+            err = lambda b, Rc, ht, d: max(abs(b.R_c - Rc), abs(b.h_top - ht), abs(b.dissipation - d))
+            if band.kind == kind and err(band, R_c, h_top, D) <= tol:
+                row.append("converged")
+            elif any(err(band, t.R_c, t.h_top, t.dissipation) <= tol and t is not truth[0] for t in truth):
+                row.append("wrong extremal")
+            else:
+                row.append("wrong, unreported")
+        outcomes[name] = row
+        log(f"map {name:16s}: " + ", ".join(f"{o}: {row.count(o)}" for o in OUTCOMES if row.count(o)))
+    return outcomes
+
+
+def sweep_benchmark(n):
+    """Seconds for an n-point sweep 0.01..5 (every extremal, stability) against a solve_bvp loop."""
+    ks = np.geomspace(0.01, 5.0, n)
+    branches.scale_free_shot.cache_clear()
+    t0 = time.perf_counter()
+    bands = branches.sweep(ks)
+    family = time.perf_counter() - t0
+    solver = branches.get_method("bvp")
+    t0 = time.perf_counter()
+    loop_failures = 0
+    for k in ks:
+        try:
+            solver.extremals(k, 1e-8)
+        except SolveError:
+            loop_failures += 1
+    bvp = time.perf_counter() - t0
+    return family, bvp, sum(len(b) for b in bands), loop_failures
+
+
+def plot_work_precision(runs, path_stem):
+    from .figures import STYLE, plt
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(9.6, 4.2), sharey=True)
+        for name in dict.fromkeys(r.method for r in runs):
+            pts = sorted((r.seconds, r.nfev, r.error) for r in runs
+                         if r.method == name and not r.failed and r.error > 0)
+            if not pts:
+                continue
+            t, f, e = zip(*pts)
+            e = np.maximum(e, 1e-16)
+            style = dict(marker="o", ms=4, lw=2.2 if name == "reverse" else 1.2, label=LABELS.get(name, name))
+            a.loglog(t, e, **style)
+            b.loglog(f, e, **style)
+        for ax in (a, b):
+            ax.axhline(1e-10, color="0.5", lw=0.7, ls=":")
+            ax.set_ylim(1e-16, 1e-1)
+        a.set_xlabel("wall time for the three problems [s]")
+        b.set_xlabel("right-hand-side evaluations")
+        a.set_ylabel("max error in $R_c/R_s$, $h_\\mathrm{top}/R_s$, $D/R_s^4$")
+        b.legend(fontsize=7.5, frameon=False, loc="upper right")
+        fig.suptitle("Work-precision: open bands at $H/R_s$=0.3, 0.6; closed at 1.2", fontsize=10)
+        fig.tight_layout()
+        for ext in (".png", ".svg"):
+            fig.savefig(str(path_stem) + ext)
+        plt.close(fig)
+
+
+def plot_stability_map(ratios, outcomes, path_stem):
+    from .figures import STYLE, plt
+    from matplotlib.colors import ListedColormap
+    colors = ["tab:green", "tab:orange", "tab:blue", "tab:red"]
+    names = list(outcomes)
+    data = np.array([[OUTCOMES.index(o) for o in outcomes[n]] for n in names])
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(10, 0.45 * len(names) + 1.6))
+        ax.imshow(data, cmap=ListedColormap(colors), vmin=-0.5, vmax=3.5, aspect="auto",
+                  interpolation="nearest")
+        ax.set_yticks(range(len(names)), [LABELS.get(n, n) for n in names])
+        step = max(1, len(ratios) // 16)
+        ax.set_xticks(range(0, len(ratios), step), [f"{k:.3g}" for k in ratios[::step]], rotation=60)
+        ax.set_xlabel("$H/R_s$ (log grid 1e-3 to 100, then dense across 0.69 to 0.75)")
+        from matplotlib.patches import Patch
+        ax.legend(handles=[Patch(color=c, label=o) for c, o in zip(colors, OUTCOMES)], ncol=4,
+                  loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False, fontsize=8)
+        fig.tight_layout()
+        for ext in (".png", ".svg"):
+            fig.savefig(str(path_stem) + ext)
+        plt.close(fig)
+
+
+def machine():
+    import os
+    return (f"{platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
+            f"Python {platform.python_version()}, numpy {np.__version__}, "
+            f"scipy {__import__('scipy').__version__}").replace("  ", " ")
+
+
+def run(out="bench-out", quick=False):
+    """Run everything and write the chart, the map, the CSVs and summary.txt into ``out``."""
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    _log("mpmath reference values")
+    refs = reference_values()
+    settings = QUICK_SETTINGS if quick else SETTINGS
+    runs = work_precision(settings, 1 if quick else 3, refs)
+    with open(out / "runs.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "setting", "error", "seconds", "nfev", "failed"])
+        w.writerows([dataclasses.astuple(r) for r in runs])
+    plot_work_precision(runs, out / "work_precision")
+
+    if quick:
+        ratios = np.concatenate([np.geomspace(1e-3, 100, 4), np.linspace(0.69, 0.75, 3)])
+        methods = [m for m in MAP_SETTINGS if m not in ("forward-Radau", "forward-RK45", "forward-LSODA")]
+    else:
+        ratios = np.concatenate([np.geomspace(1e-3, 100, 17), np.linspace(0.69, 0.75, 13)])
+        methods = list(MAP_SETTINGS)
+    outcomes = stability_map(ratios, methods)
+    with open(out / "stability_map.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", *[f"{k:.6g}" for k in ratios]])
+        for name, row in outcomes.items():
+            w.writerow([name, *row])
+    plot_stability_map(ratios, outcomes, out / "stability_map")
+
+    n_sweep = 20 if quick else 1000
+    _log(f"{n_sweep}-point sweep against a solve_bvp loop")
+    fam, bvp, count, loop_failures = sweep_benchmark(n_sweep)
+
+    lines = [f"eulag bench{' --quick' if quick else ''} on {machine()}",
+             f"{len(runs)} work-precision runs, {3 if not quick else 1} repeats each (minimum), after a warm-up.",
+             "", "Time to reach a given error (three problems together), and ratio to solve_bvp:",
+             f"{'method':34s}" + "".join(f"{'<= %.0e' % t:>22s}" for t in TARGETS)]
+    base = {t: time_to_reach(runs, "bvp", t) for t in TARGETS}
+    for name in settings:
+        cells = []
+        for t in TARGETS:
+            s = time_to_reach(runs, name, t)
+            cells.append("not reached" if math.isnan(s) else
+                         f"{s * 1e3:9.2f} ms" + ("" if math.isnan(base[t]) else f" ({base[t] / s:6.1f}x)"))
+        lines.append(f"{LABELS.get(name, name):34s}" + "".join(f"{c:>22s}" for c in cells))
+    lines += ["", "(Nx) = solve_bvp's time / this method's time; above 1 is faster than solve_bvp.", "",
+              f"Sweep of {n_sweep} values 0.01 <= H/Rs <= 5 ({count} extremals with stability), cold cache: "
+              f"{fam:.3f} s; solve_bvp loop (tol 1e-8, open and closed guesses, minima only, "
+              f"{loop_failures} values with no convergence): {bvp:.3f} s; ratio {bvp / fam:.1f}x.", "",
+              "Stability map (outcomes per method over " + f"{len(ratios)} values of H/Rs):"]
+    for name, row in outcomes.items():
+        lines.append(f"  {LABELS.get(name, name):34s}" + ", ".join(
+            f"{o} {row.count(o)}" for o in OUTCOMES if row.count(o)))
+    lines.append(f"\nTotal bench time {time.perf_counter() - t_start:.1f} s.")
+    (out / "summary.txt").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return out
