@@ -83,6 +83,12 @@ def build_parser():
     p.add_argument("--quick", action="store_true", help="fewer settings and points (about a minute)")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)
+
+    p = sub.add_parser("figures", help="recompute the paper's figures", description=(
+        "Recompute the paper's Figs. 2-5 and a figure of the analytic limits, each as PNG and "
+        "PDF, with captions in index.md."))
+    p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
+    p.set_defaults(run=run_figures)
     return parser
 
 
@@ -207,6 +213,13 @@ def run_sweep(args):
 def run_bench(args):
     from . import bench
     bench.run(args.out, quick=args.quick)
+    return 0
+
+
+def run_figures(args):
+    from .figures import write_all
+    for path in write_all(args.out):
+        print(path)
     return 0
 
 

@@ -25,7 +25,7 @@ class Collocation:
     """solve_bvp on the graph forms; ``rtol`` is solve_bvp's ``tol``."""
     name = "bvp"
     default_rtol = 1e-8
-    max_nodes = 200000
+    max_nodes = 20000
     initial_nodes = 40
 
     def minimum(self, kind, k, rtol):

@@ -1,10 +1,8 @@
 """Direct minimisation of the discretised functional (no Euler-Lagrange equation).
 
 The band is r_i >= 0 at n + 1 equally spaced heights h_i, r_0 = R_s; closed
-bands appear as r = 0 above h_top, as in the paper.  With midpoints
-r_m, h_m of each segment,
-
-    D_n = sum_i r_m**2 (H - h_m) sqrt(dh**2 + (r_{i+1} - r_i)**2).
+bands appear as r = 0 above h_top, as in the paper.  D_n is D of the polygon
+through these points, the weight integrated exactly along each segment.
 
 ``DirectGradient`` minimises D_n with L-BFGS-B and the analytic gradient;
 ``DirectRandom`` is the paper's way: random changes of r kept only when D_n
@@ -15,6 +13,7 @@ drops, with a noise level that decreases.  Either returns one local minimum
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -25,24 +24,35 @@ from .model import SolveError, SolverStats
 from .shooting import PiecewiseCurve, make_band
 
 
+def _segment_weight(a, b, c, dh):
+    """Integral over t in [0, 1] of (a + b t)**2 (c - dh t): the exact weight of a straight segment
+    from (r, H - h) = (a, c) to (a + b, c - dh), and its derivatives in a and b."""
+    F = c * (a * a + a * b + b * b / 3) - dh * (a * a / 2 + 2 * a * b / 3 + b * b / 4)
+    Fa = c * (2 * a + b) - dh * (a + 2 * b / 3)
+    Fb = c * (a + 2 * b / 3) - dh * (2 * a / 3 + b / 2)
+    return F, Fa, Fb
+
+
 def discrete_dissipation(r, H, with_gradient=False):
-    """D_n of the polygon through (r_i, h_i), h_i = i H / n, and optionally dD_n/dr."""
+    """D of the polygon through (r_i, h_i), h_i = i H / n (exact on each segment), and dD/dr.
+
+    The weight r**2 (H - h) is integrated exactly along each straight segment:
+    a midpoint rule would under-weight the long, nearly horizontal segment
+    with which a polygon closes onto the axis, and let the discrete minimum
+    undercut the true one.
+    """
     n = r.size - 1
     dh = H / n
-    hm = (np.arange(n) + 0.5) * dh
-    rm = 0.5 * (r[1:] + r[:-1])
-    dr = np.diff(r)
-    length = np.hypot(dh, dr)
-    weight = rm**2 * (H - hm)
-    D = float(np.sum(weight * length))
+    a, b = r[:-1], np.diff(r)
+    c = H - np.arange(n) * dh
+    F, Fa, Fb = _segment_weight(a, b, c, dh)
+    L = np.hypot(dh, b)
+    D = float(np.sum(F * L))
     if not with_gradient:
         return D
-    # d/dr_i of segment i-1 (right end) and segment i (left end)
-    dw = rm * (H - hm)                       # d weight / d r_m * 1/2 * 2 = rm (H - hm)
-    dl = dr / length
     g = np.zeros_like(r)
-    g[1:] += dw * length + weight * dl
-    g[:-1] += dw * length - weight * dl
+    g[:-1] += (Fa - Fb) * L - F * b / L
+    g[1:] += Fb * L + F * b / L
     return D, g
 
 
@@ -60,7 +70,36 @@ def initial_profile(kind, k, n):
 
 
 class _Direct:
-    """Shared band construction for the direct methods."""
+    """Shared band construction and self-check for the direct methods.
+
+    Each solve is repeated at 3/5 of the resolution (grids not nested); the difference bounds the
+    error whether it falls as 1/n (near the free end) or 1/n**2.  When it exceeds
+    ``TRUST * rtol`` the answer is not returned but reported as a SolveError:
+    this is how a stalled descent (e.g. on a cupola, whose nodes at r = 0
+    carry no weight) is caught.
+    """
+    TRUST = 10.0
+    self_check = True     # the work-precision chart turns it off to time the bare minimiser
+
+    def extremals(self, k, rtol, n=None, start=None):
+        t0 = time.perf_counter()
+        n = n or self.resolution(rtol)
+        fine = self._minimise(k, n, start)
+        if not self.self_check:
+            return [fine]
+        coarse = self._minimise(k, max(4, (3 * n) // 5), start)   # not nested: node positions differ
+        estimate = max(abs(fine.R_c - coarse.R_c), abs(fine.h_top - coarse.h_top),
+                       abs(fine.dissipation - coarse.dissipation))
+        if fine.kind == "closed":           # the apex can only sit on a node: h_top is known to dh
+            estimate = max(estimate, k / n)
+        if fine.kind != coarse.kind or estimate > self.TRUST * rtol:
+            raise SolveError(f"{self.name} at H/Rs = {k:g}: estimated error {estimate:.1e} > "
+                             f"{self.TRUST:g} x rtol = {self.TRUST * rtol:.1e} (resolutions n = {n} and "
+                             f"{max(4, (3 * n) // 5)} give {fine.kind} and {coarse.kind} bands"
+                             f"{'; a cupola apex sits on a node, so h_top is known only to H/n' if fine.kind == 'closed' else ''})")
+        stats = dataclasses.replace(fine.stats, nfev=fine.stats.nfev + coarse.stats.nfev,
+                                    seconds=time.perf_counter() - t0, error_estimate=estimate)
+        return [dataclasses.replace(fine, stats=stats)]
 
     def minimum(self, kind, k, rtol):
         """The minimum reached from a start of this kind, if it is of this kind."""
@@ -88,18 +127,18 @@ class _Direct:
 class DirectGradient(_Direct):
     """L-BFGS-B on D_n with its analytic gradient."""
     name = "direct-gradient"
-    default_rtol = 1e-6
+    default_rtol = 1e-5
+    resolution = staticmethod(resolution)
 
-    def extremals(self, k, rtol, n=None, start=None):
+    def _minimise(self, k, n, start):
         t0 = time.perf_counter()
-        n = n or resolution(rtol)
         r0 = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n)
         fun = lambda x: (lambda D, g: (D, g[1:]))(*discrete_dissipation(np.concatenate([[1.0], x]), k, True))
         res = minimize(fun, r0[1:], jac=True, method="L-BFGS-B", bounds=[(0.0, 2.0)] * n,
-                       options={"maxiter": 50 * n, "maxfun": 100 * n, "ftol": 1e-15, "gtol": 1e-13})
+                       options={"maxiter": 200 * n, "maxfun": 400 * n, "ftol": 1e-14, "gtol": 1e-10})
         if not res.success and "ABNORMAL" not in str(res.message):
             raise SolveError(f"direct-gradient (L-BFGS-B, n={n}) at H/Rs = {k:g}: {res.message}")
-        return [self._band(np.concatenate([[1.0], res.x]), k, t0, res.nfev, res.nit)]
+        return self._band(np.concatenate([[1.0], res.x]), k, t0, res.nfev, res.nit)
 
 
 class DirectRandom(_Direct):
@@ -108,20 +147,19 @@ class DirectRandom(_Direct):
     default_rtol = 1e-3
     sweeps = 400          # passes over the nodes
     seed = 0
+    resolution = staticmethod(lambda rtol: min(resolution(rtol), 200))
 
-    def extremals(self, k, rtol, n=None, start=None):
+    def _minimise(self, k, n, start):
         t0 = time.perf_counter()
-        n = n or min(resolution(rtol), 200)
+        rtol = 1.0 / n**2
         rng = np.random.default_rng(self.seed)
         r = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n)
         dh = k / n
-        hm = (np.arange(n) + 0.5) * dh
 
         def local(r, i):                       # the two segments that touch node i
-            lo, hi = max(i - 1, 0), min(i, n - 1)
-            seg = np.arange(lo, hi + 1)
-            rm = 0.5 * (r[seg + 1] + r[seg])
-            return np.sum(rm**2 * (k - hm[seg]) * np.hypot(dh, r[seg + 1] - r[seg]))
+            seg = np.arange(max(i - 1, 0), min(i, n - 1) + 1)
+            a, b = r[seg], r[seg + 1] - r[seg]
+            return np.sum(_segment_weight(a, b, k - seg * dh, dh)[0] * np.hypot(dh, b))
 
         noise, evals = 0.1, 0
         total = self.sweeps * n
@@ -135,4 +173,4 @@ class DirectRandom(_Direct):
             if local(r, i) >= before:
                 r[i] = old
             noise *= decay
-        return [self._band(r, k, t0, evals, total)]
+        return self._band(r, k, t0, evals, total)

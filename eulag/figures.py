@@ -186,3 +186,126 @@ def plot_sweep(ratios, sweep, path):
         fig.savefig(path)
         plt.close(fig)
     return path
+
+
+def plot_fig2(path):
+    """Paper's Fig. 2: bulk profiles implied by the experimental fit (eq. 4) beside the model's."""
+    import numpy as np
+    from . import branches, experiment
+    path = check_figure_path(path)
+    Rs = experiment.FIG2_RS
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(4.8, 3.8))
+        H = np.linspace(0.0, 60.0, 200)
+        ax.plot(experiment.fit_top_radius(H, Rs), H, color="k", lw=1.2,
+                label="fit $R_c = R_s(1-(H/R_s)^{2.5})$")
+        for H0, color in zip(experiment.FIG2_HEIGHTS, ("tab:blue", "tab:orange", "tab:green")):
+            r, h = experiment.fit_bulk_profile(H0, Rs)
+            ax.plot(r, h, ls="--", color=color, label=f"eq. (4), H = {H0:g} mm")
+            band = branches.solve(H0, Rs)
+            ax.plot(band.r, band.h, color=color, lw=1.0, label=f"model, H = {H0:g} mm")
+        ax.set_xlabel("$r$ [mm]")
+        ax.set_ylabel("$h$ [mm]")
+        ax.set_xlim(60, 97)
+        ax.set_ylim(0, 55)
+        ax.legend(fontsize=7, frameon=False, loc="upper left")
+        fig.savefig(path)
+        plt.close(fig)
+    return path
+
+
+def plot_fig3(path, ratios=(0.15, 0.25, 0.35, 0.45, 0.55)):
+    """Paper's Fig. 3: model bulk profiles and surface positions, model against the fit."""
+    import numpy as np
+    from . import branches, experiment
+    path = check_figure_path(path)
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(4.6, 3.8))
+        for bands in branches.sweep(ratios):
+            b = bands[0]
+            ax.plot(b.r, b.h, color="tab:blue", lw=1.2)
+            ax.text(b.R_c, b.H + 0.008, f"{b.ratio:g}", ha="center", fontsize=7)
+        grid = np.linspace(1e-3, 0.6, 120)
+        model = [bands[0].R_c for bands in branches.sweep(grid)]
+        ax.plot(model, grid, color="tab:red", ls="--", label="model $R_c(H)$")
+        ax.plot(experiment.fit_top_radius(grid), grid, color="k", label="fit $1-(H/R_s)^{2.5}$")
+        ax.set_xlabel("$r/R_s$")
+        ax.set_ylabel("$h/R_s$")
+        ax.set_xlim(0.6, 1.02)
+        ax.set_ylim(0, 0.62)
+        ax.legend(frameon=False, loc="lower left", fontsize=8)
+        ax.set_title("bulk profiles, $H/R_s$ = 0.15 ... 0.55", fontsize=9)
+        fig.savefig(path)
+        plt.close(fig)
+    return path
+
+
+def plot_limits(path):
+    """The analytic limits against computed bands: deficit ~ H^2/2 and 6 H h_top -> 1."""
+    import numpy as np
+    from . import branches, experiment
+    path = check_figure_path(path)
+    small = np.geomspace(1e-3, 0.74, 80)
+    deficit = [[b for b in bands if b.kind == "open" and b.stable][0].deficit
+               for bands in branches.sweep(small)]
+    large = np.geomspace(0.7, 100, 80)
+    htop = [[b for b in bands if b.kind == "closed" and b.stable][0].h_top
+            for bands in branches.sweep(large)]
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
+        a.loglog(small, deficit, color="tab:blue", label="model (stable open band)")
+        a.loglog(small, small**2 / 2, "k--", lw=1, label="$H^2/(2R_s^2)$")
+        a.loglog(small, 1 - experiment.fit_top_radius(small), color="0.5", ls=":", label="fit $(H/R_s)^{2.5}$")
+        a.set_xlabel("$H/R_s$")
+        a.set_ylabel("$1 - R_c/R_s$")
+        a.legend(frameon=False, fontsize=8)
+        b.semilogx(large, 6 * large * np.array(htop), color="tab:red", label="model (stable cupola)")
+        b.axhline(1, color="k", ls="--", lw=1, label="$h_\\mathrm{top} = R_s^2/(6H)$")
+        b.set_xlabel("$H/R_s$")
+        b.set_ylabel("$6 H h_\\mathrm{top} / R_s^2$")
+        b.legend(frameon=False, fontsize=8)
+        for label, ax in zip("ab", (a, b)):
+            ax.set_title(f"({label})", loc="left")
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+    return path
+
+
+CAPTIONS = {
+    "fig2": "Fig. 2. Bulk profiles in the cell of Fenistein et al. (R_s = 95 mm, H = 25, 37 and 49 mm): "
+            "dashed, implied by the experimental surface fit R_c = R_s(1 - (H/R_s)^2.5) through the "
+            "surface-bulk relation, eq. (4); solid thin, the model's least-dissipation bands for the same "
+            "cells; solid black, the fit's surface positions. (The paper's experimental points are not "
+            "reproduced: the data are not public.)",
+    "fig3": "Fig. 3. The model's bulk profiles for H/R_s = 0.15, 0.25, 0.35, 0.45 and 0.55 (labels at their "
+            "tops) and the surface position against the filling height: model (dashed) and experimental "
+            "fit (solid).",
+    "fig4": "Fig. 4. (a) Upper radius of the least-dissipation band; (b) bulk profiles for 0.2 <= H/R_s <= 7, "
+            "open and closed; (c) band height h_top (= H for open bands); (d) h_top of the cupolas against "
+            "the analytic large-H limit R_s^2/(6H).",
+    "fig5": "Fig. 5. Hysteresis: (a) upper radius and (b) band height of every extremal near the transition; "
+            "solid, local minima; dashed, saddles; H1 and H2 are the folds, H* the Maxwell point of equal "
+            "dissipation (global-minimum transition).",
+    "limits": "Analytic limits. (a) 1 - R_c/R_s of the stable open band against H^2/(2R_s^2) (alpha = 2) "
+              "and the experimental (H/R_s)^2.5; (b) 6H h_top/R_s^2 of the stable cupola, tending to 1.",
+}
+
+
+def write_all(out):
+    """Every figure as PNG and PDF in ``out`` with an index.md of captions; returns the paths."""
+    import pathlib
+    from . import branches
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tr = branches.transition()
+    makers = {"fig2": plot_fig2, "fig3": plot_fig3, "fig4": plot_profiles_and_limits,
+              "fig5": lambda p: plot_phase(tr, p), "limits": plot_limits}
+    lines = ["<!-- GENERATED by `eulag figures` -- do not edit. -->", "# eulag figures", ""]
+    written = []
+    for name, make in makers.items():
+        for ext in (".png", ".pdf"):
+            written.append(make(out / f"{name}{ext}"))
+        lines += [f"## {name}", "", f"![{name}]({name}.png) ([PDF]({name}.pdf))", "", CAPTIONS[name], ""]
+    (out / "index.md").write_text("\n".join(lines))
+    return written + [out / "index.md"]

@@ -75,6 +75,7 @@ class SolverStats:
     nfev: int
     seconds: float
     cached: bool = False   # True when a stored scale-free trajectory was reused
+    error_estimate: Optional[float] = None   # methods that estimate their own error say it here
 
 
 @dataclasses.dataclass(frozen=True)

@@ -279,8 +279,10 @@ class ForwardShooting:
     """
     name = "forward"
     default_rtol = 1e-12
-    scan = 64
-    scan_rtol = 1e-7       # brackets need only the sign of the residual
+    # Near H/Rs ~ 0.7 a regular cupola and a jump of the residual lie 0.07 rad apart;
+    # 160 angles resolve them.  The scan needs only signs, so a loose tolerance.
+    scan = 160
+    scan_rtol = 1e-6
     cutoff = 1e-3          # stop this close to the singular end (relative); the series bridges the rest
     ivp_method = "DOP853"
 
@@ -343,6 +345,12 @@ class ForwardShooting:
             u0 = w / (1.0 + _rhs.closed_series(r / u0)[0])
         return u0
 
+    def _brackets(self, k, angles, target, rtol):
+        """(a, b, f(a), f(b)) for every sign change of the residual over ``angles``."""
+        values = [self._shoot(k, a, target, rtol)[0] for a in angles]
+        return [(a, b, fa, fb) for a, b, fa, fb in zip(angles[:-1], angles[1:], values[:-1], values[1:])
+                if fa is not None and fb is not None and fa * fb <= 0]
+
     def minimum(self, kind, k, rtol):
         """The least-dissipation regular band of ``kind`` this scan finds, or None."""
         try:
@@ -358,8 +366,8 @@ class ForwardShooting:
         angles = math.pi / 2 + (math.pi / 2) / (1.0 + np.exp(-z))
         roots = []
         for target in kinds:
-            values = [self._shoot(k, a, target, max(rtol, self.scan_rtol))[0] for a in angles]
-            for a, b, fa, fb in zip(angles[:-1], angles[1:], values[:-1], values[1:]):
+            brackets = self._brackets(k, angles, target, max(rtol, self.scan_rtol))
+            for a, b, fa, fb in brackets:
                 if fa is None or fb is None or fa * fb > 0:
                     continue
                 f = lambda a: self._shoot(k, a, target, rtol)[0]

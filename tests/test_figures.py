@@ -1,0 +1,41 @@
+"""Figures: eulag figures writes every figure and its index; the comparison with experiment."""
+import subprocess
+import sys
+
+import numpy as np
+
+from eulag import experiment
+
+
+def test_figures_command_writes_png_pdf_and_index(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "eulag", "figures", "--out", str(tmp_path)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    for name in ("fig2", "fig3", "fig4", "fig5", "limits"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+        assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+    index = (tmp_path / "index.md").read_text()
+    assert index.startswith("<!-- GENERATED") and index.count("![") == 5
+
+
+def test_eq4_profile_satisfies_the_surface_bulk_relation_of_the_fit():
+    # Every point (r, h) of the eq. (4) profile is the bottom of a cell with the same fit R_c.
+    H, Rs = 37.0, 95.0
+    r, h = experiment.fit_bulk_profile(H, Rs)
+    top = experiment.fit_top_radius(H, Rs)
+    assert np.allclose(experiment.fit_top_radius(H - h[:-1], r[:-1]), top, rtol=1e-12)
+    assert abs(h[0]) < 1e-12 * H and abs(h[-1] - H) < 1e-12 * H
+
+
+def test_model_surface_bulk_relation_holds_to_solver_accuracy():
+    for k in (0.1, 0.4, 0.65):
+        assert experiment.surface_bulk_residual(k) < 1e-11
+
+
+def test_comparison_with_the_experimental_fit():
+    rows = experiment.comparison_table([0.1, 0.3, 0.5, 0.7])
+    for k, model, fit, diff, global_min in rows:
+        assert abs(fit - (1 - k**2.5)) < 1e-15 and global_min
+        assert model < 1 and fit < 1
+    # the model lies inside the fit at small H (alpha = 2 < 2.5 means a larger deficit)
+    assert rows[0][1] < rows[0][2]

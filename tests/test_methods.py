@@ -1,0 +1,78 @@
+"""Every method behind the one protocol, on the same problems, and how each reports failure."""
+import math
+
+import pytest
+
+import eulag
+from eulag import branches
+from eulag.collocation import Collocation
+
+# (method, setting, tolerance it must meet) on the open band at 0.3 and the closed one at 1.2;
+# the reference is the default method, itself checked against mpmath in test_accuracy.
+CASES = [
+    ("reverse", 1e-13, 1e-11), ("family", 1e-13, 1e-11), ("forward", 1e-12, 1e-9),
+    ("forward-RK45", 1e-10, 1e-7), ("forward-LSODA", 1e-11, 1e-8), ("bvp", 1e-10, 1e-10),
+    ("direct-gradient", 1e-4, 1e-3),
+]
+
+
+PROBLEMS = [("open", 0.3), ("closed", 1.2)]
+
+
+# direct-gradient is left out on the cupola: it reports failure there (test below).
+@pytest.mark.parametrize("method, setting, tol, kind, k", [
+    (*case, *problem) for case in CASES for problem in PROBLEMS
+    if not (case[0] == "direct-gradient" and problem[0] == "closed")])
+def test_methods_agree_on_the_minimum(method, setting, tol, kind, k):
+    ref = eulag.solve(k)
+    band = branches.get_method(method).minimum(kind, k, setting)
+    assert band.kind == kind and band.stable
+    assert abs(band.R_c - ref.R_c) < tol and abs(band.h_top - ref.h_top) < tol
+    assert abs(band.dissipation - ref.dissipation) < tol
+
+
+def test_radau_forward_shooting_agrees_at_loose_tolerance():
+    band = eulag.solve(0.3, method="forward-Radau", rtol=1e-6)
+    assert abs(band.R_c - eulag.solve(0.3).R_c) < 1e-5
+
+
+@pytest.mark.parametrize("method, k", [("direct-gradient", 3.0), ("direct-random", 0.6)])
+def test_direct_minimisation_reports_an_untrustworthy_answer(method, k):
+    # A cupola's apex can only sit on a node and the random search is too coarse: the error
+    # estimate (two non-nested grids, and the node spacing for an apex) exceeds 10 x rtol,
+    # and the method raises instead of returning the band.
+    with pytest.raises(eulag.SolveError, match="estimated error"):
+        eulag.solve(k, method=method, rtol=1e-4 if method == "direct-gradient" else 2.5e-3)
+
+
+def test_direct_minimisation_estimates_its_error_where_it_works():
+    band = eulag.solve(0.3, method="direct-gradient", rtol=1e-4)
+    ref = eulag.solve(0.3)
+    assert band.stats.error_estimate >= abs(band.R_c - ref.R_c)
+    assert band.stats.error_estimate < 1e-3
+
+
+def test_collocation_reports_when_neither_guess_converges():
+    class Starved(Collocation):
+        max_nodes = 45
+    with pytest.raises(eulag.SolveError, match="solve_bvp .* converged for neither guess"):
+        Starved().extremals(0.3, 1e-12)
+    assert Starved().minimum("open", 0.3, 1e-12) is None
+
+
+def test_forward_shooting_near_the_transition_returns_true_extremals_only():
+    # Forward shooting can miss a bracket near H/Rs ~ 0.7 (see the stability map); what it
+    # returns is still an extremal, with its stability, never an unconverged shot.
+    fwd = eulag.extremals(0.70, method="forward")
+    ref = eulag.extremals(0.70)
+    for f in fwd:
+        assert any(abs(f.R_c - r.R_c) < 1e-8 and abs(f.h_top - r.h_top) < 1e-8
+                   and f.morse_index == r.morse_index for r in ref)
+
+
+def test_every_registered_method_is_reachable_by_name():
+    assert set(branches.METHODS) == {"family", "reverse", "forward", "forward-RK45", "forward-LSODA",
+                                     "forward-Radau", "bvp", "direct-gradient", "direct-random"}
+    for name in branches.METHODS:
+        m = branches.get_method(name)
+        assert hasattr(m, "minimum") and hasattr(m, "extremals") and math.isfinite(m.default_rtol)
