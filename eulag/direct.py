@@ -127,7 +127,7 @@ class _Direct:
 class DirectGradient(_Direct):
     """L-BFGS-B on D_n with its analytic gradient."""
     name = "direct-gradient"
-    default_rtol = 1e-5
+    default_rtol = 1e-4      # n = 100; each halving of rtol costs ~3x in time
     resolution = staticmethod(resolution)
 
     def _minimise(self, k, n, start):
