@@ -6,8 +6,6 @@ plain `math` arithmetic so that the numeric path does not import sympy.
 """
 import math
 
-import numpy
-
 SERIES_TERMS = 12
 
 
@@ -17,14 +15,6 @@ def arc_rhs(s, y):
     t0 = math.cos(phi)
     t1 = math.sin(phi)
     return [t0, -t1, -t0/w - 2*t1/r, r**2*w]
-
-
-def arc_rhs_batch(s, y):
-    """Vectorised arc_rhs for n shots stacked as y = (r[0:n], w[0:n], phi[0:n], D[0:n])."""
-    r, w, phi, D = numpy.reshape(y, (4, -1))
-    t0 = numpy.cos(phi)
-    t1 = numpy.sin(phi)
-    return numpy.concatenate([numpy.broadcast_to(t0, r.shape), numpy.broadcast_to(-t1, r.shape), numpy.broadcast_to(-t0/w - 2*t1/r, r.shape), numpy.broadcast_to(r**2*w, r.shape)])
 
 
 def open_graph_regular(w, r, q):

@@ -329,8 +329,6 @@ def generated_source(terms=SERIES_TERMS):
         '"""',
         "import math",
         "",
-        "import numpy",
-        "",
         f"SERIES_TERMS = {terms}",
         "",
         "",
@@ -341,18 +339,7 @@ def generated_source(terms=SERIES_TERMS):
     for sym, ex in subs:
         lines.append(f"    {sym} = {pycode(ex)}")
     lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
-    lines += [
-        "",
-        "",
-        "def arc_rhs_batch(s, y):",
-        '    """Vectorised arc_rhs for n shots stacked as y = (r[0:n], w[0:n], phi[0:n], D[0:n])."""',
-        "    r, w, phi, D = numpy.reshape(y, (4, -1))",
-    ]
     np_print = lambda e: pycode(e).replace("math.", "numpy.")
-    for sym, ex in subs:
-        lines.append(f"    {sym} = {np_print(ex)}")
-    lines.append("    return numpy.concatenate([" + ", ".join(
-        f"numpy.broadcast_to({np_print(e)}, r.shape)" for e in reduced) + "])")
 
     # Graph forms for collocation: y'' = -m y'/x + regular(x, y, y'), the linear singular
     # part split off for solve_bvp's S term (m = 1 at the surface, 2 at the apex).

@@ -89,11 +89,10 @@ def _lowest_eigenvalues(band, n=120):
     return np.linalg.eigvalsh((hess + hess.T) / 2)[:3]
 
 
-@pytest.mark.parametrize("k", [0.3, 0.72])
+@pytest.mark.parametrize("k", [0.3, 0.70, 0.72, 1.2])
 def test_hessian_of_discretised_D_confirms_stability(k):
+    # open bands as r(h), cupolas as h(r); at 0.70 a closed minimum and a closed saddle
     for band in eulag.extremals(k):
-        if band.kind != "open":
-            continue
         eig = _lowest_eigenvalues(band)
         negative = int(np.sum(eig < 0))
         assert negative == band.morse_index, (band, eig)
