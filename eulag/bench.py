@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from . import branches, reference
-from .model import CORNER_RATIO, SolveError
+from .model import SolveError
 
 PROBLEMS = (("open", 0.3), ("open", 0.6), ("closed", 1.2))
 
@@ -77,8 +77,7 @@ def reference_values():
     """(quantity, D) of each problem from the mpmath reference, guessed from eulag."""
     out = []
     for kind, k in PROBLEMS:
-        band = branches.solve(k) if kind == "closed" or k < 0.69 else None
-        band = band or branches.solve(k)
+        band = branches.get_method("reverse").minimum(kind, k, 1e-13)
         guess = k / band.R_c if kind == "open" else 1.0 / (band.H - band.h_top)
         R_c, h_top, D = reference.band(kind, k, guess)
         out.append((float(R_c if kind == "open" else h_top), float(D)))

@@ -218,7 +218,7 @@ def effective_exponent(H, Rs=1.0, rtol=None):
     """
     H, Rs, k = check_cell(H, Rs)
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
-    band = _stable_or_raise("open", k, rtol)
+    _stable_or_raise("open", k, rtol)
     shot = scale_free_shot("open", rtol)
     x = shot.series_crossing(k)
     if x is not None:
@@ -228,7 +228,7 @@ def effective_exponent(H, Rs=1.0, rtol=None):
     s = shot.crossings(k)[0]
     r, w, phi, _ = shot.sol(s)
     rs, ws = math.cos(phi), -math.sin(phi)
-    return float((rs / (r * (r - 1.0))) / (ws / w - rs / r)) if band else None
+    return float((rs / (r * (r - 1.0))) / (ws / w - rs / r))
 
 
 def _stable_or_raise(kind, k, rtol):
@@ -249,7 +249,6 @@ def sweep(ratios, rtol=None):
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
     out = [[] for _ in ks]
     for kind in ("open", "closed"):
-        t0 = time.perf_counter()
         shot = scale_free_shot(kind, rtol)
         stats = SolverStats("family-sweep", 0, 0, 0.0, cached=True)
         for i, k in enumerate(ks):

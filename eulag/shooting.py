@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from . import _rhs
-from .model import CORNER_RATIO, PROFILE_POINTS, Band, SolveError, SolverStats
+from .model import Band, SolveError, SolverStats
 
 #: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
 #: The 12-term series' last terms there are 5e-19 (open, radius of convergence
@@ -102,7 +102,7 @@ class ScaleFreeShot:
         self.sol = sol.sol
         self.s, self.y = sol.t, sol.y
         self.folds = sol.t_events[1]
-        self.event_times, self.event_states = sol.t_events[2:], sol.y_events[2:]
+        self.event_times = sol.t_events[2:]
         self.nfev = sol.nfev
 
     def series_crossing(self, k):

@@ -1,5 +1,4 @@
 """The derivation notebook runs top to bottom and its committed outputs are current."""
-import copy
 import importlib.util
 import pathlib
 

@@ -53,8 +53,6 @@ def test_paper_account_of_the_folds_does_not_hold(tr):
 def test_stability_changes_at_each_fold():
     open_shot = branches.scale_free_shot("open")
     for i, s in enumerate(open_shot.folds[:3]):
-        r, w = open_shot.sol(s)[:2]
-        k = w / r
         # a band just before/after the fold along the branch: index i, then i + 1
         for ds, index in ((-1e-3 * s, i), (1e-3 * s, i + 1)):
             rr, ww = open_shot.sol(s + ds)[:2]
