@@ -283,6 +283,7 @@ class ForwardShooting:
     # 160 angles resolve them.  The scan needs only signs, so a loose tolerance.
     scan = 160
     scan_rtol = 1e-6
+    near = 0.06            # radius (R_s = 1) of a turn-back that prompts a finer scan
     cutoff = 1e-3          # stop this close to the singular end (relative); the series bridges the rest
     ivp_method = "DOP853"
 
@@ -345,11 +346,25 @@ class ForwardShooting:
             u0 = w / (1.0 + _rhs.closed_series(r / u0)[0])
         return u0
 
-    def _brackets(self, k, angles, target, rtol):
-        """(a, b, f(a), f(b)) for every sign change of the residual over ``angles``."""
-        values = [self._shoot(k, a, target, rtol)[0] for a in angles]
-        return [(a, b, fa, fb) for a, b, fa, fb in zip(angles[:-1], angles[1:], values[:-1], values[1:])
-                if fa is not None and fb is not None and fa * fb <= 0]
+    def _brackets(self, k, angles, target, rtol, depth=2):
+        """(a, b, f(a), f(b)) for every sign change of the residual over ``angles``.
+
+        Near H/R_s ~ 0.7 two regular cupolas can share one scan interval.  A
+        cupola shot that turns back close to the axis marks such a place, so
+        intervals next to one are scanned again 8 times finer (twice at most).
+        """
+        shots = [self._shoot(k, a, target, rtol) for a in angles]
+        values = [v for v, _, _ in shots]
+        near = [target == "closed" and v is not None and sol is not None and sol.y[0, -1] < self.near
+                for v, sol, _ in shots]
+        out = []
+        for i in range(len(angles) - 1):
+            a, b, fa, fb = angles[i], angles[i + 1], values[i], values[i + 1]
+            if depth and (near[i] or near[i + 1]):
+                out += self._brackets(k, np.linspace(a, b, 9), target, rtol, depth - 1)
+            elif fa is not None and fb is not None and fa * fb <= 0:
+                out.append((a, b, fa, fb))
+        return out
 
     def minimum(self, kind, k, rtol):
         """The least-dissipation regular band of ``kind`` this scan finds, or None."""
