@@ -201,7 +201,10 @@ def transition(Rs=1.0, rtol=None):
     b1, b2 = _fold_band("closed", rtol), _fold_band("open", rtol)
     H1, H2 = b1.H, b2.H
     # Stay strictly inside [H1, H2]: at the folds the marginal branch is degenerate.
-    gap = lambda k: _stable("open", k, rtol).dissipation - _stable("closed", k, rtol).dissipation
+    def gap(k):
+        bands = FamilyMethod().extremals(k, rtol)
+        minimum = lambda kind: next(b for b in bands if b.kind == kind and b.stable)
+        return minimum("open").dissipation - minimum("closed").dissipation
     lo, hi = H1 + 1e-9, H2 - 1e-9
     k_star = brentq(gap, lo, hi, xtol=1e-15, rtol=1e-15)
     star = (_stable("open", k_star, rtol), _stable("closed", k_star, rtol))
