@@ -185,10 +185,6 @@ def _fold_band(kind, rtol):
     return dataclasses.replace(band, morse_index=0, stable=True)
 
 
-def _stable(kind, k, rtol):
-    return [b for b in FamilyMethod().extremals(k, rtol) if b.kind == kind and b.stable][0]
-
-
 def transition(Rs=1.0, rtol=None):
     """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
 
@@ -207,7 +203,7 @@ def transition(Rs=1.0, rtol=None):
         return minimum("open").dissipation - minimum("closed").dissipation
     lo, hi = H1 + 1e-9, H2 - 1e-9
     k_star = brentq(gap, lo, hi, xtol=1e-15, rtol=1e-15)
-    star = (_stable("open", k_star, rtol), _stable("closed", k_star, rtol))
+    star = tuple(FamilyMethod().minimum(kind, k_star, rtol) for kind in ("open", "closed"))
     return Transition(Rs=Rs, H1=H1 * Rs, H2=H2 * Rs, H_star=k_star * Rs, band_H1=b1.scaled(Rs),
                       band_H2=b2.scaled(Rs), bands_H_star=tuple(b.scaled(Rs) for b in star))
 
@@ -235,10 +231,10 @@ def effective_exponent(H, Rs=1.0, rtol=None):
 
 
 def _stable_or_raise(kind, k, rtol):
-    bands = [b for b in FamilyMethod().extremals(k, rtol) if b.kind == kind and b.stable]
-    if not bands:
+    band = FamilyMethod().minimum(kind, k, rtol)
+    if band is None:
         raise ValueError(f"H/Rs = {k:g} has no stable {kind} band (open minima exist up to H2)")
-    return bands[0]
+    return band
 
 
 def sweep(ratios, rtol=None):
