@@ -1,156 +1,26 @@
-"""Branches: every extremal of every cell, from the two scale-free shots.
+"""Branches: every extremal of many cells, the open-closed transition, the phase diagram.
 
-The open and the closed branch are each one curve (see
+For the plain cell the open and the closed branch are each one curve (see
 :class:`eulag.shooting.ScaleFreeShot`); the extremals of the cell
 H/R_s = k are the points where that curve meets the ray w = k r through the
 corner (0, H).  Both curves spiral into the corner cone r = sqrt(2) (H - h)
 (H/R_s = 1/sqrt(2)), which is why several extremals coexist near
-H/R_s ~ 0.7, with a fold of H/R_s at each turn.
+H/R_s ~ 0.7, with a fold of H/R_s at each turn.  Sweeps, the transition and
+the effective exponent read the cached shots.
 
-The default method, ``family``, computes the two shots once per process
-(and per rtol) and finds crossings on their dense output.
+Under a load the transition moves with p = h0/R_s: see :func:`transition`.
 """
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
-import time
 
 import numpy as np
 from scipy.optimize import brentq
 
-from . import collocation, direct, shooting
-from .model import Band, SolveError, SolverStats, check_cell, check_positive, check_rtol
-
-
-@functools.lru_cache(maxsize=8)
-def scale_free_shot(kind, rtol=shooting.DEFAULT_RTOL):
-    """The cached scale-free regular band of ``kind`` ('open' or 'closed')."""
-    t0 = time.perf_counter()
-    shot = shooting.ScaleFreeShot(kind, rtol)
-    shot.seconds = time.perf_counter() - t0
-    return shot
-
-
-class FamilyMethod:
-    """Crossings of the cached scale-free shots with w = k r (the default)."""
-    name = "family"
-    default_rtol = shooting.DEFAULT_RTOL
-
-    def extremals(self, k, rtol):
-        bands = []
-        for kind in ("open", "closed"):
-            t0 = time.perf_counter()
-            cached = scale_free_shot.cache_info().currsize
-            shot = scale_free_shot(kind, rtol)
-            fresh = scale_free_shot.cache_info().currsize > cached
-            x = shot.series_crossing(k)
-            crossings = shot.crossings(k)
-            stats = SolverStats(self.name, int(fresh), shot.nfev if fresh else 0,
-                                time.perf_counter() - t0, cached=not fresh)
-            if x is not None:
-                bands.append(shooting.band_on_shot(shot, k, x=x, stats=stats))
-            bands += [shooting.band_on_shot(shot, k, s=s, stats=stats) for s in crossings]
-        return bands
-
-
-    def minimum(self, kind, k, rtol):
-        bands = [b for b in self.extremals(k, rtol) if b.kind == kind and b.stable]
-        return bands[0] if bands else None
-
-
-def _forward(ivp_method):
-    return lambda: shooting.ForwardShooting(ivp_method)
-
-
-METHODS = {
-    "family": FamilyMethod,
-    "reverse": shooting.ReverseShooting,
-    "forward": shooting.ForwardShooting,
-    "forward-RK45": _forward("RK45"),
-    "forward-LSODA": _forward("LSODA"),
-    "forward-Radau": _forward("Radau"),
-    "bvp": collocation.Collocation,
-    "direct-gradient": direct.DirectGradient,
-    "direct-random": direct.DirectRandom,
-}
-DEFAULT_METHOD = "reverse"
-
-
-def get_method(method):
-    """The method object for a name (None = default); ValueError naming ``method`` otherwise."""
-    if method is None:
-        method = DEFAULT_METHOD
-    if not isinstance(method, str) or method not in METHODS:
-        raise ValueError(f"method must be one of {sorted(METHODS)}, not {method!r}")
-    return METHODS[method]()
-
-
-def extremals(H, Rs=1.0, method=None, rtol=None):
-    """Every extremal band of the cell (H, Rs), sorted by dissipation.
-
-    Parameters
-    ----------
-    H, Rs : float
-        Filling height and slip radius; 1e-3 <= H/Rs <= 100.
-    method : str, optional
-        One of :data:`METHODS`.  ``reverse`` (default) integrates the
-        scale-free shots from the singular ends for this cell; ``family``
-        reuses shots cached for the process; ``forward`` (DOP853) and
-        ``forward-RK45/LSODA/Radau`` shoot from (Rs, 0); ``bvp`` is
-        scipy's solve_bvp; ``direct-gradient`` and ``direct-random``
-        minimise the discretised D (one minimum, resolution from rtol).
-    rtol : float, optional
-        Relative tolerance of the integrator (default: the method's).
-
-    Returns
-    -------
-    list of Band
-        Open and closed extremals, least dissipation first.  Near
-        H/Rs = 1/sqrt(2) there are infinitely many; those with top radius or
-        apex depth above 1e-9 Rs are returned.
-
-    Raises
-    ------
-    ValueError
-        For bad input, naming the argument.
-    SolveError
-        When the method finds no extremal.
-    """
-    H, Rs, k = check_cell(H, Rs)
-    solver = get_method(method)
-    rtol = check_rtol(rtol, solver.default_rtol)
-    bands = solver.extremals(k, rtol)
-    if not bands:
-        raise SolveError(f"{solver.name}: no extremal found at H/Rs = {k:g} (rtol={rtol:g})")
-    bands.sort(key=lambda b: b.dissipation)
-    return [b.scaled(Rs) for b in bands] if Rs != 1.0 else bands
-
-
-def solve(H, Rs=1.0, method=None, rtol=None):
-    """The band of least dissipation in the cell (H, Rs).
-
-    It is a local minimum, so only the minimum of each kind is computed
-    (``method.minimum``; for the default this stops each shot at its first
-    crossing) and the one with the smaller D is returned.  Parameters and
-    errors as for :func:`extremals`.
-
-    Examples
-    --------
-    >>> import eulag
-    >>> band = eulag.solve(0.3)
-    >>> band.kind, round(band.R_c, 6)
-    ('open', 0.952783)
-    """
-    H, Rs, k = check_cell(H, Rs)
-    solver = get_method(method)
-    rtol = check_rtol(rtol, solver.default_rtol)
-    minima = [b for b in (solver.minimum(kind, k, rtol) for kind in ("open", "closed")) if b is not None]
-    if not minima:
-        raise SolveError(f"{solver.name}: no minimum of either kind found at H/Rs = {k:g} (rtol={rtol:g})")
-    best = min(minima, key=lambda b: b.dissipation)
-    return best.scaled(Rs) if Rs != 1.0 else best
+from . import shooting, solvers
+from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_cell, check_rtol, check_surcharge
+from .shooting import FamilyMethod, scale_free_shot
 
 
 # ----------------------------------------------------------------- the transition
@@ -159,11 +29,14 @@ def solve(H, Rs=1.0, method=None, rtol=None):
 class Transition:
     """The open-closed transition of the cell with slip radius Rs.
 
-    ``H1`` is the fold of the closed branch (below it no closed minimum),
-    ``H2`` the fold of the open branch (above it no open minimum), and
-    ``H_star`` the Maxwell point where the two minima dissipate equally.
-    ``band_H1`` (closed) and ``band_H2`` (open) are the marginal bands at the
-    folds, ``bands_H_star`` the open and closed minima at H_star.
+    ``H1`` is the lowest H with a stable cupola: the fold of the closed
+    branch, or under a large enough load the junction, where the stable
+    cupola's apex reaches the surface and the family goes on as open saddles
+    (``H1_kind`` says which).  ``H2`` is the fold of the open branch (above it
+    no open minimum), and ``H_star`` the Maxwell point where the two minima
+    dissipate equally.  ``band_H1`` (closed) and ``band_H2`` (open) are the
+    marginal bands there, ``bands_H_star`` the open and closed minima at
+    H_star.  All lengths in the units of Rs; ``surcharge`` is h0.
     """
     Rs: float
     H1: float
@@ -172,6 +45,8 @@ class Transition:
     band_H1: Band
     band_H2: Band
     bands_H_star: tuple
+    surcharge: float = 0.0
+    H1_kind: str = "fold"
 
 
 def _fold_band(kind, rtol):
@@ -180,32 +55,125 @@ def _fold_band(kind, rtol):
     r_u, w_u = shot.sol(s)[:2]
     k = float(w_u / r_u)
     stats = SolverStats("family", 0, 0, 0.0, cached=True)
-    band = shooting.band_on_shot(shot, k, s=s, stats=stats)
+    band = shooting.band_on_shot(kind, shot, Cell(k), s=s, stats=stats)
     # Exactly at the fold the Jacobi field vanishes at the bottom: marginal, not a saddle.
     return dataclasses.replace(band, morse_index=0, stable=True)
 
 
-def transition(Rs=1.0, rtol=None):
+def transition(Rs=1.0, surcharge=0.0, rtol=None):
     """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
 
     The folds are the first stationary points of H/R_s = w/r along the
     scale-free shots (solve_ivp events on r**2 d(w/r)/ds); H_star is the root
     of D_open - D_closed on [H1, H2] (brentq).
     """
-    Rs = check_positive("Rs", Rs)
+    Rs = check_Rs(Rs)
+    h0 = check_surcharge(surcharge, Rs)
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
+    if h0 > 0:
+        return _loaded_transition(Rs, h0 / Rs, max(rtol, LOADED_RTOL))
     b1, b2 = _fold_band("closed", rtol), _fold_band("open", rtol)
     H1, H2 = b1.H, b2.H
+    family = FamilyMethod()
     # Stay strictly inside [H1, H2]: at the folds the marginal branch is degenerate.
     def gap(k):
-        bands = FamilyMethod().extremals(k, rtol)
-        minimum = lambda kind: next(b for b in bands if b.kind == kind and b.stable)
-        return minimum("open").dissipation - minimum("closed").dissipation
+        cell = Cell(k)
+        return (family.minimum(cell, "open", rtol).bands[0].dissipation
+                - family.minimum(cell, "closed", rtol).bands[0].dissipation)
     lo, hi = H1 + 1e-9, H2 - 1e-9
     k_star = brentq(gap, lo, hi, xtol=1e-15, rtol=1e-15)
-    star = tuple(FamilyMethod().minimum(kind, k_star, rtol) for kind in ("open", "closed"))
+    star = tuple(family.minimum(Cell(k_star), kind, rtol).bands[0] for kind in ("open", "closed"))
     return Transition(Rs=Rs, H1=H1 * Rs, H2=H2 * Rs, H_star=k_star * Rs, band_H1=b1.scaled(Rs),
-                      band_H2=b2.scaled(Rs), bands_H_star=tuple(b.scaled(Rs) for b in star))
+                      band_H2=b2.scaled(Rs), bands_H_star=tuple(b.scaled(Rs) for b in star), surcharge=0.0)
+
+
+# ----------------------------------------------------------------- branches under a load
+
+#: Tolerance of the loaded cell's shots (regular ends: 1e-12 gives about 1e-12 in the folds).
+LOADED_RTOL = 1e-12
+branch_shot = shooting.branch_shot
+_branch_grid = shooting.branch_grid
+
+
+def branch_curve(p, kind, n=60):
+    """Samples of one branch at load p: (param, H/R_s, D/R_s**4, Morse index), from the minimum's end."""
+    rows = []
+    for param in _branch_grid(kind, n):
+        shot = branch_shot(p, kind, param, LOADED_RTOL, loose=True)
+        if shot.ended == "foot":
+            rows.append((param, shot.foot_head - p, shot.dissipation, shot.morse_index))
+    return np.array(rows)
+
+
+def _first_fold(p, kind, rtol):
+    """Parameter of the first fold met from the minimum's end of the branch, or None."""
+    prev = None
+    for param in _branch_grid(kind):
+        shot = branch_shot(p, kind, param, rtol, loose=True)
+        if shot.ended != "foot":
+            prev = None
+            continue
+        if prev is not None and prev.slope * shot.slope < 0:
+            f = lambda q: branch_shot(p, kind, q, rtol).slope
+            return brentq(f, prev.branch_param, param, xtol=1e-15, rtol=1e-15)
+        prev = shot
+    return None
+
+
+def _band_of_branch(p, kind, param, rtol, index=None):
+    """The Band at a point of the branch (in its own cell, H/R_s = foot head - p)."""
+    shot = branch_shot(p, kind, param, rtol)
+    x = shot.foot_head - p
+    cell = Cell(x, surcharge=p)
+    if kind == "closed":
+        param = p + param      # depth below the surface -> head at the apex; h_top = x + p - head
+        param = x + p - param
+    on_cell = shooting.FreeEndShot(cell, kind, param, rtol)
+    stats = SolverStats("reverse", 2, shot.nfev + on_cell.nfev, 0.0)
+    band = on_cell.band(stats)
+    if index is not None:
+        band = dataclasses.replace(band, morse_index=index, stable=index == 0)
+    return band
+
+
+def _loaded_transition(Rs, p, rtol):
+    c2 = _first_fold(p, "open", rtol)
+    if c2 is None:
+        raise SolveError(f"no fold of the open branch found at h0/Rs = {p:g}")
+    band2 = _band_of_branch(p, "open", c2, rtol, index=0)
+    d1 = _first_fold(p, "closed", rtol)
+    H1_kind = "fold"
+    if d1 is None:            # the stable cupolas reach the surface: the junction
+        d1, H1_kind = 0.0, "junction"
+    band1 = _band_of_branch(p, "closed", d1, rtol, index=0)
+    H1, H2 = band1.H, band2.H
+    star = None
+    if H1 < H2:
+        method = shooting.ReverseShooting()
+
+        def minimum(x, kind):
+            result = method.minimum(Cell(x, surcharge=p), kind, rtol)
+            if not result.success:
+                raise SolveError(f"no stable {kind} band at H/Rs = {x:.12g}, h0/Rs = {p:g}: {result.message}")
+            return result.bands[0]
+        gap = lambda x: minimum(x, "open").dissipation - minimum(x, "closed").dissipation
+        span = H2 - H1
+        x_star = brentq(gap, H1 + 1e-7 * span, H2 - 1e-7 * span, xtol=1e-14, rtol=1e-15)
+        star = (x_star, (minimum(x_star, "open"), minimum(x_star, "closed")))
+    H_star, bands_star = (star[0], star[1]) if star else (math.nan, ())
+    return Transition(Rs=Rs, H1=H1 * Rs, H2=H2 * Rs, H_star=H_star * Rs, band_H1=band1.scaled(Rs),
+                      band_H2=band2.scaled(Rs), bands_H_star=tuple(b.scaled(Rs) for b in bands_star),
+                      surcharge=p * Rs, H1_kind=H1_kind)
+
+
+def phase_diagram(loads, rtol=None, progress=None):
+    """H1, H_star and H2 (R_s = 1) at each load p = h0/R_s in ``loads``: a list of Transition."""
+    out = []
+    for i, p in enumerate(loads):
+        out.append(transition(1.0, float(p), rtol))
+        if progress:
+            progress(i + 1, len(loads))
+    return out
 
 
 def effective_exponent(H, Rs=1.0, rtol=None):
@@ -219,7 +187,7 @@ def effective_exponent(H, Rs=1.0, rtol=None):
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
     _stable_or_raise("open", k, rtol)
     shot = scale_free_shot("open", rtol)
-    x = shot.series_crossing(k)
+    x = shot.series_crossing("open", k)
     if x is not None:
         delta, slope, _ = shooting._rhs.open_series(x)
         r = 1.0 + delta
@@ -231,10 +199,10 @@ def effective_exponent(H, Rs=1.0, rtol=None):
 
 
 def _stable_or_raise(kind, k, rtol):
-    band = FamilyMethod().minimum(kind, k, rtol)
-    if band is None:
+    result = FamilyMethod().minimum(Cell(k), kind, rtol)
+    if not result.success:
         raise ValueError(f"H/Rs = {k:g} has no stable {kind} band (open minima exist up to H2)")
-    return band
+    return result.bands[0]
 
 
 def sweep(ratios, rtol=None):
@@ -247,15 +215,16 @@ def sweep(ratios, rtol=None):
     ks = np.array([check_cell(k, 1.0)[2] for k in ratios])
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
     out = [[] for _ in ks]
+    cells = [Cell(k) for k in ks]
     for kind in ("open", "closed"):
         shot = scale_free_shot(kind, rtol)
         stats = SolverStats("family-sweep", 0, 0, 0.0, cached=True)
         for i, k in enumerate(ks):
-            x = shot.series_crossing(k)
+            x = shot.series_crossing(kind, k)
             if x is not None:
-                out[i].append(shooting.band_on_shot(shot, k, x=x, stats=stats))
+                out[i].append(shooting.band_on_shot(kind, shot, cells[i], x=x, stats=stats))
         for i, s in zip(*shot.crossings_many(ks)):
-            out[i].append(shooting.band_on_shot(shot, ks[i], s=s, stats=stats))
+            out[i].append(shooting.band_on_shot(kind, shot, cells[i], s=s, stats=stats))
     for bands in out:
         bands.sort(key=lambda b: b.dissipation)
     return out

@@ -1,15 +1,27 @@
-"""The ``eulag`` command line: solve, derive (and the transition commands)."""
+"""The ``eulag`` command line: solve, derive, phase, phase-diagram, sweep, bench, figures.
+
+Each command imports only what it uses (no matplotlib without a plot, no
+sympy outside ``derive``), checks every output path before it computes, and
+reports bad input as one line on stderr with exit status 2.
+"""
 from __future__ import annotations
 
 import argparse
 import csv
 import json
 import math
+import pathlib
 import sys
 import time
 
-from . import branches
+from . import __version__
 from .model import RATIO_MAX, RATIO_MIN, SolveError
+
+METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA", "forward-Radau", "bvp",
+                "direct-gradient", "direct-random")
+#: Options that take a number, which may be negative (argparse would read "-1e-8" as an option).
+NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load")
+SWEEP_MAX = 100000
 
 
 class UsageError(Exception):
@@ -28,20 +40,81 @@ def _number(text):
         raise argparse.ArgumentTypeError(f"not a number: {text!r}")
 
 
+def _progress(message):
+    print(f"eulag: {message}", file=sys.stderr, flush=True)
+
+
+def output_file(path, name):
+    """Check before computing that ``path`` can be written as a file; ValueError naming ``name``."""
+    if path is None:
+        return None
+    if not str(path).strip():
+        raise ValueError(f"--{name} needs a file name, not an empty string")
+    p = pathlib.Path(path)
+    if p.is_dir():
+        raise ValueError(f"--{name} {path}: is a directory, not a file")
+    parent = p.parent if str(p.parent) else pathlib.Path(".")
+    if not parent.exists():
+        raise ValueError(f"--{name} {path}: the directory {parent} does not exist")
+    if not parent.is_dir():
+        raise ValueError(f"--{name} {path}: {parent} is not a directory")
+    existed = p.exists()
+    try:
+        with open(p, "a"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"--{name} {path}: cannot be written ({exc.strerror or exc})") from None
+    if not existed:
+        try:
+            p.unlink()
+        except OSError:
+            pass
+    return p
+
+
+def output_dir(path, name):
+    """Check (and create) an output folder before computing; ValueError naming ``name``."""
+    if not str(path).strip():
+        raise ValueError(f"--{name} needs a folder name, not an empty string")
+    p = pathlib.Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"--{name} {path}: exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = p / ".eulag-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--{name} {path}: cannot write there ({exc.strerror or exc})") from None
+    return p
+
+
+def _plot_path(path):
+    if path is None:
+        return None
+    from .figures import check_figure_path     # only when a plot is asked for
+    check_figure_path(path)
+    return output_file(path, "plot")
+
+
 def build_parser():
     parser = _Parser(prog="eulag", description=(
         "Shear bands in a split-bottom cell from least dissipation "
         "(Unger, Torok, Kertesz & Wolf). Lengths are in any unit; only H/Rs matters."))
+    parser.add_argument("--version", action="version", version=f"eulag {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
     p = sub.add_parser("solve", help="the band (and every extremal) of one cell", description=(
-        "Find every extremal band of the cell (H, Rs) and report the one of least "
+        "Find every extremal band of the cell (H, Rs, surcharge) and report the one of least "
         f"dissipation first. Supported: {RATIO_MIN:g} <= H/Rs <= {RATIO_MAX:g}."))
     p.add_argument("--H", type=_number, required=True, help="filling height H")
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
-    p.add_argument("--method", default=None, choices=sorted(branches.METHODS), metavar="M",
-                   help=f"solver: {', '.join(sorted(branches.METHODS))} (default {branches.DEFAULT_METHOD})")
+    p.add_argument("--surcharge", type=_number, default=0.0,
+                   help="surcharge head h0 = P0/(rho g) on the surface (default 0)")
+    p.add_argument("--method", default=None, choices=METHOD_NAMES, metavar="M",
+                   help=f"solver: {', '.join(METHOD_NAMES)} (default: family for the plain cell, "
+                        "reverse under a load)")
     p.add_argument("--rtol", type=_number, default=None, help="integrator tolerance (default: the method's)")
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of a summary")
     p.add_argument("--csv", metavar="FILE", help="write the least-dissipation profile (h, r) as CSV")
@@ -56,17 +129,28 @@ def build_parser():
     p.set_defaults(run=run_derive)
 
     p = sub.add_parser("phase", help="the open-closed transition: H1, H2, H*", description=(
-        "Locate the folds H1 < H2 that bound the coexistence of open and closed minima and "
+        "Locate H1 < H2 that bound the coexistence of open and closed minima and "
         "the Maxwell point H* of equal dissipation, with R_c and h_top there."))
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
+    p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0 (default 0)")
     p.add_argument("--plot", metavar="FILE", help=(
         "draw the paper's Fig. 5 (branches near the transition) to FILE and Fig. 4 (profiles, "
         "upper radius, h_top with Rs^2/(6H)) to FILE with '-profiles' added to its name"))
     p.set_defaults(run=run_phase)
 
+    p = sub.add_parser("phase-diagram", help="H1, H*, H2 against the surcharge", description=(
+        "The open-closed transition in the plane (H/Rs, h0/Rs): H1, H* and H2 at NUM loads "
+        "0 <= h0/Rs <= MAX (Rs = 1)."))
+    p.add_argument("--num", type=int, default=21, help="number of loads (default 21)")
+    p.add_argument("--max-load", dest="max_load", type=_number, default=2.0, help="largest h0/Rs (default 2)")
+    p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    p.add_argument("--plot", metavar="FILE", help="draw the phase diagram (.png, .pdf, .svg)")
+    p.set_defaults(run=run_phase_diagram)
+
     p = sub.add_parser("sweep", help="every extremal over a range of H/Rs", description=(
         "Kind, R_c, h_top, dissipation and stability of every extremal at NUM values of H/Rs "
-        "(Rs = 1), read off the traced family."))
+        "(Rs = 1), read off the traced family (plain cell) or solved cell by cell (under a load)."))
+    p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge h0/Rs (default 0)")
     p.add_argument("--from", dest="start", type=_number, required=True, help="first H/Rs")
     p.add_argument("--to", dest="stop", type=_number, required=True, help="last H/Rs")
     p.add_argument("--num", type=int, default=50, help="number of values (default 50)")
@@ -80,7 +164,7 @@ def build_parser():
         "fails over 1e-3 <= H/Rs <= 100 and across the transition, and time a 1000-point sweep "
         "against a solve_bvp loop. Writes work_precision.png/.svg, stability_map.png/.svg, "
         "runs.csv, stability_map.csv and summary.txt."))
-    p.add_argument("--quick", action="store_true", help="fewer settings and points (about a minute)")
+    p.add_argument("--quick", action="store_true", help="fewer settings and points")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)
 
@@ -93,30 +177,33 @@ def build_parser():
 
 
 def run_solve(args):
-    if args.plot:
-        from .figures import check_figure_path
-        check_figure_path(args.plot)
-    bands = branches.extremals(args.H, args.Rs, method=args.method, rtol=args.rtol)
+    from . import solvers
+    csv_path = output_file(args.csv, "csv")
+    plot_path = _plot_path(args.plot)
+    if args.method and args.method.startswith(("forward", "direct")):
+        _progress(f"{args.method} scans or descends: a few seconds or more")
+    bands = solvers.extremals(args.H, args.Rs, surcharge=args.surcharge, method=args.method, rtol=args.rtol)
     best = bands[0]
     if args.json:
         json.dump({"best": best.summary(), "extremals": [b.summary() for b in bands]},
                   sys.stdout, indent=2)
         print()
     else:
-        print(f"H = {best.H:g}, Rs = {best.Rs:g} (H/Rs = {best.ratio:.10g}), method {best.stats.method}")
+        load = f", surcharge h0 = {best.surcharge:g}" if best.surcharge else ""
+        print(f"H = {best.H:g}, Rs = {best.Rs:g}{load} (H/Rs = {best.ratio:.10g}), method {best.stats.method}")
         print(f"least dissipation: {_line(best)}")
         if len(bands) > 1:
             print(f"all {len(bands)} extremals, by dissipation:")
             for b in bands:
                 print(f"  {_line(b)}")
-    if args.csv:
-        with open(args.csv, "w", newline="") as f:
+    if csv_path:
+        with open(csv_path, "w", newline="") as f:
             out = csv.writer(f)
             out.writerow(["h", "r"])
             out.writerows(zip(best.h.tolist(), best.r.tolist()))
-    if args.plot:
+    if plot_path:
         from .figures import plot_bands
-        plot_bands(bands, args.plot)
+        plot_bands(bands, plot_path)
     return 0
 
 
@@ -127,6 +214,7 @@ def _line(b):
 
 
 def run_derive(args):
+    _progress("deriving with SymPy (about 5 s)")
     from . import derivation as d
     import sympy as sp
     show = sp.latex if args.latex else sp.sstr
@@ -138,7 +226,11 @@ def run_derive(args):
         ("Lagrangian L(h, r, r')", d.lagrangian()),
         ("Euler-Lagrange: r'' (p = r', w = H - h)", d.euler_lagrange_rhs()),
         ("momentum dL/dr'", d.momentum()),
-        ("transversality dL/dr' at h = H (degenerate)", d.transversality_at_free_end()),
+        ("transversality dL/dr' at h = H (zero for h0 = 0; else the end condition)", d.transversality_at_free_end()),
+        ("free-end condition under a load (h0 > 0)", d.free_end_condition()),
+        ("corner condition at an interface (Weierstrass-Erdmann)", d.corner_condition()),
+        ("Snell's law (a = angle from the vertical)", d.snell_law()),
+        ("Jacobi equation: eta'' (eta_h = eta')", d.jacobi_equation()[2]),
         ("indicial polynomial at the surface (roots 0, 0: r'(H) = 0 is regular)", d.indicial_polynomial("open")),
         ("indicial polynomial at the apex (roots 0, -1: h'(0) = 0 is regular)", d.indicial_polynomial("closed")),
         ("arc-length form d(phi)/ds", d.arc_length_curvature()),
@@ -155,78 +247,147 @@ def run_derive(args):
 
 
 def run_phase(args):
-    if args.plot:
-        from .figures import check_figure_path
-        check_figure_path(args.plot)
-    tr = branches.transition(args.Rs)
-    o, c = tr.bands_H_star
-    print(f"Rs = {tr.Rs:g}")
-    print(f"H1 = {tr.H1:.12f}  (closed fold: h_top = {tr.band_H1.h_top:.12f}, D = {tr.band_H1.dissipation:.12g})")
-    print(f"H* = {tr.H_star:.12f}  (open R_c = {o.R_c:.12f}; closed h_top = {c.h_top:.12f}; "
-          f"D = {o.dissipation:.12g})")
+    from . import branches
+    plot_path = _plot_path(args.plot)
+    if plot_path:
+        output_file(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix), "plot")
+    if args.surcharge:
+        _progress("tracing the branches under the load (about a second)")
+    tr = branches.transition(args.Rs, surcharge=args.surcharge)
+    print(f"Rs = {tr.Rs:g}, surcharge h0 = {tr.surcharge:g}")
+    what = "closed fold" if tr.H1_kind == "fold" else "junction: the stable cupola's apex reaches the surface"
+    print(f"H1 = {tr.H1:.12f}  ({what}: h_top = {tr.band_H1.h_top:.12f}, D = {tr.band_H1.dissipation:.12g})")
+    if tr.bands_H_star:
+        o, c = tr.bands_H_star
+        print(f"H* = {tr.H_star:.12f}  (open R_c = {o.R_c:.12f}; closed h_top = {c.h_top:.12f}; "
+              f"D = {o.dissipation:.12g})")
+    else:
+        print("H* : none (no coexistence of the two minima)")
     print(f"H2 = {tr.H2:.12f}  (open fold: R_c = {tr.band_H2.R_c:.12f}, D = {tr.band_H2.dissipation:.12g})")
-    if args.plot:
-        import pathlib
+    if plot_path:
+        if args.surcharge:
+            raise ValueError("--plot draws the plain cell's Figs. 4 and 5; use phase-diagram under a load")
         from .figures import plot_phase, plot_profiles_and_limits
-        path = pathlib.Path(args.plot)
-        plot_phase(tr, path)
-        plot_profiles_and_limits(path.with_name(path.stem + "-profiles" + path.suffix))
+        plot_phase(tr, plot_path)
+        plot_profiles_and_limits(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix))
+    return 0
+
+
+def run_phase_diagram(args):
+    import numpy as np
+    from . import branches
+    from .model import SURCHARGE_MAX
+    if not 1 <= args.num <= 400:
+        raise ValueError(f"--num must lie in [1, 400], not {args.num}")
+    if not (math.isfinite(args.max_load) and 0 <= args.max_load <= SURCHARGE_MAX):
+        raise ValueError(f"--max-load must lie in [0, {SURCHARGE_MAX:g}], not {args.max_load:g}")
+    csv_path = output_file(args.csv, "csv")
+    plot_path = _plot_path(args.plot)
+    loads = np.linspace(0.0, args.max_load, args.num)
+    _progress(f"{args.num} loads, about {0.6 * args.num:.0f} s")
+    rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
+            for t in branches.phase_diagram(loads, progress=lambda i, n: _progress(f"{i}/{n} loads")
+                                            if i % 5 == 0 and i < n else None)]
+    header = ["h0_over_Rs", "H1", "H1_kind", "H_star", "H2"]
+    if csv_path:
+        with open(csv_path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows(rows)
+    print("{:>10s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
+    for p, H1, kind, Hs, H2 in rows:
+        print(f"{p:10.4f} {H1:16.12f} {kind:>9s} {Hs:16.12f} {H2:16.12f}")
+    if plot_path:
+        from .figures import plot_phase_diagram
+        plot_phase_diagram(rows, plot_path)
     return 0
 
 
 def run_sweep(args):
     import numpy as np
-    if args.num < 1:
-        raise ValueError(f"num must be at least 1, not {args.num}")
+    from . import branches, solvers
+    from .model import check_surcharge
+    if not 1 <= args.num <= SWEEP_MAX:
+        raise ValueError(f"--num must lie in [1, {SWEEP_MAX}], not {args.num}")
     for name, value in (("from", args.start), ("to", args.stop)):
         if not (math.isfinite(value) and RATIO_MIN <= value <= RATIO_MAX):
             raise ValueError(f"--{name} must lie in [{RATIO_MIN:g}, {RATIO_MAX:g}], not {value:g}")
-    if args.plot:
-        from .figures import check_figure_path
-        check_figure_path(args.plot)
+    load = check_surcharge(args.surcharge)
+    csv_path = output_file(args.csv, "csv")
+    plot_path = _plot_path(args.plot)
     space = np.geomspace if args.log else np.linspace
     ratios = space(args.start, args.stop, args.num)
-    chunks = np.array_split(ratios, max(1, args.num // 2000))
     result, t0 = [], time.perf_counter()
-    for i, chunk in enumerate(chunks):
-        result += branches.sweep(chunk)
-        if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
-            print(f"eulag sweep: {len(result)}/{len(ratios)} values", file=sys.stderr)
+    if load:
+        _progress(f"{args.num} loaded cells, about {0.3 * args.num:.0f} s")
+        for i, k in enumerate(ratios):
+            result.append(solvers.extremals(k, surcharge=load))
+            if time.perf_counter() - t0 > 2 and (i + 1) % 10 == 0:
+                _progress(f"sweep {i + 1}/{len(ratios)} values")
+    else:
+        chunks = np.array_split(ratios, max(1, args.num // 2000))
+        for i, chunk in enumerate(chunks):
+            result += branches.sweep(chunk)
+            if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
+                _progress(f"sweep {len(result)}/{len(ratios)} values")
     header = ["H_over_Rs", "kind", "R_c", "h_top", "dissipation", "stable", "morse_index"]
     rows = [[k, b.kind, b.R_c, b.h_top, b.dissipation, b.stable, b.morse_index]
             for k, bands in zip(ratios, result) for b in bands]
-    if args.csv:
-        with open(args.csv, "w", newline="") as f:
+    if csv_path:
+        with open(csv_path, "w", newline="") as f:
             out = csv.writer(f)
             out.writerow(header)
             out.writerows(rows)
     else:
-        print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s}".format(*header[:6]))
-        for k, kind, R_c, h_top, D, stable, _ in rows:
-            print(f"{k:14.10g} {kind:>7s} {R_c:16.12f} {h_top:16.12f} {D:16.12g} {str(stable):>7s}")
-    if args.plot:
+        print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s} {:>11s}".format(*header))
+        for k, kind, R_c, h_top, D, stable, index in rows:
+            print(f"{k:14.10g} {kind:>7s} {R_c:16.12f} {h_top:16.12f} {D:16.12g} {str(stable):>7s} {index:>11d}")
+    if plot_path:
         from .figures import plot_sweep
-        plot_sweep(ratios, result, args.plot)
+        plot_sweep(ratios, result, plot_path)
     return 0
 
 
 def run_bench(args):
+    out = output_dir(args.out, "out")
+    _progress(f"bench{' --quick' if args.quick else ''}: {'about two' if args.quick else 'about ten'} minutes, "
+              "progress below")
     from . import bench
-    bench.run(args.out, quick=args.quick)
+    bench.run(out, quick=args.quick)
     return 0
 
 
 def run_figures(args):
+    out = output_dir(args.out, "out")
+    _progress("figures: about half a minute")
     from .figures import write_all
-    for path in write_all(args.out):
+    for path in write_all(out):
         print(path)
     return 0
 
 
+def _join_negative_numbers(argv):
+    """'--rtol -1e-8' -> '--rtol=-1e-8', so that argparse reads a negative number as the value."""
+    out, it = [], iter(argv)
+    for token in it:
+        if token in NUMERIC_OPTIONS:
+            value = next(it, None)
+            if value is not None and value.startswith("-") and not value.startswith("--"):
+                out.append(f"{token}={value}")
+                continue
+            out.append(token)
+            if value is not None:
+                out.append(value)
+            continue
+        out.append(token)
+    return out
+
+
 def main(argv=None):
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(_join_negative_numbers(argv))
         return args.run(args)
     except UsageError as exc:
         print(f"eulag: error: {exc}", file=sys.stderr)
@@ -237,6 +398,9 @@ def main(argv=None):
     except SolveError as exc:
         print(f"eulag: solve failed: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("eulag: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -1,9 +1,13 @@
 """Symbolic derivation: the single source of eulag's equations.
 
 Everything numeric in eulag is derived here from one expression, the
-Lagrangian of the sliding model,
+weight of the sliding model (friction coefficient times lever arm squared
+times pressure),
 
-    L(h, r, r') = r**2 * sqrt(1 + r'**2) * (H - h),
+    n(r, h) = mu * r**2 * (H + h0 - h),        L(h, r, r') = n sqrt(1 + r'**2),
+
+with h0 = P0/(rho g) the surcharge (0 for the plain cell) and mu the friction
+coefficient of the layer (1 in the bottom layer, constant inside a layer).
 
 and then written out as plain-``math`` Python by :func:`generate` into
 ``eulag/_rhs.py``.  The numeric path never imports this module (nor sympy).
@@ -12,8 +16,11 @@ Regenerate the right-hand sides with::
 
     python -m eulag.derivation
 
-Notation: ``w = H - h`` is the depth below the free surface, ``phi`` the angle
-of the band's tangent in the (r, h) half-plane, ``s`` arc length.
+Notation: ``w = H + h0 - h`` is the pressure head (the depth below the free
+surface for the plain cell, h0 more under a load), ``phi`` the angle of the
+band's tangent in the (r, h) half-plane, ``s`` arc length.  Inside a layer mu
+is constant and cancels from the Euler-Lagrange equation, which in (r, w) is
+the same for every scene: a scene changes only the end and corner conditions.
 
 Examples
 --------
@@ -21,7 +28,13 @@ Examples
 >>> d.euler_lagrange_rhs()
 (p**2 + 1)*(p*r + 2*w)/(r*w)
 >>> d.transversality_at_free_end()
+h0*mu*p*r**2/sqrt(p**2 + 1)
+>>> d.transversality_at_free_end().subs(d.h0, 0)
 0
+>>> d.free_end_condition()
+Eq(p, 0)
+>>> d.corner_condition()
+Eq(mu_1*p_1/sqrt(p_1**2 + 1), mu_2*p_2/sqrt(p_2**2 + 1))
 >>> d.indicial_polynomial('open'), d.indicial_polynomial('closed')
 (sigma**2, sigma*(sigma + 1))
 >>> d.open_series(3)[0]
@@ -39,9 +52,11 @@ from sympy.printing.pycode import pycode
 
 # Independent variables and parameters.
 h, H = sp.symbols("h H", positive=True)
-w = sp.Symbol("w", positive=True)          # depth below the surface, H - h
+h0 = sp.Symbol("h0", nonnegative=True)     # surcharge head P0/(rho g)
+mu = sp.Symbol("mu", positive=True)        # friction coefficient of the layer (bottom layer: 1)
+w = sp.Symbol("w", positive=True)          # pressure head H + h0 - h
 R_c = sp.Symbol("R_c", positive=True)      # top radius of an open band
-u_0 = sp.Symbol("u_0", positive=True)      # depth of a closed band's apex, H - h_top
+u_0 = sp.Symbol("u_0", positive=True)      # pressure head at a closed band's apex, H + h0 - h_top
 rho = sp.Symbol("rho", positive=True)      # radius used as the variable of h(rho)
 phi = sp.Symbol("phi", real=True)          # tangent angle in the (r, h) plane
 sigma = sp.Symbol("sigma")                 # Frobenius exponent
@@ -58,12 +73,26 @@ REGENERATE_COMMAND = "python -m eulag.derivation"
 
 
 def weight(radius, height):
-    """The integrand per unit arc length, r**2 (H - h): lever arm times pressure."""
-    return radius**2 * (H - height)
+    """The integrand per unit arc length, mu r**2 (H + h0 - h): friction, lever arm, pressure.
+
+    This is the one place where the model is stated; every equation below,
+    and everything generated into ``_rhs.py``, follows from it.
+    """
+    return mu * radius**2 * (H + h0 - height)
+
+
+def pressure_head(height):
+    """H + h0 - h, the variable ``w`` in which the equations are written."""
+    return sp.factor(weight(1, height) / mu)
+
+
+def plain(expr):
+    """The plain cell: no surcharge, the bottom layer's friction."""
+    return expr.subs({h0: 0, mu: 1})
 
 
 def lagrangian():
-    """L(h, r, r') = r**2 sqrt(1 + r'**2) (H - h), the band as a graph r(h)."""
+    """L(h, r, r') = mu r**2 sqrt(1 + r'**2) (H + h0 - h), the band as a graph r(h)."""
     return weight(r(h), h) * sp.sqrt(1 + r(h).diff(h) ** 2)
 
 
@@ -73,9 +102,10 @@ def lagrangian_closed():
 
 
 def _to_plain(expr):
-    """Replace r(h), r'(h) by plain symbols r, p and H - h by w."""
+    """Replace r(h), r'(h) by plain symbols r, p and H + h0 - h by w."""
     expr = expr.subs(r(h).diff(h), p).subs(r(h), r_)
-    return sp.simplify(expr.subs(h, H - w))
+    (height,) = sp.solve(sp.Eq(pressure_head(h), w), h)
+    return sp.simplify(expr.subs(h, height))
 
 
 @functools.lru_cache(maxsize=None)
@@ -98,13 +128,83 @@ def momentum():
 
 
 def transversality_at_free_end():
-    """dL/dr' at the free end h = H: identically zero, whatever r and r' are.
+    """dL/dr' at the free surface h = H (w = h0).
 
-    The weight r**2 (H - h) vanishes there, so the natural boundary condition
-    carries no information; the end condition comes from regularity instead
-    (see :func:`indicial_polynomial`).
+    For the plain cell (h0 = 0) it is identically zero, whatever r and r'
+    are: the weight vanishes there, so the natural boundary condition carries
+    no information and the end condition comes from regularity instead (see
+    :func:`indicial_polynomial`).  Under a load (h0 > 0) it is a genuine
+    condition, :func:`free_end_condition`.
     """
-    return sp.simplify(momentum().subs(w, 0))
+    surface = pressure_head(H)
+    return sp.simplify(momentum().subs(w, surface))
+
+
+def free_end_condition():
+    """The end condition at the surface of a loaded cell: dL/dr' = 0 with h0 > 0 gives r'(H) = 0."""
+    expr = transversality_at_free_end()
+    (slope,) = sp.solve(sp.Eq(expr, 0), p)
+    return sp.Eq(p, slope)
+
+
+def corner_condition():
+    """Weierstrass-Erdmann at an interface h = h_i between layers mu_1 (below) and mu_2 (above).
+
+    The corner can move only along the interface (its height is fixed), so
+    only dL/dr' is continuous; r and w are continuous and cancel, leaving
+    Snell's law mu_1 sin a_1 = mu_2 sin a_2, with sin a = p / sqrt(1 + p**2)
+    the sine of the band's angle a from the vertical.
+    """
+    p1, p2, mu1, mu2 = sp.symbols("p_1 p_2 mu_1 mu_2", real=True)
+    mom = momentum()
+    left = sp.simplify(mom.subs({p: p1, mu: mu1}) / (r_**2 * w))
+    right = sp.simplify(mom.subs({p: p2, mu: mu2}) / (r_**2 * w))
+    return sp.Eq(left, right)
+
+
+def snell_law():
+    """The corner condition in the angles from the vertical: mu_1 sin a_1 = mu_2 sin a_2."""
+    a1, a2 = sp.symbols("a_1 a_2", real=True)
+    cond = corner_condition()
+    p1, p2 = sp.symbols("p_1 p_2", real=True)
+    # p = r' = tan(a), |a| < pi/2, so sqrt(1 + p**2) = 1/cos(a) with cos(a) > 0.
+    to_angle = lambda e, pk, ak: sp.simplify(e.subs(sp.sqrt(pk**2 + 1), 1 / sp.cos(ak)).subs(pk, sp.tan(ak)))
+    return sp.Eq(to_angle(cond.lhs, p1, a1), to_angle(cond.rhs, p2, a2))
+
+
+def critical_angle():
+    """sin a_c = mu_2/mu_1: a band leaving layer 1 at a steeper angle than a_c cannot refract into layer 2."""
+    a1, a2 = sp.symbols("a_1 a_2", real=True)
+    mu1, mu2 = sp.symbols("mu_1 mu_2", positive=True)
+    law = snell_law()
+    (sin_a2,) = sp.solve(law.subs(sp.sin(a2), sp.Symbol("S")), sp.Symbol("S"))
+    # refraction needs |sin a_2| <= 1; at equality a_1 is critical
+    (sin_ac,) = sp.solve(sp.Eq(sin_a2.subs(sp.sin(a1), sp.Symbol("S1")), 1), sp.Symbol("S1"))
+    return sp.simplify(sin_ac.subs({sp.Symbol("mu_1", real=True): mu1, sp.Symbol("mu_2", real=True): mu2}))
+
+
+@functools.lru_cache(maxsize=None)
+def jacobi_equation():
+    """The accessory (Jacobi) equation of the second variation along an extremal r(h).
+
+    delta**2 D = integral (P eta'**2 + Q eta**2) dh with P = L_pp and
+    Q = L_rr - d/dh L_rp; its Euler-Lagrange equation (P eta')' - Q eta = 0 is
+    returned solved for eta'' (r'' eliminated with the Euler-Lagrange
+    equation) as a function of (w, r, p, eta, eta_h = eta').  A band's Morse
+    index is the number of zeros of the solution that meets the free-end
+    condition, counted between the free end and the foot.
+    """
+    eta = sp.Function("eta")
+    e0, e1 = sp.symbols("eta eta_h", real=True)
+    L = lagrangian()
+    rp = r(h).diff(h)
+    P = sp.diff(L, rp, 2)
+    Q = sp.diff(L, r(h), 2) - sp.diff(sp.diff(L, r(h), rp), h)
+    eq = sp.diff(P * eta(h).diff(h), h) - Q * eta(h)
+    (epp,) = sp.solve(eq, eta(h).diff(h, 2))
+    epp = epp.subs(r(h).diff(h, 2), euler_lagrange_rhs().subs({p: rp, r_: r(h), w: pressure_head(h)}))
+    epp = epp.subs({eta(h).diff(h): e1, eta(h): e0})
+    return e0, e1, sp.factor(_to_plain(epp))
 
 
 def transversality_at_apex():
@@ -123,12 +223,12 @@ def depth_equation():
 
 @functools.lru_cache(maxsize=None)
 def closed_equation():
-    """The Euler-Lagrange equation of the cupola as u_rr = g(rho, u, u_r), u = H - h."""
+    """The Euler-Lagrange equation of the cupola as u_rr = g(rho, u, u_r), u = H + h0 - h."""
     eq = euler_equations(lagrangian_closed(), h_of_r(rho), rho)[0]
     (hrr,) = sp.solve(eq, h_of_r(rho).diff(rho, 2))
     u, q = sp.symbols("u q", real=True)
-    # h = H - u: h_r = -u_r, h_rr = -u_rr.
-    expr = -hrr.subs(h_of_r(rho).diff(rho), -q).subs(h_of_r(rho), H - u)
+    # h = H + h0 - u: h_r = -u_r, h_rr = -u_rr.
+    expr = -hrr.subs(h_of_r(rho).diff(rho), -q).subs(h_of_r(rho), H + h0 - u)
     return u, q, sp.factor(sp.simplify(expr))
 
 
@@ -223,7 +323,7 @@ def open_series(terms=SERIES_TERMS):
 def closed_series(terms=SERIES_TERMS):
     """Regular cupola at the axis: u(rho) = u_0 + rho**2/(6 u_0) + ..., and D(rho).
 
-    ``u = H - h`` is the depth; so h = h_top - rho**2/(6 (H - h_top)) + ...
+    ``u = H + h0 - h`` is the pressure head; so h = h_top - rho**2/(6 u_0) + ...
     The dissipation series is the integral of rho**2 u sqrt(1 + u_rho**2) from the apex.
     """
     u, q, g = closed_equation()
@@ -253,6 +353,33 @@ def arc_length_system():
         "phi": arc_length_curvature(),
         "D": r_**2 * w,               # dissipation per unit arc length
     }
+
+
+def arc_variational_system():
+    """Variational equations of the arc-length system: d/ds of (dr, dw, dphi) = J (dr, dw, dphi).
+
+    Their solution along a shot, started on the derivative of the free-end
+    condition with respect to the family's parameter, is a Jacobi field; its
+    normal component dr sin(phi) + dw cos(phi) vanishes exactly where
+    :func:`jacobi_equation`'s solution does.
+    """
+    system = arc_length_system()
+    state = [r_, w, phi]
+    deltas = sp.symbols("dr dw dphi", real=True)
+    J = sp.Matrix([[sp.diff(system[k], v) for v in state] for k in ("r", "w", "phi")])
+    return deltas, list(J * sp.Matrix(deltas))
+
+
+def segment_weight():
+    """Exact weight of a straight segment for direct minimisation, and its derivatives.
+
+    The segment runs from (r, w) = (a, c) to (a + b, c - dh); returns
+    (F, dF/da, dF/db) with F = integral_0^1 n(a + b t, h) / mu dt.
+    """
+    a, b, c, dh, t = sp.symbols("a b c dh t", real=True)
+    height = sp.solve(sp.Eq(pressure_head(h), c - dh * t), h)[0]
+    F = sp.factor(sp.integrate(sp.expand(weight(a + b * t, height) / mu), (t, 0, 1)))
+    return (a, b, c, dh), (F, sp.diff(F, a), sp.diff(F, b))
 
 
 def small_height_limit():
@@ -323,8 +450,9 @@ def generated_source(terms=SERIES_TERMS):
         f"# GENERATED by `{REGENERATE_COMMAND}` from eulag/derivation.py -- do not edit.",
         '"""Right-hand sides and free-end series of the shear-band equations.',
         "",
-        "Generated from the Lagrangian r**2 sqrt(1 + r'**2) (H - h) by eulag.derivation;",
-        "plain `math` arithmetic so that the numeric path does not import sympy.",
+        f"Generated by eulag.derivation from the weight n = {weight(r_, h)} (w = H + h0 - h);",
+        "plain `math` arithmetic so that the numeric path does not import sympy.  mu is",
+        "constant inside a layer and cancels from the equations; h0 enters only through w.",
         '"""',
         "import math",
         "",
@@ -332,12 +460,29 @@ def generated_source(terms=SERIES_TERMS):
         "",
         "",
         "def arc_rhs(s, y):",
-        '    """d/ds of (r, w, phi, D): arc-length form, w = H - h, phi the tangent angle."""',
+        '    """d/ds of (r, w, phi, D): arc-length form, w = H + h0 - h, phi the tangent angle."""',
         "    r, w, phi, D = y",
     ]
     for sym, ex in subs:
         lines.append(f"    {sym} = {pycode(ex)}")
     lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
+
+    # The same with the variational equations appended (Jacobi fields along a shot).
+    deltas, variations = arc_variational_system()
+    subs, reduced = sp.cse(exprs + variations, symbols=sp.numbered_symbols("t"))
+    lines += ["", "", "def arc_rhs_variational(s, y):",
+              '    """d/ds of (r, w, phi, D, dr, dw, dphi): the arc-length form and its variational equations."""',
+              "    r, w, phi, D, dr, dw, dphi = y"]
+    for sym, ex in subs:
+        lines.append(f"    {sym} = {pycode(ex)}")
+    lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
+
+    # Exact weight of a straight segment (direct minimisation), vectorised.
+    args, (F, Fa, Fb) = segment_weight()
+    lines += ["", "", f"def segment_weight({', '.join(map(str, args))}):",
+              '    """(F, dF/da, dF/db): exact weight / mu of the segment (r, w) = (a, c) -> (a + b, c - dh)."""',
+              f"    return ({pycode(sp.expand(F))},", f"            {pycode(sp.expand(Fa))},",
+              f"            {pycode(sp.expand(Fb))})"]
     np_print = lambda e: pycode(e).replace("math.", "numpy.")
 
     # Graph forms for collocation: y'' = -m y'/x + regular(x, y, y'), the linear singular

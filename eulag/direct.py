@@ -2,7 +2,9 @@
 
 The band is r_i >= 0 at n + 1 equally spaced heights h_i, r_0 = R_s; closed
 bands appear as r = 0 above h_top, as in the paper.  D_n is D of the polygon
-through these points, the weight integrated exactly along each segment.
+through these points, the weight integrated exactly along each segment
+(``_rhs.segment_weight``, generated from the one weight in
+:mod:`eulag.derivation`).
 
 ``DirectGradient`` minimises D_n with L-BFGS-B and the analytic gradient;
 ``DirectRandom`` is the paper's way: random changes of r kept only when D_n
@@ -20,20 +22,12 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from .model import SolveError, SolverStats
-from .shooting import PiecewiseCurve, make_band
+from . import _rhs
+from .model import MethodResult, SolveError, SolverStats, Status
+from .shooting import PiecewiseCurve, _success, _unsupported, make_band
 
 
-def _segment_weight(a, b, c, dh):
-    """Integral over t in [0, 1] of (a + b t)**2 (c - dh t): the exact weight of a straight segment
-    from (r, H - h) = (a, c) to (a + b, c - dh), and its derivatives in a and b."""
-    F = c * (a * a + a * b + b * b / 3) - dh * (a * a / 2 + 2 * a * b / 3 + b * b / 4)
-    Fa = c * (2 * a + b) - dh * (a + 2 * b / 3)
-    Fb = c * (a + 2 * b / 3) - dh * (2 * a / 3 + b / 2)
-    return F, Fa, Fb
-
-
-def discrete_dissipation(r, H, with_gradient=False):
+def discrete_dissipation(r, H, with_gradient=False, surcharge=0.0):
     """D of the polygon through (r_i, h_i), h_i = i H / n (exact on each segment), and dD/dr.
 
     The weight r**2 (H - h) is integrated exactly along each straight segment:
@@ -44,8 +38,8 @@ def discrete_dissipation(r, H, with_gradient=False):
     n = r.size - 1
     dh = H / n
     a, b = r[:-1], np.diff(r)
-    c = H - np.arange(n) * dh
-    F, Fa, Fb = _segment_weight(a, b, c, dh)
+    c = H + surcharge - np.arange(n) * dh
+    F, Fa, Fb = _rhs.segment_weight(a, b, c, dh)
     L = np.hypot(dh, b)
     D = float(np.sum(F * L))
     if not with_gradient:
@@ -60,12 +54,12 @@ def resolution(rtol):
     return int(min(20000, max(8, math.ceil(1 / math.sqrt(rtol)))))
 
 
-def initial_profile(kind, k, n):
+def initial_profile(kind, k, n, h0=0.0):
     """Start of the descent: the small-H profile (open) or the large-H cupola (closed)."""
     h = np.linspace(0.0, k, n + 1)
     if kind == "open":
         return np.clip(1.0 - (k * h - h**2 / 2), 0.0, None)
-    h_top = min(1 / (6 * k), 0.9 * k)                 # h = h_top (1 - r^2), inverted
+    h_top = min(1 / (6 * (k + h0)), 0.9 * k)          # h = h_top (1 - r^2), inverted
     return np.sqrt(np.clip(1.0 - h / h_top, 0.0, None))
 
 
@@ -81,13 +75,23 @@ class _Direct:
     TRUST = 10.0
     self_check = True     # the work-precision chart turns it off to time the bare minimiser
 
-    def extremals(self, k, rtol, n=None, start=None):
+    def extremals(self, cell, rtol, n=None, start=None):
+        if cell.has_friction_layers:
+            return _unsupported(self.name, cell, "layered cells are not solved yet")
+        try:
+            band = self._checked(cell, rtol, n, start)
+        except SolveError as exc:
+            return MethodResult(Status.NOT_CONVERGED, message=str(exc))
+        return _success([band], band.stats)
+
+    def _checked(self, cell, rtol, n=None, start=None):
         t0 = time.perf_counter()
+        k = cell.H
         n = n or self.resolution(rtol)
-        fine = self._minimise(k, n, start)
+        fine = self._minimise(cell, n, start)
         if not self.self_check:
-            return [fine]
-        coarse = self._minimise(k, max(4, (3 * n) // 5), start)   # not nested: node positions differ
+            return fine
+        coarse = self._minimise(cell, max(4, (3 * n) // 5), start)   # not nested: node positions differ
         estimate = max(abs(fine.R_c - coarse.R_c), abs(fine.h_top - coarse.h_top),
                        abs(fine.dissipation - coarse.dissipation))
         if fine.kind == "closed":           # the apex can only sit on a node: h_top is known to dh
@@ -99,17 +103,23 @@ class _Direct:
                              f"{'; a cupola apex sits on a node, so h_top is known only to H/n' if fine.kind == 'closed' else ''})")
         stats = dataclasses.replace(fine.stats, nfev=fine.stats.nfev + coarse.stats.nfev,
                                     seconds=time.perf_counter() - t0, error_estimate=estimate)
-        return [dataclasses.replace(fine, stats=stats)]
+        return dataclasses.replace(fine, stats=stats)
 
-    def minimum(self, kind, k, rtol):
+    def minimum(self, cell, kind, rtol):
         """The minimum reached from a start of this kind, if it is of this kind."""
-        bands = [b for b in self.extremals(k, rtol, start=kind) if b.kind == kind]
-        return bands[0] if bands else None
+        result = self.extremals(cell, rtol, start=kind)
+        if not result.success:
+            return result
+        if result.bands[0].kind != kind:
+            return MethodResult(Status.NO_BRANCH, message=f"descent from a {kind} start ended on a "
+                                f"{result.bands[0].kind} band", stats=result.stats)
+        return result
 
-    def _band(self, r, k, t0, nfev, iterations):
+    def _band(self, r, cell, t0, nfev, iterations):
+        k = cell.H
         n = r.size - 1
         h = np.linspace(0.0, k, n + 1)
-        D = discrete_dissipation(r, k)
+        D = discrete_dissipation(r, k, surcharge=cell.surcharge)
         zero = np.nonzero(r <= 1e-12)[0]
         if zero.size and zero[0] > 0:
             i = zero[0]
@@ -121,7 +131,7 @@ class _Direct:
         curve = PiecewiseCurve([(1.0, lambda t: (np.interp(np.asarray(t), np.linspace(0, 1, r.size), r),
                                                  np.asarray(t) * h[-1]))])
         stats = SolverStats(self.name, iterations, nfev, time.perf_counter() - t0)
-        return make_band(kind, k, R_c, h_top, D, deficit, 0, curve, stats)
+        return make_band(cell, kind, R_c, h_top, D, deficit, 0, curve, stats)
 
 
 class DirectGradient(_Direct):
@@ -130,15 +140,16 @@ class DirectGradient(_Direct):
     default_rtol = 1e-4      # n = 100; each halving of rtol costs ~3x in time
     resolution = staticmethod(resolution)
 
-    def _minimise(self, k, n, start):
+    def _minimise(self, cell, n, start):
         t0 = time.perf_counter()
-        r0 = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n)
-        fun = lambda x: (lambda D, g: (D, g[1:]))(*discrete_dissipation(np.concatenate([[1.0], x]), k, True))
+        k, h0 = cell.H, cell.surcharge
+        r0 = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n, h0)
+        fun = lambda x: (lambda D, g: (D, g[1:]))(*discrete_dissipation(np.concatenate([[1.0], x]), k, True, h0))
         res = minimize(fun, r0[1:], jac=True, method="L-BFGS-B", bounds=[(0.0, 2.0)] * n,
                        options={"maxiter": 200 * n, "maxfun": 400 * n, "ftol": 1e-14, "gtol": 1e-10})
         if not res.success and "ABNORMAL" not in str(res.message):
             raise SolveError(f"direct-gradient (L-BFGS-B, n={n}) at H/Rs = {k:g}: {res.message}")
-        return self._band(np.concatenate([[1.0], res.x]), k, t0, res.nfev, res.nit)
+        return self._band(np.concatenate([[1.0], res.x]), cell, t0, res.nfev, res.nit)
 
 
 class DirectRandom(_Direct):
@@ -149,17 +160,18 @@ class DirectRandom(_Direct):
     seed = 0
     resolution = staticmethod(lambda rtol: min(resolution(rtol), 200))
 
-    def _minimise(self, k, n, start):
+    def _minimise(self, cell, n, start):
         t0 = time.perf_counter()
+        k, h0 = cell.H, cell.surcharge
         rtol = 1.0 / n**2
         rng = np.random.default_rng(self.seed)
-        r = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n)
+        r = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n, h0)
         dh = k / n
 
         def local(r, i):                       # the two segments that touch node i
             seg = np.arange(max(i - 1, 0), min(i, n - 1) + 1)
             a, b = r[seg], r[seg + 1] - r[seg]
-            return np.sum(_segment_weight(a, b, k - seg * dh, dh)[0] * np.hypot(dh, b))
+            return np.sum(_rhs.segment_weight(a, b, k + h0 - seg * dh, dh)[0] * np.hypot(dh, b))
 
         noise, evals = 0.1, 0
         total = self.sweeps * n
@@ -173,4 +185,4 @@ class DirectRandom(_Direct):
             if local(r, i) >= before:
                 r[i] = old
             noise *= decay
-        return self._band(r, k, t0, evals, total)
+        return self._band(r, cell, t0, evals, total)

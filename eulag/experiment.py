@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import branches
+from . import solvers
 from .model import check_positive
 
 ALPHA = 2.5
@@ -46,9 +46,9 @@ def comparison_table(ratios=np.round(np.arange(0.1, 0.71, 0.05), 2)):
     """
     rows = []
     for k in ratios:
-        band = [b for b in branches.extremals(k, method="family") if b.kind == "open" and b.stable][0]
+        band = [b for b in solvers.extremals(k, method="family") if b.kind == "open" and b.stable][0]
         fit = float(fit_top_radius(k))
-        global_min = branches.solve(k, method="family").kind == "open"
+        global_min = solvers.solve(k, method="family").kind == "open"
         rows.append((float(k), band.R_c, fit, (band.R_c - fit) / (1.0 - fit), global_min))
     return rows
 
@@ -59,10 +59,10 @@ def surface_bulk_residual(H, fractions=(0.2, 0.4, 0.6, 0.8), Rs=1.0, method="bvp
     The upper cells are solved by a second method (collocation by default),
     so the check does not reuse the scale-free shot that made the band.
     """
-    band = branches.solve(H, Rs)
+    band = solvers.solve(H, Rs)
     worst = 0.0
     for f in fractions:
         h = f * H
-        upper = branches.solve(H - h, band.radius(h), method=method)
+        upper = solvers.solve(H - h, band.radius(h), method=method)
         worst = max(worst, abs(upper.R_c - band.R_c))
     return worst

@@ -50,7 +50,7 @@ def plot_bands(bands, path):
         ax.set_ylabel("$h/R_s$")
         ax.set_title(f"Extremal shear bands, $H/R_s$ = {H / Rs:.4g}")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -114,7 +114,7 @@ def plot_phase(transition, path, window=(0.6, 0.8)):
         b.set_title("(b)", loc="left")
         a.legend(frameon=False, loc="lower left")
         fig.tight_layout()
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -157,7 +157,7 @@ def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.
         for label, axis in zip("abcd", (a, b, c, d)):
             axis.set_title(f"({label})", loc="left")
         fig.tight_layout()
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -183,7 +183,7 @@ def plot_sweep(ratios, sweep, path):
             ax.set_xlabel("$H/R_s$")
         a.legend(frameon=False, fontsize=8)
         fig.tight_layout()
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -191,7 +191,7 @@ def plot_sweep(ratios, sweep, path):
 def plot_fig2(path):
     """Paper's Fig. 2: bulk profiles implied by the experimental fit (eq. 4) beside the model's."""
     import numpy as np
-    from . import branches, experiment
+    from . import experiment, solvers
     path = check_figure_path(path)
     Rs = experiment.FIG2_RS
     with plt.rc_context(STYLE):
@@ -202,14 +202,14 @@ def plot_fig2(path):
         for H0, color in zip(experiment.FIG2_HEIGHTS, ("tab:blue", "tab:orange", "tab:green")):
             r, h = experiment.fit_bulk_profile(H0, Rs)
             ax.plot(r, h, ls="--", color=color, label=f"eq. (4), H = {H0:g} mm")
-            band = branches.solve(H0, Rs)
+            band = solvers.solve(H0, Rs)
             ax.plot(band.r, band.h, color=color, lw=1.0, label=f"model, H = {H0:g} mm")
         ax.set_xlabel("$r$ [mm]")
         ax.set_ylabel("$h$ [mm]")
         ax.set_xlim(60, 97)
         ax.set_ylim(0, 55)
         ax.legend(fontsize=7, frameon=False, loc="upper left")
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -235,7 +235,7 @@ def plot_fig3(path, ratios=(0.15, 0.25, 0.35, 0.45, 0.55)):
         ax.set_ylim(0, 0.62)
         ax.legend(frameon=False, loc="lower left", fontsize=8)
         ax.set_title("bulk profiles, $H/R_s$ = 0.15 ... 0.55", fontsize=9)
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -267,9 +267,71 @@ def plot_limits(path):
         for label, ax in zip("ab", (a, b)):
             ax.set_title(f"({label})", loc="left")
         fig.tight_layout()
-        fig.savefig(path)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
+
+
+def plot_phase_diagram(rows, path):
+    """H1, H* and H2 against the load p = h0/R_s: the phase diagram of the open-closed transition."""
+    import numpy as np
+    path = check_figure_path(path)
+    p, H1, kinds, Hs, H2 = (np.array(c) for c in zip(*rows))
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(4.8, 3.8))
+        ax.fill_betweenx(p, H1, H2, color="0.9", lw=0, label="open and closed minima coexist")
+        fold = kinds == "fold"
+        ax.plot(H1, p, color="tab:red", label="$H_1$ (closed fold, then junction)")
+        ax.plot(H1[fold], p[fold], "o", color="tab:red", ms=3, label="$H_1$ at a fold")
+        ax.plot(H2, p, color="tab:blue", label="$H_2$ (open fold)")
+        ax.plot(Hs, p, color="k", ls="-.", label="$H^*$ (equal dissipation)")
+        ax.set_xlabel("$H/R_s$")
+        ax.set_ylabel("surcharge $h_0/R_s = P_0/(\\rho g R_s)$")
+        ax.text(0.05, 0.92, "open", transform=ax.transAxes)
+        ax.text(0.85, 0.92, "closed", transform=ax.transAxes)
+        ax.legend(frameon=False, fontsize=7, loc="lower right")
+        ax.set_xlim(0, max(0.8, float(np.nanmax(H2)) * 1.05))
+        ax.set_ylim(0, float(p.max()))
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        plt.close(fig)
+    return path
+
+
+def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
+    """Like the paper's Fig. 4 under a load: R_c/R_s and h_top/R_s of the least-dissipation band."""
+    import numpy as np
+    from . import branches, solvers
+    path = check_figure_path(path)
+    grid = np.linspace(0.02, 1.6, 60)
+    cmap = plt.get_cmap("viridis")
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
+        for i, p in enumerate(loads):
+            if p == 0:
+                best = [bands[0] for bands in branches.sweep(grid)]
+            else:
+                best = [solvers.solve(k, surcharge=p) for k in grid]
+            color = cmap(i / max(1, len(loads) - 1))
+            a.plot(grid, [x.R_c for x in best], color=color, label=f"$h_0/R_s$ = {p:g}")
+            b.plot(grid, [x.h_top for x in best], color=color)
+        b.plot(grid, grid, color="0.6", ls=":", lw=0.9, label="$h_\\mathrm{top} = H$")
+        for ax in (a, b):
+            ax.set_xlabel("$H/R_s$")
+        a.set_ylabel("upper radius $R_c/R_s$")
+        b.set_ylabel("band height $h_\\mathrm{top}/R_s$")
+        a.legend(frameon=False, fontsize=7)
+        b.legend(frameon=False, fontsize=7, loc="upper left")
+        for label, ax in zip("ab", (a, b)):
+            ax.set_title(f"({label})", loc="left")
+        fig.tight_layout()
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        plt.close(fig)
+    return path
+
+
+#: Fixed metadata so that a re-run writes the same PDF (no creation date).
+_METADATA = {".pdf": {"metadata": {"CreationDate": None, "ModDate": None, "Producer": "eulag"}},
+             ".svg": {"metadata": {"Date": None}}}
 
 
 CAPTIONS = {
@@ -287,6 +349,13 @@ CAPTIONS = {
     "fig5": "Fig. 5. Hysteresis: (a) upper radius and (b) band height of every extremal near the transition; "
             "solid, local minima; dashed, saddles; H1 and H2 are the folds, H* the Maxwell point of equal "
             "dissipation (global-minimum transition).",
+    "phase_diagram": "Phase diagram under a surcharge h0 = P0/(rho g): H1 (lowest H with a stable cupola), "
+                     "H* (equal dissipation) and H2 (open fold) against h0/R_s. Dots: H1 is a fold of the "
+                     "closed branch; above h0/R_s ~ 0.185 it is the junction, where the stable cupola's apex "
+                     "reaches the surface and the family continues as open saddles. The coexistence "
+                     "region (grey) widens with the load.",
+    "loaded_heights": "Upper radius (a) and band height (b) of the least-dissipation band against H/R_s for "
+                      "several surcharges h0/R_s; the jumps are the Maxwell points H*(h0).",
     "limits": "Analytic limits. (a) 1 - R_c/R_s of the stable open band against H^2/(2R_s^2) (alpha = 2) "
               "and the experimental (H/R_s)^2.5; (b) 6H h_top/R_s^2 of the stable cupola, tending to 1.",
 }
@@ -295,12 +364,16 @@ CAPTIONS = {
 def write_all(out):
     """Every figure as PNG and PDF in ``out`` with an index.md of captions; returns the paths."""
     import pathlib
+    import numpy as np
     from . import branches
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tr = branches.transition()
+    rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
+            for t in branches.phase_diagram(np.linspace(0.0, 2.0, 21))]
     makers = {"fig2": plot_fig2, "fig3": plot_fig3, "fig4": plot_profiles_and_limits,
-              "fig5": lambda p: plot_phase(tr, p), "limits": plot_limits}
+              "fig5": lambda p: plot_phase(tr, p), "limits": plot_limits,
+              "phase_diagram": lambda p: plot_phase_diagram(rows, p), "loaded_heights": plot_loaded_heights}
     lines = ["<!-- GENERATED by `eulag figures` -- do not edit. -->", "# eulag figures", ""]
     written = []
     for name, make in makers.items():

@@ -1,18 +1,20 @@
 """The sliding model: what a cell and a band are, and how inputs are checked.
 
-A split-bottom cell is filled to height H over a disk of radius R_s.  A narrow
-shear band r(h) from (R_s, 0) makes stationary
+A split-bottom cell is filled to height H over a disk of radius R_s, perhaps
+under a surcharge P0 = rho g h0 on its surface and with horizontal layers of
+different friction.  A narrow shear band r(h) from (R_s, 0) makes stationary
 
-    D[r] = integral_0^H r**2 sqrt(1 + r'**2) (H - h) dh
+    D[r] = integral mu(h) r**2 sqrt(1 + r'**2) (H + h0 - h) dh
 
 (Coulomb friction under hydrostatic pressure; :mod:`eulag.derivation` holds
-the equations).  D scales as lambda**4 when H, R_s and r scale by lambda, so
-every band depends on H/R_s alone; solvers work at R_s = 1 and
-:meth:`Band.scaled` restores units.
+the equations).  D scales as lambda**4 when every length scales by lambda, so
+a band depends only on the cell's lengths in units of R_s: solvers work on
+:meth:`Cell.unit` (R_s = 1) and :meth:`Band.scaled` restores units.
 """
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import numbers
 from typing import Callable, Optional
@@ -21,6 +23,10 @@ import numpy as np
 
 #: H/R_s range over which eulag's answers are tested against the reference.
 RATIO_MIN, RATIO_MAX = 1e-3, 100.0
+#: Largest surcharge h0/R_s accepted (the tests cover 0 <= h0/R_s <= 2).
+SURCHARGE_MAX = 10.0
+#: R_s range for which D ~ R_s**4 stays a normal float.
+RS_MIN, RS_MAX = 1e-75, 1e75
 
 #: The corner cone r = sqrt(2) (H - h): the band that ends exactly at (0, H).
 CORNER_RATIO = 1 / math.sqrt(2)
@@ -45,25 +51,171 @@ def check_positive(name, value):
     return value
 
 
-def check_cell(H, Rs):
-    """Validate a cell and return (H, Rs, H/Rs); the ratio must lie in the supported range."""
-    H = check_positive("H", H)
+def check_Rs(Rs):
+    """A slip radius for which D ~ Rs**4 is representable."""
     Rs = check_positive("Rs", Rs)
-    ratio = H / Rs
-    if not RATIO_MIN <= ratio <= RATIO_MAX:
-        raise ValueError(
-            f"H/Rs = {ratio:.6g} is outside the supported range "
-            f"[{RATIO_MIN:g}, {RATIO_MAX:g}] (H={H:g}, Rs={Rs:g})")
-    return H, Rs, ratio
+    if not RS_MIN <= Rs <= RS_MAX:
+        raise ValueError(f"Rs must lie in [{RS_MIN:g}, {RS_MAX:g}] so that D ~ Rs**4 is a "
+                         f"representable number, not {Rs!r}")
+    return Rs
+
+
+def check_surcharge(surcharge, Rs=1.0):
+    """h0 = P0/(rho g) >= 0, finite, and h0/Rs <= SURCHARGE_MAX."""
+    if isinstance(surcharge, bool) or not isinstance(surcharge, numbers.Real):
+        raise ValueError(f"surcharge must be a real number, not {surcharge!r}")
+    h0 = float(surcharge)
+    if not math.isfinite(h0) or h0 < 0:
+        raise ValueError(f"surcharge must be a finite length >= 0, not {surcharge!r}")
+    if h0 / Rs > SURCHARGE_MAX:
+        raise ValueError(f"surcharge/Rs = {h0 / Rs:.6g} is outside the supported range "
+                         f"[0, {SURCHARGE_MAX:g}]")
+    return h0
+
+
+def check_layers(layers, H):
+    """A tuple of (height, mu) pairs, heights strictly increasing inside (0, H), mu finite > 0."""
+    try:
+        pairs = tuple(tuple(layer) for layer in layers)
+    except TypeError:
+        raise ValueError(f"layers must be a sequence of (height, mu) pairs, not {layers!r}") from None
+    out, last = [], 0.0
+    for i, pair in enumerate(pairs):
+        if len(pair) != 2:
+            raise ValueError(f"layers[{i}] must be a (height, mu) pair, not {pair!r}")
+        height, friction = pair
+        for what, v in (("height", height), ("mu", friction)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)):
+                raise ValueError(f"layers[{i}]: {what} must be a finite real number, not {v!r}")
+        height, friction = float(height), float(friction)
+        if not last < height < H:
+            raise ValueError(f"layers[{i}]: heights must increase strictly inside (0, H={H:g}); "
+                             f"got {height:g} after {last:g}")
+        if friction <= 0:
+            raise ValueError(f"layers[{i}]: mu must be > 0, not {friction:g}")
+        out.append((height, friction))
+        last = height
+    return tuple(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """A split-bottom cell: the problem that every method solves.
+
+    Parameters
+    ----------
+    H : float
+        Filling height; 1e-3 <= H/Rs <= 100.
+    Rs : float
+        Radius of the resting disk.
+    surcharge : float
+        h0 = P0/(rho g), the surcharge pressure as a head of grains, >= 0.
+    layers : tuple of (height, mu)
+        From ``height`` upward the friction coefficient is ``mu``, relative to
+        the bottom layer's 1.  Heights strictly increasing inside (0, H).
+
+    All input checks live here: bad input raises ValueError naming the
+    argument.  The cell knows its symmetry (:attr:`scale_free`): D scales as
+    lambda**4 under a common dilation of every length, so bands depend only on
+    :meth:`unit`; the plain cell then depends on H/Rs alone.
+    """
+    H: float
+    Rs: float = 1.0
+    surcharge: float = 0.0
+    layers: tuple = ()
+
+    def __post_init__(self):
+        H = check_positive("H", self.H)
+        Rs = check_Rs(self.Rs)
+        ratio = H / Rs
+        if not RATIO_MIN <= ratio <= RATIO_MAX:
+            raise ValueError(
+                f"H/Rs = {ratio:.6g} is outside the supported range "
+                f"[{RATIO_MIN:g}, {RATIO_MAX:g}] (H={H:g}, Rs={Rs:g})")
+        object.__setattr__(self, "H", H)
+        object.__setattr__(self, "Rs", Rs)
+        object.__setattr__(self, "surcharge", check_surcharge(self.surcharge, Rs))
+        object.__setattr__(self, "layers", check_layers(self.layers, H))
+
+    @property
+    def ratio(self):
+        """H/R_s."""
+        return self.H / self.Rs
+
+    @property
+    def load(self):
+        """h0/R_s, the dimensionless surcharge p."""
+        return self.surcharge / self.Rs
+
+    @property
+    def is_plain(self):
+        """No surcharge and no layers: the paper's cell."""
+        return self.surcharge == 0.0 and not any(mu != 1.0 for _, mu in self.layers)
+
+    @property
+    def has_friction_layers(self):
+        """Any layer whose friction differs from the bottom layer's."""
+        return any(mu != 1.0 for _, mu in self.layers)
+
+    @property
+    def scale_free(self):
+        """The dimensionless parameters that fix every band (the cell's symmetry)."""
+        if self.is_plain:
+            return ("H/Rs",)
+        names = ["H/Rs"] + (["h0/Rs"] if self.surcharge else [])
+        return tuple(names + [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))])
+
+    def unit(self):
+        """The same cell with R_s = 1 (where solvers work)."""
+        if self.Rs == 1.0:
+            return self
+        f = 1.0 / self.Rs
+        return Cell(self.H * f, 1.0, self.surcharge * f, tuple((h * f, m) for h, m in self.layers))
+
+    def head(self, h):
+        """Pressure head H + h0 - h (the variable w of the equations)."""
+        return self.H + self.surcharge - h
+
+    def mu(self, h):
+        """Friction coefficient at height h (bottom layer 1)."""
+        value = 1.0
+        for height, friction in self.layers:
+            if h >= height:
+                value = friction
+        return value
+
+    def describe(self):
+        parts = [f"H = {self.H:g}", f"Rs = {self.Rs:g}"]
+        if self.surcharge:
+            parts.append(f"surcharge h0 = {self.surcharge:g}")
+        for height, friction in self.layers:
+            parts.append(f"layer mu = {friction:g} from h = {height:g}")
+        return ", ".join(parts)
+
+
+def as_cell(H, Rs=1.0, surcharge=0.0, layers=()):
+    """A Cell from either a Cell or its parameters."""
+    if isinstance(H, Cell):
+        if (Rs, surcharge, layers) != (1.0, 0.0, ()):
+            raise ValueError("pass either a Cell or its parameters, not both")
+        return H
+    return Cell(H, Rs, surcharge, layers)
+
+
+def check_cell(H, Rs):
+    """Validate a plain cell and return (H, Rs, H/Rs)."""
+    cell = Cell(H, Rs)
+    return cell.H, cell.Rs, cell.ratio
 
 
 def check_rtol(rtol, default):
-    """None means the method's default; otherwise 1e-14 <= rtol <= 1e-2."""
+    """None means the method's default; otherwise 1e-13 <= rtol <= 1e-2 (scipy's integrators
+    warn below about 100 machine epsilons)."""
     if rtol is None:
         return default
     rtol = check_positive("rtol", rtol)
-    if not 1e-14 <= rtol <= 1e-2:
-        raise ValueError(f"rtol must lie in [1e-14, 1e-2], not {rtol!r}")
+    if not 1e-13 <= rtol <= 1e-2:
+        raise ValueError(f"rtol must lie in [1e-13, 1e-2], not {rtol!r}")
     return rtol
 
 
@@ -78,6 +230,30 @@ class SolverStats:
     error_estimate: Optional[float] = None   # methods that estimate their own error say it here
 
 
+class Status(enum.Enum):
+    """How a method call ended; each member carries its message."""
+    SUCCESS = "converged"
+    NO_BRANCH = "no band of this kind exists in this cell"
+    NOT_CONVERGED = "did not converge"
+    UNSUPPORTED = "this method does not handle this cell"
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodResult:
+    """What a method returns: a status, the bands it found (least dissipation first), what it did."""
+    status: Status
+    bands: tuple = ()
+    message: str = ""
+    stats: Optional[SolverStats] = None
+
+    @property
+    def success(self):
+        return self.status is Status.SUCCESS
+
+    def describe(self):
+        return f"{self.status.value}" + (f": {self.message}" if self.message else "")
+
+
 @dataclasses.dataclass(frozen=True)
 class Band:
     """One extremal band of the cell (H, Rs).
@@ -88,7 +264,8 @@ class Band:
     ``morse_index`` counts the independent directions in which D decreases
     (0 for a local minimum); ``stable`` is ``morse_index == 0``.
     ``h`` and ``r`` sample the band from the bottom (R_s, 0) to its top end;
-    :meth:`point` and :meth:`radius` evaluate it anywhere.
+    :meth:`point` and :meth:`radius` evaluate it anywhere.  ``cell`` is the
+    :class:`Cell` it belongs to.
     """
     kind: str
     H: float
@@ -102,6 +279,7 @@ class Band:
     stats: SolverStats = dataclasses.field(repr=False)
     # curve(t) -> (r, h) at curve parameter t in [0, 1] from the bottom, at R_s = 1.
     _curve: Callable = dataclasses.field(repr=False, compare=False)
+    cell: Optional[Cell] = dataclasses.field(default=None, repr=False)
     # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
     _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -161,17 +339,27 @@ class Band:
         out = np.array(out)
         return out.reshape(h.shape) if h.ndim else float(out[0])
 
+    @property
+    def surcharge(self):
+        """h0 of the band's cell."""
+        return self.cell.surcharge if self.cell is not None else 0.0
+
     def scaled(self, Rs):
         """The same band in a cell of slip radius Rs (lengths * Rs, D * Rs**4)."""
+        Rs = check_Rs(Rs)
         f = Rs / self.Rs
+        cell = self.cell
+        if cell is not None:
+            cell = Cell(cell.H * f, Rs, cell.surcharge * f, tuple((h * f, m) for h, m in cell.layers))
         return dataclasses.replace(
             self, H=self.H * f, Rs=Rs, R_c=self.R_c * f, h_top=self.h_top * f,
-            dissipation=self.dissipation * f**4)
+            dissipation=self.dissipation * f**4, cell=cell)
 
     def summary(self):
         """A dict of the scalar fields (for JSON and CSV)."""
         return {
             "kind": self.kind, "H": self.H, "Rs": self.Rs, "H_over_Rs": self.ratio,
+            "surcharge": self.surcharge,
             "R_c": self.R_c, "h_top": self.h_top, "dissipation": self.dissipation,
             "deficit": self.deficit, "stable": self.stable, "morse_index": self.morse_index,
             "method": self.stats.method, "shots": self.stats.shots,

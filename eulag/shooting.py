@@ -1,27 +1,37 @@
 """Shooting: integrate the arc-length equations from one end and meet the other.
 
-Both free ends are regular singular points (see :mod:`eulag.derivation`), so
-only a one-parameter family of solutions is regular there.  Two ways to use
-that:
+Every band is a solution of one ODE in (r, w = H + h0 - h), the same in every
+scene (:mod:`eulag.derivation`); a scene sets only where the band starts and
+ends.  Two ways to shoot:
 
-Reverse shooting starts *at* the singular end on the regular series and
-integrates towards the bottom.  Because of the scaling symmetry the regular
-band with top radius R_c is R_c times the one with R_c = 1, and the cupola
-with apex depth u_0 is u_0 times the one with u_0 = 1.  So a single
-scale-free shot per kind, ``ScaleFreeShot``, carries every extremal: the cell
-(H, R_s) it passes through is any point (r, w) on it, with H/R_s = w/r.
-Finding the extremals at H/R_s = k is finding where w - k r changes sign.
+Reverse shooting starts *at* the free end and integrates down to the floor.
+The free end is a one-parameter family (the top radius R_c of an open band,
+the apex height h_top of a cupola); the extremals are the parameters whose
+band lands on (R_s, 0).  At the surface of a loaded cell the end is regular
+and the transversality condition gives r'(H) = 0; at the plain cell's surface
+and at any apex it is a regular singular point and the band starts on the
+regular series.  The derivative of the family in its parameter, carried by
+the variational equations, is the Jacobi field that meets the free-end
+condition: its zeros between the free end and the foot count the band's
+Morse index, and its normal part at the foot is dF/d(parameter) for Newton.
+
+The plain cell has more structure, which :class:`ScaleFreeShot` uses: the
+band with top radius R_c is R_c times the one with R_c = 1 (and likewise for
+cupolas), so one scale-free shot per kind carries every extremal of every
+plain cell; the cell H/R_s = k meets it where w = k r.  Its Jacobi field is
+the dilation about the corner, whose zeros are the folds of w/r.
 
 Forward shooting starts at (R_s, 0) with an unknown angle phi0 and aims at the
-singular end.  Near it, solutions that miss the regular one are bent away
-(the log(w) or 1/rho solution takes over), so the shot is stopped at a small
-cut-off (or wherever it turns back) and compared with the tangent the regular
-series gives at that point.  That residual is bounded and continuous in phi0
-(each kind of stop hands over to the next with the same value), so a bracket
-scan followed by brentq finds every extremal it can resolve.
+free end: under a load at r'(H) = 0 on the surface (a regular end), in the
+plain cell and at an apex at the singular point, where the shot is stopped at
+a small cut-off (or wherever it turns back) and compared with the tangent the
+regular series gives there.  A bracket scan followed by brentq finds every
+extremal it can resolve.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
 
@@ -30,7 +40,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from . import _rhs
-from .model import Band, SolveError, SolverStats
+from .model import Band, MethodResult, SolveError, SolverStats, Status
 
 #: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
 #: The 12-term series' last terms there are 5e-19 (open, radius of convergence
@@ -40,6 +50,15 @@ SERIES_HANDOVER = {"open": 0.3, "closed": 0.5}
 #: below 1e-9 R_s are not resolved; their H/R_s differs from 1/sqrt(2) by < 1e-17.
 FAR_RADIUS = 1e9
 DEFAULT_RTOL = 1e-13
+KINDS = ("open", "closed")
+
+
+def _unsupported(name, cell, why):
+    return MethodResult(Status.UNSUPPORTED, message=f"{name}: {why} ({cell.describe()})")
+
+
+def _success(bands, stats):
+    return MethodResult(Status.SUCCESS, tuple(sorted(bands, key=lambda b: b.dissipation)), "", stats)
 
 
 # ----------------------------------------------------------------- series helpers
@@ -47,8 +66,8 @@ DEFAULT_RTOL = 1e-13
 def regular_start(kind, x):
     """State (r, w, phi, D) of the scale-free regular band at series parameter x.
 
-    open: R_c = 1, depth w = x, tangent pointing down.  closed: u_0 = 1,
-    radius r = x, tangent pointing outward and down.
+    open: R_c = 1, w = x, tangent pointing down.  closed: u_0 = 1 (the head
+    at the apex), radius r = x, tangent pointing outward and down.
     """
     if kind == "open":
         delta, slope, diss = _rhs.open_series(x)
@@ -66,90 +85,19 @@ def series_point(kind, x):
 
 
 def fold_function(y):
-    """r**2 d(w/r)/ds along a shot: its zeros are the folds of H/R_s.
+    """r**2 d(w/r)/ds along a scale-free shot: its zeros are the folds of H/R_s.
 
     It is also the normal component of the dilation about the corner (0, H),
-    the Jacobi field of the family at fixed H; its zeros inside a band count
-    the band's Morse index.
+    the Jacobi field of the plain cell's family at fixed H; its zeros inside
+    a band count the band's Morse index.
     """
     r, w, phi = y[0], y[1], y[2]
     return -r * np.sin(phi) - w * np.cos(phi)
 
 
-# ----------------------------------------------------------------- scale-free shots
-
-class ScaleFreeShot:
-    """The regular band of one kind, from its singular end out to r = FAR_RADIUS.
-
-    Attributes: ``kind``, ``sol`` (dense output of (r, w, phi, D) in arc
-    length s from the series hand-over), ``s`` and ``y`` (the step nodes),
-    ``folds`` (arc lengths where H/R_s = w/r is stationary), ``nfev``.
-    """
-
-    def __init__(self, kind, rtol=DEFAULT_RTOL, events=(), stop_at_fold=False):
-        self.kind = kind
-        self.rtol = rtol
-        far = lambda s, y: y[0] - FAR_RADIUS
-        far.terminal = True
-        fold = lambda s, y: fold_function(y)
-        fold.terminal = stop_at_fold     # the branch of minima ends at its first fold
-        sol = solve_ivp(_rhs.arc_rhs, (0.0, 10 * FAR_RADIUS), regular_start(kind, SERIES_HANDOVER[kind]),
-                        method="DOP853", rtol=rtol, atol=rtol * 1e-3, dense_output=True,
-                        events=[far, fold, *events])
-        if sol.status != 1:
-            raise SolveError(f"scale-free {kind} shot (DOP853, rtol={rtol:g}) did not reach "
-                             f"r = {FAR_RADIUS:g}: {sol.message}")
-        self.sol = sol.sol
-        self.s, self.y = sol.t, sol.y
-        self.folds = sol.t_events[1]
-        self.event_times = sol.t_events[2:]
-        self.nfev = sol.nfev
-
-    def series_crossing(self, k):
-        """Series parameter x of a crossing w = k r inside the series segment, or None."""
-        x0 = SERIES_HANDOVER[self.kind]
-        if self.kind == "open":
-            g = lambda x: x - k * series_point("open", x)[0]
-            if g(x0) <= 0:
-                return None
-            return brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15)
-        g = lambda x: series_point("closed", x)[1] - k * x
-        if g(x0) >= 0:
-            return None
-        # g > 0 at x = 1/(2k), half the leading-order root 1/k.
-        return brentq(g, min(x0, 0.5 / k), x0, xtol=1e-300, rtol=1e-15)
-
-    def crossings(self, k):
-        """Arc lengths s where the shot meets w = k r, sorted."""
-        return sorted(self.crossings_many(np.array([float(k)]))[1].tolist())
-
-    def crossings_many(self, ks):
-        """Every crossing for every k in ``ks`` at once: (index into ks, arc length s).
-
-        H/R_s = w/r is monotone between folds, so with the folds added to the
-        step nodes each crossing shows as one sign change of w/r - k (found for
-        all k at once), refined by brentq on the dense output.
-        """
-        ks = np.asarray(ks, dtype=float)
-        if not hasattr(self, "_breaks"):
-            s = np.union1d(self.s, self.folds)
-            y = self.sol(s)
-            self._breaks = (s, y[1] / y[0])
-        s, ratio = self._breaks
-        g = ratio[None, :] - ks[:, None]
-        ki, si = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
-        t = np.empty(si.size)
-        for j, (i, n) in enumerate(zip(si, ki)):
-            f = lambda u, k=ks[n]: (lambda y: y[1] / y[0] - k)(self.sol(u))
-            t[j] = brentq(f, s[i], s[i + 1], xtol=1e-15 * max(1.0, s[i]), rtol=1e-15)
-        exact = np.nonzero(g == 0.0)
-        ki = np.concatenate([ki, exact[0]])
-        t = np.concatenate([t, s[exact[1]]])
-        return ki, t
-
-    def morse_index(self, s):
-        """Folds strictly between the singular end and arc length s."""
-        return int(np.count_nonzero(self.folds < s))
+def normal_variation(y):
+    """Normal component dr sin(phi) + dw cos(phi) of a variation (dr, dw) at the state y."""
+    return y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
 
 
 # ----------------------------------------------------------------- building bands
@@ -176,20 +124,135 @@ class PiecewiseCurve:
         return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
 
 
-def make_band(kind, k, R_c, h_top, dissipation, deficit, morse_index, curve, stats):
-    """A Band at R_s = 1; its profile samples come from ``curve`` when first asked for."""
+def make_band(cell, kind, R_c, h_top, dissipation, deficit, morse_index, curve, stats):
+    """A Band of the unit cell; its profile samples come from ``curve`` when first asked for."""
     for name, value in (("R_c", R_c), ("h_top", h_top), ("dissipation", dissipation), ("deficit", deficit)):
         if not math.isfinite(value):
-            raise SolveError(f"{stats.method}: {name} came out as {value} at H/Rs = {k:g}")
-    return Band(kind=kind, H=float(k), Rs=1.0, R_c=float(R_c), h_top=float(h_top),
+            raise SolveError(f"{stats.method}: {name} came out as {value} in the cell {cell.describe()}")
+    return Band(kind=kind, H=cell.H, Rs=1.0, R_c=float(R_c), h_top=float(h_top),
                 dissipation=float(dissipation), deficit=float(deficit),
                 stable=None if morse_index is None else morse_index == 0,
-                morse_index=morse_index, stats=stats, _curve=curve)
+                morse_index=morse_index, stats=stats, _curve=curve, cell=cell)
 
 
-def band_on_shot(shot, k, s=None, x=None, stats=None):
-    """The band of the cell H/R_s = k through the scale-free shot at arc length s (or series x)."""
-    kind = shot.kind
+def _series_piece(kind, x_from, x_to, lam, top):
+    """(r, h) along the scale-free series from x_from to x_to, scaled by lam, h = top - w."""
+    def f(tau):
+        r_u, w_u = series_point(kind, x_from + (x_to - x_from) * np.asarray(tau))
+        return lam * r_u, top - lam * w_u
+    return f
+
+
+# ----------------------------------------------------------------- scale-free shots (plain cell)
+
+class ScaleFreeShot:
+    """The plain cell's regular band of one kind, from its singular end out to r = FAR_RADIUS.
+
+    Attributes: ``kind``, ``sol`` (dense output of (r, w, phi, D) in arc
+    length s from the series hand-over), ``s`` and ``y`` (the step nodes),
+    ``folds`` (arc lengths where H/R_s = w/r is stationary), ``nfev``.
+    """
+
+    def __init__(self, kind, rtol=DEFAULT_RTOL, events=(), stop_at_fold=False):
+        self.kind = kind
+        self.rtol = rtol
+        far = lambda s, y: y[0] - FAR_RADIUS
+        far.terminal = True
+        fold = lambda s, y: fold_function(y)
+        fold.terminal = stop_at_fold     # the branch of minima ends at its first fold
+        sol = solve_ivp(_rhs.arc_rhs, (0.0, 10 * FAR_RADIUS), regular_start(kind, SERIES_HANDOVER[kind]),
+                        method="DOP853", rtol=rtol, atol=rtol * 1e-3, dense_output=True,
+                        events=[far, fold, *events])
+        if sol.status != 1:
+            raise SolveError(f"scale-free {kind} shot (DOP853, rtol={rtol:g}) did not reach "
+                             f"r = {FAR_RADIUS:g}: {sol.message}")
+        self.sol = sol.sol
+        self.s, self.y = sol.t, sol.y
+        self.folds = sol.t_events[1]
+        self.event_times = sol.t_events[2:]
+        self.nfev = sol.nfev
+
+    @staticmethod
+    def series_crossing(kind, k):
+        """Series parameter x of a crossing w = k r inside the series segment, or None."""
+        x0 = SERIES_HANDOVER[kind]
+        if kind == "open":
+            g = lambda x: x - k * series_point("open", x)[0]
+            if g(x0) <= 0:
+                return None
+            return brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15)
+        g = lambda x: series_point("closed", x)[1] - k * x
+        if g(x0) >= 0:
+            return None
+        # g > 0 at x = 1/(2k), half the leading-order root 1/k.
+        return brentq(g, min(x0, 0.5 / k), x0, xtol=1e-300, rtol=1e-15)
+
+    def crossings(self, k):
+        """Arc lengths s where the shot meets w = k r, sorted."""
+        return sorted(self.crossings_many(np.array([float(k)]))[1].tolist())
+
+    def crossings_many(self, ks):
+        """Every crossing for every k in ``ks`` at once: (index into ks, arc length s).
+
+        H/R_s = w/r is monotone between folds, so with the folds added to the
+        step nodes each crossing shows as one sign change of w/r - k (found for
+        all k at once), refined by Newton on the dense output (its tangent gives
+        d(w/r)/ds), safeguarded by the bracket.
+        """
+        ks = np.asarray(ks, dtype=float)
+        if not hasattr(self, "_breaks"):
+            s = np.union1d(self.s, self.folds)
+            y = self.sol(s)
+            self._breaks = (s, y[1] / y[0])
+        s, ratio = self._breaks
+        g = ratio[None, :] - ks[:, None]
+        ki, si = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
+        t = np.array([self._refine(ks[n], s[i], s[i + 1], g[n, i]) for i, n in zip(si, ki)])
+        exact = np.nonzero(g == 0.0)
+        ki = np.concatenate([ki, exact[0]])
+        t = np.concatenate([t, s[exact[1]]])
+        return ki, t
+
+    def _refine(self, k, a, b, ga):
+        """Root of w/r - k on [a, b] (one sign change): Newton with bisection as the safeguard."""
+        sa = math.copysign(1.0, ga)
+        t = 0.5 * (a + b)
+        for _ in range(60):
+            r, w, phi, _ = self.sol(t)
+            g = w / r - k
+            if g == 0.0:
+                return t
+            if math.copysign(1.0, g) == sa:
+                a = t
+            else:
+                b = t
+            dg = (-math.sin(phi) * r - w * math.cos(phi)) / (r * r)
+            step = g / dg if dg != 0.0 else math.inf
+            new = t - step
+            if not a < new < b:
+                new = 0.5 * (a + b)
+            if abs(new - t) <= 4e-16 * max(1.0, abs(t)) or b - a <= 4e-16 * max(1.0, abs(t)):
+                return new
+            t = new
+        return t
+
+    def morse_index(self, s):
+        """Folds strictly between the singular end and arc length s."""
+        return int(np.count_nonzero(self.folds < s))
+
+
+@functools.lru_cache(maxsize=8)
+def scale_free_shot(kind, rtol=DEFAULT_RTOL):
+    """The cached scale-free regular band of ``kind`` ('open' or 'closed')."""
+    t0 = time.perf_counter()
+    shot = ScaleFreeShot(kind, rtol)
+    shot.seconds = time.perf_counter() - t0
+    return shot
+
+
+def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
+    """The band of the plain cell through the scale-free shot at arc length s (or series x)."""
+    k = cell.H
     if x is not None:                      # crossing inside the series segment
         r_u, w_u = (float(v) for v in series_point(kind, x))
         series = _rhs.open_series if kind == "open" else _rhs.closed_series
@@ -201,48 +264,422 @@ def band_on_shot(shot, k, s=None, x=None, stats=None):
         r_u, w_u, _, diss = shot.sol(s)
         delta = r_u - 1.0 if kind == "open" else w_u - 1.0
         lam = 1.0 / r_u
-        ode = lambda tau, s=s: _scaled(shot.sol(s * (1.0 - np.asarray(tau))), lam, k)
+        ode = lambda tau, s=s: (lambda y: (lam * y[0], k - lam * y[1]))(shot.sol(s * (1.0 - np.asarray(tau))))
         pieces = [(s, ode), (SERIES_HANDOVER[kind], _series_piece(kind, SERIES_HANDOVER[kind], 0.0, lam, k))]
         index = shot.morse_index(s)
     if kind == "open":
         R_c, h_top, deficit = lam, k, delta / (1.0 + delta)
     else:
         R_c, h_top, deficit = 0.0, delta * lam, 1.0
-    return make_band(kind, k, R_c, h_top, diss * lam**4, deficit, index, PiecewiseCurve(pieces), stats)
+    return make_band(cell, kind, R_c, h_top, diss * lam**4, deficit, index, PiecewiseCurve(pieces), stats)
 
 
-def _scaled(y, lam, k):
-    return lam * y[0], k - lam * y[1]
+def family_bands(cell, kind, shot, stats):
+    """Every band of ``kind`` in the plain cell on the scale-free shot."""
+    k = cell.H
+    bands = []
+    x = ScaleFreeShot.series_crossing(kind, k)
+    if x is not None:
+        bands.append(band_on_shot(kind, shot, cell, x=x, stats=stats))
+    bands += [band_on_shot(kind, shot, cell, s=s, stats=stats) for s in shot.crossings(k)]
+    return bands
 
 
-def _series_piece(kind, x_from, x_to, lam, k):
-    def f(tau):
-        r_u, w_u = series_point(kind, x_from + (x_to - x_from) * np.asarray(tau))
-        return lam * r_u, k - lam * w_u
-    return f
+# ----------------------------------------------------------------- free-end shots (any cell)
+
+@dataclasses.dataclass
+class FreeEndShot:
+    """The band of ``cell`` that leaves its free end with ``param``, down to the floor.
+
+    ``param`` is R_c (open) or h_top (closed), at R_s = 1.  ``ended`` is
+    'foot' when the band reached h = 0, otherwise where it went astray
+    ('axis', 'surface', 'lost').  At the foot: ``residual`` = r - 1,
+    ``slope`` = d residual / d param, ``morse_index`` = zeros of the Jacobi
+    field's normal part strictly between the free end and the foot.
+    """
+    cell: object
+    kind: str
+    param: float
+    rtol: float
+    to_radius: bool = False       # stop where r = R_s instead of at the floor (branches at fixed load)
+    ended: str = "lost"
+    residual: float = math.nan
+    slope: float = math.nan
+    morse_index: int = -1
+    dissipation: float = math.nan
+    nfev: int = 0
+    sol: object = None
+    s_foot: float = 0.0
+    pieces_top: tuple = ()
+
+    def __post_init__(self):
+        cell, kind, param = self.cell, self.kind, self.param
+        h0 = cell.surcharge
+        top, bottom = cell.H + h0, cell.H + h0           # w at h = 0 is H + h0
+        self.bottom = bottom
+        if kind == "open":
+            if h0 > 0:                                     # regular end: r = R_c, r'(H) = 0
+                y0 = [param, h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]
+                self.pieces_top = ()
+            else:                                          # singular end: the regular series
+                x0 = SERIES_HANDOVER["open"]
+                if x0 * param >= bottom:                   # the whole band is series
+                    return self._series_only(bottom / param)
+                st = regular_start("open", x0)
+                y0 = [param * st[0], param * st[1], st[2], param**4 * st[3], st[0], st[1], 0.0]
+                self.pieces_top = ((x0 * param, _series_piece("open", x0, 0.0, param, cell.H)),)
+        else:
+            u0 = top - param                               # head at the apex
+            if u0 < h0 or u0 <= 0 or param <= 0:
+                self.ended = "surface"                     # apex above the surface or below the floor
+                return
+            x0 = SERIES_HANDOVER["closed"]
+            st = regular_start("closed", x0)
+            if self.to_radius and x0 * u0 >= 1.0:          # r = R_s on the series
+                return self._series_only(1.0 / u0)
+            if not self.to_radius and u0 * st[1] >= bottom:   # the foot lies on the series
+                g = lambda x: u0 * (1.0 + _rhs.closed_series(x)[0]) - bottom
+                return self._series_only(brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15))
+            # d/d(h_top) = -d/d(u0); the family is the dilation of the scale-free cupola
+            y0 = [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]
+            self.pieces_top = ((x0 * u0, _series_piece("closed", x0, 0.0, u0, top)),)
+        self._integrate(y0)
+
+    def _series_only(self, x):
+        """A band that is all series (tiny H over a large R_c, or a cupola reaching the floor on it)."""
+        cell, kind = self.cell, self.kind
+        if kind == "open":
+            delta, slope, diss = _rhs.open_series(x)
+            r_foot = self.param * (1 + delta)
+            self.residual, self.ended = r_foot - 1.0, "foot"
+            # dilation: d r_foot / d R_c at fixed w = r_foot/R_c - slope * w / R_c
+            self.slope = (1 + delta) - slope * x
+            self.dissipation = diss * self.param**4
+            self.morse_index = 0
+            self.pieces_top = ((1.0, _series_piece("open", x, 0.0, self.param, cell.H)),)
+        else:
+            u0 = cell.H + cell.surcharge - self.param
+            delta, slope, diss = _rhs.closed_series(x)
+            self.residual, self.ended = u0 * x - 1.0, "foot"
+            self.foot_head = u0 * (1.0 + delta)
+            if self.to_radius:     # d(head at r = 1)/d(h_top) = -d/du0 [u0 (1 + delta(1/u0))]
+                self.slope = -((1.0 + delta) - slope * x)
+            else:                  # at fixed w = u0 (1 + delta(x)): dx/du0 = -(1 + delta)/(u0 slope)
+                self.slope = -(x - (1.0 + delta) / slope) if slope else math.nan
+            self.dissipation = diss * u0**4
+            self.morse_index = 0
+            self.pieces_top = ((1.0, _series_piece("closed", x, 0.0, u0, cell.H + cell.surcharge)),)
+        return None
+
+    def _integrate(self, y0):
+        cell, kind = self.cell, self.kind
+        h0, bottom = cell.surcharge, self.bottom
+        if self.to_radius:
+            foot = lambda s, y: y[0] - 1.0
+        else:
+            foot = lambda s, y: y[1] - bottom
+        foot.terminal, foot.direction = True, 1
+        axis = lambda s, y: y[0] - 1e-12
+        axis.terminal, axis.direction = True, -1
+        surface = lambda s, y: y[1] - (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
+        surface.terminal, surface.direction = True, -1
+        length = 50.0 * (1.0 + bottom)
+        sol = solve_ivp(_rhs.arc_rhs_variational, (0.0, length), y0, method="DOP853",
+                        rtol=self.rtol, atol=self.rtol * 1e-3, events=[foot, axis, surface],
+                        dense_output=True)
+        self.nfev = sol.nfev
+        self.sol = sol
+        if sol.status != 1 or not sol.t_events[0].size:
+            self.ended = "axis" if sol.t_events[1].size else "surface" if sol.t_events[2].size else "lost"
+            return
+        y = sol.y_events[0][0]
+        self.ended = "foot"
+        self.s_foot = sol.t_events[0][0]
+        self.residual = y[0] - 1.0
+        self.foot_head = y[1]
+        n_foot = normal_variation(y)
+        self.foot_normal = n_foot
+        # d(foot)/d(param): of the radius at fixed head, or of the head at fixed radius
+        self.slope = n_foot / (math.cos(y[2]) if self.to_radius else math.sin(y[2]))
+        inner = normal_variation(sol.y[:, 1:-1])
+        signs = np.sign(np.concatenate([[normal_variation(sol.y[:, 0])], inner, [n_foot]]))
+        signs = signs[signs != 0]
+        self.morse_index = int(np.count_nonzero(signs[1:] != signs[:-1]))
+        self.dissipation = y[3]
+
+    def band(self, stats):
+        """The Band (valid only when ended == 'foot' with residual ~ 0)."""
+        cell, kind = self.cell, self.kind
+        top_h = cell.H + cell.surcharge
+        pieces = []
+        if self.sol is not None:
+            s_f, dense = self.s_foot, self.sol.sol
+            pieces.append((s_f, lambda tau: (lambda y: (y[0], top_h - y[1]))(dense(s_f * (1 - np.asarray(tau))))))
+        pieces += list(self.pieces_top)
+        if kind == "open":
+            R_c, h_top, deficit = self.param, cell.H, 1.0 - self.param
+        else:
+            R_c, h_top, deficit = 0.0, self.param, 1.0
+        return make_band(cell, kind, R_c, h_top, self.dissipation, deficit, self.morse_index,
+                         PiecewiseCurve(pieces), stats)
+
+
+def free_end_index(cell, kind, param, rtol=1e-11):
+    """Morse index of the band of ``kind`` with free-end parameter ``param`` (the Jacobi field's zeros)."""
+    shot = FreeEndShot(cell, kind, param, rtol)
+    return shot.morse_index if shot.ended == "foot" else None
+
+
+def _param_grid(kind, cell, n):
+    """Scan values of the free-end parameter, clustered (logistically) towards both ends of its range."""
+    z = np.linspace(-18.0, 18.0, n)
+    frac = 1.0 / (1.0 + np.exp(-z))
+    return frac if kind == "open" else cell.H * frac       # R_c in (0, 1); h_top in (0, H)
+
+
+class _RootFinder:
+    """Roots of the foot residual F(param) = r_foot - R_s along one kind's free-end family."""
+
+    scan_rtol = 1e-7           # brackets need only signs
+
+    def __init__(self, cell, kind, rtol):
+        self.cell, self.kind, self.rtol = cell, kind, rtol
+        self.shots = self.nfev = 0
+
+    def shoot(self, param, loose=False):
+        shot = FreeEndShot(self.cell, self.kind, float(param), self.scan_rtol if loose else self.rtol)
+        self.shots += 1
+        self.nfev += shot.nfev
+        return shot
+
+    def refine(self, a, b, fa, fb):
+        """Newton on F with the Jacobi slope, safeguarded by the bracket [a, b]; the converged shot."""
+        t = a - fa * (b - a) / (fb - fa)
+        shot = None
+        for _ in range(60):
+            shot = self.shoot(t)
+            if shot.ended != "foot":
+                return None                       # a gap inside the bracket: no band here
+            f = shot.residual
+            if (f > 0) == (fa > 0):
+                a, fa = t, f
+            else:
+                b, fb = t, f
+            new = t - f / shot.slope if shot.slope else math.nan
+            if not min(a, b) < new < max(a, b):
+                new = 0.5 * (a + b)
+            if f == 0.0 or abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+                return shot
+            t = new
+        return shot
+
+    def newton(self, guess, iterations=8):
+        """Plain Newton from a guess; the converged shot, or None."""
+        t = guess
+        for _ in range(iterations):
+            shot = self.shoot(t)
+            if shot.ended != "foot" or not shot.slope:
+                return None
+            new = t - shot.residual / shot.slope
+            if not 0 < new < (1.0 if self.kind == "open" else self.cell.H):
+                return None
+            if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+                return shot
+            t = new
+        return None
+
+    def scan(self, n=80):
+        """Every root the scan brackets: sign changes of F between consecutive landed shots."""
+        grid = _param_grid(self.kind, self.cell, n)
+        shots = [self.shoot(p, loose=True) for p in grid]
+        roots = []
+        for left, right in zip(shots, shots[1:]):
+            if left.ended != "foot" or right.ended != "foot":
+                continue
+            if left.residual == 0.0:
+                roots.append(left)
+            elif left.residual * right.residual < 0:
+                roots.append(self.refine(left.param, right.param, left.residual, right.residual))
+        return [r for r in roots if r is not None]
+
+    def first_root(self, from_high):
+        """The first root met walking the scan grid from its high (or low) end inwards."""
+        grid = _param_grid(self.kind, self.cell, 80)
+        if from_high:
+            grid = grid[::-1]
+        prev = None
+        for p in grid:
+            shot = self.shoot(p, loose=True)
+            if prev is not None and prev.ended == "foot" and shot.ended == "foot" \
+                    and prev.residual * shot.residual <= 0:
+                return self.refine(prev.param, shot.param, prev.residual, shot.residual)
+            prev = shot
+        return None
+
+
+#: H of the auxiliary cell in which shots are stopped at r = R_s (branches at a fixed load).
+BRANCH_H = 100.0
+
+
+def branch_grid(kind, n=60):
+    """Free-end parameters from the minimum's end of a branch inwards: R_c from 1 down, or the
+    apex depth below the surface from deep down to the junction (0)."""
+    if kind == "open":
+        return 1.0 / (1.0 + np.exp(-np.linspace(16.0, -12.0, n)))
+    return np.append(np.geomspace(60.0, 1e-9, n - 1), 0.0)
+
+
+def branch_shot(p, kind, param, rtol, loose=False):
+    """The band of the family at load p = h0/R_s with free-end parameter ``param``, stopped at r = R_s.
+
+    ``param`` is R_c (open) or the apex depth below the surface (closed; 0 at
+    the junction, where the apex touches the surface).  The cell it belongs to
+    has H/R_s = ``shot.foot_head - p``; ``shot.slope`` is d(H/R_s)/d(param)
+    (0 at a fold), ``shot.morse_index`` its stability.
+    """
+    aux = _aux_cell(p)
+    value = param if kind == "open" else BRANCH_H - param
+    shot = FreeEndShot(aux, kind, float(value), 1e-7 if loose else rtol, to_radius=True)
+    if kind == "closed":
+        shot.slope = -shot.slope if math.isfinite(shot.slope) else shot.slope   # d/d(depth) = -d/d(h_top)
+    shot.branch_param = float(param)
+    return shot
+
+
+@functools.lru_cache(maxsize=64)
+def _aux_cell(p):
+    from .model import Cell
+    return Cell(BRANCH_H, surcharge=p)
+
+
+def stable_branch_root(cell, kind, finder):
+    """The stable band of ``kind``: walk the branch at this load from the minimum's end, where
+    H/R_s grows monotonically up to the first fold, to the cell's H/R_s; None past the fold."""
+    p, x = cell.surcharge, cell.H
+    rtol = finder.rtol
+    target = lambda shot: shot.foot_head - p - x
+    prev = None
+    for param in branch_grid(kind):
+        shot = branch_shot(p, kind, param, rtol, loose=True)
+        finder.shots += 1
+        if shot.ended != "foot":
+            continue
+        if prev is not None:
+            if target(prev) * target(shot) <= 0 and prev.slope * shot.slope > 0:
+                a, b = prev.branch_param, param
+                break
+            if prev.slope * shot.slope <= 0:        # a fold inside: is the cell below it?
+                fold = brentq(lambda q: branch_shot(p, kind, q, rtol).slope, prev.branch_param, param,
+                              xtol=1e-15, rtol=1e-15)
+                at_fold = branch_shot(p, kind, fold, rtol)
+                if target(prev) * target(at_fold) > 0:
+                    return None
+                a, b = prev.branch_param, fold
+                break
+        prev = shot
+    else:
+        return None
+    root = brentq(lambda q: target(branch_shot(p, kind, q, rtol)), a, b, xtol=1e-15, rtol=1e-15)
+    param = root if kind == "open" else cell.H + p - (p + root)    # h_top = H + h0 - head at the apex
+    return finder.shoot(param)
+
+
+def small_height_deficit(x, p):
+    """Leading-order 1 - R_c/R_s for a shallow cell under a load p (regular perturbation).
+
+    r = 1 + eps**2 y with (w y')' = 2 w, y'(p) = 0: y = w**2/2 - p**2 log w,
+    deficit = ((p + x)**2 - p**2)/2 - p**2 log((p + x)/p); x**2/2 at p = 0.
+    """
+    if p == 0:
+        return x * x / 2
+    return ((p + x) ** 2 - p * p) / 2 - p * p * math.log1p(x / p)
 
 
 # ----------------------------------------------------------------- methods
 
-class ReverseShooting:
-    """Shoot from the singular end (series start) for this H/R_s alone.
+class FamilyMethod:
+    """The plain cell's fast path: crossings of the cached scale-free shots with w = k r."""
+    name = "family"
+    default_rtol = DEFAULT_RTOL
 
-    One scale-free IVP per kind; every crossing of w = k r is an extremal.  Well conditioned: the regular solution is the stable direction
-    when integrating away from the singular point.  The minimum of a kind is
-    its first crossing, before the first fold, so :meth:`minimum` stops there.
+    def _shot(self, kind, rtol):
+        cached = scale_free_shot.cache_info().currsize
+        shot = scale_free_shot(kind, rtol)
+        return shot, scale_free_shot.cache_info().currsize > cached
+
+    def extremals(self, cell, rtol):
+        if not cell.is_plain:
+            return _unsupported(self.name, cell, "the scale-free family exists only in the plain cell")
+        t0 = time.perf_counter()
+        bands, shots, nfev = [], 0, 0
+        for kind in KINDS:
+            shot, fresh = self._shot(kind, rtol)
+            shots, nfev = shots + fresh, nfev + (shot.nfev if fresh else 0)
+            stats = SolverStats(self.name, int(fresh), shot.nfev if fresh else 0,
+                                time.perf_counter() - t0, cached=not fresh)
+            bands += family_bands(cell, kind, shot, stats)
+        return _success(bands, SolverStats(self.name, shots, nfev, time.perf_counter() - t0))
+
+    def minimum(self, cell, kind, rtol):
+        """The stable band of ``kind``: the first crossing, before the first fold."""
+        if not cell.is_plain:
+            return _unsupported(self.name, cell, "the scale-free family exists only in the plain cell")
+        t0 = time.perf_counter()
+        k = cell.H
+        shot, fresh = self._shot(kind, rtol)
+        stats = lambda: SolverStats(self.name, int(fresh), shot.nfev if fresh else 0,
+                                    time.perf_counter() - t0, cached=not fresh)
+        x = ScaleFreeShot.series_crossing(kind, k)
+        if x is not None:
+            return _success([band_on_shot(kind, shot, cell, x=x, stats=stats())], stats())
+        first_fold = shot.folds[0] if shot.folds.size else math.inf
+        found = [s for s in shot.crossings(k) if s < first_fold]
+        if not found:
+            return MethodResult(Status.NO_BRANCH, message=f"the {kind} branch folds back before H/Rs = {k:g}",
+                                stats=stats())
+        return _success([band_on_shot(kind, shot, cell, s=found[0], stats=stats())], stats())
+
+
+class ReverseShooting:
+    """Shoot from the free end for this cell alone.
+
+    Plain cell: one scale-free IVP per kind (for :meth:`minimum` stopped at its
+    first crossing), as :class:`FamilyMethod` but without the cache.  Loaded
+    cell: the free-end family R_c (open, starting at r'(H) = 0) or h_top
+    (closed, on the apex series); :meth:`minimum` walks from the end where the
+    minimum lies to the first root, :meth:`extremals` scans the whole family;
+    each root is polished by Newton with the Jacobi field's slope.
     """
     name = "reverse"
     default_rtol = DEFAULT_RTOL
+    loaded_rtol = 1e-12           # enough for 1e-11 on a regular end
 
-    def minimum(self, kind, k, rtol):
-        """The local minimum of ``kind`` at H/R_s = k, or None if that branch has none."""
+    def minimum(self, cell, kind, rtol):
+        if cell.has_friction_layers:
+            return _unsupported(self.name, cell, "layered cells are not solved yet")
         t0 = time.perf_counter()
-        probe = ScaleFreeShot.__new__(ScaleFreeShot)
-        probe.kind = kind
-        x = probe.series_crossing(k)
+        if cell.is_plain:
+            return self._plain_minimum(cell, kind, rtol, t0)
+        finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
+        if kind == "open":       # the minimum is the root next to R_c = R_s
+            guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
+        else:                    # ... and next to h_top = 0
+            guess = min(0.5 * cell.H, 1.0 / (6.0 * (cell.H + cell.surcharge)))
+        root = finder.newton(guess)
+        if root is None or root.morse_index != 0:
+            root = stable_branch_root(cell, kind, finder)
+        stats = SolverStats(self.name, finder.shots, finder.nfev, time.perf_counter() - t0)
+        if root is None or root.morse_index != 0:
+            return MethodResult(Status.NO_BRANCH, message=f"no stable {kind} band ({finder.shots} shots)",
+                                stats=stats)
+        return _success([root.band(stats)], stats)
+
+    def _plain_minimum(self, cell, kind, rtol, t0):
+        k = cell.H
+        x = ScaleFreeShot.series_crossing(kind, k)
         if x is not None:
             stats = SolverStats(self.name, 0, 0, time.perf_counter() - t0)
-            return band_on_shot(probe, k, x=x, stats=stats)
+            return _success([band_on_shot(kind, None, cell, x=x, stats=stats)], stats)
         event = lambda s, y: y[1] - k * y[0]
         event.terminal = True
         shot = ScaleFreeShot(kind, rtol, events=[event], stop_at_fold=True)
@@ -251,31 +688,43 @@ class ReverseShooting:
         # last step), so read crossings off the nodes plus the fold as well.
         found = list(shot.event_times[0]) or shot.crossings(k)
         if not found:
-            return None                     # the branch folded back before reaching k
-        return band_on_shot(shot, k, s=found[0], stats=stats)
+            return MethodResult(Status.NO_BRANCH, message=f"the {kind} branch folds back before H/Rs = {k:g}",
+                                stats=stats)
+        return _success([band_on_shot(kind, shot, cell, s=found[0], stats=stats)], stats)
 
-    def extremals(self, k, rtol):
-        bands = []
-        for kind in ("open", "closed"):
-            t0 = time.perf_counter()
-            # Crossings from the step nodes plus folds, not solve_ivp events: two crossings
-            # astride a fold can fall inside one step with no sign change at its ends.
-            shot = ScaleFreeShot(kind, rtol)
-            x = shot.series_crossing(k)
-            crossings = shot.crossings(k)
-            stats = SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t0)
-            if x is not None:
-                bands.append(band_on_shot(shot, k, x=x, stats=stats))
-            bands += [band_on_shot(shot, k, s=s, stats=stats) for s in crossings]
-        return bands
+    def extremals(self, cell, rtol):
+        if cell.has_friction_layers:
+            return _unsupported(self.name, cell, "layered cells are not solved yet")
+        t0 = time.perf_counter()
+        bands, shots, nfev = [], 0, 0
+        for kind in KINDS:
+            t1 = time.perf_counter()
+            if cell.is_plain:
+                # Crossings from the step nodes plus folds, not solve_ivp events: two crossings
+                # astride a fold can fall inside one step with no sign change at its ends.
+                shot = ScaleFreeShot(kind, rtol)
+                shots, nfev = shots + 1, nfev + shot.nfev
+                bands += family_bands(cell, kind, shot,
+                                      SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t1))
+            else:
+                finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
+                roots = finder.scan()
+                shots, nfev = shots + finder.shots, nfev + finder.nfev
+                stats = SolverStats(self.name, finder.shots, finder.nfev, time.perf_counter() - t1)
+                bands += [root.band(stats) for root in roots if abs(root.residual) < 1e-9]
+        stats = SolverStats(self.name, shots, nfev, time.perf_counter() - t0)
+        if not bands:
+            return MethodResult(Status.NOT_CONVERGED, message="no extremal found", stats=stats)
+        return _success(bands, stats)
 
 
 class ForwardShooting:
-    """Shoot from (R_s, 0) with angle phi0 and aim at the regular free end.
+    """Shoot from (R_s, 0) with angle phi0 and aim at the free end.
 
     ``scan`` angles phi0 = pi/2 + (pi/2) / (1 + exp(-z)), z uniform in
     [-9, 9], bracket both residuals; brentq refines each sign change, and a
-    root is kept only if the shot ended on the cut-off with a small residual.
+    root is kept only if the shot ended where it aimed with a small residual.
+    Under a load the open residual is cos(phi) on the surface: r'(H) = 0.
     """
     name = "forward"
     default_rtol = 1e-12
@@ -284,17 +733,21 @@ class ForwardShooting:
     scan = 160
     scan_rtol = 1e-6
     near = 0.06            # radius (R_s = 1) of a turn-back that prompts a finer scan
-    cutoff = 1e-3          # stop this close to the singular end (relative); the series bridges the rest
+    cutoff = 1e-3          # stop this close to a singular end (relative); the series bridges the rest
     ivp_method = "DOP853"
 
     def __init__(self, ivp_method=None):
         if ivp_method is not None:
             self.ivp_method = ivp_method
             self.name = f"forward-{ivp_method}"
+        self.nfev = self.shots = 0
 
-    def _shoot(self, k, phi0, target, rtol, dense=False):
+    def _shoot(self, cell, phi0, target, rtol, dense=False):
         """Integrate from the bottom; returns (residual, solution, how it ended)."""
-        eps_w, eps_r = self.cutoff * k, self.cutoff
+        h0, k = cell.surcharge, cell.H
+        bottom = k + h0
+        eps_w = h0 if h0 > 0 else self.cutoff * k
+        eps_r = self.cutoff
         top = lambda s, y: y[1] - eps_w
         axis = lambda s, y: y[0] - eps_r
         top.terminal = axis.terminal = True
@@ -306,8 +759,8 @@ class ForwardShooting:
             turn = lambda s, y: math.cos(y[2])          # turns back outward
             turn.direction = 1
         turn.terminal = True
-        length = 20.0 * (1.0 + k)
-        sol = solve_ivp(_rhs.arc_rhs, (0.0, length), [1.0, k, phi0, 0.0], method=self.ivp_method,
+        length = 20.0 * (1.0 + bottom)
+        sol = solve_ivp(_rhs.arc_rhs, (0.0, length), [1.0, bottom, phi0, 0.0], method=self.ivp_method,
                         rtol=rtol, atol=rtol * 1e-3, events=[top, axis, turn], dense_output=dense)
         self.nfev += sol.nfev
         self.shots += 1
@@ -318,42 +771,42 @@ class ForwardShooting:
         ended = ("top", "axis", "turn")[which]
         if target == "open":
             value = math.cos(phi)
-            if ended == "top":
+            if ended == "top" and h0 == 0:
                 R_c = self._top_radius(r, w)
                 slope = _rhs.open_series(w / R_c)[1]
                 value -= -slope / math.hypot(1.0, slope)
         else:
             value = math.sin(phi)
             if ended == "axis":
-                u0 = self._apex_depth(r, w)
+                u0 = self._apex_head(r, w)
                 slope = _rhs.closed_series(r / u0)[1]
                 value -= slope / math.hypot(1.0, slope)
         return value, sol, ended
 
     @staticmethod
     def _top_radius(r, w):
-        """R_c of the regular band through (r, w): solve r = R_c (1 + delta(w / R_c))."""
+        """R_c of the plain cell's regular band through (r, w): solve r = R_c (1 + delta(w / R_c))."""
         R_c = r
         for _ in range(4):
             R_c = r / (1.0 + _rhs.open_series(w / R_c)[0])
         return R_c
 
     @staticmethod
-    def _apex_depth(r, w):
+    def _apex_head(r, w):
         """u_0 of the regular cupola through (r, w): solve w = u_0 (1 + delta(r / u_0))."""
         u0 = w
         for _ in range(4):
             u0 = w / (1.0 + _rhs.closed_series(r / u0)[0])
         return u0
 
-    def _brackets(self, k, angles, target, rtol, depth=2):
+    def _brackets(self, cell, angles, target, rtol, depth=2):
         """(a, b, f(a), f(b)) for every sign change of the residual over ``angles``.
 
         Near H/R_s ~ 0.7 two regular cupolas can share one scan interval.  A
         cupola shot that turns back close to the axis marks such a place, so
         intervals next to one are scanned again 8 times finer (twice at most).
         """
-        shots = [self._shoot(k, a, target, rtol) for a in angles]
+        shots = [self._shoot(cell, a, target, rtol) for a in angles]
         values = [v for v, _, _ in shots]
         near = [target == "closed" and v is not None and sol is not None and sol.y[0, -1] < self.near
                 for v, sol, _ in shots]
@@ -361,68 +814,83 @@ class ForwardShooting:
         for i in range(len(angles) - 1):
             a, b, fa, fb = angles[i], angles[i + 1], values[i], values[i + 1]
             if depth and (near[i] or near[i + 1]):
-                out += self._brackets(k, np.linspace(a, b, 9), target, rtol, depth - 1)
+                out += self._brackets(cell, np.linspace(a, b, 9), target, rtol, depth - 1)
             elif fa is not None and fb is not None and fa * fb <= 0:
                 out.append((a, b, fa, fb))
         return out
 
-    def minimum(self, kind, k, rtol):
-        """The least-dissipation regular band of ``kind`` this scan finds, or None."""
-        try:
-            bands = [b for b in self.extremals(k, rtol, kinds=(kind,)) if b.stable]
-        except SolveError:
-            return None
-        return min(bands, key=lambda b: b.dissipation) if bands else None
+    def minimum(self, cell, kind, rtol):
+        """The least-dissipation stable band of ``kind`` this scan finds."""
+        result = self._extremals(cell, rtol, kinds=(kind,))
+        if not result.success:
+            return result
+        stable = [b for b in result.bands if b.stable]
+        if not stable:
+            return MethodResult(Status.NO_BRANCH, message=f"no stable {kind} band found", stats=result.stats)
+        return _success(stable[:1], result.stats)
 
-    def extremals(self, k, rtol, kinds=("open", "closed")):
+    def extremals(self, cell, rtol):
+        return self._extremals(cell, rtol)
+
+    def _extremals(self, cell, rtol, kinds=KINDS):
+        if cell.has_friction_layers:
+            return _unsupported(self.name, cell, "layered cells are not solved yet")
         t0 = time.perf_counter()
         self.nfev = self.shots = 0
         z = np.linspace(-9.0, 9.0, self.scan)
         angles = math.pi / 2 + (math.pi / 2) / (1.0 + np.exp(-z))
         roots = []
         for target in kinds:
-            brackets = self._brackets(k, angles, target, max(rtol, self.scan_rtol))
-            for a, b, fa, fb in brackets:
-                if fa is None or fb is None or fa * fb > 0:
-                    continue
-                f = lambda a: self._shoot(k, a, target, rtol)[0]
+            for a, b, fa, fb in self._brackets(cell, angles, target, max(rtol, self.scan_rtol)):
+                f = lambda a: self._shoot(cell, a, target, rtol)[0]
                 try:
                     root = brentq(f, a, b, xtol=1e-15, rtol=1e-15, maxiter=200)
-                except (ValueError, RuntimeError):
+                except (ValueError, RuntimeError, TypeError):
                     continue
                 roots.append((target, root))
         bands = []
         for target, phi0 in roots:
-            value, sol, ended = self._shoot(k, phi0, target, rtol, dense=True)
+            value, sol, ended = self._shoot(cell, phi0, target, rtol, dense=True)
             # A jump of the residual ends on 'turn'; a regular end reaches the cut-off, where
             # the residual's noise floor is the integration error amplified by the singular mode.
             if ended != ("top" if target == "open" else "axis") or abs(value) > 1e-3:
                 continue
-            bands.append(self._band(k, target, sol, rtol, t0))
+            band = self._band(cell, target, sol, rtol, t0)
+            if band is not None:
+                bands.append(band)
+        stats = SolverStats(self.name, self.shots, self.nfev, time.perf_counter() - t0)
         if not bands:
-            raise SolveError(f"forward shooting ({self.ivp_method}, rtol={rtol:g}, {self.scan} angles "
-                             f"scanned, {self.shots} shots) found no regular band at H/Rs = {k:g}")
-        return bands
+            return MethodResult(Status.NOT_CONVERGED, message=(
+                f"forward shooting ({self.ivp_method}, rtol={rtol:g}, {self.scan} angles scanned, "
+                f"{self.shots} shots) found no regular band in the cell {cell.describe()}"), stats=stats)
+        return _success(bands, stats)
 
-    def _band(self, k, kind, sol, rtol, t0):
+    def _band(self, cell, kind, sol, rtol, t0):
+        k, h0 = cell.H, cell.surcharge
+        top_h = k + h0
         s_end = sol.t[-1]
         r, w, phi, D = sol.y[:, -1]
-        ode = lambda tau: (lambda y: (y[0], k - y[1]))(sol.sol(s_end * np.asarray(tau)))
-        folds = np.count_nonzero(np.diff(np.sign(fold_function(sol.y[:, 1:-1]))))
+        ode = lambda tau: (lambda y: (y[0], top_h - y[1]))(sol.sol(s_end * np.asarray(tau)))
+        pieces = [(s_end, ode)]
         if kind == "open":
-            R_c = self._top_radius(r, w)
-            _, _, tail = _rhs.open_series(w / R_c)
-            D += tail * R_c**4
-            h_top, deficit = k, 1.0 - R_c
-            top = lambda tau: (R_c * (1.0 + _rhs.open_series(w * (1 - np.asarray(tau)) / R_c)[0]),
-                               k - w * (1 - np.asarray(tau)))
+            if h0 > 0:
+                R_c = r
+            else:
+                R_c = self._top_radius(r, w)
+                D += _rhs.open_series(w / R_c)[2] * R_c**4
+                pieces.append((self.cutoff * (1 + k), lambda tau: (
+                    R_c * (1.0 + _rhs.open_series(w * (1 - np.asarray(tau)) / R_c)[0]), k - w * (1 - np.asarray(tau)))))
+            h_top, deficit, param = k, 1.0 - R_c, R_c
         else:
-            u0 = self._apex_depth(r, w)
-            _, _, tail = _rhs.closed_series(r / u0)
-            D += tail * u0**4
-            R_c, h_top, deficit = 0.0, k - u0, 1.0
-            top = lambda tau: (r * (1 - np.asarray(tau)),
-                               k - u0 * (1.0 + _rhs.closed_series(r * (1 - np.asarray(tau)) / u0)[0]))
+            u0 = self._apex_head(r, w)
+            if u0 <= h0:
+                return None                                 # apex above the surface: not a band of this cell
+            D += _rhs.closed_series(r / u0)[2] * u0**4
+            R_c, h_top, deficit = 0.0, top_h - u0, 1.0
+            pieces.append((self.cutoff * (1 + k), lambda tau: (
+                r * (1 - np.asarray(tau)), top_h - u0 * (1.0 + _rhs.closed_series(r * (1 - np.asarray(tau)) / u0)[0]))))
+            param = h_top
+        # Stability from the Jacobi field that meets the free-end condition (one shot from that end).
+        index = free_end_index(cell, kind, param)
         stats = SolverStats(self.name, self.shots, self.nfev, time.perf_counter() - t0)
-        curve = PiecewiseCurve([(s_end, ode), (self.cutoff * (1 + k), top)])
-        return make_band(kind, k, R_c, h_top, D, deficit, int(folds), curve, stats)
+        return make_band(cell, kind, R_c, h_top, D, deficit, index, PiecewiseCurve(pieces), stats)

@@ -1,6 +1,8 @@
-"""Accuracy against the independent mpmath reference (tests/reference.py, 30 digits)."""
-import math
+"""Accuracy against the independent mpmath reference (eulag/reference.py, 30 digits).
 
+The reference finds its own roots by its own scan (it never starts from eulag's
+answer) and decides by itself which root is the least-dissipation band.
+"""
 import pytest
 
 import eulag
@@ -8,30 +10,36 @@ from eulag import reference
 
 TOL = 1e-10
 # H/R_s points spread over both branches, the coexistence region and the ends of the range.
-OPEN_POINTS = [0.001, 0.01, 0.05, 0.15, 0.3, 0.45, 0.6, 0.7, 0.72, 0.74]
-CLOSED_POINTS = [0.7, 0.72, 0.75, 1.2, 2.0, 10.0, 100.0]
+PLAIN_POINTS = [0.001, 0.05, 0.3, 0.6, 0.7, 0.72, 0.74, 0.75, 1.2, 10.0, 100.0]
 
 
-def _check(kind, k, method=None):
-    bands = [b for b in eulag.extremals(k, method=method) if b.kind == kind and b.stable]
-    assert len(bands) == 1
-    b = bands[0]
-    guess = k / b.R_c if kind == "open" else 1.0 / (b.H - b.h_top)
-    R_c, h_top, D = (float(v) for v in reference.band(kind, k, guess))
-    assert abs(b.R_c - R_c) < TOL
-    assert abs(b.h_top - h_top) < TOL
-    assert abs(b.dissipation - D) < TOL
-    return b, (R_c, h_top, D)
+def close(a, b, tol=TOL):
+    """Absolute tolerance, relative where the value is small (D at small H is ~H**2)."""
+    return abs(a - float(b)) <= tol * min(1.0, max(abs(float(b)), 1e-300)) or abs(a - float(b)) <= 1e-300
 
 
-@pytest.mark.parametrize("k", OPEN_POINTS)
-def test_open_band_matches_reference(k):
-    _check("open", k)
+@pytest.mark.parametrize("k", PLAIN_POINTS)
+def test_least_dissipation_band_matches_the_reference(k):
+    kind, R_c, h_top, D = reference.minimum(k)
+    b = eulag.solve(k)
+    assert b.kind == kind
+    assert abs(b.dissipation - float(D)) <= TOL * min(1.0, float(D))
+    if kind == "open":
+        assert abs(b.deficit - float(1 - R_c)) <= TOL * float(1 - R_c)
+    else:
+        assert abs(b.h_top - float(h_top)) <= TOL * min(1.0, float(h_top))
 
 
-@pytest.mark.parametrize("k", CLOSED_POINTS)
-def test_closed_band_matches_reference(k):
-    _check("closed", k)
+def test_every_extremal_in_the_coexistence_region_matches_the_reference():
+    k = 0.72
+    bands = eulag.extremals(k)
+    ref = [("open", *b) for b in reference.extremals("open", k)] + \
+        [("closed", *b) for b in reference.extremals("closed", k)]
+    assert sorted(b.kind for b in bands) == sorted(r[0] for r in ref)
+    for kind, R_c, h_top, D in ref:
+        match = [b for b in bands if b.kind == kind and abs(b.dissipation - float(D)) < TOL]
+        assert len(match) == 1
+        assert abs(match[0].R_c - float(R_c)) < TOL and abs(match[0].h_top - float(h_top)) < TOL
 
 
 def test_value_given_in_the_issue():
@@ -43,9 +51,35 @@ def test_value_given_in_the_issue():
     assert abs(b.dissipation - 0.19714324815845695107) < TOL
 
 
-def test_small_height_deficit_without_cancellation():
-    b = eulag.solve(1e-3)
-    R_c = reference.band("open", "0.001", 1e-3)[0]
-    exact = float(1 - R_c)
-    assert abs(b.deficit / exact - 1) <= 1e-6
-    assert math.isclose(exact, 0.5e-6, rel_tol=1e-5)       # ~ H^2 / (2 R_s^2)
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.1, 0.1), (0.4, 2.0), (0.02, 1.0), (0.6, 0.05)])
+def test_loaded_open_band_matches_the_reference(x, p):
+    (R_c, D), *_ = reference.loaded_open(x, p)
+    b = eulag.solve(x, surcharge=p)
+    assert b.kind == "open" and b.stable
+    assert abs(b.deficit - float(1 - R_c)) <= TOL * float(1 - R_c)
+    assert abs(b.dissipation - float(D)) <= TOL * min(1.0, float(D))
+
+
+@pytest.mark.parametrize("x, p", [(1.0, 0.5), (2.0, 2.0), (0.7, 0.1)])
+def test_loaded_cupola_matches_the_reference(x, p):
+    (h_top, D), *_ = reference.loaded_closed(x, p)
+    b = eulag.solve(x, surcharge=p)
+    assert b.kind == "closed" and b.stable
+    assert abs(b.h_top - float(h_top)) < TOL and abs(b.dissipation - float(D)) < TOL
+
+
+def test_loaded_transition_matches_the_reference():
+    # p = 1: H1 is the junction (apex on the surface), found by the reference in closed form.
+    tr = eulag.transition(surcharge=1.0)
+    assert tr.H1_kind == "junction"
+    assert abs(tr.H1 - float(reference.junction_height(1.0))) < TOL
+    # p = 0.1: H1 is the plain cell's closed fold lowered by the load.
+    tr = eulag.transition(surcharge=0.1)
+    plain_fold, _ = reference.fold("closed", 1 / (eulag.transition().H1 - eulag.transition().band_H1.h_top))
+    assert tr.H1_kind == "fold" and abs(tr.H1 - (float(plain_fold) - 0.1)) < TOL
+    # H*: the reference's own open minimum and cupola dissipate equally there.
+    o, c = tr.bands_H_star
+    (R_c, D_open), *_ = reference.loaded_open(tr.H_star, 0.1)
+    (h_top, D_closed), *_ = reference.loaded_closed(tr.H_star, 0.1)
+    assert abs(D_open - D_closed) < 1e-11
+    assert abs(o.R_c - float(R_c)) < TOL and abs(c.h_top - float(h_top)) < TOL

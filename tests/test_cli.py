@@ -46,6 +46,48 @@ def test_bad_input_is_one_line_and_status_2(args, word):
     assert len(lines) == 1 and word in lines[0]
 
 
+def test_loaded_solve_phase_and_phase_diagram(tmp_path):
+    out = run("solve", "--H", "0.3", "--surcharge", "0.5")
+    assert out.returncode == 0 and "surcharge h0 = 0.5" in out.stdout and "R_c = 0.91272847477" in out.stdout
+    out = run("phase", "--surcharge", "1")
+    assert out.returncode == 0 and "junction" in out.stdout
+    f, png = tmp_path / "pd.csv", tmp_path / "pd.png"
+    out = run("phase-diagram", "--num", "3", "--max-load", "0.4", "--csv", str(f), "--plot", str(png))
+    assert out.returncode == 0, out.stderr
+    rows = f.read_text().splitlines()
+    assert rows[0] == "h0_over_Rs,H1,H1_kind,H_star,H2" and len(rows) == 4
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("args, word", [
+    (["solve", "--H", "0.3", "--surcharge", "-1"], "surcharge"),
+    (["solve", "--H", "0.3", "--surcharge", "nan"], "surcharge"),
+    (["solve", "--H", "-inf"], "H"), (["solve", "--H", "0.3", "--rtol", "-1e-8"], "rtol"),
+    (["solve", "--H", "0.3", "--rtol", "1e-14"], "rtol"),
+    (["solve", "--H", "1e300", "--Rs", "1e300"], "Rs"), (["solve", "--H", "1e-300", "--Rs", "1e-300"], "Rs"),
+    (["solve", "--H", "0.3", "--csv", ""], "csv"), (["solve", "--H", "0.3", "--plot", ""], "plot"),
+    (["solve", "--H", "0.3", "--csv", "/nonexistent-dir/x.csv"], "csv"),
+    (["solve", "--H", "0.3", "--csv", "/proc/x.csv"], "csv"), (["solve", "--H", "0.3", "--csv", "/tmp"], "csv"),
+    (["solve", "--H", "0.3", "--plot", "/nonexistent-dir/x.png"], "plot"),
+    (["sweep", "--from", "0.1", "--to", "1", "--csv", "/nonexistent-dir/s.csv"], "csv"),
+    (["sweep", "--from", "0.1", "--to", "1", "--num", "10000000"], "num"),
+    (["phase", "--plot", "/proc/p.png"], "plot"), (["figures", "--out", ""], "out"),
+    (["figures", "--out", "/proc/eulag-figs"], "out"), (["bench", "--out", "/etc/hostname"], "out"),
+])
+def test_more_bad_input_is_one_line_and_status_2(args, word):
+    out = run(*args)
+    assert out.returncode == 2, out.stderr
+    assert "Traceback" not in out.stderr
+    lines = [line for line in out.stderr.strip().splitlines() if line.startswith("eulag: error")]
+    assert len(lines) == 1 and word in lines[0]
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_version():
+    out = run("--version")
+    assert out.returncode == 0 and out.stdout.startswith("eulag ")
+
+
 def test_derive_and_help():
     out = run("derive")
     assert out.returncode == 0 and "cos(phi)/w" in out.stdout and "sigma**2" in out.stdout
@@ -68,7 +110,7 @@ def test_sweep_table_csv_and_bad_range(tmp_path):
     out = run("sweep", "--from", "0.69", "--to", "0.75", "--num", "7")
     assert out.returncode == 0
     lines = out.stdout.splitlines()
-    assert len(lines) == 1 + 17 and "False" in out.stdout
+    assert len(lines) == 1 + 17 and "False" in out.stdout and "morse_index" in lines[0]
     f = tmp_path / "s.csv"
     assert run("sweep", "--from", "0.01", "--to", "10", "--num", "30", "--log", "--csv", str(f)).returncode == 0
     assert f.read_text().splitlines()[0].startswith("H_over_Rs,kind,R_c")

@@ -15,9 +15,42 @@ def test_euler_lagrange_matches_hand_derivation():
     assert sp.simplify(d.euler_lagrange_rhs() - (1 + p**2) * (2 / r + p / w)) == 0
 
 
-def test_transversality_degenerates_at_both_free_ends():
-    assert d.transversality_at_free_end() == 0
+def test_transversality_degenerates_at_both_free_ends_of_the_plain_cell():
+    assert d.plain(d.transversality_at_free_end()) == 0
     assert d.transversality_at_apex() == 0
+    # under a load it is the genuine condition r'(H) = 0
+    assert d.free_end_condition() == sp.Eq(d.p, 0)
+
+
+def test_corner_condition_is_snells_law():
+    a1, a2, mu1, mu2 = sp.symbols("a_1 a_2 mu_1 mu_2", real=True)
+    assert d.snell_law() == sp.Eq(mu1 * sp.sin(a1), mu2 * sp.sin(a2))
+    assert d.critical_angle() == sp.Symbol("mu_2", positive=True) / sp.Symbol("mu_1", positive=True)
+
+
+def test_jacobi_equation_agrees_with_the_variational_equations():
+    # eta'' from the second variation, against the variational system of the generated RHS:
+    # along the loaded band a normal perturbation must satisfy the same linear ODE.
+    import numpy as np
+    from scipy.integrate import solve_ivp
+    e0, e1, rhs = d.jacobi_equation()
+    f = sp.lambdify((d.w, d.r_, d.p, e0, e1), rhs)
+    # integrate band + Jacobi field in h from the surface of a loaded cell (graph form)
+    H, h0, c = 0.3, 0.5, 0.9
+    g = sp.lambdify((d.w, d.r_, d.p), d.euler_lagrange_rhs())
+    sol = solve_ivp(lambda h, y: [y[1], g(H + h0 - h, y[0], y[1]), y[3], f(H + h0 - h, y[0], y[1], y[2], y[3])],
+                    (H, 0.0), [c, 0.0, 1.0, 0.0], rtol=1e-11, atol=1e-13)
+    eta_foot = sol.y[2, -1]
+    # the same Jacobi field is d r / d R_c of the family: a finite difference of two bands
+    dc = 1e-6
+    band = lambda cc: solve_ivp(lambda h, y: [y[1], g(H + h0 - h, y[0], y[1])], (H, 0.0), [cc, 0.0],
+                                rtol=1e-12, atol=1e-14).y[0, -1]
+    assert abs(eta_foot - (band(c + dc) - band(c - dc)) / (2 * dc)) < 1e-6
+    # and the generated variational RHS gives it too (normal part / sin(phi) at the foot)
+    from eulag.shooting import FreeEndShot
+    from eulag.model import Cell
+    shot = FreeEndShot(Cell(H, surcharge=h0), "open", c, 1e-12)
+    assert abs(shot.slope - eta_foot) < 1e-6
     # ...yet the momentum itself is not identically zero away from the end.
     assert d.momentum().subs({d.w: 1, d.r_: 1, d.p: 1}) != 0
 
@@ -29,7 +62,7 @@ def test_indicial_roots_select_the_regular_solution():
 
 def test_series_leading_terms_are_the_documented_ones():
     r_ser, _ = d.open_series(3)
-    assert sp.expand(r_ser - (d.R_c + d.w**2 / (2 * d.R_c))).as_leading_term(d.w) != 0
+    assert sp.expand(r_ser - (d.R_c + d.w**2 / (2 * d.R_c))).as_leading_term(d.w) == -d.w**6 / (72 * d.R_c**5)
     assert sp.series(r_ser, d.w, 0, 4).removeO() == d.R_c + d.w**2 / (2 * d.R_c)
     u_ser, _ = d.closed_series(3)
     assert sp.series(u_ser, d.rho, 0, 4).removeO() == d.u_0 + d.rho**2 / (6 * d.u_0)
@@ -74,12 +107,13 @@ def test_generated_series_agree_with_sympy():
 
 
 def test_numeric_path_does_not_import_sympy():
-    code = "import sys, eulag; eulag.solve(0.3); eulag.solve(2.0); print('sympy' in sys.modules)"
+    code = ("import sys, eulag; eulag.solve(0.3); eulag.solve(2.0); eulag.solve(0.3, surcharge=0.5); "
+            "print('sympy' in sys.modules or 'matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
 
 def test_doctests():
-    import eulag.branches
-    for module in (d, eulag.branches):
+    import eulag.solvers
+    for module in (d, eulag.solvers):
         assert doctest.testmod(module).failed == 0

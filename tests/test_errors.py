@@ -4,6 +4,7 @@ import math
 import pytest
 
 import eulag
+import eulag.solvers
 from eulag.shooting import ForwardShooting
 
 
@@ -24,14 +25,51 @@ def test_bad_method_and_rtol():
         eulag.solve(0.3, rtol=-1)
     with pytest.raises(ValueError, match="rtol"):
         eulag.solve(0.3, rtol=0.5)
+    with pytest.raises(ValueError, match="rtol"):
+        eulag.solve(0.3, rtol=1e-14)
 
 
 def test_failed_solve_raises_solve_error_saying_what_was_tried():
     # A forward scan too coarse to bracket any root must report, not return a band.
     class Blind(ForwardShooting):
-        def _shoot(self, k, phi0, target, rtol, dense=False):
+        def _shoot(self, cell, phi0, target, rtol, dense=False):
             self.shots += 1
             return 1.0, None, "turn"        # every shot turns back: no bracket anywhere
-    with pytest.raises(eulag.SolveError, match="forward shooting .*angles scanned"):
-        Blind().extremals(0.3, 1e-10)
+    result = Blind().extremals(eulag.Cell(0.3), 1e-10)
+    assert result.status is eulag.Status.NOT_CONVERGED and "angles scanned" in result.message
+    eulag.solvers.METHODS["blind"] = Blind
+    try:
+        with pytest.raises(eulag.SolveError, match="forward shooting .*angles scanned"):
+            eulag.solve(0.3, method="blind")
+    finally:
+        del eulag.solvers.METHODS["blind"]
     assert issubclass(eulag.SolveError, RuntimeError)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(surcharge=-1.0), "surcharge"), (dict(surcharge=math.nan), "surcharge"),
+    (dict(surcharge=math.inf), "surcharge"), (dict(surcharge="1"), "surcharge"),
+    (dict(layers=((0.5, 1.0),)), "layers"), (dict(layers=((0.1, 0.0),)), "mu"),
+    (dict(layers=((0.1, 2.0), (0.05, 1.0))), "increase"), (dict(layers=((0.1, math.inf),)), "mu"),
+    (dict(layers=((0.1,),)), "layers"), (dict(layers=3), "layers"),
+])
+def test_bad_cell_parameters_name_the_argument(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        eulag.Cell(0.3, **kwargs)
+    with pytest.raises(ValueError, match=name):
+        eulag.solve(0.3, **kwargs)
+
+
+def test_extreme_slip_radius_is_rejected_not_overflowed():
+    for Rs in (1e300, 1e-300):
+        with pytest.raises(ValueError, match="Rs"):
+            eulag.solve(0.3 * Rs, Rs)
+    band = eulag.solve(0.3)
+    for Rs in (0.0, math.nan, -1.0, 1e300):
+        with pytest.raises(ValueError, match="Rs"):
+            band.scaled(Rs)
+
+
+def test_layered_cell_is_validated_but_not_solved_yet():
+    with pytest.raises(eulag.SolveError, match="layered cells are not solved yet"):
+        eulag.solve(0.3, layers=((0.1, 2.0),))

@@ -4,8 +4,9 @@ import math
 import pytest
 
 import eulag
-from eulag import branches
+from eulag import solvers
 from eulag.collocation import Collocation
+from eulag.model import Cell
 
 # (method, setting, tolerance it must meet) on the open band at 0.3 and the closed one at 1.2;
 # the reference is the default method, itself checked against mpmath in test_accuracy.
@@ -25,7 +26,9 @@ PROBLEMS = [("open", 0.3), ("closed", 1.2)]
     if not (case[0] == "direct-gradient" and problem[0] == "closed")])
 def test_methods_agree_on_the_minimum(method, setting, tol, kind, k):
     ref = eulag.solve(k)
-    band = branches.get_method(method).minimum(kind, k, setting)
+    result = solvers.get_method(method).minimum(Cell(k), kind, setting)
+    assert result.success, result.describe()
+    band = result.bands[0]
     assert band.kind == kind and band.stable
     assert abs(band.R_c - ref.R_c) < tol and abs(band.h_top - ref.h_top) < tol
     assert abs(band.dissipation - ref.dissipation) < tol
@@ -55,9 +58,10 @@ def test_direct_minimisation_estimates_its_error_where_it_works():
 def test_collocation_reports_when_neither_guess_converges():
     class Starved(Collocation):
         max_nodes = 45
-    with pytest.raises(eulag.SolveError, match="solve_bvp .* converged for neither guess"):
-        Starved().extremals(0.3, 1e-12)
-    assert Starved().minimum("open", 0.3, 1e-12) is None
+    result = Starved().extremals(Cell(0.3), 1e-12)
+    assert result.status is eulag.Status.NOT_CONVERGED
+    assert "converged for neither guess" in result.message
+    assert not Starved().minimum(Cell(0.3), "open", 1e-12).success
 
 
 def test_forward_shooting_near_the_transition_returns_true_extremals_only():
@@ -70,9 +74,32 @@ def test_forward_shooting_near_the_transition_returns_true_extremals_only():
                    and f.morse_index == r.morse_index for r in ref)
 
 
-def test_every_registered_method_is_reachable_by_name():
-    assert set(branches.METHODS) == {"family", "reverse", "forward", "forward-RK45", "forward-LSODA",
-                                     "forward-Radau", "bvp", "direct-gradient", "direct-random"}
-    for name in branches.METHODS:
-        m = branches.get_method(name)
-        assert hasattr(m, "minimum") and hasattr(m, "extremals") and math.isfinite(m.default_rtol)
+def test_every_registered_method_answers_the_protocol_with_a_status():
+    from eulag.cli import METHOD_NAMES
+    assert set(solvers.METHODS) == set(METHOD_NAMES)
+    for name in solvers.METHODS:
+        m = solvers.get_method(name)
+        assert isinstance(m, solvers.Method) if hasattr(solvers.Method, "_is_runtime_protocol") else True
+        assert math.isfinite(m.default_rtol)
+    # a plain-only method says so instead of returning nothing
+    result = solvers.get_method("family").minimum(Cell(0.3, surcharge=0.5), "open", 1e-10)
+    assert result.status is eulag.Status.UNSUPPORTED and "plain" in result.message
+
+
+def test_collocation_finds_a_saddle_and_calls_it_one():
+    # At H/Rs = 0.72 the cupola guess converges; stability comes from the Jacobi field.
+    result = solvers.get_method("bvp").extremals(Cell(0.7), 1e-9)
+    ref = {(b.kind, round(b.h_top, 6)): b.morse_index for b in eulag.extremals(0.7)}
+    for b in result.bands:
+        assert ref[(b.kind, round(b.h_top, 6))] == b.morse_index
+
+
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), (1.0, 0.5)])
+def test_loaded_cell_methods_agree(x, p):
+    # reverse (default), forward shooting at r'(H) = 0 and solve_bvp on the regular BVP
+    ref = eulag.solve(x, surcharge=p)
+    for method, tol in (("forward", 1e-9), ("bvp", 1e-9)):
+        band = eulag.solve(x, surcharge=p, method=method, rtol=1e-10)
+        assert band.kind == ref.kind and band.stable
+        assert abs(band.R_c - ref.R_c) < tol and abs(band.h_top - ref.h_top) < tol
+        assert abs(band.dissipation - ref.dissipation) < tol

@@ -41,6 +41,54 @@ def test_scaling_invariance(k):
         assert np.allclose(y.r, lam * x.r, rtol=1e-12)
 
 
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), (1.5, 0.8)])
+def test_scaling_invariance_under_a_load(x, p):
+    # (H, R_s, h0) -> lam (H, R_s, h0): the loaded cell is scale-free in (H/R_s, h0/R_s) jointly.
+    lam = 2.5
+    a, b = eulag.solve(x, surcharge=p), eulag.solve(lam * x, lam, surcharge=lam * p)
+    assert a.kind == b.kind
+    assert math.isclose(b.R_c, lam * a.R_c, rel_tol=1e-12, abs_tol=1e-14)
+    assert math.isclose(b.h_top, lam * a.h_top, rel_tol=1e-12)
+    assert math.isclose(b.dissipation, lam**4 * a.dissipation, rel_tol=1e-12)
+
+
+def test_small_load_tends_to_the_plain_cell():
+    for k in (0.3, 0.6, 1.2):
+        plain = eulag.solve(k)
+        loaded = eulag.solve(k, surcharge=1e-7)
+        assert loaded.kind == plain.kind
+        assert abs(loaded.R_c - plain.R_c) < 1e-5 and abs(loaded.h_top - plain.h_top) < 1e-5
+        assert abs(loaded.dissipation - plain.dissipation) < 1e-5
+
+
+def test_loaded_cupola_is_the_plain_cupola_of_height_H_plus_h0():
+    x, p = 1.2, 0.4
+    loaded = eulag.solve(x, surcharge=p)
+    plain = eulag.solve(x + p)
+    assert loaded.kind == plain.kind == "closed"
+    assert abs(loaded.h_top - plain.h_top) < 1e-10 and abs(loaded.dissipation - plain.dissipation) < 1e-10
+
+
+def test_loaded_open_band_meets_the_surface_vertically():
+    # transversality with h0 > 0: r'(H) = 0
+    b = eulag.solve(0.3, surcharge=0.5)
+    d = 1e-5
+    slope = (b.radius(b.H) - b.radius(b.H - d)) / d
+    assert abs(slope) < 1e-4
+
+
+def test_shallow_loaded_cell_follows_the_perturbation_limit():
+    from eulag.shooting import small_height_deficit
+    x, p = 0.01, 0.5
+    b = eulag.solve(x, surcharge=p)
+    assert abs(b.deficit / small_height_deficit(x, p) - 1) < 0.05
+
+
+def test_unit_friction_layer_is_the_plain_cell():
+    a, b = eulag.solve(0.5), eulag.solve(0.5, layers=((0.2, 1.0),))
+    assert a.R_c == b.R_c and a.dissipation == b.dissipation
+
+
 @pytest.mark.parametrize("k, frac", [(0.2, 0.3), (0.5, 0.5), (0.65, 0.8)])
 def test_surface_bulk_relation(k, frac):
     # R_c(R_s, H) = R_c(r(h), H - h): the part of an optimal band above h is optimal there.

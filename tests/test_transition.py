@@ -17,6 +17,13 @@ def tr():
     return branches.transition()
 
 
+def test_pruning_bounds_bracket_the_folds(tr):
+    # eulag.solve skips a kind whose minimum cannot exist; its bounds must contain the computed folds.
+    from eulag import solvers
+    assert solvers.PLAIN_H1 <= tr.H1 < solvers.PLAIN_H1 + 1e-9
+    assert solvers.PLAIN_H2 - 1e-9 < tr.H2 <= solvers.PLAIN_H2
+
+
 def test_folds_match_the_reference(tr):
     H2, D2 = reference.fold("open", tr.H2 / tr.band_H2.R_c)
     H1, D1 = reference.fold("closed", 1 / (tr.H1 - tr.band_H1.h_top))
@@ -61,6 +68,14 @@ def test_stability_changes_at_each_fold():
             assert len(match) == 1 and match[0].morse_index == index
 
 
+def _weight_from_derivation(H, h0=0.0):
+    """n(r, h) of the one weight stated in eulag.derivation, as a numpy function (no second copy)."""
+    import sympy as sp
+    from eulag import derivation as d
+    n = d.weight(d.r_, d.h).subs({d.H: H, d.h0: h0, d.mu: 1})
+    return sp.lambdify((d.h, d.r_), n, "numpy")
+
+
 def _discrete_D(y, x, weight, fixed_end):
     """D of a polygon y(x) (midpoint rule), with y[0] held at fixed_end."""
     y = np.concatenate([[fixed_end], y])
@@ -72,16 +87,17 @@ def _discrete_D(y, x, weight, fixed_end):
 def _lowest_eigenvalues(band, n=120):
     """Lowest Hessian eigenvalues of the discretised D at the band's samples (independent check)."""
     H = band.H
+    n_of = _weight_from_derivation(H, band.surcharge)
     if band.kind == "open":              # graph r(h), r(0) = 1 fixed, top free
         x = np.linspace(0, H, n + 1)
         y = band.radius(x[1:])
-        weight = lambda h, r: r**2 * (H - h)
+        weight = lambda h, r: n_of(h, r)
     else:                                # graph h(r) from r = 1 inward, h(1) = 0 fixed, apex free
         t = np.linspace(0, 1, 4000)
         rr, hh = band.point(t)
         x = np.linspace(1, 0, n + 1)
         y = np.interp(x[1:], rr[::-1], hh[::-1])
-        weight = lambda r, h: r**2 * (H - h)
+        weight = lambda r, h: n_of(h, r)
     grad = lambda y: approx_fprime(y, _discrete_D, 1e-7, x, weight, 1.0 if band.kind == "open" else 0.0)
     hess = np.array([(grad(y + e) - grad(y - e)) / 2e-5 for e in 1e-5 * np.eye(n)])
     return np.linalg.eigvalsh((hess + hess.T) / 2)[:3]
@@ -94,6 +110,37 @@ def test_hessian_of_discretised_D_confirms_stability(k):
         eig = _lowest_eigenvalues(band)
         negative = int(np.sum(eig < 0))
         assert negative == band.morse_index, (band, eig)
+
+
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.55, 1.0), (0.35, 1.0)])
+def test_hessian_confirms_stability_under_a_load(x, p):
+    # (0.55, 1.0) lies in the coexistence region: an open minimum, an open saddle, a cupola
+    for band in eulag.extremals(x, surcharge=p):
+        if band.kind == "open" and band.R_c < 0.05:
+            continue                     # a radius of a few grid cells: the polygon cannot carry it
+        eig = _lowest_eigenvalues(band)
+        assert int(np.sum(eig < 0)) == band.morse_index, (band, eig)
+
+
+def test_jacobi_field_gives_the_folds_index_in_the_plain_cell():
+    # The general count (zeros of the Jacobi field of the free-end family, from the variational
+    # equations) against the scale-free one (folds of w/r); both must give today's indices.
+    from eulag.shooting import free_end_index
+    for k in (0.70, 0.71, 0.72, 0.74):
+        for b in eulag.extremals(k):
+            param = b.R_c if b.kind == "open" else b.h_top
+            if param < 1e-3:
+                continue
+            assert free_end_index(b.cell, b.kind, param) == b.morse_index, b
+
+
+def test_morse_index_changes_at_the_junction_without_a_fold():
+    # Under a load of 1, the open saddle branch ends where R_c -> 0 at H1 and the stable cupolas
+    # start there: index 1 just above the junction (open), 0 for the cupola.
+    tr = eulag.transition(surcharge=1.0)
+    bands = eulag.extremals(tr.H1 + 1e-3, surcharge=1.0)
+    assert sorted((b.kind, b.morse_index) for b in bands) == [("closed", 0), ("open", 0), ("open", 1)]
+    assert min(b.R_c for b in bands if b.kind == "open") < 0.05
 
 
 def test_effective_exponent():

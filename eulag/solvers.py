@@ -1,0 +1,170 @@
+"""The driver: one ``solve`` and one ``extremals`` for every cell and every method.
+
+A :class:`~eulag.model.Cell` is the problem; a method is the algorithm
+(``solve(cell, method=...)``).  Every method implements the same small
+protocol, :class:`Method`, on the unit cell (R_s = 1) and answers with a
+:class:`~eulag.model.MethodResult` (a status with its message, the bands, the
+cost); the driver scales the bands back and turns a failed status into a
+:class:`~eulag.model.SolveError` that says what was tried.
+"""
+from __future__ import annotations
+
+from typing import Protocol
+
+from . import shooting
+from .model import Cell, MethodResult, SolveError, Status, as_cell, check_rtol
+
+
+class Method(Protocol):
+    """What a method provides: a name, a default tolerance and two calls on a unit cell."""
+    name: str
+    default_rtol: float
+
+    def minimum(self, cell: Cell, kind: str, rtol: float) -> MethodResult:
+        """The stable band of ``kind`` ('open' or 'closed'), or a status saying why there is none."""
+
+    def extremals(self, cell: Cell, rtol: float) -> MethodResult:
+        """Every extremal the method can find, least dissipation first."""
+
+
+def _forward(ivp_method):
+    return lambda: shooting.ForwardShooting(ivp_method)
+
+
+def _collocation():
+    from .collocation import Collocation
+    return Collocation()
+
+
+def _direct(name):
+    def make():
+        from . import direct
+        return {"direct-gradient": direct.DirectGradient, "direct-random": direct.DirectRandom}[name]()
+    return make
+
+
+#: name -> factory of a fresh method object.
+METHODS = {
+    "family": shooting.FamilyMethod,
+    "reverse": shooting.ReverseShooting,
+    "forward": shooting.ForwardShooting,
+    "forward-RK45": _forward("RK45"),
+    "forward-LSODA": _forward("LSODA"),
+    "forward-Radau": _forward("Radau"),
+    "bvp": _collocation,
+    "direct-gradient": _direct("direct-gradient"),
+    "direct-random": _direct("direct-random"),
+}
+
+
+def default_method(cell):
+    """The fastest accurate path for the cell: the cached scale-free family where the cell has it."""
+    return "family" if cell.is_plain else "reverse"
+
+
+def get_method(method, cell=None):
+    """The method object for a name (None = the cell's default); ValueError naming ``method`` otherwise."""
+    if method is None:
+        method = default_method(cell) if cell is not None else "family"
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, not {method!r}")
+    return METHODS[method]()
+
+
+def _prepare(H, Rs, surcharge, layers, method, rtol):
+    cell = as_cell(H, Rs, surcharge, layers)
+    solver = get_method(method, cell)
+    return cell, cell.unit(), solver, check_rtol(rtol, solver.default_rtol)
+
+
+def _scaled(bands, cell):
+    return [b.scaled(cell.Rs) for b in bands] if cell.Rs != 1.0 else list(bands)
+
+
+def _raise(solver, cell, rtol, results):
+    said = "; ".join(f"{what}: {r.describe()}" for what, r in results)
+    raise SolveError(f"{solver.name} (rtol={rtol:g}) in the cell {cell.describe()}: {said}")
+
+
+def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
+    """Every extremal band of the cell, sorted by dissipation.
+
+    Parameters
+    ----------
+    H : float or Cell
+        Filling height (1e-3 <= H/Rs <= 100), or a whole :class:`Cell`.
+    Rs : float
+        Radius of the resting disk.
+    surcharge : float
+        h0 = P0/(rho g) >= 0, the surcharge as a head of grains.
+    layers : tuple of (height, mu)
+        Friction layers (validated; not yet solved by any method).
+    method : str, optional
+        One of :data:`METHODS`.  The default is ``family`` for the plain cell
+        (scale-free shots cached per process) and ``reverse`` otherwise
+        (free-end families scanned and polished by Newton).  ``forward`` and
+        ``forward-RK45/LSODA/Radau`` shoot from (Rs, 0); ``bvp`` is scipy's
+        solve_bvp; ``direct-gradient`` and ``direct-random`` minimise the
+        discretised D (one minimum, resolution from rtol).
+    rtol : float, optional
+        Relative tolerance of the integrator (default: the method's).
+
+    Returns
+    -------
+    list of Band
+        Open and closed extremals, least dissipation first, each with its
+        Morse index.  Near H/Rs = 1/sqrt(2) the plain cell has infinitely
+        many; those with top radius or apex depth above 1e-9 Rs are returned.
+
+    Raises
+    ------
+    ValueError
+        For bad input, naming the argument.
+    SolveError
+        When the method finds no extremal or does not handle the cell.
+    """
+    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, method, rtol)
+    result = solver.extremals(unit, rtol)
+    if not result.success or not result.bands:
+        _raise(solver, cell, rtol, [("extremals", result)])
+    return _scaled(sorted(result.bands, key=lambda b: b.dissipation), cell)
+
+
+def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
+    """The band of least dissipation in the cell.
+
+    It is a local minimum, so only the stable band of each kind is computed
+    (``Method.minimum``), and of a kind only where it can exist: in the plain
+    cell no cupola is stable below H1 and no open band above H2.  The one
+    with the smaller D is returned.  Parameters and errors as for
+    :func:`extremals`.
+
+    Examples
+    --------
+    >>> import eulag
+    >>> band = eulag.solve(0.3)
+    >>> band.kind, round(band.R_c, 6)
+    ('open', 0.952783)
+    >>> eulag.solve(0.3, surcharge=0.5).R_c < band.R_c
+    True
+    """
+    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, method, rtol)
+    results = [(kind, solver.minimum(unit, kind, rtol)) for kind in possible_minima(unit)]
+    minima = [r.bands[0] for _, r in results if r.success and r.bands]
+    if not minima:
+        _raise(solver, cell, rtol, results)
+    return _scaled([min(minima, key=lambda b: b.dissipation)], cell)[0]
+
+
+#: The plain cell's folds (R_s = 1), found by eulag.branches.transition and checked against
+#: mpmath in the tests, rounded outward: a cupola is stable only for H/Rs >= H1, an open band
+#: only for H/Rs <= H2.
+PLAIN_H1, PLAIN_H2 = 0.6968031116, 0.7426791859
+
+
+def possible_minima(unit):
+    """The kinds whose stable band can exist in the unit cell (both where the cell has no such bound)."""
+    if not unit.is_plain:
+        return shooting.KINDS
+    return tuple(kind for kind, ok in (("open", unit.H <= PLAIN_H2), ("closed", unit.H >= PLAIN_H1)) if ok)
+
