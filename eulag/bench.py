@@ -24,10 +24,12 @@ import time
 
 import numpy as np
 
-from . import branches, reference
-from .model import SolveError
+from . import reference, shooting, solvers
+from .model import Cell, SolveError
 
 PROBLEMS = (("open", 0.3), ("open", 0.6), ("closed", 1.2))
+#: The loaded cell's problems: (kind, H/R_s, h0/R_s).
+LOADED_PROBLEMS = (("open", 0.3, 0.5), ("open", 0.4, 2.0))
 
 #: method name in METHODS -> accuracy knobs (rtol, or solve_bvp tol; resolution for direct).
 SETTINGS = {
@@ -74,24 +76,37 @@ def _log(msg):
 
 
 def reference_values():
-    """(quantity, D) of each problem from the mpmath reference, guessed from eulag."""
+    """(quantity, D) of each problem from the mpmath reference's own roots."""
     out = []
     for kind, k in PROBLEMS:
-        band = branches.get_method("reverse").minimum(kind, k, 1e-13)
-        guess = k / band.R_c if kind == "open" else 1.0 / (band.H - band.h_top)
-        R_c, h_top, D = reference.band(kind, k, guess)
+        R_c, h_top, D = reference.extremals(kind, k)[0]
         out.append((float(R_c if kind == "open" else h_top), float(D)))
     return out
 
 
-def _time_one(solver, kind, k, setting, repeats, cold):
+def loaded_reference_values(problems=LOADED_PROBLEMS):
+    out = []
+    for kind, x, p in problems:
+        (R_c, D), *_ = reference.loaded_open(x, p)
+        out.append((float(R_c), float(D)))
+    return out
+
+
+def _minimum(solver, cell, kind, setting):
+    result = solver.minimum(cell, kind, setting)
+    if not result.success:
+        raise SolveError(result.describe())
+    return result.bands[0]
+
+
+def _time_one(solver, kind, cell, setting, repeats, cold):
     """Minimum wall time over ``repeats`` calls after a warm-up call (one repeat if slower than 0.2 s)."""
     best, band, i = math.inf, None, 0
     while i <= repeats:                   # call 0 is the warm-up
         if cold:
-            branches.scale_free_shot.cache_clear()
+            shooting.scale_free_shot.cache_clear()
         t0 = time.perf_counter()
-        band = solver.minimum(kind, k, setting)
+        band = _minimum(solver, cell, kind, setting)
         dt = time.perf_counter() - t0
         if i:
             best = min(best, dt)
@@ -101,17 +116,19 @@ def _time_one(solver, kind, k, setting, repeats, cold):
     return band, best
 
 
-def work_precision(settings, repeats, refs):
+def work_precision(settings, repeats, refs, problems=PROBLEMS, label=""):
     runs = []
     for name, knobs in settings.items():
         for setting in knobs:
-            solver = branches.get_method(name)
+            solver = solvers.get_method(name)
             if hasattr(solver, "self_check"):
                 solver.self_check = False     # chart the bare minimiser; the map keeps the check
             error, seconds, nfev, failed = 0.0, 0.0, 0, ""
-            for (kind, k), (q_ref, d_ref) in zip(PROBLEMS, refs):
+            for problem, (q_ref, d_ref) in zip(problems, refs):
+                kind, k = problem[0], problem[1]
+                cell = Cell(k, surcharge=problem[2] if len(problem) > 2 else 0.0)
                 try:
-                    band, dt = _time_one(solver, kind, k, setting, repeats, cold=(name == "reverse"))
+                    band, dt = _time_one(solver, kind, cell, setting, repeats, cold=False)
                 except SolveError as exc:
                     band, dt, failed = None, math.nan, str(exc)
                 if band is None or band.kind != kind:
@@ -121,9 +138,9 @@ def work_precision(settings, repeats, refs):
                 error = max(error, abs(q - q_ref), abs(band.dissipation - d_ref))
                 seconds += dt
                 nfev += band.stats.nfev
-            runs.append(Run(name, setting, error if not failed else math.nan,
+            runs.append(Run(name + label, setting, error if not failed else math.nan,
                             seconds if not failed else math.nan, nfev, failed))
-            _log(f"{name:16s} setting {setting:8.1e}: error {runs[-1].error:9.2e}, "
+            _log(f"{name + label:16s} setting {setting:8.1e}: error {runs[-1].error:9.2e}, "
                  f"{runs[-1].seconds * 1e3:9.2f} ms{'  FAILED: ' + failed[:60] if failed else ''}")
     return runs
 
@@ -137,18 +154,16 @@ def stability_map(ratios, methods, log=_log):
     """Outcome of eulag.solve with each method at each H/R_s, judged against the reference."""
     grid = []
     for k in ratios:
-        truth = branches.extremals(k, method="family")
-        best = truth[0]
-        guess = k / best.R_c if best.kind == "open" else 1.0 / (best.H - best.h_top)
-        R_c, h_top, D = (float(v) for v in reference.band(best.kind, k, guess))
-        grid.append((k, best.kind, R_c, h_top, D, truth))
+        truth = solvers.extremals(k, method="family")
+        kind, R_c, h_top, D = reference.minimum(k)
+        grid.append((k, kind, float(R_c), float(h_top), float(D), truth))
     outcomes = {}
     for name in methods:
         setting, tol = MAP_SETTINGS[name]
         row = []
         for k, kind, R_c, h_top, D, truth in grid:
             try:
-                band = branches.solve(k, method=name, rtol=setting)
+                band = solvers.solve(k, method=name, rtol=setting)
             except SolveError:
                 row.append("reported failure")
                 continue
@@ -166,21 +181,48 @@ def stability_map(ratios, methods, log=_log):
 
 def sweep_benchmark(n):
     """Seconds for an n-point sweep 0.01..5 (every extremal, stability) against a solve_bvp loop."""
+    from . import branches
     ks = np.geomspace(0.01, 5.0, n)
-    branches.scale_free_shot.cache_clear()
+    shooting.scale_free_shot.cache_clear()
     t0 = time.perf_counter()
     bands = branches.sweep(ks)
     family = time.perf_counter() - t0
-    solver = branches.get_method("bvp")
+    solver = solvers.get_method("bvp")
     t0 = time.perf_counter()
     loop_failures = 0
     for k in ks:
-        try:
-            solver.extremals(k, 1e-8)
-        except SolveError:
+        if not solver.extremals(Cell(k), 1e-8).success:
             loop_failures += 1
     bvp = time.perf_counter() - t0
     return family, bvp, sum(len(b) for b in bands), loop_failures
+
+
+def warm_solve_ratio(repeats=20):
+    """eulag.solve (default path, after one warm-up solve in the process) against a tuned solve_bvp.
+
+    solve_bvp is tuned on the same problems: graph form in depth with its singular term,
+    40 initial nodes, tol 1e-8 (the loosest tol that reaches 1e-10 here; the error is
+    reported).  Returns rows (problem, eulag s, eulag error, bvp s, bvp error, ratio).
+    """
+    rows = []
+    cases = [(f"plain H/Rs={k:g} ({kind})", Cell(k), kind) for kind, k in PROBLEMS] + \
+        [(f"loaded H/Rs={x:g}, h0/Rs={p:g}", Cell(x, surcharge=p), kind) for kind, x, p in LOADED_PROBLEMS]
+    refs = reference_values() + loaded_reference_values()
+    bvp = solvers.get_method("bvp")
+    for (label, cell, kind), (q_ref, d_ref) in zip(cases, refs):
+        solvers.solve(cell)                                   # warm-up (and cache) in this process
+        timings = {}
+        for name, call in (("eulag", lambda: solvers.solve(cell)),
+                           ("bvp", lambda: _minimum(bvp, cell, kind, 1e-8))):
+            best = math.inf
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                band = call()
+                best = min(best, time.perf_counter() - t0)
+            q = band.R_c if kind == "open" else band.h_top
+            timings[name] = (best, max(abs(q - q_ref), abs(band.dissipation - d_ref)))
+        rows.append((label, *timings["eulag"], *timings["bvp"], timings["bvp"][0] / timings["eulag"][0]))
+    return rows
 
 
 def plot_work_precision(runs, path_stem):
@@ -250,6 +292,14 @@ def run(out="bench-out", quick=False):
     refs = reference_values()
     settings = QUICK_SETTINGS if quick else SETTINGS
     runs = work_precision(settings, 1 if quick else 3, refs)
+    _log("loaded cell (h0 > 0)")
+    loaded_settings = {"reverse": [1e-6, 1e-9, 1e-12], "forward": [1e-9, 1e-12], "bvp": [1e-6, 1e-8, 1e-10]}
+    if quick:
+        loaded_settings = {"reverse": [1e-12], "bvp": [1e-8]}
+    runs += work_precision(loaded_settings, 1 if quick else 3, loaded_reference_values(),
+                           LOADED_PROBLEMS, label=" (loaded)")
+    _log("warm eulag.solve against tuned solve_bvp")
+    ratios_rows = warm_solve_ratio(5 if quick else 20)
     with open(out / "runs.csv", "w", newline="") as f:
         f.write(f"# GENERATED by `eulag bench` on {machine()}\n")
         w = csv.writer(f)
@@ -258,7 +308,7 @@ def run(out="bench-out", quick=False):
     plot_work_precision(runs, out / "work_precision")
 
     if quick:
-        ratios = np.concatenate([np.geomspace(1e-2, 100, 3), np.linspace(0.69, 0.75, 3)])
+        ratios = np.concatenate([np.geomspace(1e-2, 100, 3), np.linspace(0.69, 0.75, 2)])
         methods = [m for m in MAP_SETTINGS if m not in ("forward-Radau", "forward-RK45", "forward-LSODA")]
     else:
         ratios = np.concatenate([np.geomspace(1e-3, 100, 13), np.linspace(0.69, 0.75, 9)])
@@ -282,14 +332,23 @@ def run(out="bench-out", quick=False):
              "", "Time to reach a given error (three problems together), and ratio to solve_bvp:",
              f"{'method':34s}" + "".join(f"{'<= %.0e' % t:>22s}" for t in TARGETS)]
     base = {t: time_to_reach(runs, "bvp", t) for t in TARGETS}
-    for name in settings:
+    base_loaded = {t: time_to_reach(runs, "bvp (loaded)", t) for t in TARGETS}
+    for name in list(settings) + [n + " (loaded)" for n in loaded_settings]:
         cells = []
         for t in TARGETS:
             s = time_to_reach(runs, name, t)
+            ref = base_loaded[t] if name.endswith("(loaded)") else base[t]
             cells.append("not reached" if math.isnan(s) else
-                         f"{s * 1e3:9.2f} ms" + ("" if math.isnan(base[t]) else f" ({base[t] / s:6.1f}x)"))
+                         f"{s * 1e3:9.2f} ms" + ("" if math.isnan(ref) else f" ({ref / s:6.1f}x)"))
         lines.append(f"{LABELS.get(name, name):34s}" + "".join(f"{c:>22s}" for c in cells))
-    lines += ["", "(Nx) = solve_bvp's time / this method's time; above 1 is faster than solve_bvp.",
+    lines += ["", "(Nx) = solve_bvp's time / this method's time (loaded rows: against solve_bvp on the loaded",
+              "cell); above 1 is faster than solve_bvp.", "",
+              "eulag.solve (default path, warm: one solve first in the process) against solve_bvp tuned",
+              "(graph form in depth, singular term, 40 initial nodes, tol 1e-8), best of repeats:"]
+    for label, te, ee, tb, eb, ratio in ratios_rows:
+        lines.append(f"  {label:34s} eulag {te * 1e3:8.3f} ms (error {ee:.1e})   solve_bvp {tb * 1e3:8.3f} ms "
+                     f"(error {eb:.1e})   ratio {ratio:6.1f}x")
+    lines += ["",
               "Direct methods are charted without their self-check (the map keeps it).", "",
               f"Sweep of {n_sweep} values 0.01 <= H/Rs <= 5 ({count} extremals with stability), cold cache: "
               f"{fam:.3f} s; solve_bvp loop (tol 1e-8, open and closed guesses, minima only, "

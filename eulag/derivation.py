@@ -382,6 +382,18 @@ def segment_weight():
     return (a, b, c, dh), (F, sp.diff(F, a), sp.diff(F, b))
 
 
+def large_load_limit():
+    """p = h0/R_s -> infinity: the weight tends to h0 mu r**2 (uniform pressure).
+
+    Returns (limit of weight / h0, the Euler-Lagrange r'' of that weight); the
+    surface condition stays r'(H) = 0.  The band then no longer feels gravity:
+    it minimises the r**2-weighted length, r'' = 2 (1 + r'**2) / r.
+    """
+    limit_weight = sp.limit(weight(r_, h) / h0, h0, sp.oo)
+    rhs = sp.limit(euler_lagrange_rhs().subs(w, H + h0 - h), h0, sp.oo)
+    return limit_weight, sp.factor(rhs)
+
+
 def small_height_limit():
     """Leading order for H << R_s: r = R_s - (H h - h**2/2)/R_s, so R_c = R_s - H**2/(2 R_s).
 

@@ -92,8 +92,9 @@ class _Direct:
         if not self.self_check:
             return fine
         coarse = self._minimise(cell, max(4, (3 * n) // 5), start)   # not nested: node positions differ
-        estimate = max(abs(fine.R_c - coarse.R_c), abs(fine.h_top - coarse.h_top),
-                       abs(fine.dissipation - coarse.dissipation))
+        # The fine grid's error is 0.56 of the gap if it falls as 1/n**2 and 1.5 times it as 1/n.
+        estimate = 1.5 * max(abs(fine.R_c - coarse.R_c), abs(fine.h_top - coarse.h_top),
+                             abs(fine.dissipation - coarse.dissipation))
         if fine.kind == "closed":           # the apex can only sit on a node: h_top is known to dh
             estimate = max(estimate, k / n)
         if fine.kind != coarse.kind or estimate > self.TRUST * rtol:

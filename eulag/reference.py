@@ -151,7 +151,7 @@ def loaded_open(x, p, grid=10):
     x, p = mp.mpf(x), mp.mpf(p)
     with mp.workdps(12):      # the scan needs signs only
         # R_c in [0.25, 1): every open minimum of 0 <= h0/R_s <= 2 (R_c >= 0.39 at the open fold)
-        cs = [1 - mp.mpf("0.75") * (mp.mpf(i) / grid) ** 2 for i in range(1, grid + 1)]
+        cs = [1 - mp.mpf("0.75") * (mp.mpf(i) / grid) ** 2 for i in range(grid + 1)]
         vals = []
         for c in cs:
             try:

@@ -307,6 +307,7 @@ class FreeEndShot:
     slope: float = math.nan
     morse_index: int = -1
     dissipation: float = math.nan
+    foot_head: float = math.nan
     nfev: int = 0
     sol: object = None
     s_foot: float = 0.0
@@ -330,6 +331,8 @@ class FreeEndShot:
                 self.pieces_top = ((x0 * param, _series_piece("open", x0, 0.0, param, cell.H)),)
         else:
             u0 = top - param                               # head at the apex
+            if h0 * (1 - 1e-12) <= u0 < h0:
+                u0 = h0                                    # the junction, up to rounding in H + h0 - h_top
             if u0 < h0 or u0 <= 0 or param <= 0:
                 self.ended = "surface"                     # apex above the surface or below the floor
                 return

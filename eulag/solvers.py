@@ -9,12 +9,13 @@ cost); the driver scales the bands back and turns a failed status into a
 """
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 from . import shooting
 from .model import Cell, MethodResult, SolveError, Status, as_cell, check_rtol
 
 
+@runtime_checkable
 class Method(Protocol):
     """What a method provides: a name, a default tolerance and two calls on a unit cell."""
     name: str

@@ -51,7 +51,9 @@ def test_value_given_in_the_issue():
     assert abs(b.dissipation - 0.19714324815845695107) < TOL
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.1, 0.1), (0.4, 2.0), (0.02, 1.0), (0.6, 0.05)])
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.1, 0.1), (0.02, 1.0),
+                                  pytest.param(0.4, 2.0, marks=pytest.mark.slow),
+                                  pytest.param(0.6, 0.05, marks=pytest.mark.slow)])
 def test_loaded_open_band_matches_the_reference(x, p):
     (R_c, D), *_ = reference.loaded_open(x, p)
     b = eulag.solve(x, surcharge=p)
@@ -68,6 +70,17 @@ def test_loaded_cupola_matches_the_reference(x, p):
     assert abs(b.h_top - float(h_top)) < TOL and abs(b.dissipation - float(D)) < TOL
 
 
+def test_loaded_maxwell_point_is_a_tie_of_the_two_minima():
+    # quick version of the slow reference check: at H* the minima tie, and the cupola there is
+    # the reference's own plain cupola of height H* + h0 (which has its apex below the surface).
+    tr = eulag.transition(surcharge=0.5)
+    o, c = tr.bands_H_star
+    assert abs(o.dissipation - c.dissipation) < 1e-12
+    (h_top, D_closed), *_ = reference.loaded_closed(tr.H_star, 0.5)
+    assert abs(c.h_top - float(h_top)) < TOL and abs(c.dissipation - float(D_closed)) < TOL
+    assert tr.H1 < tr.H_star < tr.H2
+
+
 def test_loaded_transition_matches_the_reference():
     # p = 1: H1 is the junction (apex on the surface), found by the reference in closed form.
     tr = eulag.transition(surcharge=1.0)
@@ -77,7 +90,12 @@ def test_loaded_transition_matches_the_reference():
     tr = eulag.transition(surcharge=0.1)
     plain_fold, _ = reference.fold("closed", 1 / (eulag.transition().H1 - eulag.transition().band_H1.h_top))
     assert tr.H1_kind == "fold" and abs(tr.H1 - (float(plain_fold) - 0.1)) < TOL
+
+
+@pytest.mark.slow
+def test_loaded_maxwell_point_matches_the_reference():
     # H*: the reference's own open minimum and cupola dissipate equally there.
+    tr = eulag.transition(surcharge=0.1)
     o, c = tr.bands_H_star
     (R_c, D_open), *_ = reference.loaded_open(tr.H_star, 0.1)
     (h_top, D_closed), *_ = reference.loaded_closed(tr.H_star, 0.1)

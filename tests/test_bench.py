@@ -3,7 +3,27 @@ import csv
 import subprocess
 import sys
 
+import pytest
 
+from eulag import bench
+
+
+def test_bench_pieces_on_a_small_problem(tmp_path):
+    # The quick, default-run version of the slow end-to-end bench below: the same functions.
+    refs = bench.reference_values()
+    runs = bench.work_precision({"family": [1e-13], "bvp": [1e-8]}, 1, refs)
+    assert [r.method for r in runs] == ["family", "bvp"]
+    assert runs[0].error < 1e-10 and not runs[0].failed
+    loaded = bench.work_precision({"reverse": [1e-12]}, 1, bench.loaded_reference_values(bench.LOADED_PROBLEMS[:1]),
+                                  bench.LOADED_PROBLEMS[:1], label=" (loaded)")
+    assert loaded[0].method == "reverse (loaded)" and loaded[0].error < 1e-10
+    outcomes = bench.stability_map([0.3, 1.2], ["family", "bvp"], log=lambda m: None)
+    assert outcomes["family"] == ["converged", "converged"]
+    bench.plot_work_precision(runs + loaded, tmp_path / "wp")
+    assert (tmp_path / "wp.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
 def test_quick_bench_writes_every_output(tmp_path):
     out = subprocess.run([sys.executable, "-m", "eulag", "bench", "--quick", "--out", str(tmp_path)],
                          capture_output=True, text=True)

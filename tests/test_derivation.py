@@ -22,6 +22,12 @@ def test_transversality_degenerates_at_both_free_ends_of_the_plain_cell():
     assert d.free_end_condition() == sp.Eq(d.p, 0)
 
 
+def test_large_load_limit_is_uniform_pressure():
+    n, rhs = d.large_load_limit()
+    assert n == d.mu * d.r_**2
+    assert sp.simplify(rhs - 2 * (1 + d.p**2) / d.r_) == 0
+
+
 def test_corner_condition_is_snells_law():
     a1, a2, mu1, mu2 = sp.symbols("a_1 a_2 mu_1 mu_2", real=True)
     assert d.snell_law() == sp.Eq(mu1 * sp.sin(a1), mu2 * sp.sin(a2))

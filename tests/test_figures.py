@@ -3,19 +3,37 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from eulag import experiment
 
 
+def test_each_new_figure_draws(tmp_path):
+    # quick version of the slow end-to-end command below
+    import eulag
+    from eulag import figures
+    rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2) for t in
+            (eulag.transition(surcharge=p) for p in (0.0, 0.1, 1.0))]
+    path = figures.plot_phase_diagram(rows, tmp_path / "pd.pdf")
+    data = path.read_bytes()
+    assert data[:4] == b"%PDF" and b"CreationDate" not in data
+    figures.plot_phase_diagram(rows, tmp_path / "pd2.pdf")
+    assert (tmp_path / "pd2.pdf").read_bytes() == data      # reproducible bytes
+    assert figures.plot_phase(eulag.transition(), tmp_path / "f5.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
 def test_figures_command_writes_png_pdf_and_index(tmp_path):
     out = subprocess.run([sys.executable, "-m", "eulag", "figures", "--out", str(tmp_path)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    for name in ("fig2", "fig3", "fig4", "fig5", "limits"):
+    for name in ("fig2", "fig3", "fig4", "fig5", "limits", "phase_diagram", "loaded_heights"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     index = (tmp_path / "index.md").read_text()
-    assert index.startswith("<!-- GENERATED") and index.count("![") == 5
+    assert index.startswith("<!-- GENERATED") and index.count("![") == 7
+    # the PDFs carry no creation date, so a re-run writes the same bytes
+    assert b"CreationDate" not in (tmp_path / "fig5.pdf").read_bytes()
 
 
 def test_eq4_profile_satisfies_the_surface_bulk_relation_of_the_fit():

@@ -39,7 +39,7 @@ def test_radau_forward_shooting_agrees_at_loose_tolerance():
     assert abs(band.R_c - eulag.solve(0.3).R_c) < 1e-5
 
 
-@pytest.mark.parametrize("method, k", [("direct-gradient", 3.0), ("direct-random", 0.6)])
+@pytest.mark.parametrize("method, k", [("direct-gradient", 3.0), ("direct-random", 3.0)])
 def test_direct_minimisation_reports_an_untrustworthy_answer(method, k):
     # A cupola's apex can only sit on a node and the random search is too coarse: the error
     # estimate (two non-nested grids, and the node spacing for an apex) exceeds 10 x rtol,
@@ -79,7 +79,7 @@ def test_every_registered_method_answers_the_protocol_with_a_status():
     assert set(solvers.METHODS) == set(METHOD_NAMES)
     for name in solvers.METHODS:
         m = solvers.get_method(name)
-        assert isinstance(m, solvers.Method) if hasattr(solvers.Method, "_is_runtime_protocol") else True
+        assert isinstance(m, solvers.Method)
         assert math.isfinite(m.default_rtol)
     # a plain-only method says so instead of returning nothing
     result = solvers.get_method("family").minimum(Cell(0.3, surcharge=0.5), "open", 1e-10)

@@ -186,6 +186,7 @@ def test_minima_just_inside_the_folds_are_found(method, tr):
     closed = [b for b in eulag.extremals(tr.H1 + 1e-9, method=method) if b.kind == "closed"]
     assert [b.stable for b in closed] == [True, False]
     from eulag.shooting import ReverseShooting
-    assert ReverseShooting().minimum("open", tr.H2 - 1e-9, 1e-13) is not None
-    assert ReverseShooting().minimum("closed", tr.H1 + 1e-9, 1e-13) is not None
-    assert ReverseShooting().minimum("open", tr.H2 + 1e-9, 1e-13) is None
+    from eulag.model import Cell
+    assert ReverseShooting().minimum(Cell(tr.H2 - 1e-9), "open", 1e-13).success
+    assert ReverseShooting().minimum(Cell(tr.H1 + 1e-9), "closed", 1e-13).success
+    assert ReverseShooting().minimum(Cell(tr.H2 + 1e-9), "open", 1e-13).status is eulag.Status.NO_BRANCH
