@@ -29,6 +29,19 @@ def arc_rhs_variational(s, y):
     return [t0, -t1, -t0*t2 - t1*t3, t4*w, -dphi*t1, -dphi*t0, dphi*(-t0*t3 + t1*t2) + 2*dr*t1/t4 + dw*t0/w**2]
 
 
+def depth_graph_variational(w, y):
+    """d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field."""
+    r, q, D, eta, eta_q = y
+    t0 = 1/r
+    t1 = q*r - 2*w
+    t2 = 1/w
+    t3 = q**2 + 1
+    t4 = t2*t3
+    t5 = r**2
+    t6 = q*t0
+    return [q, -t0*t1*t4, math.sqrt(t3)*t5*w, eta_q, eta*(t1*t2*t3/t5 - t4*t6) + eta_q*(-2*t1*t2*t6 - t4)]
+
+
 def segment_weight(a, b, c, dh):
     """(F, dF/da, dF/db): exact weight / mu of the segment (r, w) = (a, c) -> (a + b, c - dh)."""
     return (a**2*c - 1/2*a**2*dh + a*b*c - 2/3*a*b*dh + (1/3)*b**2*c - 1/4*b**2*dh,

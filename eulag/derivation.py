@@ -489,6 +489,20 @@ def generated_source(terms=SERIES_TERMS):
         lines.append(f"    {sym} = {pycode(ex)}")
     lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
 
+    # The band as a graph r(w) with its Jacobi field: the loaded cell's fast path (regular surface).
+    q, g = depth_equation()
+    rr, qq, eta, etaq = sp.symbols("r q eta eta_q", real=True)
+    g = g.subs({r_: rr, q: qq})
+    graph = [qq, g, rr**2 * w * sp.sqrt(1 + qq**2), etaq,
+             sp.diff(g, rr) * eta + sp.diff(g, qq) * etaq]
+    subs, reduced = sp.cse(graph, symbols=sp.numbered_symbols("t"))
+    lines += ["", "", "def depth_graph_variational(w, y):",
+              '    """d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field."""',
+              "    r, q, D, eta, eta_q = y"]
+    for sym, ex in subs:
+        lines.append(f"    {sym} = {pycode(ex)}")
+    lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
+
     # Exact weight of a straight segment (direct minimisation), vectorised.
     args, (F, Fa, Fb) = segment_weight()
     lines += ["", "", f"def segment_weight({', '.join(map(str, args))}):",

@@ -549,6 +549,11 @@ def branch_shot(p, kind, param, rtol, loose=False):
     return shot
 
 
+def _plain_cell(k):
+    from .model import Cell
+    return Cell(k)
+
+
 @functools.lru_cache(maxsize=64)
 def _aux_cell(p):
     from .model import Cell
@@ -585,6 +590,69 @@ def stable_branch_root(cell, kind, finder):
     root = brentq(lambda q: target(branch_shot(p, kind, q, rtol)), a, b, xtol=1e-15, rtol=1e-15)
     param = root if kind == "open" else cell.H + p - (p + root)    # h_top = H + h0 - head at the apex
     return finder.shoot(param)
+
+
+class _LazyCurve:
+    """The profile of a band found without dense output: shot again (densely) when first drawn."""
+
+    def __init__(self, make):
+        self.make, self.curve = make, None
+
+    def __call__(self, t):
+        if self.curve is None:
+            self.curve = self.make()
+        return self.curve(t)
+
+
+def graph_shot(cell, R_c, rtol):
+    """The loaded cell's open band as a graph r(w) from r'(H) = 0 down to the floor, with its Jacobi field.
+
+    The fast path for an open band that stays a graph (steep, as minima are): Fortran DOP853
+    (scipy.integrate.ode) on the generated ``depth_graph_variational``, no events, no dense
+    output.  Returns (residual r_foot - R_s, d residual/dR_c, D, Morse index, nfev), or None
+    where the band does not stay a graph.
+    """
+    from scipy.integrate import ode
+    h0, bottom = cell.surcharge, cell.H + cell.surcharge
+    field = []
+    counter = [0]
+
+    def rhs(w, y):
+        counter[0] += 1
+        return _rhs.depth_graph_variational(w, y)
+    solver = ode(rhs).set_integrator("dop853", rtol=rtol, atol=rtol * 1e-3, nsteps=5000)
+    solver.set_solout(lambda w, y: field.append(y[3]))
+    solver.set_initial_value([R_c, 0.0, 0.0, 1.0, 0.0], h0)
+    with np.errstate(all="ignore"):
+        y = solver.integrate(bottom)
+    if not solver.successful() or not np.all(np.isfinite(y)) or abs(y[1]) > 1e3:
+        return None
+    signs = np.sign(field)
+    signs = signs[signs != 0]
+    return y[0] - 1.0, y[3], y[2], int(np.count_nonzero(signs[1:] != signs[:-1])), counter[0]
+
+
+def fast_open_minimum(cell, rtol, guess):
+    """Newton on R_c with graph shots (loose, then at ``rtol``); the converged (R_c, D, nfev) or None."""
+    c, nfev = guess, 0
+    for tol, stop, iterations in ((1e-7, 1e-6, 12), (rtol, 1e-13, 4)):
+        for _ in range(iterations):
+            shot = graph_shot(cell, c, tol)
+            if shot is None or not shot[1]:
+                return None
+            residual, slope, D, index, n = shot
+            nfev += n
+            step = residual / slope
+            if not 0 < c - step < 1:
+                return None
+            c -= step
+            if abs(step) <= stop:
+                break
+        else:
+            return None
+    if index != 0:
+        return None
+    return c, D, nfev
 
 
 def small_height_deficit(x, p):
@@ -656,6 +724,8 @@ class ReverseShooting:
     name = "reverse"
     default_rtol = DEFAULT_RTOL
     loaded_rtol = 1e-12           # enough for 1e-11 on a regular end
+    graph_rtol = 1e-10            # the graph shots' tolerance: 2.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5
+    graph_fast_path = True
 
     def minimum(self, cell, kind, rtol):
         if cell.has_friction_layers:
@@ -664,10 +734,28 @@ class ReverseShooting:
         if cell.is_plain:
             return self._plain_minimum(cell, kind, rtol, t0)
         finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
+        if kind == "open" and self.graph_fast_path:
+            guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
+            found = fast_open_minimum(cell, max(rtol, self.graph_rtol), guess)
+            if found is not None:
+                R_c, D, nfev = found
+                stats = SolverStats(self.name + " (graph)", 0, nfev, time.perf_counter() - t0)
+                exact = lambda: FreeEndShot(cell, "open", R_c, max(rtol, self.loaded_rtol)).band(stats)._curve
+                return _success([make_band(cell, "open", R_c, cell.H, D, 1.0 - R_c, 0, _LazyCurve(exact),
+                                           stats)], stats)
         if kind == "open":       # the minimum is the root next to R_c = R_s
             guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
-        else:                    # ... and next to h_top = 0
-            guess = min(0.5 * cell.H, 1.0 / (6.0 * (cell.H + cell.surcharge)))
+        else:
+            # The head alone enters the equation, so the stable cupola of this cell is the plain
+            # cell's of height H + h0 if its apex lies below the surface: the cached scale-free
+            # cupola gives the guess, and says when there is none (this cell's own shots decide
+            # the band itself).
+            plain = FamilyMethod().minimum(_plain_cell(cell.H + cell.surcharge), "closed", DEFAULT_RTOL)
+            if not plain.success or plain.bands[0].h_top > cell.H:
+                return MethodResult(Status.NO_BRANCH, message=(
+                    "no stable cupola with its apex below the loaded surface"), stats=SolverStats(
+                        self.name, 0, 0, time.perf_counter() - t0))
+            guess = plain.bands[0].h_top
         root = finder.newton(guess)
         if root is None or root.morse_index != 0:
             root = stable_branch_root(cell, kind, finder)
