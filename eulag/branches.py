@@ -16,11 +16,10 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import shooting, solvers
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_cell, check_rtol, check_surcharge
-from .shooting import FamilyMethod, scale_free_shot
+from .shooting import FamilyMethod, brentq, scale_free_shot
 
 
 # ----------------------------------------------------------------- the transition

@@ -126,10 +126,20 @@ def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.
     path = check_figure_path(path)
     grid = np.concatenate([np.geomspace(1e-3, 0.6, 60), np.linspace(0.6, 0.9, 200), np.geomspace(0.9, 7, 60)])
     best = [bands[0] for bands in branches.sweep(grid)]
+    H_star = branches.transition().H_star
+    is_open = np.array([x.kind == "open" for x in best])
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(2, 2, figsize=(8.0, 6.4))
         a, b, c, d = ax.ravel()
-        a.plot(grid, [x.R_c for x in best], color="tab:blue")
+        R_c = np.array([x.R_c for x in best])
+        # open and closed parts drawn apart: the jump at H* is a first-order transition, not a curve
+        a.plot(grid[is_open], R_c[is_open], color="tab:blue", label="open")
+        a.plot(grid[~is_open], R_c[~is_open], color="tab:red", label="closed")
+        for axis in (a, c):
+            axis.axvline(H_star, color="0.4", ls="-.", lw=0.9)
+            axis.text(H_star + 0.12, 0.62, f"$H^* = {H_star:.4f}\\,R_s$: the band jumps", rotation=90,
+                      transform=axis.get_xaxis_transform(), ha="left", va="center", fontsize=8)
+        a.legend(frameon=False, loc="lower left")
         a.set_xlabel("$H/R_s$")
         a.set_ylabel("upper radius $R_c/R_s$")
         cmap = plt.get_cmap("viridis")
@@ -139,10 +149,11 @@ def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.
         b.set_xlabel("$r/R_s$")
         b.set_ylabel("$h/R_s$")
         b.set_xlim(0, 1.05)
-        b.legend(title="$H/R_s$", fontsize=7, ncol=2, frameon=False, loc="upper right")
+        b.legend(title="$H/R_s$", fontsize=7, ncol=1, frameon=False, loc="upper left",
+                 bbox_to_anchor=(1.0, 1.02))
         htop = np.array([x.h_top for x in best])
-        c.plot(grid, htop, color="tab:red", label="least dissipation")
-        c.plot(grid, grid, color="0.6", ls=":", lw=0.9, label="$h_\\mathrm{top} = H$")
+        c.plot(grid[is_open], htop[is_open], color="tab:blue", label="open ($h_\\mathrm{top} = H$)")
+        c.plot(grid[~is_open], htop[~is_open], color="tab:red", label="closed (cupola)")
         c.set_xlabel("$H/R_s$")
         c.set_ylabel("$h_\\mathrm{top}/R_s$")
         c.legend(frameon=False)
@@ -151,8 +162,11 @@ def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.
         d.loglog(grid[closed], 1 / (6 * grid[closed]), color="k", ls="--", lw=1, label="$R_s^2/(6H)$")
         d.set_xlabel("$H/R_s$")
         d.set_ylabel("$h_\\mathrm{top}/R_s$")
-        d.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        d.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        d.set_xticks([1, 2, 3, 5, 7])
+        d.set_yticks([0.02, 0.05, 0.1, 0.2])
+        for axis in (d.xaxis, d.yaxis):
+            axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         d.legend(frameon=False)
         for label, axis in zip("abcd", (a, b, c, d)):
             axis.set_title(f"({label})", loc="left")
@@ -279,7 +293,7 @@ def plot_phase_diagram(rows, path):
     p, H1, kinds, Hs, H2 = (np.array(c) for c in zip(*rows))
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(4.8, 3.8))
-        ax.fill_betweenx(p, H1, H2, color="0.9", lw=0, label="open and closed minima coexist")
+        ax.fill_betweenx(p, H1, H2, color="0.88", lw=0, label="both minima coexist")
         fold = kinds == "fold"
         ax.plot(H1, p, color="tab:red", label="$H_1$ (closed fold, then junction)")
         ax.plot(H1[fold], p[fold], "o", color="tab:red", ms=3, label="$H_1$ at a fold")
@@ -289,7 +303,7 @@ def plot_phase_diagram(rows, path):
         ax.set_ylabel("surcharge $h_0/R_s = P_0/(\\rho g R_s)$")
         ax.text(0.05, 0.92, "open", transform=ax.transAxes)
         ax.text(0.85, 0.92, "closed", transform=ax.transAxes)
-        ax.legend(frameon=False, fontsize=7, loc="lower right")
+        ax.legend(frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
         ax.set_xlim(0, max(0.8, float(np.nanmax(H2)) * 1.05))
         ax.set_ylim(0, float(p.max()))
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))

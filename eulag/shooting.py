@@ -37,7 +37,6 @@ import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from . import _rhs
 from .model import Band, MethodResult, SolveError, SolverStats, Status
@@ -59,6 +58,12 @@ def _unsupported(name, cell, why):
 
 def _success(bands, stats):
     return MethodResult(Status.SUCCESS, tuple(sorted(bands, key=lambda b: b.dissipation)), "", stats)
+
+
+def brentq(*args, **kwargs):
+    """scipy.optimize.brentq, imported on first use (scipy.optimize costs a quarter second to import)."""
+    from scipy.optimize import brentq as _brentq
+    return _brentq(*args, **kwargs)
 
 
 # ----------------------------------------------------------------- series helpers

@@ -103,3 +103,29 @@ def test_loaded_cell_methods_agree(x, p):
         assert band.kind == ref.kind and band.stable
         assert abs(band.R_c - ref.R_c) < tol and abs(band.h_top - ref.h_top) < tol
         assert abs(band.dissipation - ref.dissipation) < tol
+
+
+def test_direct_segment_weight_is_the_exact_integral_of_the_weight():
+    # D of a polygon against quadrature of the weight from eulag.derivation along each segment.
+    import numpy as np
+    import sympy as sp
+    from scipy.integrate import quad
+    from eulag import derivation as d
+    from eulag.direct import discrete_dissipation
+    H, h0 = 0.7, 0.3
+    n_of = sp.lambdify((d.r_, d.h), d.weight(d.r_, d.h).subs({d.H: H, d.h0: h0, d.mu: 1}))
+    rng = np.random.default_rng(1)
+    r = np.concatenate([[1.0], rng.uniform(0.2, 1.0, 6)])
+    h = np.linspace(0.0, H, r.size)
+    exact = 0.0
+    for i in range(r.size - 1):
+        length = np.hypot(h[i + 1] - h[i], r[i + 1] - r[i])
+        seg = lambda t: n_of(r[i] + t * (r[i + 1] - r[i]), h[i] + t * (h[i + 1] - h[i]))
+        exact += quad(seg, 0.0, 1.0, epsabs=1e-15, epsrel=1e-14)[0] * length
+    D, grad = discrete_dissipation(r, H, with_gradient=True, surcharge=h0)
+    assert abs(D - exact) < 1e-14
+    # and the analytic gradient against central differences
+    e = 1e-6
+    fd = [(discrete_dissipation(r + e * np.eye(r.size)[j], H, surcharge=h0)
+           - discrete_dissipation(r - e * np.eye(r.size)[j], H, surcharge=h0)) / (2 * e) for j in range(r.size)]
+    assert np.allclose(grad, fd, atol=1e-8)

@@ -8,6 +8,7 @@ from scipy.optimize import approx_fprime
 import eulag
 from eulag import branches
 from eulag import reference
+from eulag.shooting import fold_function
 
 TOL = 1e-10
 
@@ -162,9 +163,12 @@ def test_family_is_continuous_through_the_corner():
         # integration error accumulates to ~1e-12 over nine decades of scale
         assert abs(w / r - 1 / math.sqrt(2)) < 1e-11
         assert abs(D / r**4 - math.sqrt(3) / 8) < 1e-9
-        # no gap: the step nodes leave no jump in H/R_s larger than the local step
+        # no gap: between step nodes H/R_s = w/r changes by no more than its rate times the step
         k = shot.y[1] / shot.y[0]
-        assert np.all(np.isfinite(k)) and len(shot.folds) >= 5
+        rate = np.abs(fold_function(shot.y)) / shot.y[0] ** 2          # |d(w/r)/ds|
+        bound = np.maximum(rate[:-1], rate[1:]) * np.diff(shot.s) * 1.5 + 1e-12
+        assert np.all(np.abs(np.diff(k)) <= bound)
+        assert len(shot.folds) >= 5
 
 
 def test_sweep_matches_independent_solves():
