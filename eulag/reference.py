@@ -184,3 +184,47 @@ def junction_height(p):
     p = mp.mpf(p)
     u = _solution("closed")(mp.log(1 / p))[0]
     return p * u - p
+
+
+def _loaded_open_with_jacobi(p, R_c):
+    """odefun of (r, r_d, D, eta, eta_d) from the loaded surface; eta = dr/dR_c (the Jacobi field).
+
+    eta_dd = g_r eta + g_q eta_d with g = (1 + q**2)(2/r - q/w):
+    g_r = -2 (1 + q**2)/r**2,  g_q = 2 q (2/r - q/w) - (1 + q**2)/w."""
+    def f(d, y):
+        r, q, D, e, ed = y
+        w = p + d
+        g_r = -2 * (1 + q**2) / r**2
+        g_q = 2 * q * (2 / r - q / w) - (1 + q**2) / w
+        return [q, (1 + q**2) * (2 / r - q / w), r**2 * w * mp.sqrt(1 + q**2), ed, g_r * e + g_q * ed]
+    return mp.odefun(f, 0, [mp.mpf(R_c), mp.mpf(0), mp.mpf(0), mp.mpf(1), mp.mpf(0)])
+
+
+def loaded_open_fold(p, grid=6):
+    """Reference open fold H2 at the load p: the band whose Jacobi field vanishes at its foot.
+
+    Along the family with top radius R_c the cell's H/R_s is the depth x(R_c) where r = R_s;
+    it is stationary (a fold) where eta = dr/dR_c vanishes there.  Own scan in R_c over
+    [0.3, 0.75] (the open fold's R_c is 0.39 ... 0.59 for 0 < p <= 2), then a secant root.
+    Returns (H2, R_c at the fold)."""
+    p = mp.mpf(p)
+
+    def foot(c):
+        sol = _loaded_open_with_jacobi(p, c)
+        d = mp.findroot(lambda d: sol(d)[0] - 1, mp.mpf("0.5"), tol=mp.mpf(10) ** -26)
+        return d, sol(d)[3]
+    cs = [mp.mpf("0.3") + mp.mpf("0.45") * i / (grid - 1) for i in range(grid)]
+    with mp.workdps(15):
+        etas = [foot(c)[1] for c in cs]
+    for a, b, fa, fb in zip(cs, cs[1:], etas, etas[1:]):
+        if fa * fb < 0:
+            c = mp.findroot(lambda c: foot(c)[1], (a, b), solver="anderson", tol=mp.mpf(10) ** -24)
+            return foot(c)[0], c
+    raise ValueError(f"no open fold bracketed at p = {p}")
+
+
+def loaded_minimum(x, p):
+    """The least-dissipation band (kind, R_c or h_top, D) of the loaded cell from the reference's own roots."""
+    found = [("open", c, D) for c, D in loaded_open(x, p)[:1]] + \
+        [("closed", h, D) for h, D in loaded_closed(x, p)[:1]]
+    return min(found, key=lambda row: row[2])

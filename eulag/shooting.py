@@ -307,6 +307,7 @@ class FreeEndShot:
     param: float
     rtol: float
     to_radius: bool = False       # stop where r = R_s instead of at the floor (branches at fixed load)
+    dense: bool = True            # keep the dense output (the band's profile); Newton iterates need not
     ended: str = "lost"
     residual: float = math.nan
     slope: float = math.nan
@@ -394,7 +395,7 @@ class FreeEndShot:
         length = 50.0 * (1.0 + bottom)
         sol = solve_ivp(_rhs.arc_rhs_variational, (0.0, length), y0, method="DOP853",
                         rtol=self.rtol, atol=self.rtol * 1e-3, events=[foot, axis, surface],
-                        dense_output=True)
+                        dense_output=self.dense)
         self.nfev = sol.nfev
         self.sol = sol
         if sol.status != 1 or not sol.t_events[0].size:
@@ -420,6 +421,9 @@ class FreeEndShot:
         cell, kind = self.cell, self.kind
         top_h = cell.H + cell.surcharge
         pieces = []
+        if self.sol is not None and not self.dense:      # shot again, densely, when first drawn
+            again = dataclasses.replace(self, dense=True)
+            return dataclasses.replace(again.band(stats), _curve=_LazyCurve(lambda: again.band(stats)._curve))
         if self.sol is not None:
             s_f, dense = self.s_foot, self.sol.sol
             pieces.append((s_f, lambda tau: (lambda y: (y[0], top_h - y[1]))(dense(s_f * (1 - np.asarray(tau))))))
@@ -482,16 +486,18 @@ class _RootFinder:
         return shot
 
     def newton(self, guess, iterations=8):
-        """Plain Newton from a guess; the converged shot, or None."""
+        """Plain Newton from a guess (shots without dense output); the converged shot, or None."""
         t = guess
         for _ in range(iterations):
-            shot = self.shoot(t)
+            shot = FreeEndShot(self.cell, self.kind, float(t), self.rtol, dense=False)
+            self.shots += 1
+            self.nfev += shot.nfev
             if shot.ended != "foot" or not shot.slope:
                 return None
             new = t - shot.residual / shot.slope
             if not 0 < new < (1.0 if self.kind == "open" else self.cell.H):
                 return None
-            if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+            if abs(new - t) <= 1e-13 * max(1.0, abs(t)):     # the band is then good to ~1e-13
                 return shot
             t = new
         return None

@@ -62,6 +62,15 @@ def test_loaded_open_band_matches_the_reference(x, p):
     assert abs(b.dissipation - float(D)) <= TOL * min(1.0, float(D))
 
 
+@pytest.mark.slow
+def test_loaded_global_minimum_in_the_coexistence_region_matches_the_reference():
+    # x = 0.45, p = 1 lies between H* = 0.442 and H2 = 0.482: both minima exist, the cupola wins
+    kind, q, D = reference.loaded_minimum(0.45, 1.0)
+    b = eulag.solve(0.45, surcharge=1.0)
+    assert b.kind == kind == "closed"
+    assert abs(b.h_top - float(q)) < TOL and abs(b.dissipation - float(D)) < TOL
+
+
 @pytest.mark.parametrize("x, p", [(1.0, 0.5), (2.0, 2.0), (0.7, 0.1)])
 def test_loaded_cupola_matches_the_reference(x, p):
     (h_top, D), *_ = reference.loaded_closed(x, p)
@@ -101,3 +110,23 @@ def test_loaded_maxwell_point_matches_the_reference():
     (h_top, D_closed), *_ = reference.loaded_closed(tr.H_star, 0.1)
     assert abs(D_open - D_closed) < 1e-11
     assert abs(o.R_c - float(R_c)) < TOL and abs(c.h_top - float(h_top)) < TOL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p", [0.5, 2.0])
+def test_loaded_open_fold_matches_the_reference(p):
+    H2, R_c = reference.loaded_open_fold(p)
+    tr = eulag.transition(surcharge=p)
+    assert abs(tr.H2 - float(H2)) < TOL and abs(tr.band_H2.R_c - float(R_c)) < 1e-9
+
+
+def test_loaded_open_fold_bounds_the_open_minima():
+    # quick version of the slow reference check above: the stable open band exists just below
+    # H2 and not just above it (found by walking the branch, independently of the fold search)
+    tr = eulag.transition(surcharge=0.5)
+    from eulag.model import Cell
+    from eulag.shooting import ReverseShooting
+    m = ReverseShooting()
+    m.graph_fast_path = False
+    assert m.minimum(Cell(tr.H2 - 1e-6, surcharge=0.5), "open", 1e-12).success
+    assert not m.minimum(Cell(tr.H2 + 1e-6, surcharge=0.5), "open", 1e-12).success

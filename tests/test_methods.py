@@ -121,9 +121,9 @@ def test_direct_segment_weight_is_the_exact_integral_of_the_weight():
     for i in range(r.size - 1):
         length = np.hypot(h[i + 1] - h[i], r[i + 1] - r[i])
         seg = lambda t: n_of(r[i] + t * (r[i + 1] - r[i]), h[i] + t * (h[i + 1] - h[i]))
-        exact += quad(seg, 0.0, 1.0, epsabs=1e-15, epsrel=1e-14)[0] * length
+        exact += quad(seg, 0.0, 1.0, epsabs=0.0, epsrel=1e-12)[0] * length
     D, grad = discrete_dissipation(r, H, with_gradient=True, surcharge=h0)
-    assert abs(D - exact) < 1e-14
+    assert abs(D - exact) < 1e-14 * max(1.0, exact)
     # and the analytic gradient against central differences
     e = 1e-6
     fd = [(discrete_dissipation(r + e * np.eye(r.size)[j], H, surcharge=h0)

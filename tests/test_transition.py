@@ -113,9 +113,9 @@ def test_hessian_of_discretised_D_confirms_stability(k):
         assert negative == band.morse_index, (band, eig)
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.55, 1.0), (0.35, 1.0)])
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.45, 1.0), (0.35, 1.0)])
 def test_hessian_confirms_stability_under_a_load(x, p):
-    # (0.55, 1.0) lies in the coexistence region: an open minimum, an open saddle, a cupola
+    # (0.45, 1.0) lies in the coexistence region: an open minimum, an open saddle, a cupola
     for band in eulag.extremals(x, surcharge=p):
         if band.kind == "open" and band.R_c < 0.05:
             continue                     # a radius of a few grid cells: the polygon cannot carry it
