@@ -326,8 +326,13 @@ def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
             else:
                 best = [solvers.solve(k, surcharge=p) for k in grid]
             color = cmap(i / max(1, len(loads) - 1))
-            a.plot(grid, [x.R_c for x in best], color=color, label=f"$h_0/R_s$ = {p:g}")
-            b.plot(grid, [x.h_top for x in best], color=color)
+            is_open = np.array([x.kind == "open" for x in best])
+            R_c, h_top = np.array([x.R_c for x in best]), np.array([x.h_top for x in best])
+            # open and closed parts apart: the band jumps at H*(h0), a first-order transition
+            for part, ls in ((is_open, "-"), (~is_open, "--")):
+                a.plot(grid[part], R_c[part], color=color, ls=ls,
+                       label=f"$h_0/R_s$ = {p:g}" if ls == "-" else None)
+                b.plot(grid[part], h_top[part], color=color, ls=ls)
         b.plot(grid, grid, color="0.6", ls=":", lw=0.9, label="$h_\\mathrm{top} = H$")
         for ax in (a, b):
             ax.set_xlabel("$H/R_s$")
@@ -369,7 +374,8 @@ CAPTIONS = {
                      "reaches the surface and the family continues as open saddles. The coexistence "
                      "region (grey) widens with the load.",
     "loaded_heights": "Upper radius (a) and band height (b) of the least-dissipation band against H/R_s for "
-                      "several surcharges h0/R_s; the jumps are the Maxwell points H*(h0).",
+                      "several surcharges h0/R_s: solid, open bands; dashed, cupolas. The band jumps from open "
+                      "to closed at the Maxwell point H*(h0), which falls with the load.",
     "limits": "Analytic limits. (a) 1 - R_c/R_s of the stable open band against H^2/(2R_s^2) (alpha = 2) "
               "and the experimental (H/R_s)^2.5; (b) 6H h_top/R_s^2 of the stable cupola, tending to 1.",
 }
