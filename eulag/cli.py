@@ -284,7 +284,7 @@ def run_phase_diagram(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     loads = np.linspace(0.0, args.max_load, args.num)
-    _progress(f"{args.num} loads, about {0.6 * args.num:.0f} s")
+    _progress(f"{args.num} loads, about {0.35 * args.num:.0f} s")
     rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
             for t in branches.phase_diagram(loads, progress=lambda i, n: _progress(f"{i}/{n} loads")
                                             if i % 5 == 0 and i < n else None)]
