@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from . import shooting, solvers
+from . import shooting
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_cell, check_rtol, check_surcharge
 from .shooting import FamilyMethod, brentq, scale_free_shot
 

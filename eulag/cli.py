@@ -92,6 +92,8 @@ def output_dir(path, name):
 def _plot_path(path):
     if path is None:
         return None
+    if not str(path).strip():
+        raise ValueError("--plot needs a file name, not an empty string")
     from .figures import check_figure_path     # only when a plot is asked for
     check_figure_path(path)
     return output_file(path, "plot")
@@ -248,6 +250,10 @@ def run_derive(args):
 
 def run_phase(args):
     from . import branches
+    from .model import check_Rs, check_surcharge
+    check_surcharge(args.surcharge, check_Rs(args.Rs))
+    if args.plot is not None and args.surcharge:
+        raise ValueError("--plot draws the plain cell's Figs. 4 and 5; use phase-diagram under a load")
     plot_path = _plot_path(args.plot)
     if plot_path:
         output_file(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix), "plot")
@@ -265,8 +271,6 @@ def run_phase(args):
         print("H* : none (no coexistence of the two minima)")
     print(f"H2 = {tr.H2:.12f}  (open fold: R_c = {tr.band_H2.R_c:.12f}, D = {tr.band_H2.dissipation:.12g})")
     if plot_path:
-        if args.surcharge:
-            raise ValueError("--plot draws the plain cell's Figs. 4 and 5; use phase-diagram under a load")
         from .figures import plot_phase, plot_profiles_and_limits
         plot_phase(tr, plot_path)
         plot_profiles_and_limits(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix))
@@ -397,6 +401,9 @@ def main(argv=None):
         return 2
     except SolveError as exc:
         print(f"eulag: solve failed: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:          # e.g. a disk that fills up while writing
+        print(f"eulag: error: cannot write {exc.filename or 'output'}: {exc.strerror or exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("eulag: interrupted", file=sys.stderr)

@@ -451,6 +451,14 @@ def _emit_horner(name, coeffs, xname):
     return f"{name} = {body}"
 
 
+def _emit_system(name, args, state, exprs, doc):
+    """Source lines of a plain-math function returning ``exprs`` (common subexpressions shared)."""
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    out = ["", "", f"def {name}({args}):", f'    """{doc}"""', f"    {state} = y"]
+    out += [f"    {sym} = {pycode(ex)}" for sym, ex in subs]
+    return out + ["    return [" + ", ".join(pycode(e) for e in reduced) + "]"]
+
+
 def generated_source(terms=SERIES_TERMS):
     """The full text of ``_rhs.py``."""
     system = arc_length_system()
@@ -481,13 +489,8 @@ def generated_source(terms=SERIES_TERMS):
 
     # The same with the variational equations appended (Jacobi fields along a shot).
     deltas, variations = arc_variational_system()
-    subs, reduced = sp.cse(exprs + variations, symbols=sp.numbered_symbols("t"))
-    lines += ["", "", "def arc_rhs_variational(s, y):",
-              '    """d/ds of (r, w, phi, D, dr, dw, dphi): the arc-length form and its variational equations."""',
-              "    r, w, phi, D, dr, dw, dphi = y"]
-    for sym, ex in subs:
-        lines.append(f"    {sym} = {pycode(ex)}")
-    lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
+    lines += _emit_system("arc_rhs_variational", "s, y", "r, w, phi, D, dr, dw, dphi", exprs + variations,
+                          "d/ds of (r, w, phi, D, dr, dw, dphi): the arc-length form and its variational equations.")
 
     # The band as a graph r(w) with its Jacobi field: the loaded cell's fast path (regular surface).
     q, g = depth_equation()
@@ -495,13 +498,8 @@ def generated_source(terms=SERIES_TERMS):
     g = g.subs({r_: rr, q: qq})
     graph = [qq, g, rr**2 * w * sp.sqrt(1 + qq**2), etaq,
              sp.diff(g, rr) * eta + sp.diff(g, qq) * etaq]
-    subs, reduced = sp.cse(graph, symbols=sp.numbered_symbols("t"))
-    lines += ["", "", "def depth_graph_variational(w, y):",
-              '    """d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field."""',
-              "    r, q, D, eta, eta_q = y"]
-    for sym, ex in subs:
-        lines.append(f"    {sym} = {pycode(ex)}")
-    lines.append("    return [" + ", ".join(pycode(e) for e in reduced) + "]")
+    lines += _emit_system("depth_graph_variational", "w, y", "r, q, D, eta, eta_q", graph,
+                          "d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field.")
 
     # Exact weight of a straight segment (direct minimisation), vectorised.
     args, (F, Fa, Fb) = segment_weight()

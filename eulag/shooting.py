@@ -381,8 +381,7 @@ class FreeEndShot:
         return None
 
     def _integrate(self, y0):
-        cell, kind = self.cell, self.kind
-        h0, bottom = cell.surcharge, self.bottom
+        h0, bottom = self.cell.surcharge, self.bottom
         if self.to_radius:
             foot = lambda s, y: y[0] - 1.0
         else:
@@ -515,20 +514,6 @@ class _RootFinder:
             elif left.residual * right.residual < 0:
                 roots.append(self.refine(left.param, right.param, left.residual, right.residual))
         return [r for r in roots if r is not None]
-
-    def first_root(self, from_high):
-        """The first root met walking the scan grid from its high (or low) end inwards."""
-        grid = _param_grid(self.kind, self.cell, 80)
-        if from_high:
-            grid = grid[::-1]
-        prev = None
-        for p in grid:
-            shot = self.shoot(p, loose=True)
-            if prev is not None and prev.ended == "foot" and shot.ended == "foot" \
-                    and prev.residual * shot.residual <= 0:
-                return self.refine(prev.param, shot.param, prev.residual, shot.residual)
-            prev = shot
-        return None
 
 
 #: H of the auxiliary cell in which shots are stopped at r = R_s (branches at a fixed load).

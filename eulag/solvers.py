@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 from . import shooting
-from .model import Cell, MethodResult, SolveError, Status, as_cell, check_rtol
+from .model import Cell, MethodResult, SolveError, as_cell, check_rtol
 
 
 @runtime_checkable

@@ -37,7 +37,6 @@ def test_corner_condition_is_snells_law():
 def test_jacobi_equation_agrees_with_the_variational_equations():
     # eta'' from the second variation, against the variational system of the generated RHS:
     # along the loaded band a normal perturbation must satisfy the same linear ODE.
-    import numpy as np
     from scipy.integrate import solve_ivp
     e0, e1, rhs = d.jacobi_equation()
     f = sp.lambdify((d.w, d.r_, d.p, e0, e1), rhs)
