@@ -42,6 +42,7 @@ R_c + w**2/(2*R_c) - w**6/(72*R_c**5)
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import pathlib
 import sys
@@ -432,6 +433,141 @@ def large_height_limit():
     height = sp.expand(htop - (series - u_0).subs(u_0, H))
     (top,) = sp.solve(sp.Eq(height.subs(rho, Rs), 0), htop)
     return height, top
+
+
+# ---------------------------------------------------------------- asymptotics
+
+def _truncate_in(expr, var, order):
+    """The polynomial expr in var with every power above ``order`` dropped."""
+    P = sp.Poly(sp.expand(expr), var)
+    return sp.Add(*[c * var**m for (m,), c in P.terms() if m <= order])
+
+
+@functools.lru_cache(maxsize=None)
+def _small_height_terms(order):
+    """y_1 ... y_order of r = 1 + sum x**(2n) y_n(omega), omega = depth / H, R_s = 1.
+
+    With w = x omega the depth equation r_ww = (1 + r_w**2)(2/r - r_w/w) reads
+        (omega y_n')' / omega = [x**(2n)] (2 x**2/r + 2 r_omega**2/r - r_omega**3/(x**2 omega)),
+    whose right side holds only y_1 ... y_(n-1).  Regularity at the surface (no log omega)
+    gives y_n' = (1/omega) int_0^omega t S_n(t) dt, and r(h = 0) = R_s gives y_n(1) = 0.
+    """
+    eps, om, t = sp.symbols("epsilon omega t", positive=True)      # eps = x**2
+    ys = []
+    for n in range(1, order + 1):
+        cut = lambda e: _truncate_in(e, eps, n + 1)                       # keep eps**(n + 1) at most
+        delta = sp.expand(sum(eps**m * y for m, y in enumerate(ys, start=1)))
+        d_om = sp.diff(delta, om)
+        inv_r = sp.Integer(1)
+        for _ in range(n):                                                # 1/r = 1 - delta + delta**2 ...
+            inv_r = cut(1 - delta * inv_r)
+        # eps * omega * (right side) is a polynomial in eps; its eps**(n + 1) coefficient / omega
+        d2 = cut(d_om * d_om)
+        scaled = cut(2 * eps**2 * om * inv_r + 2 * eps * om * cut(d2 * inv_r) - cut(d2 * d_om))
+        S = sp.expand(sp.Poly(scaled, eps).coeff_monomial(eps ** (n + 1)) / om)
+        slope = sp.expand(sp.integrate(sp.expand(t * S.subs(om, t)), (t, 0, om)) / om)
+        y = sp.expand(sp.integrate(slope, (om, 1, om)))
+        ys.append(y)
+    return om, tuple(ys)
+
+
+def small_height_series(order=5):
+    """1 - R_c/R_s as an exact polynomial in x = H/R_s through x**(2 order), by regular perturbation.
+
+    >>> small_height_series(2)
+    x**4/24 + x**2/2
+    """
+    x = sp.Symbol("x", positive=True)
+    om, ys = _small_height_terms(order)
+    return sp.expand(-sum(x ** (2 * n) * y.subs(om, 0) for n, y in enumerate(ys, start=1)))
+
+
+def small_height_profile(order=5):
+    """r(h)/R_s of the band through the same order, with x = H/R_s and h in units of R_s."""
+    x, hh = sp.symbols("x h", positive=True)
+    om, ys = _small_height_terms(order)
+    return sp.expand(1 + sum(x ** (2 * n) * y.subs(om, (x - hh) / x) for n, y in enumerate(ys, start=1)))
+
+
+def large_height_series(order=3):
+    """h_top/R_s as an exact series in 1/x (x = H/R_s) with ``order`` terms, and the cupola h(rho).
+
+    The regular cupola u(rho) = u_0 + rho**2/(6 u_0) - 7 rho**4/(1080 u_0**3) + ... (the
+    closed series) reaches the floor, u = H, at rho = R_s = 1; with u_0 = H - h_top this is
+    solved for h_top order by order in s = 1/x.  Returns (h_top series, [h(rho) truncated
+    after each order]).
+    """
+    x = sp.Symbol("x", positive=True)
+    s = sp.Symbol("s", positive=True)
+    terms = order + 1
+    u_ser, _ = closed_series(terms)
+    coeffs = sp.symbols(f"a1:{2 * order + 1}")
+    top = sum(c * s**k for k, c in enumerate(coeffs, start=1))       # h_top = sum a_k s**k
+    u0 = 1 / s - top
+    # u(1) - H = 0 as a series in s: u_0 + sum_k c_k u_0**(1 - 2k) - 1/s
+    expr = u_ser.subs(rho, 1).subs(u_0, u0) - 1 / s
+    expansion = sp.series(expr, s, 0, 2 * order + 1).removeO()
+    solution = {}
+    for k in range(1, 2 * order + 1):
+        eq = sp.expand(expansion.subs(solution)).coeff(s, k)
+        (value,) = sp.solve(eq, coeffs[k - 1]) if eq.has(coeffs[k - 1]) else (sp.Integer(0),)
+        solution[coeffs[k - 1]] = value
+    h_top = sp.expand(top.subs(solution).subs(s, 1 / x))
+    profiles = []
+    top_s = top.subs(solution)
+    for n in range(1, order + 1):
+        partial = _truncate_in(top_s, s, 2 * n - 1)                       # h_top through s**(2n - 1)
+        shape = (u_ser - u_0).subs(u_0, 1 / s - partial)                  # u(rho) - u_0, the cupola's drop
+        drop = sp.series(shape, s, 0, 2 * n).removeO()
+        profiles.append(sp.expand((partial - drop).subs(s, 1 / x)))
+    return h_top, profiles
+
+
+@dataclasses.dataclass(frozen=True)
+class CornerCone:
+    """The corner cone r = slope (H - h) and the spiral of extremals into it (exact SymPy values).
+
+    ``exponents`` are the roots sigma of the indicial equation of the equation linearised
+    about the cone, in the scale-invariant variable ln w: a deviation decays as
+    w**Re(sigma) and turns by Im(sigma) ln w, so along the scale-free family H/R_s - H_c
+    oscillates with a factor ``fold_ratio`` (signed) between successive folds, and the
+    extremals at H/R_s = H_c have R_c (or apex depth) in the ratio ``radius_ratio``.
+    """
+    slope: object
+    ratio: object              # H_c/R_s = 1/slope
+    indicial: object
+    exponents: tuple
+    fold_ratio: object
+    radius_ratio: object
+
+
+def corner_cone():
+    """The cone r = k (H - h) that solves the Euler-Lagrange equation, and its linearisation.
+
+    With r = w f(tau), tau = ln w, the depth equation becomes autonomous,
+    f'' + f' = (1 + (f + f')**2)(2/f - f - f'); the cone is f = k; f = k + e**(sigma tau)
+    linearises it to an indicial polynomial with complex roots, so both branches spiral in.
+    """
+    tau = sp.Symbol("tau", real=True)
+    k, sg = sp.symbols("k sigma")
+    f = sp.Function("f")
+    q, g = depth_equation()
+    fw = f(tau)
+    # r = w f(ln w): r_w = f + f', r_ww = (f' + f'')/w
+    r_w = fw + fw.diff(tau)
+    r_ww = (fw.diff(tau) + fw.diff(tau, 2)) / w
+    ode = sp.simplify((r_ww - g.subs({q: r_w, r_: w * fw})) * w)
+    (slope,) = [s for s in sp.solve(ode.subs(fw, k).doit(), k) if s.is_positive]
+    eps = sp.Symbol("epsilon")
+    lin = sp.diff(ode.subs(fw, slope + eps * sp.exp(sg * tau)).doit(), eps).subs(eps, 0)
+    indicial = sp.factor(sp.simplify(lin * sp.exp(-sg * tau)))
+    indicial = sp.Poly(sp.numer(sp.together(indicial)), sg).monic().as_expr()
+    roots = tuple(sorted(sp.solve(indicial, sg), key=lambda z: sp.im(z)))
+    re, im = sp.re(roots[1]), sp.im(roots[1])
+    half_turn = sp.pi / im                       # Delta ln w between successive folds (and crossings)
+    return CornerCone(slope=slope, ratio=1 / slope, indicial=indicial, exponents=roots,
+                      fold_ratio=sp.simplify(-sp.exp(-re * half_turn)),
+                      radius_ratio=sp.simplify(sp.exp(half_turn)))
 
 
 # ---------------------------------------------------------------- code generation

@@ -254,31 +254,69 @@ def plot_fig3(path, ratios=(0.15, 0.25, 0.35, 0.45, 0.55)):
     return path
 
 
-def plot_limits(path):
-    """The analytic limits against computed bands: deficit ~ H^2/2 and 6 H h_top -> 1."""
+def plot_limits(path, small_orders=5, large_orders=3):
+    """The asymptotics against the solver: (a) small H, (b) large H, (c) the spiral into the corner cone.
+
+    (a) |1 - R_c/R_s - partial sum through x**(2n)| against x = H/R_s with the predicted x**(2n + 2);
+    (b) the same for h_top/R_s and its series in 1/x (predicted x**-(2n + 1)); (c) |H_k - H_c| of
+    the folds of both branches against k, with the geometric rate exp(-sqrt(2) pi) of the cone.
+    """
     import numpy as np
-    from . import branches, experiment
+    import sympy as sp
+    from . import branches, derivation, shooting
     path = check_figure_path(path)
-    small = np.geomspace(1e-3, 0.74, 80)
-    deficit = [[b for b in bands if b.kind == "open" and b.stable][0].deficit
-               for bands in branches.sweep(small)]
-    large = np.geomspace(0.7, 100, 80)
-    htop = [[b for b in bands if b.kind == "closed" and b.stable][0].h_top
-            for bands in branches.sweep(large)]
+    x = sp.Symbol("x", positive=True)
+    small = np.geomspace(0.02, 0.6, 40)
+    deficit = np.array([[b for b in bands if b.kind == "open" and b.stable][0].deficit
+                        for bands in branches.sweep(small)])
+    series = derivation.small_height_series(small_orders)
+    large = np.geomspace(1.5, 60, 40)
+    h_top = np.array([[b for b in bands if b.kind == "closed" and b.stable][0].h_top
+                      for bands in branches.sweep(large)])
+    top, _ = derivation.large_height_series(large_orders)
+    cone = derivation.corner_cone()
+    cmap = plt.get_cmap("viridis")
     with plt.rc_context(STYLE):
-        fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
-        a.loglog(small, deficit, color="tab:blue", label="model (stable open band)")
-        a.loglog(small, small**2 / 2, "k--", lw=1, label="$H^2/(2R_s^2)$")
-        a.loglog(small, 1 - experiment.fit_top_radius(small), color="0.5", ls=":", label="fit $(H/R_s)^{2.5}$")
-        a.set_xlabel("$H/R_s$")
-        a.set_ylabel("$1 - R_c/R_s$")
-        a.legend(frameon=False, fontsize=8)
-        b.semilogx(large, 6 * large * np.array(htop), color="tab:red", label="model (stable cupola)")
-        b.axhline(1, color="k", ls="--", lw=1, label="$h_\\mathrm{top} = R_s^2/(6H)$")
-        b.set_xlabel("$H/R_s$")
-        b.set_ylabel("$6 H h_\\mathrm{top} / R_s^2$")
-        b.legend(frameon=False, fontsize=8)
-        for label, ax in zip("ab", (a, b)):
+        fig, (a, b, c) = plt.subplots(1, 3, figsize=(11.5, 3.6))
+        for n in range(1, small_orders + 1):
+            color = cmap((n - 1) / max(1, small_orders - 1))
+            coeffs = [float(series.coeff(x, 2 * m)) for m in range(1, n + 1)]
+            partial = sum(cf * small ** (2 * m) for m, cf in enumerate(coeffs, start=1))
+            err = np.abs(deficit - partial)
+            a.loglog(small, np.where(err > 0, err, np.nan), color=color, label=f"through $x^{{{2 * n}}}$")
+            a.loglog(small, 10 * err[len(small) // 2] * (small / small[len(small) // 2]) ** (2 * n + 2),
+                     color=color, ls=":", lw=0.9)
+        a.set_xlabel("$x = H/R_s$")
+        a.set_ylabel("$|1 - R_c/R_s - $ partial sum$|$")
+        a.legend(frameon=False, fontsize=7, title="dotted: $x^{2n+2}$ (x10)", title_fontsize=7)
+        for n in range(1, large_orders + 1):
+            color = cmap((n - 1) / max(1, large_orders - 1))
+            coeffs = [float(top.coeff(x, -(2 * m + 1))) for m in range(n)]
+            partial = sum(cf * large ** -(2 * m + 1) for m, cf in enumerate(coeffs))
+            err = np.abs(h_top - partial)
+            b.loglog(large, np.where(err > 1e-15, err, np.nan), color=color, label=f"{n} term{'s' * (n > 1)}")
+            b.loglog(large, 10 * err[len(large) // 2] * (large / large[len(large) // 2]) ** -(2 * n + 1),
+                     color=color, ls=":", lw=0.9)
+        b.set_xlabel("$x = H/R_s$")
+        b.set_ylabel("$|h_\\mathrm{top}/R_s - $ partial sum$|$")
+        b.legend(frameon=False, fontsize=7, title="dotted: $x^{-(2n+1)}$ (x10)", title_fontsize=7)
+        for ax, ticks in ((a, [0.02, 0.05, 0.1, 0.2, 0.5]), (b, [2, 5, 10, 20, 50])):
+            ax.set_xticks(ticks)
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        H_c, rate = float(cone.ratio), abs(float(cone.fold_ratio))
+        for kind, color in (("open", "tab:blue"), ("closed", "tab:red")):
+            shot = shooting.scale_free_shot(kind)
+            y = shot.sol(shot.folds)
+            dist = np.abs(y[1] / y[0] - H_c)
+            k = np.arange(1, dist.size + 1)
+            keep = dist > 1e-10          # below this the shots' error in H/R_s (4e-11) dominates
+            c.semilogy(k[keep], dist[keep], "o-", color=color, ms=4, label=f"{kind} folds (eulag)")
+            c.semilogy(k, dist[1] * rate ** -(k - 2.0), color=color, ls=":", lw=0.9)
+        c.set_xlabel("fold number $k$")
+        c.set_ylabel("$|H_k - H_c|/R_s$,  $H_c = R_s/\\sqrt{2}$")
+        c.legend(frameon=False, fontsize=7, title="dotted: ratio $e^{\\sqrt{2}\\pi}$ per fold", title_fontsize=7)
+        for label, ax in zip("abc", (a, b, c)):
             ax.set_title(f"({label})", loc="left")
         fig.tight_layout()
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
@@ -376,8 +414,11 @@ CAPTIONS = {
     "loaded_heights": "Upper radius (a) and band height (b) of the least-dissipation band against H/R_s for "
                       "several surcharges h0/R_s: solid, open bands; dashed, cupolas. The band jumps from open "
                       "to closed at the Maxwell point H*(h0), which falls with the load.",
-    "limits": "Analytic limits. (a) 1 - R_c/R_s of the stable open band against H^2/(2R_s^2) (alpha = 2) "
-              "and the experimental (H/R_s)^2.5; (b) 6H h_top/R_s^2 of the stable cupola, tending to 1.",
+    "limits": "Asymptotics derived by SymPy against the solver. (a) Error of the small-H series of "
+              "1 - R_c/R_s through x^2n (x = H/R_s), with the predicted x^(2n+2) dotted; (b) error of the "
+              "large-H series of h_top/R_s with n terms, predicted x^-(2n+1); (c) distance of the folds of "
+              "both branches from the corner cone's H_c = R_s/sqrt(2), with the predicted ratio "
+              "exp(sqrt(2) pi) = 85.0 per fold from the cone's exponents -2 +- i sqrt(2).",
 }
 
 
