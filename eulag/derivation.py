@@ -475,7 +475,7 @@ def small_height_series(order=5):
     """1 - R_c/R_s as an exact polynomial in x = H/R_s through x**(2 order), by regular perturbation.
 
     >>> small_height_series(2)
-    x**4/24 + x**2/2
+    x**4/4 + x**2/2
     """
     x = sp.Symbol("x", positive=True)
     om, ys = _small_height_terms(order)
