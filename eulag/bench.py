@@ -370,7 +370,7 @@ def run(out="bench-out", quick=False):
              f"eulag bench{' --quick' if quick else ''} on {machine()}, {time.strftime('%Y-%m-%d')}",
              f"{len(runs)} work-precision runs, {3 if not quick else 1} repeats each (minimum), after a warm-up.",
              "", "Time to reach a given error (three problems together), and ratio to solve_bvp:",
-             f"{'method':34s}" + "".join(f"{'<= %.0e' % t:>22s}" for t in TARGETS)]
+             f"{'method':42s}" + "".join(f"{'<= %.0e' % t:>22s}" for t in TARGETS)]
     base = {t: time_to_reach(runs, "bvp", t) for t in TARGETS}
     base_loaded = {t: time_to_reach(runs, "bvp (loaded)", t) for t in TARGETS}
     for name in list(settings) + [n + " (loaded)" for n in loaded_settings]:
@@ -380,7 +380,7 @@ def run(out="bench-out", quick=False):
             ref = base_loaded[t] if name.endswith("(loaded)") else base[t]
             cells.append("not reached" if math.isnan(s) else
                          f"{s * 1e3:9.2f} ms" + ("" if math.isnan(ref) else f" ({ref / s:6.1f}x)"))
-        lines.append(f"{LABELS.get(name, name):34s}" + "".join(f"{c:>22s}" for c in cells))
+        lines.append(f"{LABELS.get(name, name):42s}" + "".join(f"{c:>22s}" for c in cells))
     lines += ["", "(Nx) = solve_bvp's time / this method's time (loaded rows: against solve_bvp on the loaded",
               "cell); above 1 is faster than solve_bvp.", "",
               "eulag.solve (default path, warm: one solve first in the process) against solve_bvp tuned",
@@ -395,12 +395,12 @@ def run(out="bench-out", quick=False):
               f"{loop_failures} values with no convergence): {bvp:.3f} s; ratio {bvp / fam:.1f}x.", "",
               "Stability map (outcomes per method over " + f"{len(ratios)} values of H/Rs):"]
     for name, row in outcomes.items():
-        lines.append(f"  {LABELS.get(name, name):34s}" + ", ".join(
+        lines.append(f"  {LABELS.get(name, name):42s}" + ", ".join(
             f"{o} {row.count(o)}" for o in OUTCOMES if row.count(o)))
     lines.append(f"Loaded stability map (h0/Rs = {LOADED_MAP_LOAD:g}, {len(xs)} values of H/Rs "
                  f"{', '.join(f'{x:g}' for x in xs)}):")
     for name, row in loaded_outcomes.items():
-        lines.append(f"  {name:34s}" + ", ".join(f"{o} {row.count(o)}" for o in OUTCOMES if row.count(o)))
+        lines.append(f"  {name:42s}" + ", ".join(f"{o} {row.count(o)}" for o in OUTCOMES if row.count(o)))
     lines.append(f"\nTotal bench time {time.perf_counter() - t_start:.1f} s.")
     (out / "summary.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
