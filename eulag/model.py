@@ -142,6 +142,14 @@ class Cell:
         """H/R_s."""
         return self.H / self.Rs
 
+    @classmethod
+    def _beyond_range(cls, H):
+        """A plain unit cell past RATIO_MAX, for internal use only (the cached family reaches it)."""
+        cell = object.__new__(cls)
+        for name, value in (("H", float(H)), ("Rs", 1.0), ("surcharge", 0.0), ("layers", ())):
+            object.__setattr__(cell, name, value)
+        return cell
+
     @property
     def load(self):
         """h0/R_s, the dimensionless surcharge p."""

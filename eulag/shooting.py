@@ -347,7 +347,8 @@ class FreeEndShot:
             if self.to_radius and x0 * u0 >= 1.0:          # r = R_s on the series
                 return self._series_only(1.0 / u0)
             if not self.to_radius and u0 * st[1] >= bottom:   # the foot lies on the series
-                g = lambda x: u0 * (1.0 + _rhs.closed_series(x)[0]) - bottom
+                # the floor is where (u - u_0)/u_0 = h_top/u_0 (no cancellation in bottom/u_0 - 1)
+                g = lambda x: _rhs.closed_series(x)[0] - param / u0
                 return self._series_only(brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15))
             # d/d(h_top) = -d/d(u0); the family is the dilation of the scale-free cupola
             y0 = [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]
@@ -546,8 +547,10 @@ def branch_shot(p, kind, param, rtol, loose=False):
 
 
 def _plain_cell(k):
+    """The plain cell of height k for the scale-free family, whose shots reach any k (the plain
+    cell of height H + h0 may lie past the range accepted as input)."""
     from .model import Cell
-    return Cell(k)
+    return Cell(k) if k <= 100.0 else Cell._beyond_range(k)
 
 
 @functools.lru_cache(maxsize=64)
