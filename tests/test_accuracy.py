@@ -71,7 +71,7 @@ def test_loaded_global_minimum_in_the_coexistence_region_matches_the_reference()
     assert abs(b.h_top - float(q)) < TOL and abs(b.dissipation - float(D)) < TOL
 
 
-@pytest.mark.parametrize("x, p", [(1.0, 0.5), (2.0, 2.0), (0.7, 0.1)])
+@pytest.mark.parametrize("x, p", [(1.0, 0.5), (2.0, 2.0), (0.7, 0.1), (100.0, 0.5)])
 def test_loaded_cupola_matches_the_reference(x, p):
     (h_top, D), *_ = reference.loaded_closed(x, p)
     b = eulag.solve(x, surcharge=p)
