@@ -125,8 +125,7 @@ def _band_of_branch(p, kind, param, rtol, index=None):
     x = shot.foot_head - p
     cell = Cell(x, surcharge=p)
     if kind == "closed":
-        param = p + param      # depth below the surface -> head at the apex; h_top = x + p - head
-        param = x + p - param
+        param = x - param      # the apex depth below the surface -> its height h_top
     on_cell = shooting.FreeEndShot(cell, kind, param, rtol)
     stats = SolverStats("reverse", 2, shot.nfev + on_cell.nfev, 0.0)
     band = on_cell.band(stats)
