@@ -402,6 +402,10 @@ def main(argv=None):
     except SolveError as exc:
         print(f"eulag: solve failed: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:         # the reader closed the pipe (e.g. `| head`): stop quietly
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except OSError as exc:          # e.g. a disk that fills up while writing
         print(f"eulag: error: cannot write {exc.filename or 'output'}: {exc.strerror or exc}", file=sys.stderr)
         return 1

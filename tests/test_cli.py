@@ -117,3 +117,16 @@ def test_sweep_table_csv_and_bad_range(tmp_path):
     for bad in (["--from", "0", "--to", "1"], ["--from", "0.1", "--to", "1", "--num", "0"]):
         r = run("sweep", *bad)
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_closed_pipe_and_a_full_disk_give_no_traceback():
+    p = subprocess.Popen([sys.executable, "-m", "eulag", "sweep", "--from", "0.1", "--to", "1", "--num", "2000"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.read(100)
+    p.stdout.close()                       # the reader goes away, as `| head` does
+    err = p.stderr.read().decode()
+    p.wait()
+    assert "Traceback" not in err and "Exception ignored" not in err
+    full = run("solve", "--H", "0.3", "--csv", "/dev/full")
+    assert full.returncode == 1 and "Traceback" not in full.stderr
+    assert len(full.stderr.strip().splitlines()) == 1 and "cannot write" in full.stderr
