@@ -716,14 +716,15 @@ class ReverseShooting:
     Plain cell: one scale-free IVP per kind (for :meth:`minimum` stopped at its
     first crossing), as :class:`FamilyMethod` but without the cache.  Loaded
     cell: the free-end family R_c (open, starting at r'(H) = 0) or h_top
-    (closed, on the apex series); :meth:`minimum` walks from the end where the
-    minimum lies to the first root, :meth:`extremals` scans the whole family;
-    each root is polished by Newton with the Jacobi field's slope.
+    (closed, on the apex series).  :meth:`minimum` runs Newton with the Jacobi
+    field's slope from a guess (for the open band on the graph r(w), the fast
+    path) and, if that does not land on a stable band, walks the branch at this
+    load from the minimum's end; :meth:`extremals` scans the whole family.
     """
     name = "reverse"
     default_rtol = DEFAULT_RTOL
     loaded_rtol = 1e-12           # enough for 1e-11 on a regular end
-    graph_rtol = 1e-10            # the graph shots' tolerance: 2.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5
+    graph_rtol = 1e-10            # the graph shots' tolerance: 9.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5
     graph_fast_path = True
 
     def minimum(self, cell, kind, rtol):
@@ -733,17 +734,15 @@ class ReverseShooting:
         if cell.is_plain:
             return self._plain_minimum(cell, kind, rtol, t0)
         finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
-        if kind == "open" and self.graph_fast_path:
+        if kind == "open":       # the minimum is the root next to R_c = R_s
             guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
-            found = fast_open_minimum(cell, max(rtol, self.graph_rtol), guess)
+            found = fast_open_minimum(cell, max(rtol, self.graph_rtol), guess) if self.graph_fast_path else None
             if found is not None:
                 R_c, D, nfev = found
                 stats = SolverStats(self.name + " (graph)", 0, nfev, time.perf_counter() - t0)
                 exact = lambda: FreeEndShot(cell, "open", R_c, max(rtol, self.loaded_rtol)).band(stats)._curve
                 return _success([make_band(cell, "open", R_c, cell.H, D, 1.0 - R_c, 0, _LazyCurve(exact),
                                            stats)], stats)
-        if kind == "open":       # the minimum is the root next to R_c = R_s
-            guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
         else:
             # The head alone enters the equation, so the stable cupola of this cell is the plain
             # cell's of height H + h0 if its apex lies below the surface: the cached scale-free

@@ -1,5 +1,4 @@
 """Asymptotics derived by SymPy against the solver: small H, large H, and the corner cone's spiral."""
-import math
 
 import numpy as np
 import pytest
