@@ -42,6 +42,19 @@ def depth_graph_variational(w, y):
     return [q, -t0*t1*t4, math.sqrt(t3)*t5*w, eta_q, eta*(t1*t2*t3/t5 - t4*t6) + eta_q*(-2*t1*t2*t6 - t4)]
 
 
+def cupola_graph_variational(rho, y):
+    """d/drho of (u, q = du/drho, D, eta, eta_rho): the cupola as a graph u(rho), u the head, and its Jacobi field."""
+    u, q, D, eta, eta_q = y
+    t0 = 1/u
+    t1 = 2*q
+    t2 = -rho + t1*u
+    t3 = 1/rho
+    t4 = q**2 + 1
+    t5 = t3*t4
+    t6 = t0*t1
+    return [q, -t0*t2*t5, rho**2*math.sqrt(t4)*u, eta_q, eta*(t2*t3*t4/u**2 - t5*t6) + eta_q*(-t2*t3*t6 - 2*t5)]
+
+
 def segment_weight(a, b, c, dh):
     """(F, dF/da, dF/db): exact weight / mu of the segment (r, w) = (a, c) -> (a + b, c - dh)."""
     return (a**2*c - 1/2*a**2*dh + a*b*c - 2/3*a*b*dh + (1/3)*b**2*c - 1/4*b**2*dh,

@@ -637,6 +637,16 @@ def generated_source(terms=SERIES_TERMS):
     lines += _emit_system("depth_graph_variational", "w, y", "r, q, D, eta, eta_q", graph,
                           "d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field.")
 
+    # The cupola as a graph u(rho) (u the head) with its Jacobi field: the loaded cupola's fast path.
+    u, qc, gc = closed_equation()
+    uu, qq, eta, etaq = sp.symbols("u q eta eta_q", real=True)
+    gc = gc.subs({u: uu, qc: qq})
+    cupola = [qq, gc, rho**2 * uu * sp.sqrt(1 + qq**2), etaq,
+              sp.diff(gc, uu) * eta + sp.diff(gc, qq) * etaq]
+    lines += _emit_system("cupola_graph_variational", "rho, y", "u, q, D, eta, eta_q", cupola,
+                          "d/drho of (u, q = du/drho, D, eta, eta_rho): the cupola as a graph u(rho), u the "
+                          "head, and its Jacobi field.")
+
     # Exact weight of a straight segment (direct minimisation), vectorised.
     args, (F, Fa, Fb) = segment_weight()
     lines += ["", "", f"def segment_weight({', '.join(map(str, args))}):",

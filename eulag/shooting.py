@@ -603,46 +603,73 @@ class _LazyCurve:
         return self.curve(t)
 
 
-def graph_shot(cell, R_c, rtol):
-    """The loaded cell's open band as a graph r(w) from r'(H) = 0 down to the floor, with its Jacobi field.
+def _graph_integrate(rhs, y0, a, b, rtol):
+    """Fortran DOP853 (scipy.integrate.ode) from a to b: the end state, Jacobi-field sign changes, nfev.
 
-    The fast path for an open band that stays a graph (steep, as minima are): Fortran DOP853
-    (scipy.integrate.ode) on the generated ``depth_graph_variational``, no events, no dense
-    output.  Returns (residual r_foot - R_s, d residual/dR_c, D, Morse index, nfev), or None
-    where the band does not stay a graph.
+    No events and no dense output: the fast path for bands that stay graphs.  None on failure.
     """
     from scipy.integrate import ode
-    h0, bottom = cell.surcharge, cell.H + cell.surcharge
-    field = []
-    counter = [0]
+    field, counter = [], [0]
 
-    def rhs(w, y):
+    def f(t, y):
         counter[0] += 1
-        return _rhs.depth_graph_variational(w, y)
-    solver = ode(rhs).set_integrator("dop853", rtol=rtol, atol=rtol * 1e-3, nsteps=5000)
-    solver.set_solout(lambda w, y: field.append(y[3]))
-    solver.set_initial_value([R_c, 0.0, 0.0, 1.0, 0.0], h0)
+        return rhs(t, y)
+    solver = ode(f).set_integrator("dop853", rtol=rtol, atol=rtol * 1e-3, nsteps=5000)
+    solver.set_solout(lambda t, y: field.append(y[3]))
+    solver.set_initial_value(y0, a)
     with np.errstate(all="ignore"):
-        y = solver.integrate(bottom)
+        y = solver.integrate(b)
     if not solver.successful() or not np.all(np.isfinite(y)) or abs(y[1]) > 1e3:
         return None
     signs = np.sign(field)
     signs = signs[signs != 0]
-    return y[0] - 1.0, y[3], y[2], int(np.count_nonzero(signs[1:] != signs[:-1])), counter[0]
+    return y, int(np.count_nonzero(signs[1:] != signs[:-1])), counter[0]
 
 
-def fast_open_minimum(cell, rtol, guess):
-    """Newton on R_c with graph shots (loose, then at ``rtol``); the converged (R_c, D, nfev) or None."""
+def graph_shot(cell, kind, param, rtol):
+    """A loaded cell's band as a graph, with its Jacobi field: (residual, d residual/d param, D, index, nfev).
+
+    open: r(w) from r(H) = R_c, r'(H) = 0 down to the floor, residual r_foot - R_s.
+    closed: the head u(rho) from the apex series (at rho = u_0/2) out to rho = R_s, residual
+    u(R_s) - (H + h0), param h_top.  None where the band does not stay a graph, or (closed)
+    where the floor lies on the series.
+    """
+    h0, bottom = cell.surcharge, cell.H + cell.surcharge
+    if kind == "open":
+        out = _graph_integrate(_rhs.depth_graph_variational, [param, 0.0, 0.0, 1.0, 0.0], h0, bottom, rtol)
+        if out is None:
+            return None
+        y, index, nfev = out
+        return y[0] - 1.0, y[3], y[2], index, nfev
+    u0 = bottom - param
+    x0 = SERIES_HANDOVER["closed"]
+    if u0 <= h0 or x0 * u0 >= 1.0:
+        return None
+    delta, slope, diss = _rhs.closed_series(x0)
+    rho_s, u_s = x0 * u0, u0 * (1.0 + delta)
+    # u = u_0 U(rho/u_0): du/du_0 at fixed rho = U - x U', d(u_rho)/du_0 = -x u_rhorho
+    curvature = _rhs.cupola_graph_variational(rho_s, [u_s, slope, 0.0, 0.0, 0.0])[1]
+    y0 = [u_s, slope, diss * u0**4, (1.0 + delta) - x0 * slope, -x0 * curvature]
+    out = _graph_integrate(_rhs.cupola_graph_variational, y0, rho_s, 1.0, rtol)
+    if out is None:
+        return None
+    y, index, nfev = out
+    return y[0] - bottom, -y[3], y[2], index, nfev
+
+
+def fast_minimum(cell, kind, rtol, guess):
+    """Newton on the free-end parameter with graph shots (loose, then at ``rtol``): (param, D, nfev) or None."""
     c, nfev = guess, 0
+    upper = 1.0 if kind == "open" else cell.H
     for tol, stop, iterations in ((1e-7, 1e-6, 12), (rtol, 1e-13, 4)):
         for _ in range(iterations):
-            shot = graph_shot(cell, c, tol)
+            shot = graph_shot(cell, kind, c, tol)
             if shot is None or not shot[1]:
                 return None
             residual, slope, D, index, n = shot
             nfev += n
             step = residual / slope
-            if not 0 < c - step < 1:
+            if not 0 < c - step < upper:
                 return None
             c -= step
             if abs(step) <= stop:
@@ -724,7 +751,8 @@ class ReverseShooting:
     name = "reverse"
     default_rtol = DEFAULT_RTOL
     loaded_rtol = 1e-12           # enough for 1e-11 on a regular end
-    graph_rtol = 1e-10            # the graph shots' tolerance: 9.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5
+    # the graph shots' tolerances: 9.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5; D of a cupola can be ~30
+    graph_rtol = {"open": 1e-10, "closed": 1e-12}
     graph_fast_path = True
 
     def minimum(self, cell, kind, rtol):
@@ -736,13 +764,6 @@ class ReverseShooting:
         finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
         if kind == "open":       # the minimum is the root next to R_c = R_s
             guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
-            found = fast_open_minimum(cell, max(rtol, self.graph_rtol), guess) if self.graph_fast_path else None
-            if found is not None:
-                R_c, D, nfev = found
-                stats = SolverStats(self.name + " (graph)", 0, nfev, time.perf_counter() - t0)
-                exact = lambda: FreeEndShot(cell, "open", R_c, max(rtol, self.loaded_rtol)).band(stats)._curve
-                return _success([make_band(cell, "open", R_c, cell.H, D, 1.0 - R_c, 0, _LazyCurve(exact),
-                                           stats)], stats)
         else:
             # The head alone enters the equation, so the stable cupola of this cell is the plain
             # cell's of height H + h0 if its apex lies below the surface: the cached scale-free
@@ -754,6 +775,14 @@ class ReverseShooting:
                     "no stable cupola with its apex below the loaded surface"), stats=SolverStats(
                         self.name, 0, 0, time.perf_counter() - t0))
             guess = plain.bands[0].h_top
+        found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess) if self.graph_fast_path else None
+        if found is not None:
+            param, D, nfev = found
+            stats = SolverStats(self.name + " (graph)", 0, nfev, time.perf_counter() - t0)
+            exact = lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve
+            R_c, h_top = (param, cell.H) if kind == "open" else (0.0, param)
+            return _success([make_band(cell, kind, R_c, h_top, D, 1.0 - R_c, 0, _LazyCurve(exact), stats)],
+                            stats)
         root = finder.newton(guess)
         if root is None or root.morse_index != 0:
             root = stable_branch_root(cell, kind, finder)

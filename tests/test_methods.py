@@ -129,3 +129,17 @@ def test_direct_segment_weight_is_the_exact_integral_of_the_weight():
     fd = [(discrete_dissipation(r + e * np.eye(r.size)[j], H, surcharge=h0)
            - discrete_dissipation(r - e * np.eye(r.size)[j], H, surcharge=h0)) / (2 * e) for j in range(r.size)]
     assert np.allclose(grad, fd, atol=1e-8)
+
+
+@pytest.mark.parametrize("kind, x, p, param", [("open", 0.3, 0.5, 0.9), ("closed", 1.0, 0.5, 0.12)])
+def test_graph_fast_path_slope_is_the_jacobi_field_and_is_taken(kind, x, p, param):
+    # d residual / d param from the variational equations against a central difference
+    from eulag.shooting import graph_shot
+    cell = Cell(x, surcharge=p)
+    residual, slope, D, index, nfev = graph_shot(cell, kind, param, 1e-12)
+    e = 1e-6
+    fd = (graph_shot(cell, kind, param + e, 1e-12)[0] - graph_shot(cell, kind, param - e, 1e-12)[0]) / (2 * e)
+    assert abs(slope - fd) < 1e-6 * max(1.0, abs(fd))
+    # and eulag.solve takes it (the slower shots are only the fallback)
+    band = solvers.get_method("reverse").minimum(cell, kind, 1e-13).bands[0]
+    assert band.stats.method == "reverse (graph)" and band.kind == kind
