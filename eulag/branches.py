@@ -91,30 +91,18 @@ def transition(Rs=1.0, surcharge=0.0, rtol=None):
 #: Tolerance of the loaded cell's shots (regular ends: 1e-12 gives about 1e-12 in the folds).
 LOADED_RTOL = 1e-12
 branch_shot = shooting.branch_shot
-_branch_grid = shooting.branch_grid
-
-
-def branch_curve(p, kind, n=60):
-    """Samples of one branch at load p: (param, H/R_s, D/R_s**4, Morse index), from the minimum's end."""
-    rows = []
-    for param in _branch_grid(kind, n):
-        shot = branch_shot(p, kind, param, LOADED_RTOL, loose=True)
-        if shot.ended == "foot":
-            rows.append((param, shot.foot_head - p, shot.dissipation, shot.morse_index))
-    return np.array(rows)
 
 
 def _first_fold(p, kind, rtol):
     """Parameter of the first fold met from the minimum's end of the branch, or None."""
     prev = None
-    for param in _branch_grid(kind):
+    for param in shooting.branch_grid(kind):
         shot = branch_shot(p, kind, param, rtol, loose=True)
         if shot.ended != "foot":
             prev = None
             continue
         if prev is not None and prev.slope * shot.slope < 0:
-            f = lambda q: branch_shot(p, kind, q, rtol).slope
-            return brentq(f, prev.branch_param, param, xtol=1e-15, rtol=1e-15)
+            return shooting.fold_on_branch(p, kind, prev.branch_param, param, rtol)
         prev = shot
     return None
 

@@ -559,6 +559,11 @@ def _aux_cell(p):
     return Cell(BRANCH_H, surcharge=p)
 
 
+def fold_on_branch(p, kind, a, b, rtol):
+    """The free-end parameter in [a, b] where H/R_s is stationary along the branch at load p (a fold)."""
+    return brentq(lambda q: branch_shot(p, kind, q, rtol).slope, a, b, xtol=1e-15, rtol=1e-15)
+
+
 def stable_branch_root(cell, kind, finder):
     """The stable band of ``kind``: walk the branch at this load from the minimum's end, where
     H/R_s grows monotonically up to the first fold, to the cell's H/R_s; None past the fold."""
@@ -576,8 +581,7 @@ def stable_branch_root(cell, kind, finder):
                 a, b = prev.branch_param, param
                 break
             if prev.slope * shot.slope <= 0:        # a fold inside: is the cell below it?
-                fold = brentq(lambda q: branch_shot(p, kind, q, rtol).slope, prev.branch_param, param,
-                              xtol=1e-15, rtol=1e-15)
+                fold = fold_on_branch(p, kind, prev.branch_param, param, rtol)
                 at_fold = branch_shot(p, kind, fold, rtol)
                 if target(prev) * target(at_fold) > 0:
                     return None
@@ -587,7 +591,7 @@ def stable_branch_root(cell, kind, finder):
     else:
         return None
     root = brentq(lambda q: target(branch_shot(p, kind, q, rtol)), a, b, xtol=1e-15, rtol=1e-15)
-    param = root if kind == "open" else cell.H + p - (p + root)    # h_top = H + h0 - head at the apex
+    param = root if kind == "open" else cell.H - root               # the apex depth -> h_top
     return finder.shoot(param)
 
 
