@@ -24,22 +24,42 @@ from scipy.optimize import minimize
 
 from . import _rhs
 from .model import MethodResult, SolveError, SolverStats, Status
-from .shooting import PiecewiseCurve, _success, _unsupported, make_band
+from .shooting import PiecewiseCurve, _success, make_band
 
 
-def discrete_dissipation(r, H, with_gradient=False, surcharge=0.0):
-    """D of the polygon through (r_i, h_i), h_i = i H / n (exact on each segment), and dD/dr.
+def mesh(cell, n):
+    """Node heights: n equal steps, or in a layered cell equal steps inside each layer with a
+    node on every interface (so that each segment lies in one layer), about n in all."""
+    if not cell.layers:
+        return np.linspace(0.0, cell.H, n + 1)
+    edges = [0.0] + [h for h, _ in cell.layers] + [cell.H]
+    parts = [np.linspace(a, b, max(2, round(n * (b - a) / cell.H)) + 1)[:-1] for a, b in zip(edges, edges[1:])]
+    return np.concatenate(parts + [[cell.H]])
 
-    The weight r**2 (H - h) is integrated exactly along each straight segment:
-    a midpoint rule would under-weight the long, nearly horizontal segment
-    with which a polygon closes onto the axis, and let the discrete minimum
-    undercut the true one.
+
+def segment_friction(cell, h):
+    """mu of each segment [h_i, h_i+1] (the layer of its midpoint)."""
+    mid = 0.5 * (h[1:] + h[:-1])
+    return np.array([cell.mu(x) for x in mid]) if cell.layers else np.ones(mid.size)
+
+
+def discrete_dissipation(r, H, with_gradient=False, surcharge=0.0, h=None, mu=None):
+    """D of the polygon through (r_i, h_i) (exact on each segment), and dD/dr.
+
+    h defaults to i H / n; mu (one per segment) to 1.  The weight
+    mu r**2 (H - h) is integrated exactly along each straight segment: a
+    midpoint rule would under-weight the long, nearly horizontal segment with
+    which a polygon closes onto the axis (or runs along an interface), and let
+    the discrete minimum undercut the true one.
     """
     n = r.size - 1
-    dh = H / n
+    h = np.linspace(0.0, H, n + 1) if h is None else h
+    dh = np.diff(h)
     a, b = r[:-1], np.diff(r)
-    c = H + surcharge - np.arange(n) * dh
+    c = H + surcharge - h[:-1]
     F, Fa, Fb = _rhs.segment_weight(a, b, c, dh)
+    if mu is not None:
+        F, Fa, Fb = F * mu, Fa * mu, Fb * mu
     L = np.hypot(dh, b)
     D = float(np.sum(F * L))
     if not with_gradient:
@@ -54,9 +74,9 @@ def resolution(rtol):
     return int(min(20000, max(8, math.ceil(1 / math.sqrt(rtol)))))
 
 
-def initial_profile(kind, k, n, h0=0.0):
+def initial_profile(kind, k, n, h0=0.0, h=None):
     """Start of the descent: the small-H profile (open) or the large-H cupola (closed)."""
-    h = np.linspace(0.0, k, n + 1)
+    h = np.linspace(0.0, k, n + 1) if h is None else h
     if kind == "open":
         return np.clip(1.0 - (k * h - h**2 / 2), 0.0, None)
     h_top = min(1 / (6 * (k + h0)), 0.9 * k)          # h = h_top (1 - r^2), inverted
@@ -76,8 +96,6 @@ class _Direct:
     self_check = True     # the work-precision chart turns it off to time the bare minimiser
 
     def extremals(self, cell, rtol, n=None, start=None):
-        if cell.has_friction_layers:
-            return _unsupported(self.name, cell, "layered cells are not solved yet")
         try:
             band = self._checked(cell, rtol, n, start)
         except SolveError as exc:
@@ -119,8 +137,8 @@ class _Direct:
     def _band(self, r, cell, t0, nfev, iterations):
         k = cell.H
         n = r.size - 1
-        h = np.linspace(0.0, k, n + 1)
-        D = discrete_dissipation(r, k, surcharge=cell.surcharge)
+        h = mesh(cell, n)
+        D = discrete_dissipation(r, k, surcharge=cell.surcharge, h=h, mu=segment_friction(cell, h))
         zero = np.nonzero(r <= 1e-12)[0]
         if zero.size and zero[0] > 0:
             i = zero[0]
@@ -129,8 +147,7 @@ class _Direct:
             r[-1] = 0.0
         else:
             kind, R_c, h_top, deficit = "open", float(r[-1]), k, float(1.0 - r[-1])
-        curve = PiecewiseCurve([(1.0, lambda t: (np.interp(np.asarray(t), np.linspace(0, 1, r.size), r),
-                                                 np.asarray(t) * h[-1]))])
+        curve = PiecewiseCurve([(1.0, lambda t: (np.interp(np.asarray(t) * h[-1], h, r), np.asarray(t) * h[-1]))])
         stats = SolverStats(self.name, iterations, nfev, time.perf_counter() - t0)
         return make_band(cell, kind, R_c, h_top, D, deficit, 0, curve, stats)
 
@@ -144,8 +161,12 @@ class DirectGradient(_Direct):
     def _minimise(self, cell, n, start):
         t0 = time.perf_counter()
         k, h0 = cell.H, cell.surcharge
-        r0 = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n, h0)
-        fun = lambda x: (lambda D, g: (D, g[1:]))(*discrete_dissipation(np.concatenate([[1.0], x]), k, True, h0))
+        h = mesh(cell, n)
+        mu = segment_friction(cell, h)
+        n = h.size - 1
+        r0 = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n, h0, h)
+        fun = lambda x: (lambda D, g: (D, g[1:]))(
+            *discrete_dissipation(np.concatenate([[1.0], x]), k, True, h0, h, mu))
         res = minimize(fun, r0[1:], jac=True, method="L-BFGS-B", bounds=[(0.0, 2.0)] * n,
                        options={"maxiter": 200 * n, "maxfun": 400 * n, "ftol": 1e-14, "gtol": 1e-10})
         if not res.success and "ABNORMAL" not in str(res.message):
@@ -166,13 +187,16 @@ class DirectRandom(_Direct):
         k, h0 = cell.H, cell.surcharge
         rtol = 1.0 / n**2
         rng = np.random.default_rng(self.seed)
-        r = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n, h0)
-        dh = k / n
+        h = mesh(cell, n)
+        mu = segment_friction(cell, h)
+        n = h.size - 1
+        dh = np.diff(h)
+        r = initial_profile(start or ("open" if k < 0.7 else "closed"), k, n, h0, h)
 
         def local(r, i):                       # the two segments that touch node i
             seg = np.arange(max(i - 1, 0), min(i, n - 1) + 1)
             a, b = r[seg], r[seg + 1] - r[seg]
-            return np.sum(_rhs.segment_weight(a, b, k + h0 - seg * dh, dh)[0] * np.hypot(dh, b))
+            return np.sum(mu[seg] * _rhs.segment_weight(a, b, k + h0 - h[seg], dh[seg])[0] * np.hypot(dh[seg], b))
 
         noise, evals = 0.1, 0
         total = self.sweeps * n

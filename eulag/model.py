@@ -263,6 +263,40 @@ class MethodResult:
 
 
 @dataclasses.dataclass(frozen=True)
+class Crossing:
+    """Where a band crosses an interface: height, radius, and its angle from the vertical just
+    below and just above (radians, negative when the band leans inward), with the two frictions.
+    Snell's law: mu_below sin(angle_below) = mu_above sin(angle_above)."""
+    height: float
+    radius: float
+    angle_below: float
+    angle_above: float
+    mu_below: float
+    mu_above: float
+
+    @property
+    def snell_residual(self):
+        """mu_below sin(a_below) - mu_above sin(a_above) (zero on a refracted band)."""
+        return self.mu_below * math.sin(self.angle_below) - self.mu_above * math.sin(self.angle_above)
+
+    def scaled(self, f):
+        return dataclasses.replace(self, height=self.height * f, radius=self.radius * f)
+
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    """A stretch of band that runs along an interface (a deflected band): at ``height``, from radius
+    ``r_from`` inward to ``r_to`` (0 when it runs to the axis), on the side of friction ``mu``."""
+    height: float
+    r_from: float
+    r_to: float
+    mu: float
+
+    def scaled(self, f):
+        return dataclasses.replace(self, height=self.height * f, r_from=self.r_from * f, r_to=self.r_to * f)
+
+
+@dataclasses.dataclass(frozen=True)
 class Band:
     """One extremal band of the cell (H, Rs).
 
@@ -273,7 +307,10 @@ class Band:
     (0 for a local minimum); ``stable`` is ``morse_index == 0``.
     ``h`` and ``r`` sample the band from the bottom (R_s, 0) to its top end;
     :meth:`point` and :meth:`radius` evaluate it anywhere.  ``cell`` is the
-    :class:`Cell` it belongs to.
+    :class:`Cell` it belongs to.  In a layered cell ``crossings`` lists the
+    interfaces the band crosses (:class:`Crossing`) and ``segments`` the
+    stretches it runs along one (:class:`Segment`); a band with segments is
+    ``deflected``: a constrained minimiser, whose ``morse_index`` is None.
     """
     kind: str
     H: float
@@ -288,6 +325,10 @@ class Band:
     # curve(t) -> (r, h) at curve parameter t in [0, 1] from the bottom, at R_s = 1.
     _curve: Callable = dataclasses.field(repr=False, compare=False)
     cell: Optional[Cell] = dataclasses.field(default=None, repr=False)
+    #: Interfaces crossed, from the bottom up (layered cells).
+    crossings: tuple = ()
+    #: Stretches along an interface: a deflected band, a constrained minimiser, not an extremal.
+    segments: tuple = ()
     # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
     _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -348,6 +389,11 @@ class Band:
         return out.reshape(h.shape) if h.ndim else float(out[0])
 
     @property
+    def deflected(self):
+        """True for a band that runs along an interface."""
+        return bool(self.segments)
+
+    @property
     def surcharge(self):
         """h0 of the band's cell."""
         return self.cell.surcharge if self.cell is not None else 0.0
@@ -361,7 +407,9 @@ class Band:
             cell = Cell(cell.H * f, Rs, cell.surcharge * f, tuple((h * f, m) for h, m in cell.layers))
         return dataclasses.replace(
             self, H=self.H * f, Rs=Rs, R_c=self.R_c * f, h_top=self.h_top * f,
-            dissipation=self.dissipation * f**4, cell=cell)
+            dissipation=self.dissipation * f**4, cell=cell,
+            crossings=tuple(c.scaled(f) for c in self.crossings),
+            segments=tuple(g.scaled(f) for g in self.segments))
 
     def summary(self):
         """A dict of the scalar fields (for JSON and CSV)."""
@@ -370,6 +418,7 @@ class Band:
             "surcharge": self.surcharge,
             "R_c": self.R_c, "h_top": self.h_top, "dissipation": self.dissipation,
             "deficit": self.deficit, "stable": self.stable, "morse_index": self.morse_index,
+            "crossings": len(self.crossings), "deflected": self.deflected,
             "method": self.stats.method, "shots": self.stats.shots,
             "nfev": self.stats.nfev, "seconds": self.stats.seconds,
         }

@@ -38,7 +38,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import _rhs
+from . import _rhs, refraction
 from .model import Band, MethodResult, SolveError, SolverStats, Status
 
 #: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
@@ -319,8 +319,12 @@ class FreeEndShot:
     s_foot: float = 0.0
     pieces_top: tuple = ()
 
+    crossings: tuple = ()         # interfaces crossed, from the bottom up (layered cells)
+    stop_at: object = None        # w of an interface to stop at: the top piece of a deflected band
+
     def __post_init__(self):
         cell, kind, param = self.cell, self.kind, self.param
+        self.layered = cell.has_friction_layers
         h0 = cell.surcharge
         top, bottom = cell.H + h0, cell.H + h0           # w at h = 0 is H + h0
         self.bottom = bottom
@@ -330,6 +334,8 @@ class FreeEndShot:
                 self.pieces_top = ()
             else:                                          # singular end: the regular series
                 x0 = SERIES_HANDOVER["open"]
+                if self.layered:                           # hand over above the first interface
+                    x0 = min(x0, 0.5 * refraction.interfaces(cell)[0][0] / param)
                 if x0 * param >= bottom:                   # the whole band is series
                     return self._series_only(bottom / param)
                 st = regular_start("open", x0)
@@ -343,10 +349,15 @@ class FreeEndShot:
                 self.ended = "surface"                     # apex above the surface or below the floor
                 return
             x0 = SERIES_HANDOVER["closed"]
+            below = [iface[0] for iface in refraction.interfaces(cell) if iface[0] > u0] if self.layered else []
+            if below and u0 * (1 + _rhs.closed_series(x0)[0]) >= below[0]:
+                # the series must end above the first interface below the apex
+                gap = 0.5 * (below[0] / u0 - 1.0)
+                x0 = brentq(lambda x: _rhs.closed_series(x)[0] - gap, 0.0, x0, xtol=1e-300, rtol=1e-15)
             st = regular_start("closed", x0)
             if self.to_radius and x0 * u0 >= 1.0:          # r = R_s on the series
                 return self._series_only(1.0 / u0)
-            if not self.to_radius and u0 * st[1] >= bottom:   # the foot lies on the series
+            if not self.to_radius and not below and u0 * st[1] >= bottom:   # the foot lies on the series
                 # the floor is where (u - u_0)/u_0 = h_top/u_0 (no cancellation in bottom/u_0 - 1)
                 g = lambda x: _rhs.closed_series(x)[0] - param / u0
                 return self._series_only(brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15))
@@ -381,7 +392,36 @@ class FreeEndShot:
             self.pieces_top = ((1.0, _series_piece("closed", x, 0.0, u0, cell.H + cell.surcharge)),)
         return None
 
+    def _descend(self, y0):
+        """The layered shot: Snell's law and the Jacobi field's jump at every interface."""
+        descent = refraction.descend(self.cell, y0, self.rtol, dense=self.dense, to_radius=self.to_radius,
+                                     stop_at=self.stop_at)
+        self.nfev, self.descent = descent.nfev, descent
+        self.crossings = tuple(reversed(descent.crossings))
+        if descent.ended == "stopped":
+            # residual: cos(phi) on the interface (the deflection sets it); slope along the family
+            y = descent.y
+            ds = y[5] / math.sin(y[2])
+            dphi = y[6] + _rhs.arc_rhs(0.0, y[:4])[2] * ds
+            self.ended, self.s_foot = "interface", descent.s_end
+            self.residual, self.slope = math.cos(y[2]), -math.sin(y[2]) * dphi
+            self.morse_index = descent.morse_sign_changes()
+            self.dissipation = descent.dissipation
+            return
+        if descent.ended != "foot":
+            self.ended = descent.ended
+            return
+        y = descent.y
+        self.ended, self.s_foot = "foot", descent.s_end
+        self.residual, self.foot_head = y[0] - 1.0, y[1]
+        self.foot_normal = normal_variation(y)
+        self.slope = self.foot_normal / (math.cos(y[2]) if self.to_radius else math.sin(y[2]))
+        self.morse_index = descent.morse_sign_changes()
+        self.dissipation = descent.dissipation
+
     def _integrate(self, y0):
+        if self.layered:
+            return self._descend(y0)
         h0, bottom = self.cell.surcharge, self.bottom
         if self.to_radius:
             foot = lambda s, y: y[0] - 1.0
@@ -424,7 +464,12 @@ class FreeEndShot:
         if self.sol is not None and not self.dense:      # shot again, densely, when first drawn
             again = dataclasses.replace(self, dense=True)
             return dataclasses.replace(again.band(stats), _curve=_LazyCurve(lambda: again.band(stats)._curve))
-        if self.sol is not None:
+        if self.layered and self.ended in ("foot", "interface") and getattr(self, "descent", None) is not None:
+            if not self.dense:
+                again = dataclasses.replace(self, dense=True)
+                return dataclasses.replace(again.band(stats), _curve=_LazyCurve(lambda: again.band(stats)._curve))
+            pieces = refraction.stage_pieces(self.descent, top_h)
+        elif self.sol is not None:
             s_f, dense = self.s_foot, self.sol.sol
             pieces.append((s_f, lambda tau: (lambda y: (y[0], top_h - y[1]))(dense(s_f * (1 - np.asarray(tau))))))
         pieces += list(self.pieces_top)
@@ -432,8 +477,9 @@ class FreeEndShot:
             R_c, h_top, deficit = self.param, cell.H, 1.0 - self.param
         else:
             R_c, h_top, deficit = 0.0, self.param, 1.0
-        return make_band(cell, kind, R_c, h_top, self.dissipation, deficit, self.morse_index,
+        band = make_band(cell, kind, R_c, h_top, self.dissipation, deficit, self.morse_index,
                          PiecewiseCurve(pieces), stats)
+        return dataclasses.replace(band, crossings=self.crossings) if self.crossings else band
 
 
 def free_end_index(cell, kind, param, rtol=1e-11):
@@ -760,9 +806,17 @@ class ReverseShooting:
     graph_fast_path = True
 
     def minimum(self, cell, kind, rtol):
-        if cell.has_friction_layers:
-            return _unsupported(self.name, cell, "layered cells are not solved yet")
         t0 = time.perf_counter()
+        if cell.has_friction_layers:
+            # No fold structure to start Newton from: every candidate of the kind, least D first
+            # (deflected bands included; the least of them all is the global minimum).
+            found = layered_candidates(cell, max(rtol, self.loaded_rtol))
+            bands = [b for b in found.bands if b.kind == kind and (b.deflected or b.morse_index == 0)]
+            stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0)
+            if not bands:
+                return MethodResult(Status.NO_BRANCH, message=f"no stable or deflected {kind} band "
+                                    f"({found.stats.shots} shots)", stats=stats)
+            return _success(bands[:1], stats)
         if cell.is_plain:
             return self._plain_minimum(cell, kind, rtol, t0)
         finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
@@ -816,7 +870,7 @@ class ReverseShooting:
 
     def extremals(self, cell, rtol):
         if cell.has_friction_layers:
-            return _unsupported(self.name, cell, "layered cells are not solved yet")
+            return layered_candidates(cell, max(rtol, self.loaded_rtol))
         t0 = time.perf_counter()
         bands, shots, nfev = [], 0, 0
         for kind in KINDS:
@@ -838,6 +892,29 @@ class ReverseShooting:
         if not bands:
             return MethodResult(Status.NOT_CONVERGED, message="no extremal found", stats=stats)
         return _success(bands, stats)
+
+
+@functools.lru_cache(maxsize=32)
+def layered_candidates(cell, rtol):
+    """Every extremal of a layered cell (refracted at each interface) and every band deflected along
+    an interface: the free-end families scanned through the layers, least D first."""
+    t0 = time.perf_counter()
+    bands, shots, nfev = [], 0, 0
+    for kind in KINDS:
+        t1 = time.perf_counter()
+        finder = _RootFinder(cell, kind, rtol)
+        roots = finder.scan()
+        shots, nfev = shots + finder.shots, nfev + finder.nfev
+        stats = SolverStats("reverse", finder.shots, finder.nfev, time.perf_counter() - t1)
+        bands += [root.band(stats) for root in roots if abs(root.residual) < 1e-9]
+    from .deflection import deflected_bands
+    more, n_shots, n_fev = deflected_bands(cell, rtol)
+    bands += more
+    stats = SolverStats("reverse", shots + n_shots, nfev + n_fev, time.perf_counter() - t0)
+    if not bands:
+        return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
+                            f"({stats.shots} shots)", stats=stats)
+    return _success(bands, stats)
 
 
 class ForwardShooting:

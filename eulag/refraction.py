@@ -1,0 +1,175 @@
+"""Layered cells: shots that cross interfaces, refracting by Snell's law.
+
+Inside a layer mu is constant and cancels from the Euler-Lagrange equation,
+so a shot integrates the same arc-length system as in the plain cell
+(:mod:`eulag._rhs`).  At an interface h = h_k the Weierstrass-Erdmann
+condition (:func:`eulag.derivation.corner_condition`) keeps mu sin a
+continuous, a the band's angle from the vertical.  A shot descends (from its
+free end towards the floor), with tangent angle phi: dr/ds = cos(phi),
+dh/ds = sin(phi) < 0, so sin a = -cos(phi) and Snell's law reads
+
+    mu_below cos(phi_below) = mu_above cos(phi_above).
+
+When |mu_above cos(phi_above)| > mu_below no band continues below: the shot
+ends as 'critical'.
+
+The Jacobi field (dr, dw, dphi) carried by the variational equations jumps
+at the interface by the linearised corner condition.  The crossing point moves
+along the interface by ds* = dw / sin(phi) of arc length, where the field's
+normal part is continuous in sign (the saltation of a state-dependent jump):
+
+    x_int = d + f_above ds*,   dphi_below = (mu_r sin phi_above / sin phi_below) dphi_int,
+    d_below = (dr_int, 0, dphi_below) - f_below ds*.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from . import _rhs
+from .model import Crossing
+
+#: Shots stop when r falls to this (the axis): no band of a layered cell ends there on the way down.
+AXIS_RADIUS = 1e-12
+
+
+def interfaces(cell):
+    """(w_k, h_k, mu_below, mu_above) of every interface, from the top down (w increasing)."""
+    out, below = [], 1.0
+    for height, friction in cell.layers:
+        out.append((cell.H + cell.surcharge - height, height, below, friction))
+        below = friction
+    return sorted(out)
+
+
+def angle_from_vertical(phi):
+    """The band's angle a from the vertical, signed (a < 0 leans inward), at a descending tangent phi."""
+    return -phi - math.pi / 2
+
+
+def refract(phi_above, mu_below, mu_above):
+    """phi below the interface from Snell's law, or None past the critical angle."""
+    c = mu_above * math.cos(phi_above) / mu_below
+    if abs(c) > 1.0:
+        return None
+    return -math.acos(c)
+
+
+def _jump(y, mu_below, mu_above):
+    """The state and Jacobi field just below an interface, from those just above (None: critical)."""
+    r, w, phi, D, dr, dw, dphi = y
+    phi_b = refract(phi, mu_below, mu_above)
+    if phi_b is None:
+        return None
+    sp_a, sp_b = math.sin(phi), math.sin(phi_b)
+    ds = dw / sp_a                                   # the crossing moves by ds* = -dw / (dw/ds)
+    f_a = _rhs.arc_rhs(0.0, [r, w, phi, D])
+    f_b = _rhs.arc_rhs(0.0, [r, w, phi_b, D])
+    dr_int = dr + f_a[0] * ds
+    dphi_int = dphi + f_a[2] * ds
+    dphi_b = (mu_above * sp_a / (mu_below * sp_b)) * dphi_int if sp_b else math.inf
+    return [r, w, phi_b, D, dr_int - f_b[0] * ds, -f_b[1] * ds, dphi_b - f_b[2] * ds]
+
+
+@dataclasses.dataclass
+class Descent:
+    """A shot through the layers: how it ended and what it met on the way.
+
+    ``ended``: 'foot' (h = 0, or r = R_s with ``to_radius``), 'stopped' (at the interface it was
+    asked to stop at), 'critical' (past the critical angle), 'axis', 'surface' or 'lost'.
+    ``y`` is the end state, ``dissipation`` the mu-weighted D from the start, ``signs`` the signs
+    of the Jacobi field's normal part at every step, ``crossings`` the interfaces crossed (from
+    the top down), ``stages`` the (solution, s_start, s_end, mu) of every layer.
+    """
+    ended: str = "lost"
+    y: object = None
+    s_end: float = 0.0
+    dissipation: float = math.nan
+    nfev: int = 0
+    signs: list = dataclasses.field(default_factory=list)
+    crossings: list = dataclasses.field(default_factory=list)
+    stages: list = dataclasses.field(default_factory=list)
+    critical_at: float = math.nan
+
+    def morse_sign_changes(self):
+        s = np.concatenate(self.signs) if self.signs else np.zeros(0)
+        s = s[s != 0]
+        return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=None):
+    """Integrate the arc system with its variational equations from y0 down through the layers.
+
+    ``stop_at`` = w of an interface at which to stop (before refracting).  The start lies in the
+    layer of mu ``mu_start`` (default: the layer of y0's head).
+    """
+    h0, top = cell.surcharge, cell.H + cell.surcharge
+    bottom = top
+    below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
+    mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
+    out = Descent()
+    D_acc = mu * y0[3]
+    y, s = list(y0), 0.0
+    length = 50.0 * (1.0 + bottom)
+    if to_radius:
+        foot = lambda s, y: y[0] - 1.0
+    else:
+        foot = lambda s, y: y[1] - bottom
+    foot.terminal, foot.direction = True, 1
+    axis = lambda s, y: y[0] - AXIS_RADIUS
+    axis.terminal, axis.direction = True, -1
+    surface = lambda s, y: y[1] - (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
+    surface.terminal, surface.direction = True, -1
+    normal = lambda yy: yy[4] * np.sin(yy[2]) + yy[5] * np.cos(yy[2])
+    while True:
+        events = [foot, axis, surface]
+        nxt = below[0] if below else None
+        if nxt is not None:
+            iface = lambda s, y, w_k=nxt[0]: y[1] - w_k
+            iface.terminal, iface.direction = True, 1
+            events.append(iface)
+        sol = solve_ivp(_rhs.arc_rhs_variational, (s, s + length), y, method="DOP853",
+                        rtol=rtol, atol=rtol * 1e-3, events=events, dense_output=dense)
+        out.nfev += sol.nfev
+        fired = [i for i, te in enumerate(sol.t_events) if te.size]
+        if sol.status != 1 or not fired:
+            out.stages.append((sol, s, sol.t[-1], mu))
+            return out
+        which = fired[0]
+        s_ev, y_ev = sol.t_events[which][0], list(sol.y_events[which][0])
+        out.stages.append((sol, s, s_ev, mu))
+        out.signs.append(np.sign(normal(np.column_stack([sol.y[:, :-1], y_ev]))))
+        D_acc += mu * (y_ev[3] - y[3])
+        out.y, out.s_end, out.dissipation = y_ev, s_ev, D_acc
+        if which < 3:
+            out.ended = ("foot", "axis", "surface")[which]
+            return out
+        w_k, h_k, mu_below, mu_above = nxt
+        if stop_at is not None and abs(w_k - stop_at) <= 1e-14 * max(1.0, w_k):
+            out.ended = "stopped"
+            return out
+        y_ev[1] = w_k                                          # exactly on the interface
+        jumped = _jump(y_ev, mu_below, mu_above)
+        if jumped is None:
+            out.ended, out.critical_at = "critical", h_k
+            return out
+        out.crossings.append(Crossing(height=h_k, radius=float(y_ev[0]), angle_below=angle_from_vertical(float(jumped[2])),
+                                      angle_above=angle_from_vertical(float(y_ev[2])),
+                                      mu_below=mu_below, mu_above=mu_above))
+        y, s, mu = jumped, s_ev, mu_below
+        below = below[1:]
+
+
+def stage_pieces(descent, top):
+    """PiecewiseCurve pieces (bottom first) of a dense descent: (arc length, tau -> (r, h))."""
+    pieces = []
+    for sol, s_a, s_b, _ in reversed(descent.stages):
+        if s_b <= s_a:
+            continue
+        f = lambda tau, sol=sol, s_a=s_a, s_b=s_b: (lambda y: (y[0], top - y[1]))(
+            sol.sol(s_b - (s_b - s_a) * np.asarray(tau)))
+        pieces.append((s_b - s_a, f))
+    return pieces
