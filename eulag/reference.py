@@ -228,3 +228,178 @@ def loaded_minimum(x, p):
     found = [("open", c, D) for c, D in loaded_open(x, p)[:1]] + \
         [("closed", h, D) for h, D in loaded_closed(x, p)[:1]]
     return min(found, key=lambda row: row[2])
+
+
+# ----------------------------------------------------------------- layered cell
+#
+# Friction layers ((h_1, mu_1), ...), mu = 1 below h_1.  Inside a layer the band solves the
+# graph equation of the loaded cell in the depth d = H - h (head w = p + d); at an interface the
+# slope q = dr/dd is refracted by hand: mu_below q_b / sqrt(1 + q_b**2) = mu_above q_a /
+# sqrt(1 + q_a**2) (mu sin a continuous, sin a = -q / sqrt(1 + q**2)).  The top of the band:
+# p > 0, the regular surface r(0) = R_c, q(0) = 0; p = 0, the plain scale-free open band dilated
+# by R_c; a cupola, the scale-free cupola dilated by its apex head, down to the first interface
+# (or the floor).  A deflected band's lower piece is horizontal where it meets the interface; it
+# is integrated as the head u(rho) with u_rhorho = (1 + u_rho**2) (1/u - 2 u_rho/rho).
+
+class Critical(ArithmeticError):
+    """The band meets an interface past the critical angle: no refracted band."""
+
+
+def _column(x, p, layers):
+    """The layers from the surface down: [(depth_top, depth_bottom, mu)], depth d = H - h."""
+    heights = [mp.mpf(0)] + [mp.mpf(h) for h, _ in layers] + [x]
+    mus = [mp.mpf(1)] + [mp.mpf(m) for _, m in layers]
+    return [(x - heights[i + 1], x - heights[i], mus[i]) for i in range(len(mus))][::-1]
+
+
+def _layer_shot(r, q, d_from, d_to, p):
+    """(r, q, D / mu) at depth d_to of the graph band with (r, q) at d_from, inside one layer."""
+    def f(d, y):
+        rr, qq, _ = y
+        w = p + d
+        return [qq, (1 + qq**2) * (2 / rr - qq / w), rr**2 * w * mp.sqrt(1 + qq**2)]
+    y = mp.odefun(f, d_from, [r, q, mp.mpf(0)])(d_to)
+    return y[0], y[1], y[2]
+
+
+def _refract(q, mu_above, mu_below):
+    """The slope below an interface: mu q / sqrt(1 + q**2) continuous."""
+    s = mu_above * q / mp.sqrt(1 + q**2) / mu_below
+    if abs(s) >= 1:
+        raise Critical(s)
+    return s / mp.sqrt(1 - s**2)
+
+
+def _graph_down(r, q, D, d, column, p, stop=None):
+    """Integrate a graph band from depth d (inside the layer below d, already refracted) through
+    every layer to the floor, refracting at each interface; or stop at the interface at depth
+    ``stop`` (before refracting).  Returns (r, q, D)."""
+    for top, bottom, mu in column:
+        if bottom <= d:
+            continue
+        end = bottom if stop is None else min(bottom, stop)
+        r, q, dD = _layer_shot(r, q, d, end, p)
+        D, d = D + mu * dD, end
+        if stop is not None and end >= stop:
+            return r, q, D
+        nxt = [m for t, _, m in column if t == bottom]
+        if nxt:                                    # refract into the layer below
+            q = _refract(q, mu, nxt[0])
+    return r, q, D
+
+
+def layered_open_shot(x, p, layers, R_c, stop=None):
+    """(r, q, D) at the floor (or at the interface at depth ``stop``) of the open band with top radius R_c."""
+    x, p, R_c = mp.mpf(x), mp.mpf(p), mp.mpf(R_c)
+    column = _column(x, p, layers)
+    top, first, mu = column[0]
+    if p > 0:
+        r, q, D = _layer_shot(R_c, mp.mpf(0), mp.mpf(0), first, p)
+        D *= mu
+    else:
+        w1 = first / R_c
+        y = _solution("open")(mp.log(w1))
+        r, q, D = R_c * y[0], y[1] / w1, mu * R_c**4 * y[2]
+    if stop is not None and stop <= first:
+        return r, q, D
+    q = _refract(q, mu, column[1][2])
+    return _graph_down(r, q, D, first, column, p, stop)
+
+
+def layered_closed_shot(x, p, layers, h_top, stop=None):
+    """(r, q, D) at the floor (or at depth ``stop``) of the cupola with apex height h_top."""
+    x, p, h_top = mp.mpf(x), mp.mpf(p), mp.mpf(h_top)
+    column = _column(x, p, layers)
+    d_apex = x - h_top
+    u0 = p + d_apex
+    layer = next(i for i, (t, b, _) in enumerate(column) if t <= d_apex < b)
+    _, first, mu = column[layer]
+    sol = _solution("closed")
+    target = (p + first) / u0                      # the scale-free head at the layer's bottom
+    # the first crossing of U(t) = target: bracket on a grid in t = ln(rho/u0), then refine
+    ts = [mp.log(START) + i * (mp.log(10 / START)) / 200 for i in range(201)]
+    g = lambda t: sol(t)[0] - target
+    with mp.workdps(12):
+        vals = [g(t) for t in ts]
+    i = next(j for j in range(200) if vals[j] * vals[j + 1] <= 0)
+    t = mp.findroot(g, (ts[i], ts[i + 1]), solver="anderson", tol=mp.mpf(10) ** -26)
+    y = sol(t)
+    rho1 = mp.exp(t)
+    r, q, D = u0 * rho1, rho1 / y[1], mu * u0**4 * y[2]
+    if first >= x or (stop is not None and stop <= first):
+        return r, q, D
+    q = _refract(q, mu, column[layer + 1][2])
+    return _graph_down(r, q, D, first, column, p, stop)
+
+
+def _scan_roots(g, grid):
+    """Roots of g by the reference's own scan (12 digits for signs) and findroot on each bracket."""
+    with mp.workdps(12):
+        vals = []
+        for c in grid:
+            try:
+                vals.append(g(c))
+            except (Critical, ZeroDivisionError, ValueError, StopIteration):
+                vals.append(None)
+    out = []
+    for a, b, fa, fb in zip(grid, grid[1:], vals, vals[1:]):
+        if fa is not None and fb is not None and fa * fb < 0:
+            out.append(mp.findroot(g, (a, b), solver="anderson", tol=mp.mpf(10) ** -24))
+    return out
+
+
+def layered_extremals(x, p, layers, grid=24):
+    """Reference refracted bands of a layered cell: [(kind, R_c, h_top, D)], from its own scans in
+    R_c over (0.05, 1) and in h_top over (0, H)."""
+    x, p = mp.mpf(x), mp.mpf(p)
+    out = []
+    cs = [mp.mpf("0.05") + mp.mpf("0.95") * (1 - (mp.mpf(i) / grid) ** 2) for i in range(grid)][::-1]
+    for c in _scan_roots(lambda c: layered_open_shot(x, p, layers, c)[0] - 1, cs):
+        out.append(("open", c, x, layered_open_shot(x, p, layers, c)[2]))
+    hs = [x * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
+    for h in _scan_roots(lambda h: layered_closed_shot(x, p, layers, h)[0] - 1, hs):
+        out.append(("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h)[2]))
+    return out
+
+
+def _lower_piece(x, p, h1, r_a):
+    """(u(R_s) - (H + h0), D) of the bottom-layer band horizontal at (r_a, h1), as the head u(rho)."""
+    def f(rho, y):
+        u, v, _ = y
+        return [v, (1 + v**2) * (1 / u - 2 * v / rho), rho**2 * u * mp.sqrt(1 + v**2)]
+    y = mp.odefun(f, mp.mpf(r_a), [p + x - h1, mp.mpf(0), mp.mpf(0)])(mp.mpf(1))
+    return y[0] - (p + x), y[2]
+
+
+def deflected(x, p, layers, grid=24):
+    """Reference deflected bands of a two-layer cell with a stronger top layer (mu_2 > 1):
+    [(kind, R_c, h_top, D, r_a, r_b)] from the reference's own scans in r_a and in the top piece's
+    R_c / h_top.  The stretch along the interface costs w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1)."""
+    (h1, mu2), = layers
+    x, p, h1, mu2 = mp.mpf(x), mp.mpf(p), mp.mpf(h1), mp.mpf(mu2)
+    w1, d1 = p + x - h1, x - h1
+    ras = [mp.mpf(i + 1) / (grid + 1) for i in range(grid)]
+    lowers = [(a, _lower_piece(x, p, h1, a)[1]) for a in _scan_roots(lambda a: _lower_piece(x, p, h1, a)[0], ras)]
+    out = []
+    critical = lambda q: mu2 * q / mp.sqrt(1 + q**2) - 1      # mu_2 |sin a| = mu_1 = 1
+    cs = [mp.mpf("0.02") + mp.mpf("0.97") * i / (grid - 1) for i in range(grid)]
+    hs = [h1 + (x - h1) * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
+    uppers = [("open", c, x, layered_open_shot(x, p, layers, c, stop=d1))
+              for c in _scan_roots(lambda c: critical(layered_open_shot(x, p, layers, c, stop=d1)[1]), cs)]
+    uppers += [("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h, stop=d1))
+               for h in _scan_roots(lambda h: critical(layered_closed_shot(x, p, layers, h, stop=d1)[1]), hs)]
+    for r_a, D_low in lowers:
+        out.append(("closed", mp.mpf(0), h1, D_low + w1 * r_a**3 / 3, r_a, mp.mpf(0)))
+        for kind, R_c, h_top, (r_b, _, D_up) in uppers:
+            if r_b <= r_a:
+                out.append((kind, R_c, h_top, D_low + w1 * (r_a**3 - r_b**3) / 3 + D_up, r_a, r_b))
+    return out
+
+
+def layered_minimum(x, p, layers):
+    """The least-dissipation band (kind, R_c, h_top, D, deflected) of a layered cell, from the
+    reference's own refracted and (two-layer, stronger top) deflected bands."""
+    found = [row + (False,) for row in layered_extremals(x, p, layers)]
+    if len(layers) == 1 and layers[0][1] > 1:
+        found += [row[:4] + (True,) for row in deflected(x, p, layers)]
+    return min(found, key=lambda row: row[3])

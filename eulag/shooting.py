@@ -39,7 +39,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import _rhs, refraction
-from .model import Band, MethodResult, SolveError, SolverStats, Status
+from .model import Band, Crossing, MethodResult, SolveError, SolverStats, Status
 
 #: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
 #: The 12-term series' last terms there are 5e-19 (open, radius of convergence
@@ -488,10 +488,13 @@ def free_end_index(cell, kind, param, rtol=1e-11):
     return shot.morse_index if shot.ended == "foot" else None
 
 
-def _param_grid(kind, cell, n):
-    """Scan values of the free-end parameter, clustered (logistically) towards both ends of its range."""
+def _param_grid(kind, cell, n, uniform=0):
+    """Scan values of the free-end parameter, clustered (logistically) towards both ends of its
+    range, with ``uniform`` more evenly spaced over the middle."""
     z = np.linspace(-18.0, 18.0, n)
     frac = 1.0 / (1.0 + np.exp(-z))
+    if uniform:
+        frac = np.union1d(frac, np.linspace(0.0, 1.0, uniform + 2)[1:-1])
     return frac if kind == "open" else cell.H * frac       # R_c in (0, 1); h_top in (0, H)
 
 
@@ -505,7 +508,8 @@ class _RootFinder:
         self.shots = self.nfev = 0
 
     def shoot(self, param, loose=False):
-        shot = FreeEndShot(self.cell, self.kind, float(param), self.scan_rtol if loose else self.rtol)
+        shot = FreeEndShot(self.cell, self.kind, float(param), self.scan_rtol if loose else self.rtol,
+                           dense=not loose)
         self.shots += 1
         self.nfev += shot.nfev
         return shot
@@ -548,9 +552,9 @@ class _RootFinder:
             t = new
         return None
 
-    def scan(self, n=80):
+    def scan(self, n=80, uniform=0):
         """Every root the scan brackets: sign changes of F between consecutive landed shots."""
-        grid = _param_grid(self.kind, self.cell, n)
+        grid = _param_grid(self.kind, self.cell, n, uniform)
         shots = [self.shoot(p, loose=True) for p in grid]
         roots = []
         for left, right in zip(shots, shots[1:]):
@@ -894,6 +898,11 @@ class ReverseShooting:
         return _success(bands, stats)
 
 
+#: Free-end shots per kind in a layered cell's scan: clustered to the ends, and evenly spaced
+#: (every sign change is then refined).
+LAYERED_SCAN = (24, 30)
+
+
 @functools.lru_cache(maxsize=32)
 def layered_candidates(cell, rtol):
     """Every extremal of a layered cell (refracted at each interface) and every band deflected along
@@ -903,7 +912,7 @@ def layered_candidates(cell, rtol):
     for kind in KINDS:
         t1 = time.perf_counter()
         finder = _RootFinder(cell, kind, rtol)
-        roots = finder.scan()
+        roots = finder.scan(*LAYERED_SCAN)
         shots, nfev = shots + finder.shots, nfev + finder.nfev
         stats = SolverStats("reverse", finder.shots, finder.nfev, time.perf_counter() - t1)
         bands += [root.band(stats) for root in roots if abs(root.residual) < 1e-9]
@@ -915,6 +924,31 @@ def layered_candidates(cell, rtol):
         return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
                             f"({stats.shots} shots)", stats=stats)
     return _success(bands, stats)
+
+
+class _Stages:
+    """A forward shot's layers as one solution: .sol(s), .t[-1], .y[:, -1] (D weighted by mu)."""
+
+    def __init__(self):
+        self.parts, self.status, self.crossings = [], 1, []
+
+    def add(self, sol, s_a, s_b):
+        self.parts.append((sol, s_a, s_b))
+
+    def finish(self, y_end, mu_end):
+        self.t = np.array([self.parts[-1][2]])
+        self.y = np.array(y_end, dtype=float)[:, None]
+        self.mu_end = mu_end
+
+    def sol(self, s):
+        s = np.asarray(s, dtype=float)
+        flat = np.atleast_1d(s)
+        out = np.empty((4, flat.size))
+        for i, (sol, a, b) in enumerate(self.parts):
+            m = (flat <= b) | (i == len(self.parts) - 1) if i == 0 else (flat > a) & ((flat <= b) | (i == len(self.parts) - 1))
+            if np.any(m):
+                out[:, m] = sol.sol(np.clip(flat[m], a, b))
+        return out if s.ndim else out[:, 0]
 
 
 class ForwardShooting:
@@ -940,9 +974,12 @@ class ForwardShooting:
             self.ivp_method = ivp_method
             self.name = f"forward-{ivp_method}"
         self.nfev = self.shots = 0
+        self.critical = []            # interface heights where shots met the critical angle
 
     def _shoot(self, cell, phi0, target, rtol, dense=False):
         """Integrate from the bottom; returns (residual, solution, how it ended)."""
+        if cell.has_friction_layers:
+            return self._shoot_layered(cell, phi0, target, rtol, dense)
         h0, k = cell.surcharge, cell.H
         bottom = k + h0
         eps_w = h0 if h0 > 0 else self.cutoff * k
@@ -982,6 +1019,79 @@ class ForwardShooting:
                 value -= slope / math.hypot(1.0, slope)
         return value, sol, ended
 
+    def _events(self, cell, target):
+        h0, k = cell.surcharge, cell.H
+        eps_w = h0 if h0 > 0 else self.cutoff * k
+        top = lambda s, y: y[1] - eps_w
+        axis = lambda s, y: y[0] - self.cutoff
+        top.terminal = axis.terminal = True
+        top.direction = axis.direction = -1
+        if target == "open":
+            turn = lambda s, y: math.sin(y[2])
+            turn.direction = -1
+        else:
+            turn = lambda s, y: math.cos(y[2])
+            turn.direction = 1
+        turn.terminal = True
+        return [top, axis, turn]
+
+    def _shoot_layered(self, cell, phi0, target, rtol, dense):
+        """The forward shot through the layers: Snell's law at each interface going up
+        (mu_below cos(phi_below) = mu_above cos(phi_above)); past the critical angle it ends as
+        'critical' and gives no residual."""
+        h0, k = cell.surcharge, cell.H
+        bottom = k + h0
+        above = refraction.interfaces(cell)[::-1]           # from the floor up
+        y, s, mu, D_acc = [1.0, bottom, phi0, 0.0], 0.0, 1.0, 0.0
+        stages = _Stages()
+        length = 20.0 * (1.0 + bottom)
+        while True:
+            events = self._events(cell, target)
+            if above:
+                iface = lambda s, y, w_k=above[0][0]: y[1] - w_k
+                iface.terminal, iface.direction = True, -1
+                events.append(iface)
+            sol = solve_ivp(_rhs.arc_rhs, (s, s + length), y, method=self.ivp_method, rtol=rtol,
+                            atol=rtol * 1e-3, events=events, dense_output=dense)
+            self.nfev += sol.nfev
+            fired = [i for i, te in enumerate(sol.t_events) if te.size]
+            if sol.status != 1 or not fired:
+                self.shots += 1
+                return None, stages, "none"
+            which = fired[0]
+            s_ev, y_ev = sol.t_events[which][0], list(sol.y_events[which][0])
+            D_acc += mu * (y_ev[3] - y[3])
+            stages.add(sol, s, s_ev)
+            if which < 3:
+                break
+            w_k, h_k, mu_below, mu_above = above.pop(0)
+            c = mu_below * math.cos(y_ev[2]) / mu_above
+            if abs(c) > 1.0:
+                self.shots += 1
+                self.critical.append(h_k)
+                return None, stages, "critical"
+            phi_a = math.acos(c)
+            stages.crossings.append(Crossing(height=h_k, radius=float(y_ev[0]),
+                                             angle_below=float(-math.pi / 2 + y_ev[2]),
+                                             angle_above=float(-math.pi / 2 + phi_a),
+                                             mu_below=mu_below, mu_above=mu_above))
+            y, s, mu = [y_ev[0], w_k, phi_a, y_ev[3]], s_ev, mu_above
+        self.shots += 1
+        stages.finish([y_ev[0], y_ev[1], y_ev[2], D_acc], mu)
+        r, w, phi, _ = y_ev
+        ended = ("top", "axis", "turn")[which]
+        if target == "open":
+            value = math.cos(phi)
+            if ended == "top" and h0 == 0:
+                slope = _rhs.open_series(w / self._top_radius(r, w))[1]
+                value -= -slope / math.hypot(1.0, slope)
+        else:
+            value = math.sin(phi)
+            if ended == "axis":
+                slope = _rhs.closed_series(r / self._apex_head(r, w))[1]
+                value -= slope / math.hypot(1.0, slope)
+        return value, stages, ended
+
     @staticmethod
     def _top_radius(r, w):
         """R_c of the plain cell's regular band through (r, w): solve r = R_c (1 + delta(w / R_c))."""
@@ -1020,6 +1130,9 @@ class ForwardShooting:
 
     def minimum(self, cell, kind, rtol):
         """The least-dissipation stable band of ``kind`` this scan finds."""
+        if any(mu_a > mu_b for _, _, mu_b, mu_a in refraction.interfaces(cell)):
+            return _unsupported(self.name, cell, "a weak layer under a stronger one can hold a band "
+                                "deflected along the interface, which forward shooting cannot see")
         result = self._extremals(cell, rtol, kinds=(kind,))
         if not result.success:
             return result
@@ -1032,10 +1145,9 @@ class ForwardShooting:
         return self._extremals(cell, rtol)
 
     def _extremals(self, cell, rtol, kinds=KINDS):
-        if cell.has_friction_layers:
-            return _unsupported(self.name, cell, "layered cells are not solved yet")
         t0 = time.perf_counter()
         self.nfev = self.shots = 0
+        self.critical = []
         z = np.linspace(-9.0, 9.0, self.scan)
         angles = math.pi / 2 + (math.pi / 2) / (1.0 + np.exp(-z))
         roots = []
@@ -1059,9 +1171,12 @@ class ForwardShooting:
                 bands.append(band)
         stats = SolverStats(self.name, self.shots, self.nfev, time.perf_counter() - t0)
         if not bands:
+            past = (f"; {len(self.critical)} shots met an interface (h = "
+                    f"{', '.join(f'{h:g}' for h in sorted(set(self.critical)))}) past the critical angle, "
+                    "where no band refracts" if self.critical else "")
             return MethodResult(Status.NOT_CONVERGED, message=(
                 f"forward shooting ({self.ivp_method}, rtol={rtol:g}, {self.scan} angles scanned, "
-                f"{self.shots} shots) found no regular band in the cell {cell.describe()}"), stats=stats)
+                f"{self.shots} shots) found no regular band in the cell {cell.describe()}{past}"), stats=stats)
         return _success(bands, stats)
 
     def _band(self, cell, kind, sol, rtol, t0):
@@ -1076,7 +1191,7 @@ class ForwardShooting:
                 R_c = r
             else:
                 R_c = self._top_radius(r, w)
-                D += _rhs.open_series(w / R_c)[2] * R_c**4
+                D += getattr(sol, "mu_end", 1.0) * _rhs.open_series(w / R_c)[2] * R_c**4
                 pieces.append((self.cutoff * (1 + k), lambda tau: (
                     R_c * (1.0 + _rhs.open_series(w * (1 - np.asarray(tau)) / R_c)[0]), k - w * (1 - np.asarray(tau)))))
             h_top, deficit, param = k, 1.0 - R_c, R_c
@@ -1084,7 +1199,7 @@ class ForwardShooting:
             u0 = self._apex_head(r, w)
             if u0 <= h0:
                 return None                                 # apex above the surface: not a band of this cell
-            D += _rhs.closed_series(r / u0)[2] * u0**4
+            D += getattr(sol, "mu_end", 1.0) * _rhs.closed_series(r / u0)[2] * u0**4
             R_c, h_top, deficit = 0.0, top_h - u0, 1.0
             pieces.append((self.cutoff * (1 + k), lambda tau: (
                 r * (1 - np.asarray(tau)), top_h - u0 * (1.0 + _rhs.closed_series(r * (1 - np.asarray(tau)) / u0)[0]))))
@@ -1092,4 +1207,6 @@ class ForwardShooting:
         # Stability from the Jacobi field that meets the free-end condition (one shot from that end).
         index = free_end_index(cell, kind, param)
         stats = SolverStats(self.name, self.shots, self.nfev, time.perf_counter() - t0)
-        return make_band(cell, kind, R_c, h_top, D, deficit, index, PiecewiseCurve(pieces), stats)
+        band = make_band(cell, kind, R_c, h_top, D, deficit, index, PiecewiseCurve(pieces), stats)
+        crossings = tuple(getattr(sol, "crossings", ()))
+        return dataclasses.replace(band, crossings=crossings) if crossings else band
