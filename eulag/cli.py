@@ -20,7 +20,7 @@ from .model import RATIO_MAX, RATIO_MIN, SolveError
 METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA", "forward-Radau", "bvp",
                 "direct-gradient", "direct-random")
 #: Options that take a number, which may be negative (argparse would read "-1e-8" as an option).
-NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load")
+NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer")
 SWEEP_MAX = 100000
 
 
@@ -38,6 +38,18 @@ def _number(text):
         return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}")
+
+
+def _layer(text):
+    """'height:mu' -> (height, mu); the Cell checks the values."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"layers: malformed layer {text!r}, expected height:mu "
+                                         "(e.g. 0.3:0.5)") from None
 
 
 def _progress(message):
@@ -114,9 +126,12 @@ def build_parser():
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
     p.add_argument("--surcharge", type=_number, default=0.0,
                    help="surcharge head h0 = P0/(rho g) on the surface (default 0)")
+    p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
+                   help="from HEIGHT upward the friction is MU times the bottom layer's (repeatable; "
+                        "heights increasing)")
     p.add_argument("--method", default=None, choices=METHOD_NAMES, metavar="M",
                    help=f"solver: {', '.join(METHOD_NAMES)} (default: family for the plain cell, "
-                        "reverse under a load)")
+                        "reverse under a load or with layers)")
     p.add_argument("--rtol", type=_number, default=None, help="integrator tolerance (default: the method's)")
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of a summary")
     p.add_argument("--csv", metavar="FILE", help="write the least-dissipation profile (h, r) as CSV")
@@ -184,18 +199,23 @@ def run_solve(args):
     plot_path = _plot_path(args.plot)
     if args.method and args.method.startswith(("forward", "direct")):
         _progress(f"{args.method} scans or descends: a few seconds or more")
-    bands = solvers.extremals(args.H, args.Rs, surcharge=args.surcharge, method=args.method, rtol=args.rtol)
+    bands = solvers.extremals(args.H, args.Rs, surcharge=args.surcharge, layers=tuple(args.layer),
+                              method=args.method, rtol=args.rtol)
     best = bands[0]
     if args.json:
-        json.dump({"best": best.summary(), "extremals": [b.summary() for b in bands]},
+        json.dump({"best": _details(best), "extremals": [_details(b) for b in bands]},
                   sys.stdout, indent=2)
         print()
     else:
         load = f", surcharge h0 = {best.surcharge:g}" if best.surcharge else ""
-        print(f"H = {best.H:g}, Rs = {best.Rs:g}{load} (H/Rs = {best.ratio:.10g}), method {best.stats.method}")
+        layers = "".join(f", mu = {m:g} from h = {h:g}" for h, m in best.cell.layers) if best.cell else ""
+        print(f"H = {best.H:g}, Rs = {best.Rs:g}{load}{layers} (H/Rs = {best.ratio:.10g}), "
+              f"method {best.stats.method}")
         print(f"least dissipation: {_line(best)}")
+        for line in _interface_lines(best):
+            print(f"    {line}")
         if len(bands) > 1:
-            print(f"all {len(bands)} extremals, by dissipation:")
+            print(f"all {len(bands)} bands, by dissipation:")
             for b in bands:
                 print(f"  {_line(b)}")
     if csv_path:
@@ -209,8 +229,27 @@ def run_solve(args):
     return 0
 
 
+def _details(b):
+    import dataclasses
+    out = b.summary()
+    out["crossings"] = [dataclasses.asdict(c) for c in b.crossings]
+    out["segments"] = [dataclasses.asdict(g) for g in b.segments]
+    return out
+
+
+def _interface_lines(b):
+    for c in b.crossings:
+        yield (f"crosses h = {c.height:.10g} at r = {c.radius:.10g}: angle from the vertical "
+               f"{math.degrees(c.angle_below):.6f} deg below, {math.degrees(c.angle_above):.6f} deg above "
+               f"(Snell residual {c.snell_residual:.1e})")
+    for g in b.segments:
+        yield (f"runs along h = {g.height:.10g} from r = {g.r_from:.10g} to r = {g.r_to:.10g} "
+               f"on the side with mu = {g.mu:g}")
+
+
 def _line(b):
-    state = {True: "minimum", False: f"saddle (index {b.morse_index})", None: "unclassified"}[b.stable]
+    state = "deflected along an interface (constrained)" if b.deflected else \
+        {True: "minimum", False: f"saddle (index {b.morse_index})", None: "unclassified"}[b.stable]
     return (f"{b.kind:6s} R_c = {b.R_c:.12f}  h_top = {b.h_top:.12f}  "
             f"D = {b.dissipation:.12g}  {state}")
 

@@ -365,17 +365,23 @@ class Band:
         return rr * self.Rs, hh * self.Rs
 
     def radius(self, h):
-        """r at height h (0 <= h <= h_top), dense output; the band is a graph r(h)."""
+        """r at height h (0 <= h <= h_top), dense output on every layer; the band is a graph r(h)
+        (on a segment along an interface, the radius where the band arrives from below)."""
         h = np.asarray(h, dtype=float)
         if np.any((h < 0) | (h > self.h_top * (1 + 1e-14))) or not np.all(np.isfinite(h)):
             raise ValueError(f"h must lie in [0, h_top={self.h_top:g}]")
-        if np.any(np.diff(self.h) <= 0):
+        # a deflected band is flat along its segment: r(h) there is where it arrives from below
+        if np.any(np.diff(self.h) < 0 if self.segments else np.diff(self.h) <= 0):
             raise ValueError("this band is not a graph r(h); use Band.point")
         from scipy.optimize import brentq
+        flat = {g.height / self.Rs: g.r_from for g in self.segments}
         # Bracket on the samples, then solve h(t) = target on the dense curve.
         grid = np.linspace(0.0, 1.0, self.h.size)
         out = []
         for target in np.atleast_1d(h) / self.Rs:
+            if target in flat:          # the band arrives tangentially: no root finding there
+                out.append(flat[target] * self.Rs)
+                continue
             i = int(np.clip(np.searchsorted(self.h / self.Rs, target), 1, grid.size - 1))
             f = lambda t: self._curve(t)[1] - target
             a, b = grid[i - 1], grid[i]

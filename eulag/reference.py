@@ -371,10 +371,10 @@ def _lower_piece(x, p, h1, r_a):
     return y[0] - (p + x), y[2]
 
 
-def deflected(x, p, layers, grid=24):
+def deflected(x, p, layers, grid=24, tops=True):
     """Reference deflected bands of a two-layer cell with a stronger top layer (mu_2 > 1):
     [(kind, R_c, h_top, D, r_a, r_b)] from the reference's own scans in r_a and in the top piece's
-    R_c / h_top.  The stretch along the interface costs w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1)."""
+    R_c / h_top (``tops=False``: the lids only, r_b = 0).  The stretch along the interface costs w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1)."""
     (h1, mu2), = layers
     x, p, h1, mu2 = mp.mpf(x), mp.mpf(p), mp.mpf(h1), mp.mpf(mu2)
     w1, d1 = p + x - h1, x - h1
@@ -384,10 +384,12 @@ def deflected(x, p, layers, grid=24):
     critical = lambda q: mu2 * q / mp.sqrt(1 + q**2) - 1      # mu_2 |sin a| = mu_1 = 1
     cs = [mp.mpf("0.02") + mp.mpf("0.97") * i / (grid - 1) for i in range(grid)]
     hs = [h1 + (x - h1) * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
-    uppers = [("open", c, x, layered_open_shot(x, p, layers, c, stop=d1))
-              for c in _scan_roots(lambda c: critical(layered_open_shot(x, p, layers, c, stop=d1)[1]), cs)]
-    uppers += [("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h, stop=d1))
-               for h in _scan_roots(lambda h: critical(layered_closed_shot(x, p, layers, h, stop=d1)[1]), hs)]
+    uppers = []
+    if tops:                # the top pieces that meet the interface at the critical angle
+        uppers += [("open", c, x, layered_open_shot(x, p, layers, c, stop=d1))
+                   for c in _scan_roots(lambda c: critical(layered_open_shot(x, p, layers, c, stop=d1)[1]), cs)]
+        uppers += [("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h, stop=d1))
+                   for h in _scan_roots(lambda h: critical(layered_closed_shot(x, p, layers, h, stop=d1)[1]), hs)]
     for r_a, D_low in lowers:
         out.append(("closed", mp.mpf(0), h1, D_low + w1 * r_a**3 / 3, r_a, mp.mpf(0)))
         for kind, R_c, h_top, (r_b, _, D_up) in uppers:

@@ -70,6 +70,6 @@ def test_extreme_slip_radius_is_rejected_not_overflowed():
             band.scaled(Rs)
 
 
-def test_layered_cell_is_validated_but_not_solved_yet():
-    with pytest.raises(eulag.SolveError, match="layered cells are not solved yet"):
-        eulag.solve(0.3, layers=((0.1, 2.0),))
+def test_layered_cell_is_solved_by_the_default_method():
+    band = eulag.solve(0.3, layers=((0.1, 2.0),))
+    assert band.stats.method.startswith("reverse") and band.cell.layers == ((0.1, 2.0),)

@@ -1,0 +1,235 @@
+"""Layered cells: refraction (Snell's law), the critical angle, deflection along an interface."""
+import math
+
+import numpy as np
+import pytest
+
+import eulag
+from eulag import reference
+from eulag.model import Cell
+from eulag.shooting import FreeEndShot
+
+SLIPPERY_TOP = ((0.25, 0.5),)          # H = 0.5: an open band refracts, leaning out more above
+ROUGH_TOP = ((0.25, 2.0),)             # H = 0.5: the least-dissipation band is a lid on the interface
+
+
+def _match(bands, kind, R_c, h_top, deflected=False):
+    found = [b for b in bands if b.kind == kind and b.deflected == deflected
+             and abs(b.R_c - float(R_c)) + abs(b.h_top - float(h_top)) < 1e-6]
+    assert len(found) == 1, (kind, R_c, h_top, bands)
+    return found[0]
+
+
+def _check_lids_against_reference(x, p, layers, tol=1e-10, grid=24):
+    bands = eulag.extremals(x, surcharge=p, layers=layers)
+    rows = reference.deflected(x, p, layers, grid=grid, tops=False)
+    assert rows
+    for kind, R_c, h_top, D, r_a, r_b in rows:
+        b = _match(bands, kind, R_c, h_top, deflected=True)
+        assert abs(b.segments[0].r_from - float(r_a)) < tol and b.segments[0].r_to == 0.0
+        assert abs(b.dissipation / float(D) - 1) < tol
+    return rows
+
+
+def _check_against_reference(x, p, layers, tol=1e-10, deflection=False, grid=24):
+    bands = eulag.extremals(x, surcharge=p, layers=layers)
+    rows = reference.layered_extremals(x, p, layers, grid=grid)
+    assert rows
+    for kind, R_c, h_top, D in rows:
+        b = _match(bands, kind, R_c, h_top)
+        assert abs(b.R_c - float(R_c)) < tol and abs(b.h_top - float(h_top)) < tol
+        assert abs(b.dissipation / float(D) - 1) < tol
+    if deflection:
+        rows = reference.deflected(x, p, layers, grid=grid)
+        assert rows
+        for kind, R_c, h_top, D, r_a, r_b in rows:
+            b = _match(bands, kind, R_c, h_top, deflected=True)
+            (segment,) = b.segments
+            assert abs(segment.r_from - float(r_a)) < tol and abs(segment.r_to - float(r_b)) < tol
+            assert abs(b.dissipation / float(D) - 1) < tol
+    # the least-dissipation band is the reference's
+    best = eulag.solve(x, surcharge=p, layers=layers)
+    kind, R_c, h_top, D, deflected = reference.layered_minimum(x, p, layers) if deflection else \
+        min(((k, c, h, d, False) for k, c, h, d in rows), key=lambda row: row[3])
+    assert (best.kind, best.deflected) == (kind, deflected)
+    assert abs(best.dissipation / float(D) - 1) < tol
+
+
+def test_refracted_open_band_against_the_reference():
+    _check_against_reference(0.5, 0.0, SLIPPERY_TOP, grid=10)
+
+
+def test_deflected_lid_against_the_reference():
+    (row,) = _check_lids_against_reference(0.5, 0.0, ROUGH_TOP, grid=10)
+    best = eulag.solve(0.5, layers=ROUGH_TOP)          # the global minimum (see the direct test)
+    assert best.deflected and abs(best.dissipation / float(row[3]) - 1) < 1e-10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("x, p, layers, deflection", [
+    (1.0, 0.0, ((0.3, 0.5),), False),               # three cupolas: two minima and a saddle
+    (0.4, 0.3, ((0.2, 1.5),), True),                # under a load
+    (0.5, 0.0, ((0.45, 3.0),), True),               # a deflected open band as well
+    (0.6, 0.0, ((0.2, 0.7), (0.4, 1.3)), False),    # two interfaces
+    (0.5, 0.0, ROUGH_TOP, True),                    # the quick lid test's cell, in full
+])
+def test_layered_bands_against_the_reference(x, p, layers, deflection):
+    _check_against_reference(x, p, layers, deflection=deflection)
+
+
+def test_unit_friction_through_the_layered_path_is_the_plain_cell():
+    # mu = 1 + 1e-9 takes the layered code path (Snell, the Jacobi jump) yet must give today's band
+    for k in (0.3, 1.2):
+        plain = eulag.solve(k)
+        layered = eulag.solve(k, layers=((0.4 * k, 1.0 - 1e-9),))
+        assert layered.kind == plain.kind and not layered.deflected
+        assert abs(layered.R_c - plain.R_c) < 1e-8 and abs(layered.h_top - plain.h_top) < 1e-8
+        assert abs(layered.dissipation / plain.dissipation - 1) < 1e-8
+
+
+def test_bands_obey_snell_and_report_their_crossings():
+    for layers in (SLIPPERY_TOP, ((0.2, 0.7), (0.4, 1.3)), ((0.1, 3.0),)):
+        for band in eulag.extremals(0.5, layers=layers):
+            heights = [c.height for c in band.crossings]
+            assert heights == sorted(heights)
+            for c in band.crossings:
+                assert abs(c.snell_residual) < 1e-12
+                assert c.height in [h for h, _ in layers]
+                if not band.deflected:
+                    # the crossing is on the band, and its dense output is continuous there
+                    assert abs(band.radius(c.height) - c.radius) < 1e-9
+                    eps = 1e-7
+                    assert abs(band.radius(c.height - eps) - band.radius(c.height + eps)) < 1e-5
+                    slope_below = (band.radius(c.height - eps) - band.radius(c.height - 2 * eps)) / eps
+                    slope_above = (band.radius(c.height + 2 * eps) - band.radius(c.height + eps)) / eps
+                    assert abs(math.atan(slope_below) - c.angle_below) < 1e-5
+                    assert abs(math.atan(slope_above) - c.angle_above) < 1e-5
+
+
+def test_refraction_bends_the_band_towards_the_vertical_in_the_rougher_layer():
+    (c,) = eulag.solve(0.5, layers=SLIPPERY_TOP).crossings
+    assert abs(c.angle_above) > abs(c.angle_below)      # slippery above: leans out more
+    (c,) = eulag.solve(0.5, layers=((0.45, 3.0),)).crossings
+    assert abs(c.angle_above) < abs(c.angle_below)
+
+
+@pytest.mark.parametrize("layers, kind, param", [
+    (SLIPPERY_TOP, "open", 0.8), (SLIPPERY_TOP, "closed", 0.45), (ROUGH_TOP, "open", 0.8), (((0.1, 1.5), (0.3, 0.6)), "open", 0.8),
+])
+def test_jacobi_field_jumps_by_the_linearised_corner_condition(layers, kind, param):
+    # the foot's slope d(residual)/d(param) from the variational equations, carried across the
+    # interfaces by the saltation, against a central difference of two more shots
+    cell = Cell(0.5, surcharge=0.3 if len(layers) == 2 else 0.0, layers=layers)
+    shot = FreeEndShot(cell, kind, param, 1e-13)
+    assert shot.ended == "foot" and shot.crossings
+    e = 1e-6
+    up, down = FreeEndShot(cell, kind, param + e, 1e-13), FreeEndShot(cell, kind, param - e, 1e-13)
+    fd = (up.residual - down.residual) / (2 * e)
+    assert abs(shot.slope - fd) < 1e-6 * max(1.0, abs(fd))
+
+
+def _weight(H, layers):
+    import sympy as sp
+    from eulag import derivation as d
+    n = sp.lambdify((d.h, d.r_), d.weight(d.r_, d.h).subs({d.H: H, d.h0: 0, d.mu: 1}), "numpy")
+    cell = Cell(H, layers=layers)
+    return lambda h, r: np.vectorize(cell.mu)(h) * n(h, r)
+
+
+def test_hessian_of_discretised_D_confirms_the_index_across_an_interface():
+    # H = 0.6 with a rougher top half: an open minimum and an open saddle, both refracted; the
+    # polygon has a node on the interface, so each segment lies in one layer
+    from scipy.optimize import approx_fprime
+    layers = ((0.3, 1.5),)
+    bands = [b for b in eulag.extremals(0.6, layers=layers) if b.kind == "open" and not b.deflected]
+    assert sorted(b.morse_index for b in bands) == [0, 1]
+    weight = _weight(0.6, layers)
+    x = np.linspace(0, 0.6, 121)
+
+    def D(y):
+        y = np.concatenate([[1.0], y])
+        xm, ym = (x[1:] + x[:-1]) / 2, (y[1:] + y[:-1]) / 2
+        return np.sum(weight(xm, ym) * np.hypot(np.diff(x), np.diff(y)))
+    for band in bands:
+        y = band.radius(x[1:])
+        grad = lambda y: approx_fprime(y, D, 1e-7)
+        hess = np.array([(grad(y + e) - grad(y - e)) / 2e-5 for e in 1e-5 * np.eye(y.size)])
+        eig = np.linalg.eigvalsh((hess + hess.T) / 2)
+        assert int(np.sum(eig < 0)) == band.morse_index, (band, eig[:3])
+
+
+def _direct_extrapolated(cell, start, ns=(100, 200)):
+    from eulag.direct import DirectGradient
+    method = DirectGradient()
+    method.self_check = False
+    a, b = (method._minimise(cell, n, start) for n in ns)
+    return a, b, 2 * b.dissipation - a.dissipation          # D_n = D + c/n (deflected: O(1/n))
+
+
+def test_direct_minimisation_finds_the_deflected_global_minimum_untold():
+    # mu(h) in the discretised D, nodes on the interface; from both starts the lowest D is the
+    # lid found by shooting only when told (deflection.py)
+    cell = Cell(0.5, layers=ROUGH_TOP)
+    best = eulag.solve(cell)
+    assert best.deflected and best.kind == "closed" and best.h_top == 0.25
+    results = [_direct_extrapolated(cell, start) for start in ("open", "closed")]
+    a, b, D = min(results, key=lambda t: t[1].dissipation)
+    assert b.kind == "closed" and abs(b.h_top - 0.25) <= 0.5 / 200 + 1e-12
+    assert abs(b.dissipation - best.dissipation) > abs(D - best.dissipation)    # converging to it
+    assert abs(D / best.dissipation - 1) < 2e-5
+    # the refracted open band, the runner-up, has the larger D
+    runner = min((x for x in eulag.extremals(cell) if not x.deflected), key=lambda x: x.dissipation)
+    assert runner.dissipation - best.dissipation > 10 * abs(D - best.dissipation)
+
+
+def test_direct_minimisation_agrees_on_a_refracted_band():
+    cell = Cell(0.5, layers=SLIPPERY_TOP)
+    best = eulag.solve(cell)
+    _, b, D = _direct_extrapolated(cell, "open")
+    assert b.kind == "open" and abs(b.R_c - best.R_c) < 1e-4
+    assert abs(D / best.dissipation - 1) < 1e-6
+
+
+def test_deflected_band_structure():
+    bands = eulag.extremals(0.5, layers=((0.45, 3.0),))
+    deflected = [b for b in bands if b.deflected]
+    assert {b.kind for b in deflected} == {"open", "closed"}
+    for b in deflected:
+        (g,) = b.segments
+        assert g.height == 0.45 and g.mu == 1.0 and 0 <= g.r_to < g.r_from
+        assert b.morse_index is None and b.stable is None
+        assert b.radius(0.45) == pytest.approx(g.r_from, abs=1e-6)     # where it arrives from below
+        r, h = b.point(np.linspace(0, 1, 2001))
+        on = np.abs(h - 0.45) < 1e-12
+        spacing = 2 * (g.r_from - g.r_to) / on.sum()          # the samples cover the flat stretch
+        assert r[on].min() <= g.r_to + spacing and r[on].max() >= g.r_from - spacing
+    leaving = [c for b in deflected for c in b.crossings if c.height == 0.45]
+    for c in leaving:       # it leaves at the critical angle: mu_2 sin a = -mu_1
+        assert c.angle_below == -math.pi / 2 and abs(3.0 * math.sin(c.angle_above) + 1.0) < 1e-11
+    # scaled bands carry their crossings and segments
+    b = deflected[0].scaled(2.0)
+    assert b.segments[0].height == 0.9 and b.segments[0].r_from == 2 * deflected[0].segments[0].r_from
+
+
+def test_no_band_runs_along_an_interface_under_a_weaker_layer():
+    # a stretch on top of the interface would rise off it (the head falls upward)
+    assert not any(b.deflected for b in eulag.extremals(0.5, layers=SLIPPERY_TOP))
+
+
+def test_methods_that_cannot_carry_the_corner_fail_loudly():
+    with pytest.raises(eulag.SolveError, match="one mesh cannot carry the corner"):
+        eulag.solve(0.5, layers=SLIPPERY_TOP, method="bvp")
+    with pytest.raises(eulag.SolveError, match="deflected along the interface"):
+        eulag.solve(0.5, layers=ROUGH_TOP, method="forward")
+    # forward shooting refracts like reverse shooting where it can
+    forward = eulag.solve(0.5, layers=SLIPPERY_TOP, method="forward")
+    assert abs(forward.R_c - eulag.solve(0.5, layers=SLIPPERY_TOP).R_c) < 1e-10
+
+
+def test_forward_shooting_says_when_its_shots_pass_the_critical_angle():
+    from eulag.shooting import ForwardShooting
+    method = ForwardShooting()
+    cell = Cell(0.5, layers=((0.05, 0.05),))
+    result = method.extremals(cell, 1e-10)
+    assert method.critical, "no shot met the critical angle"
+    assert result.success or "past the critical angle" in result.message
