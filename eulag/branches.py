@@ -214,3 +214,39 @@ def sweep(ratios, rtol=None):
     for bands in out:
         bands.sort(key=lambda b: b.dissipation)
     return out
+
+
+# ----------------------------------------------------------------- layered cells
+
+#: What the least-dissipation band of a two-layer cell does (see :func:`band_behaviour`).
+BEHAVIOURS = ("refracted", "deflected", "closed in the bottom layer", "closed in the top layer")
+
+
+def band_behaviour(band):
+    """'refracted' (an open band that crosses the interface), 'deflected' (runs along it), or
+    'closed in the bottom/top layer' (a cupola whose apex lies below/above every interface it meets)."""
+    if band.deflected:
+        return "deflected"
+    if band.kind == "open":
+        return "refracted"
+    return "closed in the top layer" if band.crossings else "closed in the bottom layer"
+
+
+def layer_map(H, contrasts, fractions, Rs=1.0, progress=None):
+    """The least-dissipation band of the two-layer cell (H, Rs, layers=((f H, m),)) for every
+    contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.
+
+    Returns rows (m, f, behaviour, band), contrast-major."""
+    rows = []
+    for i, m in enumerate(contrasts):
+        for f in fractions:
+            band = shooting_solve(Cell(H, Rs, layers=((f * H, m),)))
+            rows.append((float(m), float(f), band_behaviour(band), band))
+        if progress:
+            progress(i + 1, len(contrasts))
+    return rows
+
+
+def shooting_solve(cell):
+    from . import solvers
+    return solvers.solve(cell)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import pathlib
 
 import matplotlib
+import matplotlib.patches
 import matplotlib.ticker
 
 matplotlib.use("Agg")
@@ -386,6 +387,104 @@ def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
     return path
 
 
+def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2.0, 3.0)):
+    """(a) Refracted bands of the two-layer cell (H, layers=((fraction H, m),)) for several
+    contrasts m = mu_2/mu_1, the interface drawn; (b) the angle from the vertical below (incidence)
+    against above (refraction) at the crossings of bands over a range of interface heights, with
+    Snell's law sin a_2 = sin a_1 / m."""
+    import numpy as np
+    from . import solvers
+    path = check_figure_path(path)
+    cmap = plt.get_cmap("plasma")
+    color = lambda i: cmap(0.85 * i / max(1, len(contrasts) - 1))
+    with plt.rc_context(STYLE):
+        fig, (a, b) = plt.subplots(1, 2, figsize=(8.4, 3.6))
+        draw_cell(a, H, 1.0)
+        h1 = fraction * H
+        a.axhline(h1, color="k", lw=0.8, ls="--")
+        a.text(1.33, h1 + 0.01 * H, "interface", ha="right", va="bottom", fontsize=8)
+        for i, m in enumerate(contrasts):
+            bands = solvers.extremals(H, layers=((h1, m),))
+            refracted = [x for x in bands if not x.deflected and x.stable]
+            if not refracted:
+                continue
+            band = refracted[0]
+            best = bands[0] is band
+            a.plot(band.r, band.h, color=color(i), lw=2.0 if best else 1.2, ls="-" if best else "--",
+                   label=f"$\\mu_2/\\mu_1$ = {m:g}" + ("" if best else " (not the least D)"))
+        a.set_xlim(0, 1.35)
+        a.set_ylim(-0.05 * H, 1.12 * H)
+        a.set_xlabel("$r/R_s$")
+        a.set_ylabel("$h/R_s$")
+        a.legend(frameon=False, fontsize=7, loc="lower left")
+        a.set_title(f"(a) refracted bands, $H/R_s$ = {H:g}", loc="left", fontsize=10)
+        s1 = np.linspace(0.0, 1.0, 200)
+        worst = 0.0
+        for i, m in enumerate(contrasts):
+            if m == 1.0:
+                continue
+            pts = []
+            for f in np.linspace(0.1, 0.9, 9):
+                for band in solvers.extremals(H, layers=((f * H, m),)):
+                    for c in band.crossings:
+                        if c.angle_below != -np.pi / 2:        # not where a deflected band leaves
+                            pts.append((-c.angle_below, -c.angle_above))
+                            worst = max(worst, abs(c.snell_residual))
+            if pts:
+                p1, p2 = np.degrees(np.array(pts)).T
+                b.plot(p1, p2, "o", ms=3.5, color=color(i), mfc="none")
+            ok = s1 / m <= 1
+            b.plot(np.degrees(np.arcsin(s1[ok])), np.degrees(np.arcsin(s1[ok] / m)), color=color(i), lw=1,
+                   label=f"Snell, $\\mu_2/\\mu_1$ = {m:g}" + (
+                       f" (critical {np.degrees(np.arcsin(m)):.0f}°)" if m < 1 else ""))
+        b.plot([0, 90], [0, 90], color="0.6", ls=":", lw=0.8)
+        b.set_xlim(0, 90)
+        b.set_ylim(0, 90)
+        b.set_xlabel("incidence: angle below the interface (deg)")
+        b.set_ylabel("refraction: angle above (deg)")
+        b.legend(frameon=False, fontsize=6.5, loc="lower right")
+        b.set_title(f"(b) crossings (circles), max |Snell residual| {worst:.0e}", loc="left", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        plt.close(fig)
+    return path
+
+
+def plot_layer_map(rows, path, H):
+    """What the least-dissipation band of a two-layer cell does over (mu_2/mu_1, h_1/H)."""
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+    from .branches import BEHAVIOURS
+    path = check_figure_path(path)
+    contrasts = np.unique([r[0] for r in rows])
+    fractions = np.unique([r[1] for r in rows])
+    code = {name: i for i, name in enumerate(BEHAVIOURS)}
+    grid = np.full((fractions.size, contrasts.size), np.nan)
+    for m, f, behaviour, _ in rows:
+        grid[np.searchsorted(fractions, f), np.searchsorted(contrasts, m)] = code[behaviour]
+    colours = ["#4c9be8", "#f2a541", "#7cc47c", "#c97cc4"]
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(5.2, 3.8))
+        lc, lf = np.log(contrasts), fractions
+        edges = lambda v: np.concatenate([[1.5 * v[0] - 0.5 * v[1]], (v[1:] + v[:-1]) / 2, [1.5 * v[-1] - 0.5 * v[-2]]])
+        ax.pcolormesh(np.exp(edges(lc)), edges(lf), grid, cmap=ListedColormap(colours), vmin=-0.5, vmax=3.5,
+                      shading="flat")
+        ax.set_xscale("log")
+        ax.set_xticks([0.25, 0.5, 1, 2, 4])
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("friction contrast $\\mu_2/\\mu_1$ (top over bottom)")
+        ax.set_ylabel("interface height $h_1/H$")
+        handles = [matplotlib.patches.Patch(color=c, label=n) for c, n in zip(colours, BEHAVIOURS)
+                   if code[n] in grid]
+        ax.legend(handles=handles, frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                  ncol=2)
+        ax.set_title(f"Least-dissipation band of a two-layer cell, $H/R_s$ = {H:g}", fontsize=10)
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        plt.close(fig)
+    return path
+
+
 #: Fixed metadata so that a re-run writes the same PDF (no creation date).
 _METADATA = {".pdf": {"metadata": {"CreationDate": None, "ModDate": None, "Producer": "eulag"}},
              ".svg": {"metadata": {"Date": None}}}
@@ -414,12 +513,37 @@ CAPTIONS = {
     "loaded_heights": "Upper radius (a) and band height (b) of the least-dissipation band against H/R_s for "
                       "several surcharges h0/R_s: solid, open bands; dashed, cupolas. The band jumps from open "
                       "to closed at the Maxwell point H*(h0), which falls with the load.",
+    "refraction": "Shear-band refraction in a two-layer cell (friction mu_1 = 1 below h_1, mu_2 above). "
+                  "(a) The stable refracted band for several contrasts mu_2/mu_1 at H/R_s = 0.5, h_1 = H/2 "
+                  "(bold: the least-dissipation band; dashed: a refracted minimum beaten by a band deflected "
+                  "along the interface). (b) The angles from the vertical at the crossings of every "
+                  "refracted band for h_1/H = 0.1 ... 0.9 (circles) on Snell's law sin a_2 = (mu_1/mu_2) "
+                  "sin a_1 (lines); for mu_2 < mu_1 no band crosses beyond the critical angle.",
+    "layer_map": "What the least-dissipation band of a two-layer cell does over the contrast mu_2/mu_1 and "
+                 "the interface height h_1/H at H/R_s = 0.8: it refracts and reaches the surface, runs along "
+                 "the interface on the weak side (deflected, a constrained minimiser), or closes as a cupola "
+                 "below or above the interface.",
     "limits": "Asymptotics derived by SymPy against the solver. (a) Error of the small-H series of "
               "1 - R_c/R_s through x^2n (x = H/R_s), with the predicted x^(2n+2) dotted; (b) error of the "
               "large-H series of h_top/R_s with n terms, predicted x^-(2n+1); (c) distance of the folds of "
               "both branches from the corner cone's H_c = R_s/sqrt(2), with the predicted ratio "
               "exp(sqrt(2) pi) = 85.0 per fold from the cone's exponents -2 +- i sqrt(2).",
 }
+
+
+#: The layer map's cell and grid (contrast mu_2/mu_1 log-spaced, interface height fraction).
+LAYER_MAP_H = 0.8
+LAYER_MAP_GRID = (13, 9)
+
+
+def layer_rows(cache={}):
+    """The layer map's rows, computed once per process (PNG and PDF share them)."""
+    import numpy as np
+    from . import branches
+    if not cache:
+        nm, nf = LAYER_MAP_GRID
+        cache["rows"] = branches.layer_map(LAYER_MAP_H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf))
+    return cache["rows"]
 
 
 def write_all(out):
@@ -434,7 +558,8 @@ def write_all(out):
             for t in branches.phase_diagram(np.linspace(0.0, 2.0, 21))]
     makers = {"fig2": plot_fig2, "fig3": plot_fig3, "fig4": plot_profiles_and_limits,
               "fig5": lambda p: plot_phase(tr, p), "limits": plot_limits,
-              "phase_diagram": lambda p: plot_phase_diagram(rows, p), "loaded_heights": plot_loaded_heights}
+              "phase_diagram": lambda p: plot_phase_diagram(rows, p), "loaded_heights": plot_loaded_heights,
+              "refraction": plot_refraction, "layer_map": lambda p: plot_layer_map(layer_rows(), p, LAYER_MAP_H)}
     lines = ["<!-- GENERATED by `eulag figures` -- do not edit. -->", "# eulag figures", ""]
     written = []
     for name, make in makers.items():
