@@ -31,6 +31,14 @@ PROBLEMS = (("open", 0.3), ("open", 0.6), ("closed", 1.2))
 #: The loaded cell's problems: (kind, H/R_s, h0/R_s).
 LOADED_PROBLEMS = (("open", 0.3, 0.5), ("open", 0.4, 2.0))
 
+#: The two-layer cell's problems: (kind, H/R_s, h0/R_s, layers): an open band refracted into a
+#: slippery top layer, and a cupola closing in it (the least-dissipation cupola of three).
+LAYERED_PROBLEMS = (("open", 0.5, 0.0, ((0.25, 0.5),)), ("closed", 1.0, 0.0, ((0.3, 0.5),)))
+#: The layered stability map: H/R_s values at interface h_1 = H/2 for two contrasts mu_2/mu_1.
+LAYERED_MAP_CONTRASTS = (0.5, 2.0)
+LAYERED_MAP_METHODS = {"reverse": (None, 1e-8), "forward": (1e-10, 1e-6), "bvp": (1e-8, 1e-6),
+                       "direct-gradient": (1e-4, 1e-3)}
+
 #: method name in METHODS -> accuracy knobs (rtol, or solve_bvp tol; resolution for direct).
 SETTINGS = {
     "reverse": [1e-4, 1e-6, 1e-8, 1e-10, 1e-12, 1e-13],
@@ -49,7 +57,8 @@ QUICK_SETTINGS = {
     "direct-gradient": [1e-2, 6e-4], "direct-random": [1e-2],
 }
 LABELS = {"reverse": "reverse shooting (no cache)", "family": "eulag default: family (cached shots)",
-          "forward": "forward DOP853", "reverse (loaded)": "eulag default (loaded): reverse shooting"}
+          "forward": "forward DOP853", "reverse (loaded)": "eulag default (loaded): reverse shooting",
+          "reverse (layered)": "eulag default (layered): reverse shooting"}
 #: The loaded cell's stability map: h0/R_s and the methods that handle a load.
 LOADED_MAP_LOAD = 0.5
 LOADED_MAP_METHODS = {"reverse": (None, 1e-8), "forward": (1e-10, 1e-6), "bvp": (1e-8, 1e-6),
@@ -96,6 +105,16 @@ def loaded_reference_values(problems=LOADED_PROBLEMS):
     return out
 
 
+def layered_reference_values(problems=LAYERED_PROBLEMS):
+    """(quantity, D) of each layered problem: the reference's least-dissipation band of its kind."""
+    out = []
+    for kind, x, p, layers in problems:
+        rows = [row for row in reference.layered_extremals(x, p, layers) if row[0] == kind]
+        _, R_c, h_top, D = min(rows, key=lambda row: row[3])
+        out.append((float(R_c if kind == "open" else h_top), float(D)))
+    return out
+
+
 def _minimum(solver, cell, kind, setting):
     result = solver.minimum(cell, kind, setting)
     if not result.success:
@@ -109,6 +128,7 @@ def _time_one(solver, kind, cell, setting, repeats, cold):
     while i <= repeats:                   # call 0 is the warm-up
         if cold:
             shooting.scale_free_shot.cache_clear()
+        shooting.layered_candidates.cache_clear()     # a layered solve's own cache: never timed warm
         t0 = time.perf_counter()
         band = _minimum(solver, cell, kind, setting)
         dt = time.perf_counter() - t0
@@ -130,7 +150,8 @@ def work_precision(settings, repeats, refs, problems=PROBLEMS, label=""):
             error, seconds, nfev, failed = 0.0, 0.0, 0, ""
             for problem, (q_ref, d_ref) in zip(problems, refs):
                 kind, k = problem[0], problem[1]
-                cell = Cell(k, surcharge=problem[2] if len(problem) > 2 else 0.0)
+                cell = Cell(k, surcharge=problem[2] if len(problem) > 2 else 0.0,
+                            layers=problem[3] if len(problem) > 3 else ())
                 try:
                     band, dt = _time_one(solver, kind, cell, setting, repeats, cold=False)
                 except SolveError as exc:
@@ -207,6 +228,33 @@ def loaded_stability_map(xs, p=LOADED_MAP_LOAD, methods=LOADED_MAP_METHODS, log=
     return outcomes
 
 
+def layered_stability_map(xs, contrasts=LAYERED_MAP_CONTRASTS, methods=LAYERED_MAP_METHODS, log=_log):
+    """The same judgement on two-layer cells (interface at H/2, contrast m), against the reference's
+    own least-dissipation band (refracted, or for m > 1 deflected bands as well)."""
+    outcomes = {}
+    cells = [(m, x, ((x / 2, m),)) for m in contrasts for x in xs]
+    truth = [reference.layered_minimum(x, 0.0, layers, grid=16) for _, x, layers in cells]
+    for name, (setting, tol) in methods.items():
+        row = []
+        for (m, x, layers), (kind, R_c, h_top, D, deflected) in zip(cells, truth):
+            try:
+                band = solvers.solve(x, layers=layers, method=name, rtol=setting)
+            except SolveError:
+                row.append("reported failure")
+                continue
+            err = max(abs(band.R_c - float(R_c)), abs(band.h_top - float(h_top)), abs(band.dissipation - float(D)))
+            if band.kind == kind and err <= tol:
+                row.append("converged")
+            elif band.kind != kind or band.deflected != deflected:
+                row.append("wrong extremal")
+            else:
+                row.append("wrong, unreported")
+        outcomes[f"{name} (layered)"] = row
+        log(f"layered map {name:16s}: " + ", ".join(f"{o}: {row.count(o)}" for o in OUTCOMES if row.count(o)))
+    labels = [f"{x:g} (mu2={m:g})" for m, x, _ in cells]
+    return labels, outcomes, truth
+
+
 def sweep_benchmark(n):
     """Seconds for an n-point sweep 0.01..5 (every extremal, stability) against a solve_bvp loop."""
     from . import branches
@@ -225,7 +273,7 @@ def sweep_benchmark(n):
     return family, bvp, sum(len(b) for b in bands), loop_failures
 
 
-def warm_solve_ratio(repeats=20):
+def warm_solve_ratio(repeats=20, layered_refs=None):
     """eulag.solve (default path, after one warm-up solve in the process) against a tuned solve_bvp.
 
     solve_bvp is tuned on the same problems: graph form in depth with its singular term,
@@ -236,6 +284,8 @@ def warm_solve_ratio(repeats=20):
     cases = [(f"plain H/Rs={k:g} ({kind})", Cell(k), kind) for kind, k in PROBLEMS] + \
         [(f"loaded H/Rs={x:g}, h0/Rs={p:g}", Cell(x, surcharge=p), kind) for kind, x, p in LOADED_PROBLEMS]
     refs = reference_values() + loaded_reference_values()
+    layered = [(f"layered H/Rs={x:g}, mu2={m[0][1]:g} ({kind})", Cell(x, layers=m), kind)
+               for kind, x, _, m in LAYERED_PROBLEMS]
     bvp = solvers.get_method("bvp")
     for (label, cell, kind), (q_ref, d_ref) in zip(cases, refs):
         solvers.solve(cell)                                   # warm-up (and cache) in this process
@@ -250,6 +300,17 @@ def warm_solve_ratio(repeats=20):
             q = band.R_c if kind == "open" else band.h_top
             timings[name] = (best, max(abs(q - q_ref), abs(band.dissipation - d_ref)))
         rows.append((label, *timings["eulag"], *timings["bvp"], timings["bvp"][0] / timings["eulag"][0]))
+    # layered cells: solve_bvp does not carry the corner, so eulag.solve is timed alone (cache cleared)
+    for (label, cell, kind), (q_ref, d_ref) in zip(layered, layered_refs or layered_reference_values()):
+        best = math.inf
+        for _ in range(max(2, repeats // 5)):
+            shooting.layered_candidates.cache_clear()
+            t0 = time.perf_counter()
+            band = solvers.solve(cell)
+            best = min(best, time.perf_counter() - t0)
+        q = band.R_c if kind == "open" else band.h_top
+        rows.append((label, best, max(abs(q - q_ref), abs(band.dissipation - d_ref)), math.nan, math.nan,
+                     math.nan))
     return rows
 
 
@@ -274,7 +335,7 @@ def plot_work_precision(runs, path_stem):
         b.set_xlabel("right-hand-side evaluations")
         a.set_ylabel("max error in $R_c/R_s$, $h_\\mathrm{top}/R_s$, $D/R_s^4$")
         b.legend(fontsize=7.5, frameon=False, loc="upper right")
-        fig.suptitle("Work-precision: open bands at $H/R_s$=0.3, 0.6; closed at 1.2", fontsize=10)
+        fig.suptitle("Work-precision: plain cell (open at $H/R_s$=0.3, 0.6; closed at 1.2), loaded and two-layer cells", fontsize=10)
         fig.tight_layout()
         for ext in (".png", ".svg"):
             fig.savefig(str(path_stem) + ext)
@@ -282,7 +343,7 @@ def plot_work_precision(runs, path_stem):
 
 
 def plot_stability_map(ratios, outcomes, path_stem,
-                       xlabel="$H/R_s$ (log grid 1e-3 to 100, then dense across 0.69 to 0.75)"):
+                       xlabel="$H/R_s$ (log grid 1e-3 to 100, then dense across 0.69 to 0.75)", ticklabels=None):
     from .figures import STYLE, plt
     from matplotlib.colors import ListedColormap
     colors = ["tab:green", "tab:orange", "tab:blue", "tab:red"]
@@ -294,7 +355,8 @@ def plot_stability_map(ratios, outcomes, path_stem,
                   interpolation="nearest")
         ax.set_yticks(range(len(names)), [LABELS.get(n, n) for n in names])
         step = max(1, len(ratios) // 16)
-        ax.set_xticks(range(0, len(ratios), step), [f"{k:.3g}" for k in ratios[::step]], rotation=60)
+        ticks = ticklabels if ticklabels is not None else [f"{k:.3g}" for k in ratios]
+        ax.set_xticks(range(0, len(ratios), step), ticks[::step], rotation=60)
         ax.set_xlabel(xlabel)
         from matplotlib.patches import Patch
         ax.legend(handles=[Patch(color=c, label=o) for c, o in zip(colors, OUTCOMES)], ncol=4,
@@ -310,7 +372,7 @@ def write_map(path, xs, outcomes):
     with open(path, "w", newline="") as f:
         f.write(f"# GENERATED by `eulag bench` on {machine()}\n")
         w = csv.writer(f)
-        w.writerow(["method", *[f"{x:.6g}" for x in xs]])
+        w.writerow(["method", *[x if isinstance(x, str) else f"{x:.6g}" for x in xs]])
         for name, row in outcomes.items():
             w.writerow([name, *row])
 
@@ -337,8 +399,15 @@ def run(out="bench-out", quick=False):
         loaded_settings = {"reverse": [1e-12], "bvp": [1e-8]}
     runs += work_precision(loaded_settings, 1 if quick else 3, loaded_reference_values(),
                            LOADED_PROBLEMS, label=" (loaded)")
+    _log("two-layer cell (Snell's law at the interface)")
+    layered_settings = {"reverse": [1e-6, 1e-9, 1e-12], "forward": [1e-9, 1e-12], "bvp": [1e-8],
+                        "direct-gradient": [1e-3, 1e-4]}
+    if quick:
+        layered_settings = {"reverse": [1e-12], "bvp": [1e-8]}
+    layered_refs = layered_reference_values()
+    runs += work_precision(layered_settings, 1, layered_refs, LAYERED_PROBLEMS, label=" (layered)")
     _log("warm eulag.solve against tuned solve_bvp")
-    ratios_rows = warm_solve_ratio(5 if quick else 20)
+    ratios_rows = warm_solve_ratio(5 if quick else 20, layered_refs)
     with open(out / "runs.csv", "w", newline="") as f:
         f.write(f"# GENERATED by `eulag bench` on {machine()}\n")
         w = csv.writer(f)
@@ -362,6 +431,15 @@ def run(out="bench-out", quick=False):
     plot_stability_map(np.array(xs), loaded_outcomes, out / "stability_map_loaded",
                        xlabel=f"$H/R_s$ at $h_0/R_s$ = {LOADED_MAP_LOAD:g}")
 
+    xs_layered = [0.5, 0.8] if quick else [0.3, 0.5, 0.7, 0.9]
+    contrasts = (2.0,) if quick else LAYERED_MAP_CONTRASTS
+    _log(f"layered stability map: {len(xs_layered) * len(contrasts)} two-layer cells")
+    labels, layered_outcomes, layered_truth = layered_stability_map(xs_layered, contrasts)
+    write_map(out / "stability_map_layered.csv", labels, layered_outcomes)
+    plot_stability_map(np.arange(len(labels)), layered_outcomes, out / "stability_map_layered",
+                       xlabel="two-layer cells: $H/R_s$ (interface at $H/2$, contrast $\\mu_2/\\mu_1$)",
+                       ticklabels=labels)
+
     n_sweep = 20 if quick else 1000
     _log(f"{n_sweep}-point sweep against a solve_bvp loop")
     fam, bvp, count, loop_failures = sweep_benchmark(n_sweep)
@@ -373,11 +451,13 @@ def run(out="bench-out", quick=False):
              f"{'method':42s}" + "".join(f"{'<= %.0e' % t:>22s}" for t in TARGETS)]
     base = {t: time_to_reach(runs, "bvp", t) for t in TARGETS}
     base_loaded = {t: time_to_reach(runs, "bvp (loaded)", t) for t in TARGETS}
-    for name in list(settings) + [n + " (loaded)" for n in loaded_settings]:
+    for name in list(settings) + [n + " (loaded)" for n in loaded_settings] + \
+            [n + " (layered)" for n in layered_settings]:
         cells = []
         for t in TARGETS:
             s = time_to_reach(runs, name, t)
-            ref = base_loaded[t] if name.endswith("(loaded)") else base[t]
+            ref = base_loaded[t] if name.endswith("(loaded)") else math.nan if name.endswith("(layered)") \
+                else base[t]
             cells.append("not reached" if math.isnan(s) else
                          f"{s * 1e3:9.2f} ms" + ("" if math.isnan(ref) else f" ({ref / s:6.1f}x)"))
         lines.append(f"{LABELS.get(name, name):42s}" + "".join(f"{c:>22s}" for c in cells))
@@ -386,6 +466,10 @@ def run(out="bench-out", quick=False):
               "eulag.solve (default path, warm: one solve first in the process) against solve_bvp tuned",
               "(graph form in depth, singular term, 40 initial nodes, tol 1e-8), best of repeats:"]
     for label, te, ee, tb, eb, ratio in ratios_rows:
+        if math.isnan(tb):
+            lines.append(f"  {label:34s} eulag {te * 1e3:8.3f} ms (error {ee:.1e})   solve_bvp: cannot carry "
+                         "the corner (one mesh), no ratio")
+            continue
         lines.append(f"  {label:34s} eulag {te * 1e3:8.3f} ms (error {ee:.1e})   solve_bvp {tb * 1e3:8.3f} ms "
                      f"(error {eb:.1e})   ratio {ratio:6.1f}x")
     lines += ["",
@@ -400,6 +484,10 @@ def run(out="bench-out", quick=False):
     lines.append(f"Loaded stability map (h0/Rs = {LOADED_MAP_LOAD:g}, {len(xs)} values of H/Rs "
                  f"{', '.join(f'{x:g}' for x in xs)}):")
     for name, row in loaded_outcomes.items():
+        lines.append(f"  {name:42s}" + ", ".join(f"{o} {row.count(o)}" for o in OUTCOMES if row.count(o)))
+    lines.append(f"Layered stability map (interface at H/2; cells {', '.join(labels)}; reference minimum "
+                 + ", ".join(f"{'deflected ' if t[4] else ''}{t[0]}" for t in layered_truth) + "):")
+    for name, row in layered_outcomes.items():
         lines.append(f"  {name:42s}" + ", ".join(f"{o} {row.count(o)}" for o in OUTCOMES if row.count(o)))
     lines.append(f"\nTotal bench time {time.perf_counter() - t_start:.1f} s.")
     (out / "summary.txt").write_text("\n".join(lines) + "\n")

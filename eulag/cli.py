@@ -215,7 +215,8 @@ def run_solve(args):
         for line in _interface_lines(best):
             print(f"    {line}")
         if len(bands) > 1:
-            print(f"all {len(bands)} bands, by dissipation:")
+            what = "bands (extremals and deflected)" if any(b.deflected for b in bands) else "extremals"
+            print(f"all {len(bands)} {what}, by dissipation:")
             for b in bands:
                 print(f"  {_line(b)}")
     if csv_path:
@@ -271,6 +272,9 @@ def run_derive(args):
         ("free-end condition under a load (h0 > 0)", d.free_end_condition()),
         ("corner condition at an interface (Weierstrass-Erdmann)", d.corner_condition()),
         ("Snell's law (a = angle from the vertical)", d.snell_law()),
+        ("critical angle sin a_c (no refraction from layer 1 beyond it)", d.critical_angle()),
+        ("deflected band: sin a arriving from mu_1, leaving into mu_2, along a stretch of friction mu_s",
+         d.deflection_conditions()[:2]),
         ("Jacobi equation: eta'' (eta_h = eta')", d.jacobi_equation()[2]),
         ("indicial polynomial at the surface (roots 0, 0: r'(H) = 0 is regular)", d.indicial_polynomial("open")),
         ("indicial polynomial at the apex (roots 0, -1: h'(0) = 0 is regular)", d.indicial_polynomial("closed")),

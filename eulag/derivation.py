@@ -184,6 +184,38 @@ def critical_angle():
     return sp.simplify(sin_ac.subs({sp.Symbol("mu_1", real=True): mu1, sp.Symbol("mu_2", real=True): mu2}))
 
 
+def deflection_conditions():
+    """A band that runs along an interface h = h_k (a deflected band), from the weight alone.
+
+    The stretch from r_b inward of r_a lies on the side of friction mu_s and costs
+    integral_{r_b}^{r_a} weight dr (it is horizontal).  Moving its ends along the interface, with
+    dD_piece/d(end) = -+ dL/dr' of the piece there (the endpoint formula), gives at r_a (the
+    band arrives from below, friction mu_1) and at r_b (it leaves upward into mu_2):
+
+        mu_1 sin a_1 + mu_s = 0,    mu_2 sin a_2 + mu_s = 0.
+
+    With mu_s the lower of the two frictions (the band runs on the weak side) the side of the
+    stretch arrives or leaves tangentially (sin a = -1) and the other at the critical angle.
+    ``lift`` is d(weight)/dh along the stretch: negative, so a stretch rises off the interface
+    unless the layer above is the stronger one (a stretch above the interface always rises).
+    Returns (sin a_1 from the first condition, sin a_2 from the second, lift).
+    """
+    a1, a2, r_a, r_b = sp.symbols("a_1 a_2 r_a r_b", real=True)
+    mu1, mu2, mus = sp.symbols("mu_1 mu_2 mu_s", positive=True)
+    x = sp.Symbol("x", positive=True)
+    stretch = sp.integrate(weight(x, H + h0 - w).subs(mu, mus), (x, r_b, r_a))
+    # dL/dr' at an end of a piece, with r' = tan a (|a| < pi/2): mu r**2 w sin a
+    end_momentum = lambda m, radius, a: (momentum().subs({p: sp.tan(a), mu: m, r_: radius})
+                                         .subs(sp.sqrt(sp.tan(a)**2 + 1), 1 / sp.cos(a)))
+    arrive = sp.Eq(sp.simplify(end_momentum(mu1, r_a, a1) + sp.diff(stretch, r_a)), 0)
+    leave = sp.Eq(sp.simplify(-end_momentum(mu2, r_b, a2) + sp.diff(stretch, r_b)), 0)
+    S = sp.Symbol("S")
+    (sin_a1,) = sp.solve(arrive.subs(sp.sin(a1), S), S)
+    (sin_a2,) = sp.solve(leave.subs(sp.sin(a2), S), S)
+    lift = sp.diff(weight(r_, h), h)
+    return sin_a1, sin_a2, lift
+
+
 @functools.lru_cache(maxsize=None)
 def jacobi_equation():
     """The accessory (Jacobi) equation of the second variation along an extremal r(h).

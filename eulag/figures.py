@@ -387,7 +387,7 @@ def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
     return path
 
 
-def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2.0, 3.0)):
+def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2.0, 3.0), heights=9):
     """(a) Refracted bands of the two-layer cell (H, layers=((fraction H, m),)) for several
     contrasts m = mu_2/mu_1, the interface drawn; (b) the angle from the vertical below (incidence)
     against above (refraction) at the crossings of bands over a range of interface heights, with
@@ -424,7 +424,7 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
             if m == 1.0:
                 continue
             pts = []
-            for f in np.linspace(0.1, 0.9, 9):
+            for f in np.linspace(0.1, 0.9, heights):
                 for band in solvers.extremals(H, layers=((f * H, m),)):
                     for c in band.crossings:
                         if c.angle_below != -np.pi / 2:        # not where a deflected band leaves

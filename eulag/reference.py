@@ -317,7 +317,9 @@ def layered_closed_shot(x, p, layers, h_top, stop=None):
     sol = _solution("closed")
     target = (p + first) / u0                      # the scale-free head at the layer's bottom
     # the first crossing of U(t) = target: bracket on a grid in t = ln(rho/u0), then refine
-    ts = [mp.log(START) + i * (mp.log(10 / START)) / 200 for i in range(201)]
+    # from just inside the solution's start (at a lower working precision log(START) can round below it)
+    lo = mp.log(2 * START)
+    ts = [lo + i * (mp.log(10) - lo) / 200 for i in range(201)]
     g = lambda t: sol(t)[0] - target
     with mp.workdps(12):
         vals = [g(t) for t in ts]
@@ -398,10 +400,10 @@ def deflected(x, p, layers, grid=24, tops=True):
     return out
 
 
-def layered_minimum(x, p, layers):
+def layered_minimum(x, p, layers, grid=24):
     """The least-dissipation band (kind, R_c, h_top, D, deflected) of a layered cell, from the
     reference's own refracted and (two-layer, stronger top) deflected bands."""
-    found = [row + (False,) for row in layered_extremals(x, p, layers)]
+    found = [row + (False,) for row in layered_extremals(x, p, layers, grid)]
     if len(layers) == 1 and layers[0][1] > 1:
-        found += [row[:4] + (True,) for row in deflected(x, p, layers)]
+        found += [row[:4] + (True,) for row in deflected(x, p, layers, grid)]
     return min(found, key=lambda row: row[3])

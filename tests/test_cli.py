@@ -46,6 +46,33 @@ def test_bad_input_is_one_line_and_status_2(args, word):
     assert len(lines) == 1 and word in lines[0]
 
 
+def test_layered_solve_reports_crossings_and_deflection():
+    out = run("solve", "--H", "0.5", "--layer", "0.25:0.5")
+    assert out.returncode == 0, out.stderr
+    assert "mu = 0.5 from h = 0.25" in out.stdout and "crosses h = 0.25" in out.stdout
+    assert "Snell residual" in out.stdout
+    out = run("solve", "--H", "0.5", "--layer", "0.25:2", "--json")
+    data = json.loads(out.stdout)
+    assert data["best"]["deflected"] and data["best"]["segments"][0]["height"] == 0.25
+    assert any(b["crossings"] for b in data["extremals"])
+    out = run("solve", "--H", "0.6", "--layer", "0.2:0.7", "--layer", "0.4:1.3")
+    assert out.returncode == 0 and out.stdout.count("crosses h =") == 2
+
+
+@pytest.mark.parametrize("layer", ["0.3-0.5", "a:b", "0.3:0.5:1", "0.6:2", "-0.1:2", "0.3:0", "0.3:nan",
+                                   "inf:1"])
+def test_bad_layer_is_one_line_naming_layers(layer):
+    out = run("solve", "--H", "0.5", "--layer", layer)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "layers" in lines[0], lines
+
+
+def test_layers_out_of_order_are_rejected():
+    out = run("solve", "--H", "0.5", "--layer", "0.3:2", "--layer", "0.2:1")
+    assert out.returncode == 2 and "layers[1]" in out.stderr and "increase" in out.stderr
+
+
 def test_loaded_solve_phase_and_phase_diagram(tmp_path):
     out = run("solve", "--H", "0.3", "--surcharge", "0.5")
     assert out.returncode == 0 and "surcharge h0 = 0.5" in out.stdout and "R_c = 0.91272847477" in out.stdout

@@ -22,16 +22,28 @@ def test_each_new_figure_draws(tmp_path):
     assert figures.plot_phase(eulag.transition(), tmp_path / "f5.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_layer_figures_draw(tmp_path):
+    # quick versions of the refraction figure and the layer map (the command draws the full grids)
+    from eulag import branches, figures
+    path = figures.plot_refraction(tmp_path / "refraction.pdf", contrasts=(0.5, 2.0), heights=2)
+    assert path.read_bytes()[:4] == b"%PDF"
+    rows = branches.layer_map(0.8, [0.5, 2.0], [0.1, 0.5])
+    assert [r[2] for r in rows] == ["closed in the top layer", "refracted", "deflected",
+                                    "closed in the bottom layer"]
+    assert figures.plot_layer_map(rows, tmp_path / "map.png", 0.8).read_bytes()[:4] == b"\x89PNG"
+
+
 @pytest.mark.slow
 def test_figures_command_writes_png_pdf_and_index(tmp_path):
     out = subprocess.run([sys.executable, "-m", "eulag", "figures", "--out", str(tmp_path)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    for name in ("fig2", "fig3", "fig4", "fig5", "limits", "phase_diagram", "loaded_heights"):
+    for name in ("fig2", "fig3", "fig4", "fig5", "limits", "phase_diagram", "loaded_heights", "refraction",
+                 "layer_map"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     index = (tmp_path / "index.md").read_text()
-    assert index.startswith("<!-- GENERATED") and index.count("![") == 7
+    assert index.startswith("<!-- GENERATED") and index.count("![") == 9
     # the PDFs carry no creation date, so a re-run writes the same bytes
     assert b"CreationDate" not in (tmp_path / "fig5.pdf").read_bytes()
 
