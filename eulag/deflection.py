@@ -36,13 +36,15 @@ from . import refraction
 from .model import Crossing, Segment, SolverStats
 from .shooting import KINDS, FreeEndShot, PiecewiseCurve, brentq, make_band
 
-SCAN = 40                 # shots per family scan (loose); every sign change is then refined
-SCAN_RTOL = 1e-7
+SCAN = 44                 # shots per family scan (loose); every sign change is then refined
+SCAN_RTOL = 1e-5
 
 
 def _grid(lo, hi, n=SCAN):
-    z = np.linspace(-12.0, 12.0, n)
-    return lo + (hi - lo) / (1.0 + np.exp(-z))
+    """Clustered (logistically) to both ends of (lo, hi), with as many more evenly spaced."""
+    z = np.linspace(-12.0, 12.0, n // 2)
+    frac = np.union1d(1.0 / (1.0 + np.exp(-z)), np.linspace(0.0, 1.0, n - n // 2 + 2)[1:-1])
+    return lo + (hi - lo) * frac
 
 
 class _LowerShot:
@@ -62,9 +64,23 @@ class _LowerShot:
             self.residual = self.slope = math.nan
 
 
-def _roots(shoot, grid, landed):
-    """Sign changes of shoot(p).residual over the grid (loose shots), refined by Newton in the bracket."""
+def _roots(shoot, grid, landed, edges=10):
+    """Sign changes of shoot(p).residual over the grid (loose shots), refined by Newton in the
+    bracket; next to a shot that went astray, bisect towards the edge of the landed range first."""
     shots = [shoot(p, True) for p in grid]
+    more = []
+    for a, b in zip(shots, shots[1:]):
+        if (a.ended == landed) == (b.ended == landed):
+            continue
+        good, bad = (a, b) if a.ended == landed else (b, a)
+        for _ in range(edges):
+            mid = shoot(0.5 * (good.param + bad.param), True)
+            if mid.ended == landed:
+                more.append(mid)
+                good = mid
+            else:
+                bad = mid
+    shots = sorted(shots + more, key=lambda s: s.param)
     out, cost = [], [len(shots), sum(s.nfev for s in shots)]
     for a, b in zip(shots, shots[1:]):
         if a.ended != landed or b.ended != landed or a.residual * b.residual > 0:
@@ -113,13 +129,16 @@ def deflected_bands(cell, rtol):
             lo, hi = (0.0, 1.0) if kind == "open" else (h_k, cell.H)
 
             def shoot(p, loose, kind=kind):
-                s = FreeEndShot(cell, kind, float(p), SCAN_RTOL if loose else rtol, dense=not loose,
-                                stop_at=w_k)
+                s = FreeEndShot(cell, kind, float(p), SCAN_RTOL if loose else rtol, dense=False, stop_at=w_k)
                 s.residual -= target
                 return s
             found, cost = _roots(shoot, _grid(lo, hi), "interface")
             shots, nfev = shots + cost[0], nfev + cost[1]
             uppers += [s for s in found if abs(s.residual) < 1e-11]
+        # the profiles: each piece shot once more with dense output
+        uppers = [dataclasses.replace(u, dense=True) for u in uppers]
+        for u in uppers:
+            u.residual -= target
         for lower in lowers:
             dense_lower = _LowerShot(cell, w_k, mu_b, lower.param, rtol, dense=True)
             for upper in uppers + [None]:

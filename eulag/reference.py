@@ -23,6 +23,9 @@ the surface, head w = p + d, a regular end r(0) = R_c, r_d(0) = 0:
     r_dd = (1 + r_d**2) (2/r - r_d/w),   D_d = r**2 w sqrt(1 + r_d**2)
 Loaded cupola: the plain cupola of height H + h0 (the head is all that
 enters the equation), provided its apex lies below the surface.
+
+Layered cells (20 digits): see the section below; the refraction is done by hand on the
+graph slopes.
 """
 import functools
 
@@ -319,11 +322,11 @@ def layered_closed_shot(x, p, layers, h_top, stop=None):
     # the first crossing of U(t) = target: bracket on a grid in t = ln(rho/u0), then refine
     # from just inside the solution's start (at a lower working precision log(START) can round below it)
     lo = mp.log(2 * START)
-    ts = [lo + i * (mp.log(10) - lo) / 200 for i in range(201)]
+    ts = [lo + i * (mp.log(10) - lo) / 60 for i in range(61)]
     g = lambda t: sol(t)[0] - target
     with mp.workdps(12):
         vals = [g(t) for t in ts]
-    i = next(j for j in range(200) if vals[j] * vals[j + 1] <= 0)
+    i = next(j for j in range(60) if vals[j] * vals[j + 1] <= 0)
     t = mp.findroot(g, (ts[i], ts[i + 1]), solver="anderson", tol=mp.mpf(10) ** -26)
     y = sol(t)
     rho1 = mp.exp(t)
@@ -334,33 +337,59 @@ def layered_closed_shot(x, p, layers, h_top, stop=None):
     return _graph_down(r, q, D, first, column, p, stop)
 
 
-def _scan_roots(g, grid):
-    """Roots of g by the reference's own scan (12 digits for signs) and findroot on each bracket."""
+def _scan_roots(g, grid, edges=10):
+    """Roots of g by the reference's own scan (12 digits for signs) and findroot on each bracket.
+    Where g fails next to a value (past a critical angle), the scan bisects towards the edge."""
+    def value(c):
+        try:
+            return g(c)
+        except (Critical, ZeroDivisionError, ValueError, StopIteration):
+            return None
     with mp.workdps(12):
-        vals = []
-        for c in grid:
-            try:
-                vals.append(g(c))
-            except (Critical, ZeroDivisionError, ValueError, StopIteration):
-                vals.append(None)
+        vals = [value(c) for c in grid]
+        points = list(zip(grid, vals))
+        for (a, fa), (b, fb) in zip(list(points), list(points)[1:]):
+            if (fa is None) == (fb is None):
+                continue
+            good, bad = (a, b) if fa is not None else (b, a)
+            for _ in range(edges):
+                mid = (good + bad) / 2
+                fm = value(mid)
+                if fm is None:
+                    bad = mid
+                else:
+                    points.append((mid, fm))
+                    good = mid
+        points.sort(key=lambda pv: pv[0])
+        grid, vals = [pv[0] for pv in points], [pv[1] for pv in points]
     out = []
     for a, b, fa, fb in zip(grid, grid[1:], vals, vals[1:]):
         if fa is not None and fb is not None and fa * fb < 0:
-            out.append(mp.findroot(g, (a, b), solver="anderson", tol=mp.mpf(10) ** -24))
+            out.append(mp.findroot(g, (a, b), solver="anderson", tol=mp.mpf(10) ** (4 - 2 * mp.mp.dps)))
     return out
 
 
-def layered_extremals(x, p, layers, grid=24):
+#: Working digits of the layered reference: 20 (1e-10 is asked of eulag; each layer is a new odefun).
+LAYERED_DPS = 20
+
+
+def layered_extremals(x, p, layers, grid=24, kinds=("open", "closed")):
     """Reference refracted bands of a layered cell: [(kind, R_c, h_top, D)], from its own scans in
     R_c over (0.05, 1) and in h_top over (0, H)."""
-    x, p = mp.mpf(x), mp.mpf(p)
+    with mp.workdps(LAYERED_DPS):
+        return _layered_extremals(mp.mpf(x), mp.mpf(p), layers, grid, kinds)
+
+
+def _layered_extremals(x, p, layers, grid, kinds):
     out = []
     cs = [mp.mpf("0.05") + mp.mpf("0.95") * (1 - (mp.mpf(i) / grid) ** 2) for i in range(grid)][::-1]
-    for c in _scan_roots(lambda c: layered_open_shot(x, p, layers, c)[0] - 1, cs):
-        out.append(("open", c, x, layered_open_shot(x, p, layers, c)[2]))
+    if "open" in kinds:
+        for c in _scan_roots(lambda c: layered_open_shot(x, p, layers, c)[0] - 1, cs):
+            out.append(("open", c, x, layered_open_shot(x, p, layers, c)[2]))
     hs = [x * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
-    for h in _scan_roots(lambda h: layered_closed_shot(x, p, layers, h)[0] - 1, hs):
-        out.append(("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h)[2]))
+    if "closed" in kinds:
+        for h in _scan_roots(lambda h: layered_closed_shot(x, p, layers, h)[0] - 1, hs):
+            out.append(("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h)[2]))
     return out
 
 
@@ -376,7 +405,13 @@ def _lower_piece(x, p, h1, r_a):
 def deflected(x, p, layers, grid=24, tops=True):
     """Reference deflected bands of a two-layer cell with a stronger top layer (mu_2 > 1):
     [(kind, R_c, h_top, D, r_a, r_b)] from the reference's own scans in r_a and in the top piece's
-    R_c / h_top (``tops=False``: the lids only, r_b = 0).  The stretch along the interface costs w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1)."""
+    R_c / h_top (``tops=False``: the lids only, r_b = 0).  The stretch along the interface costs
+    w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1)."""
+    with mp.workdps(LAYERED_DPS):
+        return _deflected(x, p, layers, grid, tops)
+
+
+def _deflected(x, p, layers, grid, tops):
     (h1, mu2), = layers
     x, p, h1, mu2 = mp.mpf(x), mp.mpf(p), mp.mpf(h1), mp.mpf(mu2)
     w1, d1 = p + x - h1, x - h1

@@ -508,8 +508,9 @@ class _RootFinder:
         self.shots = self.nfev = 0
 
     def shoot(self, param, loose=False):
+        # no dense output: a band's profile is shot again, densely, when first drawn
         shot = FreeEndShot(self.cell, self.kind, float(param), self.scan_rtol if loose else self.rtol,
-                           dense=not loose)
+                           dense=False)
         self.shots += 1
         self.nfev += shot.nfev
         return shot
@@ -552,10 +553,28 @@ class _RootFinder:
             t = new
         return None
 
-    def scan(self, n=80, uniform=0):
-        """Every root the scan brackets: sign changes of F between consecutive landed shots."""
+    def scan(self, n=80, uniform=0, edges=0):
+        """Every root the scan brackets: sign changes of F between consecutive landed shots.
+
+        ``edges`` > 0: where a landed shot neighbours one that went astray (in a layered cell, past
+        a critical angle), bisect ``edges`` times towards the edge of the landed range, so that
+        a root between the last landed grid point and that edge is bracketed too."""
         grid = _param_grid(self.kind, self.cell, n, uniform)
         shots = [self.shoot(p, loose=True) for p in grid]
+        if edges:
+            more = []
+            for left, right in zip(shots, shots[1:]):
+                if (left.ended == "foot") == (right.ended == "foot"):
+                    continue
+                landed, astray = (left, right) if left.ended == "foot" else (right, left)
+                for _ in range(edges):
+                    mid = self.shoot(0.5 * (landed.param + astray.param), loose=True)
+                    if mid.ended == "foot":
+                        more.append(mid)
+                        landed = mid
+                    else:
+                        astray = mid
+            shots = sorted(shots + more, key=lambda shot: shot.param)
         roots = []
         for left, right in zip(shots, shots[1:]):
             if left.ended != "foot" or right.ended != "foot":
@@ -898,9 +917,11 @@ class ReverseShooting:
         return _success(bands, stats)
 
 
-#: Free-end shots per kind in a layered cell's scan: clustered to the ends, and evenly spaced
-#: (every sign change is then refined).
-LAYERED_SCAN = (24, 30)
+#: Free-end shots per kind in a layered cell's scan: clustered to the ends, evenly spaced, and
+#: bisections towards the edge of each range of landed shots (every sign change is then refined).
+LAYERED_SCAN = (24, 30, 10)
+#: The scan's shots need only the residual's sign (tested to give the same roots as 1e-7).
+LAYERED_SCAN_RTOL = 1e-5
 
 
 @functools.lru_cache(maxsize=32)
@@ -912,6 +933,7 @@ def layered_candidates(cell, rtol):
     for kind in KINDS:
         t1 = time.perf_counter()
         finder = _RootFinder(cell, kind, rtol)
+        finder.scan_rtol = LAYERED_SCAN_RTOL
         roots = finder.scan(*LAYERED_SCAN)
         shots, nfev = shots + finder.shots, nfev + finder.nfev
         stats = SolverStats("reverse", finder.shots, finder.nfev, time.perf_counter() - t1)

@@ -56,7 +56,12 @@ def _check_against_reference(x, p, layers, tol=1e-10, deflection=False, grid=24)
 
 
 def test_refracted_open_band_against_the_reference():
-    _check_against_reference(0.5, 0.0, SLIPPERY_TOP, grid=10)
+    # the quick version (open bands only) of the slow test below, which has this cell in full
+    rows = reference.layered_extremals(0.5, 0.0, SLIPPERY_TOP, grid=10, kinds=("open",))
+    (kind, R_c, h_top, D), = rows
+    best = eulag.solve(0.5, layers=SLIPPERY_TOP)
+    assert best.kind == "open" and not best.deflected
+    assert abs(best.R_c - float(R_c)) < 1e-10 and abs(best.dissipation / float(D) - 1) < 1e-10
 
 
 def test_deflected_lid_against_the_reference():
@@ -72,6 +77,7 @@ def test_deflected_lid_against_the_reference():
     (0.5, 0.0, ((0.45, 3.0),), True),               # a deflected open band as well
     (0.6, 0.0, ((0.2, 0.7), (0.4, 1.3)), False),    # two interfaces
     (0.5, 0.0, ROUGH_TOP, True),                    # the quick lid test's cell, in full
+    (0.5, 0.0, SLIPPERY_TOP, False),                # the quick refraction test's cell, in full
 ])
 def test_layered_bands_against_the_reference(x, p, layers, deflection):
     _check_against_reference(x, p, layers, deflection=deflection)
