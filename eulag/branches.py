@@ -9,6 +9,8 @@ H/R_s ~ 0.7, with a fold of H/R_s at each turn.  Sweeps, the transition and
 the effective exponent read the cached shots.
 
 Under a load the transition moves with p = h0/R_s: see :func:`transition`.
+In a two-layer cell :func:`layer_map` tells what the least-dissipation band
+does over the friction contrast and the interface height.
 """
 from __future__ import annotations
 
@@ -237,16 +239,12 @@ def layer_map(H, contrasts, fractions, Rs=1.0, progress=None):
     contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.
 
     Returns rows (m, f, behaviour, band), contrast-major."""
+    from . import solvers
     rows = []
     for i, m in enumerate(contrasts):
         for f in fractions:
-            band = shooting_solve(Cell(H, Rs, layers=((f * H, m),)))
+            band = solvers.solve(Cell(H, Rs, layers=((f * H, m),)))
             rows.append((float(m), float(f), band_behaviour(band), band))
         if progress:
             progress(i + 1, len(contrasts))
     return rows
-
-
-def shooting_solve(cell):
-    from . import solvers
-    return solvers.solve(cell)

@@ -406,7 +406,7 @@ def run_bench(args):
 
 def run_figures(args):
     out = output_dir(args.out, "out")
-    _progress("figures: about half a minute")
+    _progress("figures: about a minute and a half")
     from .figures import write_all
     for path in write_all(out):
         print(path)

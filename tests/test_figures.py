@@ -39,11 +39,11 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     for name in ("fig2", "fig3", "fig4", "fig5", "limits", "phase_diagram", "loaded_heights", "refraction",
-                 "layer_map"):
+                 "deflection", "layer_map"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     index = (tmp_path / "index.md").read_text()
-    assert index.startswith("<!-- GENERATED") and index.count("![") == 9
+    assert index.startswith("<!-- GENERATED") and index.count("![") == 10
     # the PDFs carry no creation date, so a re-run writes the same bytes
     assert b"CreationDate" not in (tmp_path / "fig5.pdf").read_bytes()
 
