@@ -239,3 +239,27 @@ def test_forward_shooting_says_when_its_shots_pass_the_critical_angle():
     result = method.extremals(cell, 1e-10)
     assert method.critical, "no shot met the critical angle"
     assert result.success or "past the critical angle" in result.message
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("m, f, behaviour", [
+    (0.5, 0.1, "closed in the top layer"), (0.5, 0.3, "refracted"), (2.0, 0.2, "deflected"),
+    (2.0, 0.6, "closed in the bottom layer"),
+])
+def test_layer_map_agrees_with_direct_minimisation(m, f, behaviour):
+    # one cell of each kind of the layer map (H/Rs = 0.8): the lowest D that direct minimisation
+    # reaches from either start, extrapolated in n, is the shooting's least-dissipation band
+    from eulag.branches import band_behaviour
+    cell = Cell(0.8, layers=((f * 0.8, m),))
+    best = eulag.solve(cell)
+    assert band_behaviour(best) == behaviour
+    results = []
+    for start in ("open", "closed"):
+        try:
+            results.append(_direct_extrapolated(cell, start, ns=(200, 400)))
+        except eulag.SolveError:          # L-BFGS-B ran out of iterations from this start
+            pass
+    assert results
+    _, b, D = min(results, key=lambda t: t[1].dissipation)
+    assert b.kind == best.kind
+    assert abs(D / best.dissipation - 1) < 2e-5
