@@ -315,28 +315,40 @@ def warm_solve_ratio(repeats=20, layered_refs=None):
 
 
 def plot_work_precision(runs, path_stem):
+    """Error against time and against RHS evaluations; colour = method, line and marker = scene
+    (plain: solid circles, loaded: dashed squares, two-layer: dotted triangles)."""
     from .figures import STYLE, plt
+    scenes = {"": ("-", "o"), " (loaded)": ("--", "s"), " (layered)": (":", "^")}
+    bases = list(dict.fromkeys(r.method.split(" (")[0] for r in runs))
+    colours = {b: plt.get_cmap("tab10")(i % 10) for i, b in enumerate(bases)}
     with plt.rc_context(STYLE):
-        fig, (a, b) = plt.subplots(1, 2, figsize=(9.6, 4.2), sharey=True)
+        fig, (a, b) = plt.subplots(1, 2, figsize=(9.6, 5.4), sharey=True)
         for name in dict.fromkeys(r.method for r in runs):
             pts = sorted((r.seconds, r.nfev, r.error) for r in runs
                          if r.method == name and not r.failed and r.error > 0)
             if not pts:
                 continue
+            base = name.split(" (")[0]
+            scene = name[len(base):]
+            ls, marker = scenes.get(scene, ("-", "o"))
             t, f, e = zip(*pts)
-            e = np.maximum(e, 1e-16)
-            style = dict(marker="o", ms=4, lw=2.2 if name == "reverse" else 1.2, label=LABELS.get(name, name))
+            e = np.minimum(np.maximum(e, 1e-16), 1.0)
+            style = dict(marker=marker, ms=4, ls=ls, color=colours[base],
+                         lw=2.2 if base in ("reverse", "family") else 1.2, label=LABELS.get(name, name))
             a.loglog(t, e, **style)
             b.loglog(f, e, **style)
         for ax in (a, b):
             ax.axhline(1e-10, color="0.5", lw=0.7, ls=":")
-            ax.set_ylim(1e-16, 1e-1)
-        a.set_xlabel("wall time for the three problems [s]")
+            ax.set_ylim(1e-16, 2.0)
+        a.set_xlabel("wall time for the scene's problems [s]")
         b.set_xlabel("right-hand-side evaluations")
-        a.set_ylabel("max error in $R_c/R_s$, $h_\\mathrm{top}/R_s$, $D/R_s^4$")
-        b.legend(fontsize=7.5, frameon=False, loc="upper right")
-        fig.suptitle("Work-precision: plain cell (open at $H/R_s$=0.3, 0.6; closed at 1.2), loaded and two-layer cells", fontsize=10)
-        fig.tight_layout()
+        a.set_ylabel("max error in $R_c/R_s$, $h_\\mathrm{top}/R_s$, $D/R_s^4$ (capped at 1)")
+        fig.suptitle("Work-precision: plain cell (open at $H/R_s$ = 0.3, 0.6; closed at 1.2; solid), "
+                     "loaded (dashed) and two-layer cells (dotted)", fontsize=10)
+        handles, labels = a.get_legend_handles_labels()
+        fig.legend(handles, labels, fontsize=7.5, frameon=False, loc="lower center", ncol=3,
+                   bbox_to_anchor=(0.5, 0.0))
+        fig.tight_layout(rect=(0, 0.2, 1, 1))
         for ext in (".png", ".svg"):
             fig.savefig(str(path_stem) + ext)
         plt.close(fig)
