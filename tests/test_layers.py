@@ -150,7 +150,7 @@ def test_hessian_of_discretised_D_confirms_the_index_across_an_interface():
     bands = [b for b in eulag.extremals(0.6, layers=layers) if b.kind == "open" and not b.deflected]
     assert sorted(b.morse_index for b in bands) == [0, 1]
     weight = _weight(0.6, layers)
-    x = np.linspace(0, 0.6, 121)
+    x = np.linspace(0, 0.6, 61)
 
     def D(y):
         y = np.concatenate([[1.0], y])
