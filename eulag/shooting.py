@@ -998,49 +998,6 @@ class ForwardShooting:
         self.nfev = self.shots = 0
         self.critical = []            # interface heights where shots met the critical angle
 
-    def _shoot(self, cell, phi0, target, rtol, dense=False):
-        """Integrate from the bottom; returns (residual, solution, how it ended)."""
-        if cell.has_friction_layers:
-            return self._shoot_layered(cell, phi0, target, rtol, dense)
-        h0, k = cell.surcharge, cell.H
-        bottom = k + h0
-        eps_w = h0 if h0 > 0 else self.cutoff * k
-        eps_r = self.cutoff
-        top = lambda s, y: y[1] - eps_w
-        axis = lambda s, y: y[0] - eps_r
-        top.terminal = axis.terminal = True
-        top.direction = axis.direction = -1
-        if target == "open":
-            turn = lambda s, y: math.sin(y[2])          # h turns down
-            turn.direction = -1
-        else:
-            turn = lambda s, y: math.cos(y[2])          # turns back outward
-            turn.direction = 1
-        turn.terminal = True
-        length = 20.0 * (1.0 + bottom)
-        sol = solve_ivp(_rhs.arc_rhs, (0.0, length), [1.0, bottom, phi0, 0.0], method=self.ivp_method,
-                        rtol=rtol, atol=rtol * 1e-3, events=[top, axis, turn], dense_output=dense)
-        self.nfev += sol.nfev
-        self.shots += 1
-        if sol.status != 1:
-            return None, sol, "none"
-        which = next(i for i, te in enumerate(sol.t_events) if te.size)
-        r, w, phi, D = sol.y_events[which][0]
-        ended = ("top", "axis", "turn")[which]
-        if target == "open":
-            value = math.cos(phi)
-            if ended == "top" and h0 == 0:
-                R_c = self._top_radius(r, w)
-                slope = _rhs.open_series(w / R_c)[1]
-                value -= -slope / math.hypot(1.0, slope)
-        else:
-            value = math.sin(phi)
-            if ended == "axis":
-                u0 = self._apex_head(r, w)
-                slope = _rhs.closed_series(r / u0)[1]
-                value -= slope / math.hypot(1.0, slope)
-        return value, sol, ended
-
     def _events(self, cell, target):
         h0, k = cell.surcharge, cell.H
         eps_w = h0 if h0 > 0 else self.cutoff * k
@@ -1057,10 +1014,12 @@ class ForwardShooting:
         turn.terminal = True
         return [top, axis, turn]
 
-    def _shoot_layered(self, cell, phi0, target, rtol, dense):
-        """The forward shot through the layers: Snell's law at each interface going up
-        (mu_below cos(phi_below) = mu_above cos(phi_above)); past the critical angle it ends as
-        'critical' and gives no residual."""
+    def _shoot(self, cell, phi0, target, rtol, dense=False):
+        """Integrate from the bottom; returns (residual, solution, how it ended).
+
+        In a layered cell Snell's law holds at each interface going up (mu_below cos(phi_below) =
+        mu_above cos(phi_above)); past the critical angle the shot ends as 'critical' with no
+        residual."""
         h0, k = cell.surcharge, cell.H
         bottom = k + h0
         above = refraction.interfaces(cell)[::-1]           # from the floor up
