@@ -298,7 +298,10 @@ class FreeEndShot:
 
     ``param`` is R_c (open) or h_top (closed), at R_s = 1.  ``ended`` is
     'foot' when the band reached h = 0, otherwise where it went astray
-    ('axis', 'surface', 'lost').  At the foot: ``residual`` = r - 1,
+    ('axis', 'surface', 'lost', in a layered cell 'critical'; 'interface' when
+    stopped at ``stop_at``, where ``residual`` is cos(phi) and ``slope`` its
+    derivative).  In a layered cell the shot refracts at every interface
+    (:func:`eulag.refraction.descend`) and ``crossings`` lists them.  At the foot: ``residual`` = r - 1,
     ``slope`` = d residual / d param, ``morse_index`` = zeros of the Jacobi
     field's normal part strictly between the free end and the foot.
     """
@@ -820,6 +823,9 @@ class ReverseShooting:
     field's slope from a guess (for the open band on the graph r(w), the fast
     path) and, if that does not land on a stable band, walks the branch at this
     load from the minimum's end; :meth:`extremals` scans the whole family.
+    Layered cell: both families scanned through the layers and the bands
+    deflected along an interface (:func:`layered_candidates`); the minimum of
+    a kind is the least D of its candidates.
     """
     name = "reverse"
     default_rtol = DEFAULT_RTOL

@@ -99,7 +99,11 @@ def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
     surcharge : float
         h0 = P0/(rho g) >= 0, the surcharge as a head of grains.
     layers : tuple of (height, mu)
-        Friction layers (validated; not yet solved by any method).
+        Friction layers: from ``height`` up the friction is ``mu`` (the bottom
+        layer's is 1).  Bands refract by Snell's law at each interface
+        (``Band.crossings``); bands deflected along an interface
+        (``Band.segments``, constrained minimisers with ``morse_index`` None)
+        are returned too by ``reverse``, the default.
     method : str, optional
         One of :data:`METHODS`.  The default is ``family`` for the plain cell
         (scale-free shots cached per process) and ``reverse`` otherwise
@@ -137,8 +141,8 @@ def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
     It is a local minimum, so only the stable band of each kind is computed
     (``Method.minimum``), and of a kind only where it can exist: in the plain
     cell no cupola is stable below H1 and no open band above H2.  The one
-    with the smaller D is returned.  Parameters and errors as for
-    :func:`extremals`.
+    with the smaller D is returned (in a layered cell, of every refracted and
+    deflected candidate).  Parameters and errors as for :func:`extremals`.
 
     Examples
     --------
