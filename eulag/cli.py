@@ -397,7 +397,7 @@ def run_sweep(args):
 
 def run_bench(args):
     out = output_dir(args.out, "out")
-    _progress(f"bench{' --quick' if args.quick else ''}: {'about two' if args.quick else 'about ten'} minutes, "
+    _progress(f"bench{' --quick' if args.quick else ''}: {'about three' if args.quick else 'about eight'} minutes, "
               "progress below")
     from . import bench
     bench.run(out, quick=args.quick)
