@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -112,6 +113,7 @@ def _roots(shoot, grid, landed, edges=10):
 
 def deflected_bands(cell, rtol):
     """Every band of the unit ``cell`` deflected along an interface: (bands, shots, nfev)."""
+    t0 = time.perf_counter()
     bands, shots, nfev = [], 0, 0
     top = cell.H + cell.surcharge
     for w_k, h_k, mu_b, mu_a in refraction.interfaces(cell):
@@ -145,7 +147,9 @@ def deflected_bands(cell, rtol):
                 band = _assemble(cell, w_k, h_k, mu_b, mu_a, dense_lower, upper, top)
                 if band is not None:
                     bands.append(band)
-    return bands, shots, nfev
+    # every deflected band of the cell carries what the search for them cost
+    stats = SolverStats("reverse (deflected)", shots, nfev, time.perf_counter() - t0)
+    return [dataclasses.replace(b, stats=stats) for b in bands], shots, nfev
 
 
 def _assemble(cell, w_k, h_k, mu_b, mu_a, lower, upper, top):
