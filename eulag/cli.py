@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import pathlib
@@ -231,7 +232,6 @@ def run_solve(args):
 
 
 def _details(b):
-    import dataclasses
     out = b.summary()
     out["crossings"] = [dataclasses.asdict(c) for c in b.crossings]
     out["segments"] = [dataclasses.asdict(g) for g in b.segments]

@@ -35,10 +35,11 @@ import numpy as np
 
 from . import refraction
 from .model import Crossing, Segment, SolverStats
-from .shooting import KINDS, FreeEndShot, PiecewiseCurve, brentq, make_band
+from .shooting import KINDS, FreeEndShot, PiecewiseCurve, bracketed_roots, make_band, normal_variation
 
 SCAN = 44                 # shots per family scan (loose); every sign change is then refined
 SCAN_RTOL = 1e-5
+EDGES = 10                # bisections towards the edge of each range of shots that land
 
 
 def _grid(lo, hi, n=SCAN):
@@ -60,55 +61,22 @@ class _LowerShot:
         if d.ended == "foot":
             y = d.y
             self.residual = y[0] - 1.0
-            self.slope = (y[4] * math.sin(y[2]) + y[5] * math.cos(y[2])) / math.sin(y[2])
+            self.slope = normal_variation(y) / math.sin(y[2])
         else:
             self.residual = self.slope = math.nan
 
 
-def _roots(shoot, grid, landed, edges=10):
-    """Sign changes of shoot(p).residual over the grid (loose shots), refined by Newton in the
-    bracket; next to a shot that went astray, bisect towards the edge of the landed range first."""
-    shots = [shoot(p, True) for p in grid]
-    more = []
-    for a, b in zip(shots, shots[1:]):
-        if (a.ended == landed) == (b.ended == landed):
-            continue
-        good, bad = (a, b) if a.ended == landed else (b, a)
-        for _ in range(edges):
-            mid = shoot(0.5 * (good.param + bad.param), True)
-            if mid.ended == landed:
-                more.append(mid)
-                good = mid
-            else:
-                bad = mid
-    shots = sorted(shots + more, key=lambda s: s.param)
-    out, cost = [], [len(shots), sum(s.nfev for s in shots)]
-    for a, b in zip(shots, shots[1:]):
-        if a.ended != landed or b.ended != landed or a.residual * b.residual > 0:
-            continue
-        lo, hi, flo = a.param, b.param, a.residual
-        t = lo - flo * (hi - lo) / (b.residual - flo)
-        best = None
-        for _ in range(40):
-            s = shoot(t, False)
-            cost[0] += 1
-            cost[1] += s.nfev
-            if s.ended != landed:
-                break
-            best = s
-            if (s.residual > 0) == (flo > 0):
-                lo, flo = t, s.residual
-            else:
-                hi = t
-            new = t - s.residual / s.slope if s.slope else math.nan
-            if not min(lo, hi) < new < max(lo, hi):
-                new = 0.5 * (lo + hi)
-            if s.residual == 0.0 or abs(new - t) <= 1e-14 * max(1.0, abs(t)):
-                break
-            t = new
-        if best is not None:
-            out.append(best)
-    return out, cost
+class _Counted:
+    """A shoot(param, loose) callable that counts its shots and RHS evaluations."""
+
+    def __init__(self, shoot):
+        self.shoot, self.shots, self.nfev = shoot, 0, 0
+
+    def __call__(self, param, loose):
+        shot = self.shoot(param, loose)
+        self.shots += 1
+        self.nfev += shot.nfev
+        return shot
 
 
 def deflected_bands(cell, rtol):
@@ -119,9 +87,9 @@ def deflected_bands(cell, rtol):
     for w_k, h_k, mu_b, mu_a in refraction.interfaces(cell):
         if not mu_a > mu_b:
             continue                       # a weak layer above: no stretch stays on the interface
-        lowers, cost = _roots(lambda p, loose: _LowerShot(cell, w_k, mu_b, p, SCAN_RTOL if loose else rtol),
-                              _grid(0.0, 1.0), "foot")
-        shots, nfev = shots + cost[0], nfev + cost[1]
+        count = _Counted(lambda p, loose: _LowerShot(cell, w_k, mu_b, p, SCAN_RTOL if loose else rtol))
+        lowers = bracketed_roots(count, _grid(0.0, 1.0), "foot", EDGES)
+        shots, nfev = shots + count.shots, nfev + count.nfev
         lowers = [s for s in lowers if abs(s.residual) < 1e-9]
         if not lowers:
             continue
@@ -134,8 +102,9 @@ def deflected_bands(cell, rtol):
                 s = FreeEndShot(cell, kind, float(p), SCAN_RTOL if loose else rtol, dense=False, stop_at=w_k)
                 s.residual -= target
                 return s
-            found, cost = _roots(shoot, _grid(lo, hi), "interface")
-            shots, nfev = shots + cost[0], nfev + cost[1]
+            count = _Counted(shoot)
+            found = bracketed_roots(count, _grid(lo, hi), "interface", EDGES)
+            shots, nfev = shots + count.shots, nfev + count.nfev
             uppers += [s for s in found if abs(s.residual) < 1e-11]
         # the profiles: each piece shot once more with dense output
         uppers = [dataclasses.replace(u, dense=True) for u in uppers]

@@ -1,6 +1,7 @@
 """Figures: publication-quality plots of bands and branches (matplotlib, Agg)."""
 from __future__ import annotations
 
+import functools
 import pathlib
 
 import matplotlib
@@ -545,14 +546,13 @@ LAYER_MAP_H = 0.8
 LAYER_MAP_GRID = (13, 9)
 
 
-def layer_rows(cache={}):
+@functools.lru_cache(maxsize=1)
+def layer_rows():
     """The layer map's rows, computed once per process (PNG and PDF share them)."""
     import numpy as np
     from . import branches
-    if not cache:
-        nm, nf = LAYER_MAP_GRID
-        cache["rows"] = branches.layer_map(LAYER_MAP_H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf))
-    return cache["rows"]
+    nm, nf = LAYER_MAP_GRID
+    return tuple(branches.layer_map(LAYER_MAP_H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf)))
 
 
 def write_all(out):

@@ -137,13 +137,20 @@ def maxwell_offset(k, guess_open, guess_closed):
 
 # ----------------------------------------------------------------- loaded cell
 
+def _layer_shot(r, q, d_from, d_to, p):
+    """(r, q, D / mu) at depth d_to of the graph band with (r, q = r_d) at depth d_from (head w = p + d),
+    inside one layer."""
+    def f(d, y):
+        rr, qq, _ = y
+        w = p + d
+        return [qq, (1 + qq**2) * (2 / rr - qq / w), rr**2 * w * mp.sqrt(1 + qq**2)]
+    y = mp.odefun(f, d_from, [r, q, mp.mpf(0)])(d_to)
+    return y[0], y[1], y[2]
+
+
 def _loaded_open_shot(p, R_c, depth):
     """(r, r_d, D) at the given depth of the loaded open band with top radius R_c."""
-    def f(d, y):
-        r, q, D = y
-        w = p + d
-        return [q, (1 + q**2) * (2 / r - q / w), r**2 * w * mp.sqrt(1 + q**2)]
-    return mp.odefun(f, 0, [mp.mpf(R_c), mp.mpf(0), mp.mpf(0)])(depth)
+    return _layer_shot(mp.mpf(R_c), mp.mpf(0), mp.mpf(0), depth, p)
 
 
 def loaded_open(x, p, grid=10):
@@ -253,16 +260,6 @@ def _column(x, p, layers):
     heights = [mp.mpf(0)] + [mp.mpf(h) for h, _ in layers] + [x]
     mus = [mp.mpf(1)] + [mp.mpf(m) for _, m in layers]
     return [(x - heights[i + 1], x - heights[i], mus[i]) for i in range(len(mus))][::-1]
-
-
-def _layer_shot(r, q, d_from, d_to, p):
-    """(r, q, D / mu) at depth d_to of the graph band with (r, q) at d_from, inside one layer."""
-    def f(d, y):
-        rr, qq, _ = y
-        w = p + d
-        return [qq, (1 + qq**2) * (2 / rr - qq / w), rr**2 * w * mp.sqrt(1 + qq**2)]
-    y = mp.odefun(f, d_from, [r, q, mp.mpf(0)])(d_to)
-    return y[0], y[1], y[2]
 
 
 def _refract(q, mu_above, mu_below):

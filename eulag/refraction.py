@@ -37,25 +37,33 @@ AXIS_RADIUS = 1e-12
 
 
 def interfaces(cell):
-    """(w_k, h_k, mu_below, mu_above) of every interface, from the top down (w increasing)."""
+    """(w_k, h_k, mu_below, mu_above) of every interface where mu changes, from the top down
+    (w increasing); a layer of the same friction as the one below makes no corner."""
     out, below = [], 1.0
     for height, friction in cell.layers:
-        out.append((cell.H + cell.surcharge - height, height, below, friction))
+        if friction != below:
+            out.append((cell.H + cell.surcharge - height, height, below, friction))
         below = friction
     return sorted(out)
 
 
-def angle_from_vertical(phi):
-    """The band's angle a from the vertical, signed (a < 0 leans inward), at a descending tangent phi."""
-    return -phi - math.pi / 2
+def angle_from_vertical(phi, ascending=False):
+    """The band's angle a from the vertical, signed (a < 0 leans inward), at a descending (or
+    ascending) tangent phi."""
+    return math.pi / 2 - phi if ascending else -phi - math.pi / 2
+
+
+def transmitted_cos(cos_from, mu_from, mu_to):
+    """Snell's law for the tangent angle phi (sin a = -+cos(phi)): cos(phi) on the far side of an
+    interface, mu_from cos(phi_from) / mu_to, or None past the critical angle."""
+    c = mu_from * cos_from / mu_to
+    return None if abs(c) > 1.0 else c
 
 
 def refract(phi_above, mu_below, mu_above):
-    """phi below the interface from Snell's law, or None past the critical angle."""
-    c = mu_above * math.cos(phi_above) / mu_below
-    if abs(c) > 1.0:
-        return None
-    return -math.acos(c)
+    """phi below the interface for a descending shot, or None past the critical angle."""
+    c = transmitted_cos(math.cos(phi_above), mu_above, mu_below)
+    return None if c is None else -math.acos(c)
 
 
 def _jump(y, mu_below, mu_above):
@@ -111,7 +119,9 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
     out = Descent()
-    D_acc = mu * y0[3]
+    # D = sum over layers of mu (D_end - D_start) = mu_last D_end + sum over corners of
+    # (mu_above - mu_below) D_corner: exactly D_end for a shot that meets no interface
+    corners = 0.0
     y, s = list(y0), 0.0
     length = 50.0 * (1.0 + bottom)
     if to_radius:
@@ -142,8 +152,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
         s_ev, y_ev = sol.t_events[which][0], list(sol.y_events[which][0])
         out.stages.append((sol, s, s_ev, mu))
         out.signs.append(np.sign(normal(np.column_stack([sol.y[:, :-1], y_ev]))))
-        D_acc += mu * (y_ev[3] - y[3])
-        out.y, out.s_end, out.dissipation = y_ev, s_ev, D_acc
+        out.y, out.s_end, out.dissipation = y_ev, s_ev, mu * y_ev[3] + corners
         if which < 3:
             out.ended = ("foot", "axis", "surface")[which]
             return out
@@ -159,6 +168,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
         out.crossings.append(Crossing(height=h_k, radius=float(y_ev[0]), angle_below=angle_from_vertical(float(jumped[2])),
                                       angle_above=angle_from_vertical(float(y_ev[2])),
                                       mu_below=mu_below, mu_above=mu_above))
+        corners += (mu_above - mu_below) * y_ev[3]
         y, s, mu = jumped, s_ev, mu_below
         below = below[1:]
 

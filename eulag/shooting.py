@@ -318,7 +318,7 @@ class FreeEndShot:
     dissipation: float = math.nan
     foot_head: float = math.nan
     nfev: int = 0
-    sol: object = None
+    descent: object = None        # the refraction.Descent of the shot (None when it is all series)
     s_foot: float = 0.0
     pieces_top: tuple = ()
 
@@ -327,7 +327,7 @@ class FreeEndShot:
 
     def __post_init__(self):
         cell, kind, param = self.cell, self.kind, self.param
-        self.layered = cell.has_friction_layers
+        corners = refraction.interfaces(cell)
         h0 = cell.surcharge
         top, bottom = cell.H + h0, cell.H + h0           # w at h = 0 is H + h0
         self.bottom = bottom
@@ -337,8 +337,8 @@ class FreeEndShot:
                 self.pieces_top = ()
             else:                                          # singular end: the regular series
                 x0 = SERIES_HANDOVER["open"]
-                if self.layered:                           # hand over above the first interface
-                    x0 = min(x0, 0.5 * refraction.interfaces(cell)[0][0] / param)
+                if corners:                                # hand over above the first interface
+                    x0 = min(x0, 0.5 * corners[0][0] / param)
                 if x0 * param >= bottom:                   # the whole band is series
                     return self._series_only(bottom / param)
                 st = regular_start("open", x0)
@@ -352,7 +352,7 @@ class FreeEndShot:
                 self.ended = "surface"                     # apex above the surface or below the floor
                 return
             x0 = SERIES_HANDOVER["closed"]
-            below = [iface[0] for iface in refraction.interfaces(cell) if iface[0] > u0] if self.layered else []
+            below = [iface[0] for iface in corners if iface[0] > u0]
             if below and u0 * (1 + _rhs.closed_series(x0)[0]) >= below[0]:
                 # the series must end above the first interface below the apex
                 gap = 0.5 * (below[0] / u0 - 1.0)
@@ -395,8 +395,8 @@ class FreeEndShot:
             self.pieces_top = ((1.0, _series_piece("closed", x, 0.0, u0, cell.H + cell.surcharge)),)
         return None
 
-    def _descend(self, y0):
-        """The layered shot: Snell's law and the Jacobi field's jump at every interface."""
+    def _integrate(self, y0):
+        """Shoot down to the floor (or to r = R_s), refracting at any interface on the way."""
         descent = refraction.descend(self.cell, y0, self.rtol, dense=self.dense, to_radius=self.to_radius,
                                      stop_at=self.stop_at)
         self.nfev, self.descent = descent.nfev, descent
@@ -417,64 +417,21 @@ class FreeEndShot:
         y = descent.y
         self.ended, self.s_foot = "foot", descent.s_end
         self.residual, self.foot_head = y[0] - 1.0, y[1]
-        self.foot_normal = normal_variation(y)
-        self.slope = self.foot_normal / (math.cos(y[2]) if self.to_radius else math.sin(y[2]))
+        # d(foot)/d(param): of the radius at fixed head, or of the head at fixed radius
+        self.slope = normal_variation(y) / (math.cos(y[2]) if self.to_radius else math.sin(y[2]))
         self.morse_index = descent.morse_sign_changes()
         self.dissipation = descent.dissipation
-
-    def _integrate(self, y0):
-        if self.layered:
-            return self._descend(y0)
-        h0, bottom = self.cell.surcharge, self.bottom
-        if self.to_radius:
-            foot = lambda s, y: y[0] - 1.0
-        else:
-            foot = lambda s, y: y[1] - bottom
-        foot.terminal, foot.direction = True, 1
-        axis = lambda s, y: y[0] - 1e-12
-        axis.terminal, axis.direction = True, -1
-        surface = lambda s, y: y[1] - (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
-        surface.terminal, surface.direction = True, -1
-        length = 50.0 * (1.0 + bottom)
-        sol = solve_ivp(_rhs.arc_rhs_variational, (0.0, length), y0, method="DOP853",
-                        rtol=self.rtol, atol=self.rtol * 1e-3, events=[foot, axis, surface],
-                        dense_output=self.dense)
-        self.nfev = sol.nfev
-        self.sol = sol
-        if sol.status != 1 or not sol.t_events[0].size:
-            self.ended = "axis" if sol.t_events[1].size else "surface" if sol.t_events[2].size else "lost"
-            return
-        y = sol.y_events[0][0]
-        self.ended = "foot"
-        self.s_foot = sol.t_events[0][0]
-        self.residual = y[0] - 1.0
-        self.foot_head = y[1]
-        n_foot = normal_variation(y)
-        self.foot_normal = n_foot
-        # d(foot)/d(param): of the radius at fixed head, or of the head at fixed radius
-        self.slope = n_foot / (math.cos(y[2]) if self.to_radius else math.sin(y[2]))
-        inner = normal_variation(sol.y[:, 1:-1])
-        signs = np.sign(np.concatenate([[normal_variation(sol.y[:, 0])], inner, [n_foot]]))
-        signs = signs[signs != 0]
-        self.morse_index = int(np.count_nonzero(signs[1:] != signs[:-1]))
-        self.dissipation = y[3]
 
     def band(self, stats):
         """The Band (valid only when ended == 'foot' with residual ~ 0)."""
         cell, kind = self.cell, self.kind
         top_h = cell.H + cell.surcharge
         pieces = []
-        if self.sol is not None and not self.dense:      # shot again, densely, when first drawn
-            again = dataclasses.replace(self, dense=True)
-            return dataclasses.replace(again.band(stats), _curve=_LazyCurve(lambda: again.band(stats)._curve))
-        if self.layered and self.ended in ("foot", "interface") and getattr(self, "descent", None) is not None:
-            if not self.dense:
+        if self.descent is not None:
+            if not self.dense:                            # shot again, densely, when first drawn
                 again = dataclasses.replace(self, dense=True)
                 return dataclasses.replace(again.band(stats), _curve=_LazyCurve(lambda: again.band(stats)._curve))
             pieces = refraction.stage_pieces(self.descent, top_h)
-        elif self.sol is not None:
-            s_f, dense = self.s_foot, self.sol.sol
-            pieces.append((s_f, lambda tau: (lambda y: (y[0], top_h - y[1]))(dense(s_f * (1 - np.asarray(tau))))))
         pieces += list(self.pieces_top)
         if kind == "open":
             R_c, h_top, deficit = self.param, cell.H, 1.0 - self.param
@@ -518,27 +475,6 @@ class _RootFinder:
         self.nfev += shot.nfev
         return shot
 
-    def refine(self, a, b, fa, fb):
-        """Newton on F with the Jacobi slope, safeguarded by the bracket [a, b]; the converged shot."""
-        t = a - fa * (b - a) / (fb - fa)
-        shot = None
-        for _ in range(60):
-            shot = self.shoot(t)
-            if shot.ended != "foot":
-                return None                       # a gap inside the bracket: no band here
-            f = shot.residual
-            if (f > 0) == (fa > 0):
-                a, fa = t, f
-            else:
-                b, fb = t, f
-            new = t - f / shot.slope if shot.slope else math.nan
-            if not min(a, b) < new < max(a, b):
-                new = 0.5 * (a + b)
-            if f == 0.0 or abs(new - t) <= 1e-14 * max(1.0, abs(t)):
-                return shot
-            t = new
-        return shot
-
     def newton(self, guess, iterations=8):
         """Plain Newton from a guess (shots without dense output); the converged shot, or None."""
         t = guess
@@ -557,36 +493,65 @@ class _RootFinder:
         return None
 
     def scan(self, n=80, uniform=0, edges=0):
-        """Every root the scan brackets: sign changes of F between consecutive landed shots.
+        """Every root the scan brackets (:func:`bracketed_roots` over the free-end parameter)."""
+        return bracketed_roots(self.shoot, _param_grid(self.kind, self.cell, n, uniform), edges=edges)
 
-        ``edges`` > 0: where a landed shot neighbours one that went astray (in a layered cell, past
-        a critical angle), bisect ``edges`` times towards the edge of the landed range, so that
-        a root between the last landed grid point and that edge is bracketed too."""
-        grid = _param_grid(self.kind, self.cell, n, uniform)
-        shots = [self.shoot(p, loose=True) for p in grid]
-        if edges:
-            more = []
-            for left, right in zip(shots, shots[1:]):
-                if (left.ended == "foot") == (right.ended == "foot"):
-                    continue
-                landed, astray = (left, right) if left.ended == "foot" else (right, left)
-                for _ in range(edges):
-                    mid = self.shoot(0.5 * (landed.param + astray.param), loose=True)
-                    if mid.ended == "foot":
-                        more.append(mid)
-                        landed = mid
-                    else:
-                        astray = mid
-            shots = sorted(shots + more, key=lambda shot: shot.param)
-        roots = []
-        for left, right in zip(shots, shots[1:]):
-            if left.ended != "foot" or right.ended != "foot":
-                continue
-            if left.residual == 0.0:
-                roots.append(left)
-            elif left.residual * right.residual < 0:
-                roots.append(self.refine(left.param, right.param, left.residual, right.residual))
-        return [r for r in roots if r is not None]
+
+def bracketed_roots(shoot, grid, landed="foot", edges=0):
+    """Every root of a shot's residual that a scan brackets: sign changes between consecutive
+    shots that ended ``landed``, each refined by Newton with the shot's slope.
+
+    ``shoot(param, loose)`` returns a shot with ``param``, ``ended``, ``residual``, ``slope``;
+    loose shots are for the scan.  ``edges`` > 0: where a landed shot neighbours one that went
+    astray (in a layered cell, past a critical angle), bisect ``edges`` times towards the edge of
+    the landed range, so that a root between the last landed grid point and that edge is
+    bracketed too."""
+    shots = [shoot(p, True) for p in grid]
+    more = []
+    for left, right in zip(shots, shots[1:]) if edges else ():
+        if (left.ended == landed) == (right.ended == landed):
+            continue
+        good, astray = (left, right) if left.ended == landed else (right, left)
+        for _ in range(edges):
+            mid = shoot(0.5 * (good.param + astray.param), True)
+            if mid.ended == landed:
+                more.append(mid)
+                good = mid
+            else:
+                astray = mid
+    if more:
+        shots = sorted(shots + more, key=lambda shot: shot.param)
+    roots = []
+    for left, right in zip(shots, shots[1:]):
+        if left.ended != landed or right.ended != landed:
+            continue
+        if left.residual == 0.0:
+            roots.append(left)
+        elif left.residual * right.residual < 0:
+            roots.append(_refine(shoot, landed, left.param, right.param, left.residual, right.residual))
+    return [r for r in roots if r is not None]
+
+
+def _refine(shoot, landed, a, b, fa, fb):
+    """Newton with the shot's slope, safeguarded by the bracket [a, b]; the converged shot."""
+    t = a - fa * (b - a) / (fb - fa)
+    shot = None
+    for _ in range(60):
+        shot = shoot(t, False)
+        if shot.ended != landed:
+            return None                       # a gap inside the bracket: no band here
+        f = shot.residual
+        if (f > 0) == (fa > 0):
+            a, fa = t, f
+        else:
+            b, fb = t, f
+        new = t - f / shot.slope if shot.slope else math.nan
+        if not min(a, b) < new < max(a, b):
+            new = 0.5 * (a + b)
+        if f == 0.0 or abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+            return shot
+        t = new
+    return shot
 
 
 #: H of the auxiliary cell in which shots are stopped at r = R_s (branches at a fixed load).
@@ -1029,7 +994,7 @@ class ForwardShooting:
         h0, k = cell.surcharge, cell.H
         bottom = k + h0
         above = refraction.interfaces(cell)[::-1]           # from the floor up
-        y, s, mu, D_acc = [1.0, bottom, phi0, 0.0], 0.0, 1.0, 0.0
+        y, s, mu, corners = [1.0, bottom, phi0, 0.0], 0.0, 1.0, 0.0
         stages = _Stages()
         length = 20.0 * (1.0 + bottom)
         while True:
@@ -1047,24 +1012,24 @@ class ForwardShooting:
                 return None, stages, "none"
             which = fired[0]
             s_ev, y_ev = sol.t_events[which][0], list(sol.y_events[which][0])
-            D_acc += mu * (y_ev[3] - y[3])
             stages.add(sol, s, s_ev)
             if which < 3:
                 break
             w_k, h_k, mu_below, mu_above = above.pop(0)
-            c = mu_below * math.cos(y_ev[2]) / mu_above
-            if abs(c) > 1.0:
+            c = refraction.transmitted_cos(math.cos(y_ev[2]), mu_below, mu_above)
+            if c is None:
                 self.shots += 1
                 self.critical.append(h_k)
                 return None, stages, "critical"
             phi_a = math.acos(c)
-            stages.crossings.append(Crossing(height=h_k, radius=float(y_ev[0]),
-                                             angle_below=float(-math.pi / 2 + y_ev[2]),
-                                             angle_above=float(-math.pi / 2 + phi_a),
-                                             mu_below=mu_below, mu_above=mu_above))
+            stages.crossings.append(Crossing(
+                height=h_k, radius=float(y_ev[0]), mu_below=mu_below, mu_above=mu_above,
+                angle_below=refraction.angle_from_vertical(float(y_ev[2]), ascending=True),
+                angle_above=refraction.angle_from_vertical(phi_a, ascending=True)))
+            corners += (mu_below - mu_above) * y_ev[3]     # D weighted by mu layer by layer
             y, s, mu = [y_ev[0], w_k, phi_a, y_ev[3]], s_ev, mu_above
         self.shots += 1
-        stages.finish([y_ev[0], y_ev[1], y_ev[2], D_acc], mu)
+        stages.finish([y_ev[0], y_ev[1], y_ev[2], mu * y_ev[3] + corners], mu)
         r, w, phi, _ = y_ev
         ended = ("top", "axis", "turn")[which]
         if target == "open":

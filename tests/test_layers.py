@@ -229,7 +229,11 @@ def test_methods_that_cannot_carry_the_corner_fail_loudly():
         eulag.solve(0.5, layers=ROUGH_TOP, method="forward")
     # forward shooting refracts like reverse shooting where it can
     forward = eulag.solve(0.5, layers=SLIPPERY_TOP, method="forward")
-    assert abs(forward.R_c - eulag.solve(0.5, layers=SLIPPERY_TOP).R_c) < 1e-10
+    reverse = eulag.solve(0.5, layers=SLIPPERY_TOP)
+    assert abs(forward.R_c - reverse.R_c) < 1e-10
+    assert abs(forward.dissipation / reverse.dissipation - 1) < 1e-10
+    (f,), (r,) = forward.crossings, reverse.crossings
+    assert abs(f.angle_below - r.angle_below) < 1e-9 and abs(f.angle_above - r.angle_above) < 1e-9
 
 
 def test_forward_shooting_says_when_its_shots_pass_the_critical_angle():
