@@ -7,6 +7,8 @@ constant inside a layer and cancels from the equations; h0 enters only through w
 """
 import math
 
+import numpy
+
 SERIES_TERMS = 12
 
 
@@ -27,6 +29,17 @@ def arc_rhs_variational(s, y):
     t3 = 2/r
     t4 = r**2
     return [t0, -t1, -t0*t2 - t1*t3, t4*w, -dphi*t1, -dphi*t0, dphi*(-t0*t3 + t1*t2) + 2*dr*t1/t4 + dw*t0/w**2]
+
+
+def arc_rhs_variational_many(y):
+    """The same as arc_rhs_variational for many shots at once: y is a (7, m) array of states."""
+    r, w, phi, D, dr, dw, dphi = y
+    t0 = numpy.cos(phi)
+    t1 = numpy.sin(phi)
+    t2 = 1/w
+    t3 = 2/r
+    t4 = r**2
+    return numpy.array([t0, -t1, -t0*t2 - t1*t3, t4*w, -dphi*t1, -dphi*t0, dphi*(-t0*t3 + t1*t2) + 2*dr*t1/t4 + dw*t0/w**2])
 
 
 def depth_graph_variational(w, y):

@@ -619,12 +619,16 @@ def _emit_horner(name, coeffs, xname):
     return f"{name} = {body}"
 
 
-def _emit_system(name, args, state, exprs, doc):
-    """Source lines of a plain-math function returning ``exprs`` (common subexpressions shared)."""
+def _emit_system(name, args, state, exprs, doc, numpy_arrays=False):
+    """Source lines of a function returning ``exprs`` (common subexpressions shared): plain math, or
+    with ``numpy_arrays`` numpy functions on arrays, returning one stacked array."""
     subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    code = (lambda e: pycode(e).replace("math.", "numpy.")) if numpy_arrays else pycode
     out = ["", "", f"def {name}({args}):", f'    """{doc}"""', f"    {state} = y"]
-    out += [f"    {sym} = {pycode(ex)}" for sym, ex in subs]
-    return out + ["    return [" + ", ".join(pycode(e) for e in reduced) + "]"]
+    out += [f"    {sym} = {code(ex)}" for sym, ex in subs]
+    if numpy_arrays:
+        return out + ["    return numpy.array([" + ", ".join(code(e) for e in reduced) + "])"]
+    return out + ["    return [" + ", ".join(code(e) for e in reduced) + "]"]
 
 
 def generated_source(terms=SERIES_TERMS):
@@ -644,6 +648,8 @@ def generated_source(terms=SERIES_TERMS):
         '"""',
         "import math",
         "",
+        "import numpy",
+        "",
         f"SERIES_TERMS = {terms}",
         "",
         "",
@@ -659,6 +665,10 @@ def generated_source(terms=SERIES_TERMS):
     deltas, variations = arc_variational_system()
     lines += _emit_system("arc_rhs_variational", "s, y", "r, w, phi, D, dr, dw, dphi", exprs + variations,
                           "d/ds of (r, w, phi, D, dr, dw, dphi): the arc-length form and its variational equations.")
+    # The same for many shots at once (rows of a (7, m) array): the batched scan of a cell.
+    lines += _emit_system("arc_rhs_variational_many", "y", "r, w, phi, D, dr, dw, dphi", exprs + variations,
+                          "The same as arc_rhs_variational for many shots at once: y is a (7, m) array of states.",
+                          numpy_arrays=True)
 
     # The band as a graph r(w) with its Jacobi field: the loaded cell's fast path (regular surface).
     q, g = depth_equation()
