@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from . import reference, shooting, solvers
+from . import reference, reverse, shooting, solvers
 from .model import Cell, SolveError
 
 PROBLEMS = (("open", 0.3), ("open", 0.6), ("closed", 1.2))
@@ -128,7 +128,7 @@ def _time_one(solver, kind, cell, setting, repeats, cold):
     while i <= repeats:                   # call 0 is the warm-up
         if cold:
             shooting.scale_free_shot.cache_clear()
-        shooting.layered_candidates.cache_clear()     # a layered solve's own cache: never timed warm
+        reverse.layered_candidates.cache_clear()     # a layered solve's own cache: never timed warm
         t0 = time.perf_counter()
         band = _minimum(solver, cell, kind, setting)
         dt = time.perf_counter() - t0
@@ -304,7 +304,7 @@ def warm_solve_ratio(repeats=20, layered_refs=None):
     for (label, cell, kind), (q_ref, d_ref) in zip(layered, layered_refs or layered_reference_values()):
         best = math.inf
         for _ in range(max(2, repeats // 5)):
-            shooting.layered_candidates.cache_clear()
+            reverse.layered_candidates.cache_clear()
             t0 = time.perf_counter()
             band = solvers.solve(cell)
             best = min(best, time.perf_counter() - t0)

@@ -19,9 +19,10 @@ import math
 
 import numpy as np
 
-from . import shooting
+from . import reverse, shooting
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_cell, check_rtol, check_surcharge
-from .shooting import FamilyMethod, brentq, scale_free_shot
+from .family import FamilyMethod
+from .shooting import brentq, scale_free_shot
 
 
 # ----------------------------------------------------------------- the transition
@@ -137,7 +138,7 @@ def _loaded_transition(Rs, p, rtol):
     H1, H2 = band1.H, band2.H
     star = None
     if H1 < H2:
-        method = shooting.ReverseShooting()
+        method = reverse.ReverseShooting()
 
         def minimum(x, kind):
             result = method.minimum(Cell(x, surcharge=p), kind, rtol)

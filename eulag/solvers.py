@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from . import shooting
+from . import family, forward, reverse, shooting
 from .model import Cell, MethodResult, SolveError, as_cell, check_rtol
 
 
@@ -29,7 +29,7 @@ class Method(Protocol):
 
 
 def _forward(ivp_method):
-    return lambda: shooting.ForwardShooting(ivp_method)
+    return lambda: forward.ForwardShooting(ivp_method)
 
 
 def _collocation():
@@ -46,9 +46,9 @@ def _direct(name):
 
 #: name -> factory of a fresh method object.
 METHODS = {
-    "family": shooting.FamilyMethod,
-    "reverse": shooting.ReverseShooting,
-    "forward": shooting.ForwardShooting,
+    "family": family.FamilyMethod,
+    "reverse": reverse.ReverseShooting,
+    "forward": forward.ForwardShooting,
     "forward-RK45": _forward("RK45"),
     "forward-LSODA": _forward("LSODA"),
     "forward-Radau": _forward("Radau"),

@@ -125,7 +125,7 @@ def test_loaded_open_fold_bounds_the_open_minima():
     # H2 and not just above it (found by walking the branch, independently of the fold search)
     tr = eulag.transition(surcharge=0.5)
     from eulag.model import Cell
-    from eulag.shooting import ReverseShooting
+    from eulag.reverse import ReverseShooting
     m = ReverseShooting()
     m.graph_fast_path = False
     assert m.minimum(Cell(tr.H2 - 1e-6, surcharge=0.5), "open", 1e-12).success

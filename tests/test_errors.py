@@ -5,7 +5,7 @@ import pytest
 
 import eulag
 import eulag.solvers
-from eulag.shooting import ForwardShooting
+from eulag.forward import ForwardShooting
 
 
 @pytest.mark.parametrize("H, Rs, name", [

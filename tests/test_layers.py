@@ -237,7 +237,7 @@ def test_methods_that_cannot_carry_the_corner_fail_loudly():
 
 
 def test_forward_shooting_says_when_its_shots_pass_the_critical_angle():
-    from eulag.shooting import ForwardShooting
+    from eulag.forward import ForwardShooting
     method = ForwardShooting()
     cell = Cell(0.5, layers=((0.05, 0.05),))
     result = method.extremals(cell, 1e-10)

@@ -189,7 +189,7 @@ def test_minima_just_inside_the_folds_are_found(method, tr):
     assert len(just_inside) == 1
     closed = [b for b in eulag.extremals(tr.H1 + 1e-9, method=method) if b.kind == "closed"]
     assert [b.stable for b in closed] == [True, False]
-    from eulag.shooting import ReverseShooting
+    from eulag.reverse import ReverseShooting
     from eulag.model import Cell
     assert ReverseShooting().minimum(Cell(tr.H2 - 1e-9), "open", 1e-13).success
     assert ReverseShooting().minimum(Cell(tr.H1 + 1e-9), "closed", 1e-13).success

@@ -1,0 +1,137 @@
+"""Reverse shooting: from the free end of this cell alone (the default for loaded and layered cells)."""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+
+import numpy as np
+
+from . import candidates
+from .family import FamilyMethod
+from .model import MethodResult, SolverStats, Status
+from .shooting import (DEFAULT_RTOL, KINDS, FreeEndShot, ScaleFreeShot, _LazyCurve, _RootFinder, _plain_cell,
+                       _success, band_on_shot, family_bands, fast_minimum, make_band, small_height_deficit,
+                       stable_branch_root)
+
+
+class ReverseShooting:
+    """Shoot from the free end for this cell alone.
+
+    Plain cell: one scale-free IVP per kind (for :meth:`minimum` stopped at its
+    first crossing), as :class:`FamilyMethod` but without the cache.  Loaded
+    cell: the free-end family R_c (open, starting at r'(H) = 0) or h_top
+    (closed, on the apex series).  :meth:`minimum` runs Newton with the Jacobi
+    field's slope from a guess (for the open band on the graph r(w), the fast
+    path) and, if that does not land on a stable band, walks the branch at this
+    load from the minimum's end; :meth:`extremals` scans the whole family.
+    Layered cell: both families scanned through the layers and the bands
+    deflected along an interface (:func:`layered_candidates`); the minimum of
+    a kind is the least D of its candidates.
+    """
+    name = "reverse"
+    default_rtol = DEFAULT_RTOL
+    loaded_rtol = 1e-12           # enough for 1e-11 on a regular end
+    # the graph shots' tolerances: 9.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5; D of a cupola can be ~30
+    graph_rtol = {"open": 1e-10, "closed": 1e-12}
+    graph_fast_path = True
+
+    def minimum(self, cell, kind, rtol):
+        t0 = time.perf_counter()
+        if cell.has_friction_layers:
+            # No fold structure to start Newton from: every candidate of the kind, least D first
+            # (deflected bands included; the least of them all is the global minimum).
+            found = layered_candidates(cell, max(rtol, self.loaded_rtol))
+            bands = [b for b in found.bands if b.kind == kind and (b.deflected or b.morse_index == 0)]
+            stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0)
+            if not bands:
+                return MethodResult(Status.NO_BRANCH, message=f"no stable or deflected {kind} band "
+                                    f"({found.stats.shots} shots)", stats=stats)
+            return _success(bands[:1], stats)
+        if cell.is_plain:
+            return self._plain_minimum(cell, kind, rtol, t0)
+        finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
+        if kind == "open":       # the minimum is the root next to R_c = R_s
+            guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
+        else:
+            # The head alone enters the equation, so the stable cupola of this cell is the plain
+            # cell's of height H + h0 if its apex lies below the surface: the cached scale-free
+            # cupola gives the guess, and says when there is none (this cell's own shots decide
+            # the band itself).
+            plain = FamilyMethod().minimum(_plain_cell(cell.H + cell.surcharge), "closed", DEFAULT_RTOL)
+            if not plain.success or plain.bands[0].h_top > cell.H:
+                return MethodResult(Status.NO_BRANCH, message=(
+                    "no stable cupola with its apex below the loaded surface"), stats=SolverStats(
+                        self.name, 0, 0, time.perf_counter() - t0))
+            guess = plain.bands[0].h_top
+        found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess) if self.graph_fast_path else None
+        if found is not None:
+            param, D, nfev = found
+            stats = SolverStats(self.name + " (graph)", 0, nfev, time.perf_counter() - t0)
+            exact = lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve
+            R_c, h_top = (param, cell.H) if kind == "open" else (0.0, param)
+            return _success([make_band(cell, kind, R_c, h_top, D, 1.0 - R_c, 0, _LazyCurve(exact), stats)],
+                            stats)
+        root = finder.newton(guess)
+        if root is None or root.morse_index != 0:
+            root = stable_branch_root(cell, kind, finder)
+        stats = SolverStats(self.name, finder.shots, finder.nfev, time.perf_counter() - t0)
+        if root is None or root.morse_index != 0:
+            return MethodResult(Status.NO_BRANCH, message=f"no stable {kind} band ({finder.shots} shots)",
+                                stats=stats)
+        return _success([root.band(stats)], stats)
+
+    def _plain_minimum(self, cell, kind, rtol, t0):
+        k = cell.H
+        x = ScaleFreeShot.series_crossing(kind, k)
+        if x is not None:
+            stats = SolverStats(self.name, 0, 0, time.perf_counter() - t0)
+            return _success([band_on_shot(kind, None, cell, x=x, stats=stats)], stats)
+        event = lambda s, y: y[1] - k * y[0]
+        event.terminal = True
+        shot = ScaleFreeShot(kind, rtol, events=[event], stop_at_fold=True)
+        stats = SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t0)
+        # The event can miss a crossing just before the fold (no sign change across the
+        # last step), so read crossings off the nodes plus the fold as well.
+        found = list(shot.event_times[0]) or shot.crossings(k)
+        if not found:
+            return MethodResult(Status.NO_BRANCH, message=f"the {kind} branch folds back before H/Rs = {k:g}",
+                                stats=stats)
+        return _success([band_on_shot(kind, shot, cell, s=found[0], stats=stats)], stats)
+
+    def extremals(self, cell, rtol):
+        if cell.has_friction_layers:
+            return layered_candidates(cell, max(rtol, self.loaded_rtol))
+        t0 = time.perf_counter()
+        bands, shots, nfev = [], 0, 0
+        for kind in KINDS:
+            t1 = time.perf_counter()
+            if cell.is_plain:
+                # Crossings from the step nodes plus folds, not solve_ivp events: two crossings
+                # astride a fold can fall inside one step with no sign change at its ends.
+                shot = ScaleFreeShot(kind, rtol)
+                shots, nfev = shots + 1, nfev + shot.nfev
+                bands += family_bands(cell, kind, shot,
+                                      SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t1))
+            else:
+                finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
+                roots = finder.scan()
+                shots, nfev = shots + finder.shots, nfev + finder.nfev
+                stats = SolverStats(self.name, finder.shots, finder.nfev, time.perf_counter() - t1)
+                bands += [root.band(stats) for root in roots if abs(root.residual) < 1e-9]
+        stats = SolverStats(self.name, shots, nfev, time.perf_counter() - t0)
+        if not bands:
+            return MethodResult(Status.NOT_CONVERGED, message="no extremal found", stats=stats)
+        return _success(bands, stats)
+
+
+#: Free-end shots per kind in a layered cell's scan: clustered to the ends, evenly spaced, and
+#: bisections towards the edge of each range of landed shots (every sign change is then refined).
+
+
+@functools.lru_cache(maxsize=32)
+def layered_candidates(cell, rtol):
+    """Every candidate of a layered unit cell (:func:`eulag.candidates.layered_candidates`), kept for
+    the other kind's minimum of the same solve."""
+    return candidates.layered_candidates(cell, rtol)
