@@ -1,0 +1,153 @@
+"""A layered cell's band as a chain of pieces: the batched scan, the accurate Newton shot, the
+free-end piece taken off the cached family, the scan's completeness and honest stats.
+
+Test cells avoid symmetry: three layers, a load with layers, no head equal to a height."""
+import numpy as np
+import pytest
+
+import eulag
+from eulag import batch, candidates, quickshot, reverse, shooting
+from eulag.model import Cell
+
+#: Three layers under a load, heights and frictions with no simple ratios.
+LOADED_THREE = Cell(0.61, 1.0, 0.17, ((0.13, 0.7), (0.29, 1.9), (0.41, 0.8)))
+#: Three layers, no load: the free-end piece comes from the cached scale-free family.
+PLAIN_THREE = Cell(0.57, 1.0, 0.0, ((0.11, 1.6), (0.23, 0.55), (0.37, 1.3)))
+
+
+def _starts(cell, kind, params):
+    shots = [shooting.FreeEndShot(cell, kind, float(p), 1e-6, dense=False, integrate=False) for p in params]
+    keep = [s for s in shots if s.y0 is not None]
+    y0 = np.array([s.y0 for s in keep]).T
+    top = cell.H + cell.surcharge
+    return keep, y0, np.array([cell.mu(top - y0[1, j]) for j in range(y0.shape[1])])
+
+
+@pytest.mark.parametrize("kind", ["open", "closed"])
+def test_batched_scan_shots_agree_with_single_shots(kind):
+    """Every shot of a batch ends as the single accurate shot does, landing within its tolerance."""
+    cell = LOADED_THREE
+    params = np.linspace(0.05, 0.97, 19) if kind == "open" else np.linspace(0.02, 0.6, 19)
+    keep, y0, mu = _starts(cell, kind, params)
+    b = batch.descend_many(cell, y0, mu, rtol=1e-6)
+    res, slope = b.foot_residual(), b.foot_slope()
+    landed = 0
+    for j, s in enumerate(keep):
+        single = shooting.FreeEndShot(cell, kind, s.param, 1e-12, dense=False)
+        assert batch.ENDED[int(b.ended[j])] == single.ended, s.param
+        if single.ended == "foot":
+            landed += 1
+            # the scan's stated accuracy (eulag.batch.SCAN_ACCURACY): it needs signs and slopes
+            assert abs(res[j] - single.residual) < batch.SCAN_ACCURACY
+            assert abs(slope[j] - single.slope) < 1e-2 * max(1.0, abs(single.slope))
+            assert abs(b.dissipation[j] - single.dissipation) < batch.SCAN_ACCURACY
+    assert landed >= 5
+
+
+def test_quick_newton_shot_agrees_with_the_profile_shot():
+    """The Fortran DOP853 shot that Newton uses ends as the solve_ivp shot does and lands where it
+    does (1e-11)."""
+    landed = 0
+    for cell, kind, params in ((LOADED_THREE, "open", (0.55, 0.7, 0.83, 0.95)), (LOADED_THREE, "closed", (0.2, 0.35, 0.5)),
+                               (PLAIN_THREE, "open", (0.5, 0.71, 0.9))):
+        for p in params:
+            single = shooting.FreeEndShot(cell, kind, p, 1e-12, dense=False)
+            start = shooting.FreeEndShot(cell, kind, p, 1e-12, dense=False, integrate=False)
+            top = cell.H + cell.surcharge
+            landing = quickshot.land(cell, start.y0, 1e-12, cell.mu(top - start.y0[1]))
+            assert landing.ended == single.ended, (cell, kind, p)
+            if single.ended != "foot":
+                continue
+            landed += 1
+            residual, slope = quickshot.foot_residual_and_slope(landing)
+            assert abs(residual - single.residual) < 1e-11
+            assert abs(slope - single.slope) < 1e-9 * max(1.0, abs(single.slope))
+            assert abs(landing.y[3] - single.dissipation) < 1e-11
+    assert landed >= 5
+
+
+def test_quick_shot_takes_close_interfaces_in_order():
+    """Two interfaces closer than one step: each refracts in turn (a regression: the floor was
+    once taken first when one step passed both)."""
+    cell = Cell(0.0747, 1.0, 0.0, ((0.00974, 0.3756), (0.02202, 1.4174)))
+    single = shooting.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False)
+    start = shooting.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False, integrate=False)
+    landing = quickshot.land(cell, start.y0, 1e-12, cell.mu(cell.H - start.y0[1]))
+    assert abs(quickshot.foot_residual_and_slope(landing)[0] - single.residual) < 1e-11
+
+
+def test_free_end_piece_off_the_cached_family():
+    """Without a load the free-end piece is the cached scale-free band: its state on the first
+    interface is the free-end shot's there (r, phi, D), and its variation the dilation."""
+    cell = PLAIN_THREE
+    corners = shooting.refraction.interfaces(cell)
+    for kind, params in (("open", [0.2, 0.6, 0.93]), ("closed", [0.3, 0.45])):
+        starts, rest = candidates.family_starts(cell, kind, np.array(params), corners)
+        assert not rest
+        for p, y, on in starts:
+            assert on
+            stop = shooting.FreeEndShot(cell, kind, p, 1e-12, dense=False, stop_at=y[1])
+            ref = stop.descent.y
+            for i in (0, 2):
+                assert abs(y[i] - ref[i]) < 1e-9
+            assert abs(y[3] * cell.mu(cell.H - y[1] + 1e-9) - stop.dissipation) < 1e-9
+            # the normal parts of the two Jacobi fields agree (d/dR_c, or d/dh_top = -d/du_0)
+            n_fam = y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
+            n_ref = shooting.normal_variation(ref)
+            assert abs(n_fam - n_ref) < 1e-6 * max(1.0, abs(n_ref))
+
+
+def _bands(cell):
+    reverse.layered_candidates.cache_clear()
+    return [(b.kind, b.deflected, b.morse_index, b.R_c, b.h_top, b.dissipation) for b in eulag.extremals(cell)]
+
+
+def _same(a, b):
+    return len(a) == len(b) and all(x[:3] == y[:3] and np.allclose(x[3:], y[3:], rtol=0, atol=1e-9)
+                                    for x, y in zip(a, b))
+
+
+@pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.7, layers=((0.35, 1.2),))])
+def test_a_denser_scan_finds_nothing_more(cell, monkeypatch):
+    """Three times the scan points (and the slope bound's rounds) find the same bands (the slow
+    suite does ten times on 300 random cells)."""
+    coarse = _bands(cell)
+    grid, ends = candidates._param_grid, candidates._grid_ends
+    monkeypatch.setattr(candidates, "_param_grid", lambda kind, c, n, uniform=0: grid(kind, c, 3 * n, 3 * uniform))
+    monkeypatch.setattr(candidates, "_grid_ends", lambda lo, hi, n=44: ends(lo, hi, 3 * n))
+    dense = _bands(cell)
+    assert _same(coarse, dense), (coarse, dense)
+
+
+def test_the_search_finds_a_close_minimum_saddle_pair():
+    """At H/Rs = 0.7 under a stronger layer from h = 0.35 an open minimum and an open saddle lie
+    2.4e-2 apart in R_c, next to the critical angle; the scan before the chain of pieces missed both."""
+    bands = [b for b in eulag.extremals(0.7, layers=((0.35, 1.2),)) if b.kind == "open" and not b.deflected]
+    assert sorted(b.morse_index for b in bands) == [0, 1]
+    for b in bands:
+        shot = shooting.FreeEndShot(b.cell, "open", b.R_c, 1e-12, dense=False)
+        assert abs(shot.residual) < 1e-10
+
+
+def test_stats_count_every_shot_of_a_layered_solve():
+    """A layered solve's stats count the batched scan's shots and every accurate shot, with the
+    right-hand-side evaluations of all of them and the seconds of the whole search."""
+    reverse.layered_candidates.cache_clear()
+    counted = []
+    original = batch.descend_many
+
+    def spy(cell, y0, *args, **kwargs):
+        out = original(cell, y0, *args, **kwargs)
+        counted.append((y0.shape[1], out.nfev))
+        return out
+    try:
+        batch.descend_many = spy
+        bands = eulag.extremals(LOADED_THREE)
+    finally:
+        batch.descend_many = original
+    members = sum(n for n, _ in counted)
+    stats = bands[0].stats
+    assert stats.shots > members                 # the scan plus the accurate shots
+    assert stats.nfev > sum(f for _, f in counted)
+    assert stats.seconds > 0 and not stats.cached
+    assert all(b.stats == stats for b in bands)  # every candidate carries the cost of the search
