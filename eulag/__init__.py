@@ -7,8 +7,10 @@ Public API::
     band  = eulag.solve(eulag.Cell(H, Rs, surcharge))                      # the same from a Cell
     tr    = eulag.transition(Rs=1.0, surcharge=0.0)                        # H1, H_star, H2
 
-Pipeline: model -> derivation (sympy) -> _rhs (generated) -> shooting ->
-solvers -> branches -> figures / cli.
+Pipeline: model -> derivation (sympy) -> _rhs (generated) -> pieces and shots
+(refraction, batch, quickshot, shooting, deflection) -> candidates -> methods
+(family, reverse, forward, collocation, direct) -> solvers -> branches ->
+figures / cli / bench.
 """
 from .branches import Transition, transition
 from .model import RATIO_MAX, RATIO_MIN, Band, Cell, MethodResult, SolveError, SolverStats, Status
