@@ -25,7 +25,7 @@ import dataclasses
 import numpy as np
 
 from . import _rhs
-from .refraction import AXIS_RADIUS, interfaces
+from .refraction import AXIS_RADIUS, foot_slope, interfaces, jump, stop_cos_and_slope
 
 #: Dormand-Prince 5(4): nodes, stages, 5th-order weights, error weights (with the FSAL stage).
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
@@ -72,20 +72,12 @@ class Batch:
 
     def interface_cos(self, k):
         """(cos(phi) just above interface k, its derivative along the family) for every shot (NaN
-        where a shot did not reach it): the crossing moves by ds = dw / sin(phi) along the shot."""
-        r, w, phi, D, dr, dw, dphi = self.above[k]
-        with np.errstate(all="ignore"):
-            ds = dw / np.sin(phi)
-            curvature = _rhs.arc_rhs_variational_many(self.above[k])[2]
-            return np.cos(phi), -np.sin(phi) * (dphi + curvature * ds)
+        where a shot did not reach it)."""
+        return stop_cos_and_slope(self.above[k])
 
     def foot_slope(self, to_radius=False):
         """d(residual)/d(parameter) from the Jacobi field at the foot (NaN where a shot did not land)."""
-        y = self.y
-        normal = y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
-        with np.errstate(all="ignore"):
-            slope = normal / (np.cos(y[2]) if to_radius else np.sin(y[2]))
-        return np.where(self.ended == FOOT, slope, np.nan)
+        return np.where(self.ended == FOOT, foot_slope(self.y, to_radius), np.nan)
 
 
 def _hermite(theta, y0, f0, y1, f1, h):
@@ -109,27 +101,6 @@ def _event_fraction(g0, g1, d0, d1, h):
             step = np.where(slope != 0, value / slope, 0.0)
             theta = np.clip(theta - step, 0.0, 1.0)
     return np.where(np.isfinite(theta), theta, 1.0)
-
-
-def _jump(y, mu_below, mu_above):
-    """Refract the columns y (7, n) at an interface, descending; (state below, critical mask).
-
-    The same saltation as :func:`eulag.refraction._jump`: the crossing moves by ds = dw/sin(phi)."""
-    r, w, phi, D, dr, dw, dphi = y
-    c = mu_above * np.cos(phi) / mu_below
-    critical = np.abs(c) > 1.0
-    phi_b = -np.arccos(np.clip(c, -1.0, 1.0))
-    sp_a, sp_b = np.sin(phi), np.sin(phi_b)
-    with np.errstate(all="ignore"):
-        ds = dw / sp_a
-        f_a = _rhs.arc_rhs_variational_many(y)
-        below = np.array([r, w, phi_b, D, dr, dw, dphi])
-        f_b = _rhs.arc_rhs_variational_many(below)
-        dr_int = dr + f_a[0] * ds
-        dphi_int = dphi + f_a[2] * ds
-        dphi_b = (mu_above * sp_a / (mu_below * sp_b)) * dphi_int
-    out = np.array([r, w, phi_b, D, dr_int - f_b[0] * ds, -f_b[1] * ds, dphi_b - f_b[2] * ds])
-    return out, critical | ~np.isfinite(out).all(axis=0)
 
 
 def _rhs_scaled(y):
@@ -170,7 +141,8 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
         k = nxt[at]
         ye[1] = w_iface[k]                                # exactly on the interface
         above[k, :, at] = ye.T
-        below, critical = _jump(ye, mu_b_iface[k], mu_a_iface[k])
+        below, critical = jump(ye, mu_b_iface[k], mu_a_iface[k])
+        critical = critical | ~np.isfinite(below).all(axis=0)
         ended[at[critical]] = CRITICAL
         critical_at[at[critical]] = k[critical]
         y[:, at[critical]] = ye[:, critical]
@@ -214,7 +186,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
             norm = np.where(np.isfinite(norm), norm, np.inf)
             ok = norm <= 1.0
             factor = np.where(norm == 0, 5.0, np.clip(0.9 * norm ** -0.2, 0.2, 5.0))
-            h[idx] = np.where(ok, hi * np.minimum(factor, 5.0), hi * np.minimum(factor, 0.5))
+            h[idx] = hi * np.where(ok, factor, np.minimum(factor, 0.5))    # a rejected step shrinks
             tiny = ~ok & (hi < 1e-12)
             ended[idx[tiny]] = LOST
             if not ok.any():

@@ -140,8 +140,7 @@ class _Scan:
                     columns.append(y0)
                     owners.append((name, p))
                     # on an interface the shot starts in the layer above it
-                    mus.append(cell.mu(top - y0[1] + (1e-9 if on else 0.0)) if not on else
-                               next(c[3] for c in self.corners if c[0] == y0[1]))
+                    mus.append(next(c[3] for c in self.corners if c[0] == y0[1]) if on else cell.mu(top - y0[1]))
                     flags.append(on)
                 for shot in direct:
                     self.shots += 1
@@ -149,7 +148,8 @@ class _Scan:
                     self._put(out, name, shot.param, shot.residual if landed else math.nan,
                               shot.slope if landed else math.nan)
                     for j in self.deflecting:          # a series-only band meets no interface
-                        self._put(out, ("upper-" + name, j), shot.param, math.nan, math.nan)
+                        if name == "open" or shot.param > self.corners[j][1]:
+                            self._put(out, ("upper-" + name, j), shot.param, math.nan, math.nan)
             else:                                      # the piece below a stretch along interface k
                 w_k, _, mu_b, _ = self.corners[k]
                 for p in params:
@@ -334,7 +334,6 @@ def layered_candidates(cell, rtol):
                 requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
         if not requests:
             break
-    bands = []
     accurate = [0, 0]                                   # shots, nfev
 
     def count(n):
@@ -359,14 +358,13 @@ def layered_candidates(cell, rtol):
         # two brackets astride one root (a scan point within the scan's error of it) give it twice
         roots = sorted(roots)
         found[key] = [r for i, r in enumerate(roots) if i == 0 or r - roots[i - 1] > 1e-10 * max(1.0, abs(r))]
-    stats_now = lambda: SolverStats("reverse", scan.shots + accurate[0], scan.nfev + accurate[1],
-                                    time.perf_counter() - t0)
+    refracted = []
     for kind in KINDS:
         for root in found[kind]:
             shot = FreeEndShot(cell, kind, float(root), rtol, dense=False)
             count(shot.nfev)
             if shot.ended == "foot" and abs(shot.residual) < 1e-9:
-                bands.append(shot)
+                refracted.append(shot)
     deflected = []
     for k in scan.deflecting:
         w_k, h_k, mu_b, mu_a = scan.corners[k]
@@ -388,8 +386,8 @@ def layered_candidates(cell, rtol):
         for low in lowers:
             for up in uppers + [None]:
                 deflected.append((low, up, w_k, h_k, mu_b, mu_a))
-    stats = stats_now()
-    out = [shot.band(stats) for shot in bands]
+    stats = SolverStats("reverse", scan.shots + accurate[0], scan.nfev + accurate[1], time.perf_counter() - t0)
+    out = [shot.band(stats) for shot in refracted]
     for low, up, w_k, h_k, mu_b, mu_a in deflected:
         band = assemble(cell, w_k, h_k, mu_b, mu_a, low, up, rtol, stats)
         if band is not None:
@@ -424,11 +422,11 @@ def _quick(cell, key, scan, rtol, count):
             count(got.nfev)
             return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
         got = free_end(name[len("upper-"):], p, stop_at=w_k)
-        if isinstance(got, FreeEndShot) or got.ended != "stopped":
+        if isinstance(got, FreeEndShot):               # all on the series: it meets no interface
             return None
         count(got.nfev)
-        y = got.y
-        ds = y[5] / math.sin(y[2])
-        dphi = y[6] + _rhs.arc_rhs(0.0, y[:4])[2] * ds
-        return math.cos(y[2]) - mu_b / mu_a, -math.sin(y[2]) * dphi
+        if got.ended != "stopped":
+            return None
+        c, slope = refraction.stop_cos_and_slope(got.y)
+        return float(c) - mu_b / mu_a, float(slope)
     return quick

@@ -34,7 +34,7 @@ import numpy as np
 
 from . import refraction
 from .model import Crossing, Segment
-from .shooting import PiecewiseCurve, _LazyCurve, make_band, normal_variation
+from .shooting import PiecewiseCurve, _LazyCurve, make_band
 
 class LowerShot:
     """The band of the layers below h_k that is horizontal at (r_a, h_k), shot to the floor."""
@@ -48,7 +48,7 @@ class LowerShot:
         if d.ended == "foot":
             y = d.y
             self.residual = y[0] - 1.0
-            self.slope = normal_variation(y) / math.sin(y[2])
+            self.slope = float(refraction.foot_slope(y))
         else:
             self.residual = self.slope = math.nan
 

@@ -8,11 +8,8 @@ w = k r (k = H/R_s).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-
-import numpy as np
 
 from .model import MethodResult, SolverStats, Status
 from .shooting import (DEFAULT_RTOL, KINDS, ScaleFreeShot, _success, _unsupported, band_on_shot, family_bands,

@@ -12,8 +12,6 @@ so this shot decides only where Newton stops.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.integrate import ode
 
@@ -127,6 +125,4 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
 
 def foot_residual_and_slope(landing, to_radius=False):
     """(r - R_s, d/d parameter) at the foot of a landed shot (the Jacobi field's normal part)."""
-    y = landing.y
-    normal = y[4] * math.sin(y[2]) + y[5] * math.cos(y[2])
-    return y[0] - 1.0, normal / (math.cos(y[2]) if to_radius else math.sin(y[2]))
+    return landing.y[0] - 1.0, float(refraction.foot_slope(landing.y, to_radius))

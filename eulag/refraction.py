@@ -66,20 +66,51 @@ def refract(phi_above, mu_below, mu_above):
     return None if c is None else -math.acos(c)
 
 
+def jump(y, mu_below, mu_above):
+    """The state and Jacobi field just below an interface from those just above, for a state y (7,)
+    or the columns of y (7, n) with their frictions: (state below, critical), ``critical`` true past
+    the critical angle (the state below is then meaningless)."""
+    r, w, phi, D, dr, dw, dphi = np.asarray(y, dtype=float)
+    c = mu_above * np.cos(phi) / mu_below                # Snell's law, transmitted_cos
+    critical = np.abs(c) > 1.0
+    phi_b = -np.arccos(np.clip(c, -1.0, 1.0))
+    sp_a, sp_b = np.sin(phi), np.sin(phi_b)
+    with np.errstate(all="ignore"):
+        ds = dw / sp_a                               # the crossing moves by ds* = -dw / (dw/ds)
+        f_a = _rhs.arc_rhs_variational_many([r, w, phi, D, dr, dw, dphi])
+        f_b = _rhs.arc_rhs_variational_many([r, w, phi_b, D, dr, dw, dphi])
+        dr_int = dr + f_a[0] * ds
+        dphi_int = dphi + f_a[2] * ds
+        dphi_b = (mu_above * sp_a / (mu_below * sp_b)) * dphi_int
+    return np.array([r, w, phi_b, D, dr_int - f_b[0] * ds, -f_b[1] * ds, dphi_b - f_b[2] * ds]), critical
+
+
 def _jump(y, mu_below, mu_above):
-    """The state and Jacobi field just below an interface, from those just above (None: critical)."""
-    r, w, phi, D, dr, dw, dphi = y
-    phi_b = refract(phi, mu_below, mu_above)
-    if phi_b is None:
-        return None
-    sp_a, sp_b = math.sin(phi), math.sin(phi_b)
-    ds = dw / sp_a                                   # the crossing moves by ds* = -dw / (dw/ds)
-    f_a = _rhs.arc_rhs(0.0, [r, w, phi, D])
-    f_b = _rhs.arc_rhs(0.0, [r, w, phi_b, D])
-    dr_int = dr + f_a[0] * ds
-    dphi_int = dphi + f_a[2] * ds
-    dphi_b = (mu_above * sp_a / (mu_below * sp_b)) * dphi_int if sp_b else math.inf
-    return [r, w, phi_b, D, dr_int - f_b[0] * ds, -f_b[1] * ds, dphi_b - f_b[2] * ds]
+    """:func:`jump` for one shot: the state below as a list, or None past the critical angle."""
+    below, critical = jump(y, mu_below, mu_above)
+    return None if critical else list(below)
+
+
+def normal_variation(y):
+    """Normal component dr sin(phi) + dw cos(phi) of a variation (dr, dw) at the state y (or columns)."""
+    return y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
+
+
+def foot_slope(y, to_radius=False):
+    """d(foot residual)/d(parameter) of a landed shot: the Jacobi field's normal part, as a change
+    of the radius at fixed head (or of the head at fixed radius, ``to_radius``)."""
+    with np.errstate(all="ignore"):
+        return normal_variation(y) / (np.cos(y[2]) if to_radius else np.sin(y[2]))
+
+
+def stop_cos_and_slope(y):
+    """cos(phi) of a shot stopped on an interface and its derivative along the family (state or
+    columns): the crossing moves by ds = dw / sin(phi) along the shot."""
+    y = np.asarray(y, dtype=float)
+    with np.errstate(all="ignore"):
+        ds = y[5] / np.sin(y[2])
+        curvature = _rhs.arc_rhs_variational_many(y)[2]
+        return np.cos(y[2]), -np.sin(y[2]) * (y[6] + curvature * ds)
 
 
 @dataclasses.dataclass
@@ -133,7 +164,6 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     axis.terminal, axis.direction = True, -1
     surface = lambda s, y: y[1] - (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
     surface.terminal, surface.direction = True, -1
-    normal = lambda yy: yy[4] * np.sin(yy[2]) + yy[5] * np.cos(yy[2])
     while True:
         events = [foot, axis, surface]
         nxt = below[0] if below else None
@@ -151,7 +181,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
         which = fired[0]
         s_ev, y_ev = sol.t_events[which][0], list(sol.y_events[which][0])
         out.stages.append((sol, s, s_ev, mu))
-        out.signs.append(np.sign(normal(np.column_stack([sol.y[:, :-1], y_ev]))))
+        out.signs.append(np.sign(normal_variation(np.column_stack([sol.y[:, :-1], y_ev]))))
         out.y, out.s_end, out.dissipation = y_ev, s_ev, mu * y_ev[3] + corners
         if which < 3:
             out.ended = ("foot", "axis", "surface")[which]

@@ -3,10 +3,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import time
 
-import numpy as np
 
 from . import candidates
 from .family import FamilyMethod

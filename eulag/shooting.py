@@ -39,7 +39,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import _rhs, refraction
-from .model import Band, Crossing, MethodResult, SolveError, SolverStats, Status
+from .refraction import foot_slope, stop_cos_and_slope
+from .model import Band, MethodResult, SolveError, Status
 
 #: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
 #: The 12-term series' last terms there are 5e-19 (open, radius of convergence
@@ -98,11 +99,6 @@ def fold_function(y):
     """
     r, w, phi = y[0], y[1], y[2]
     return -r * np.sin(phi) - w * np.cos(phi)
-
-
-def normal_variation(y):
-    """Normal component dr sin(phi) + dw cos(phi) of a variation (dr, dw) at the state y."""
-    return y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
 
 
 # ----------------------------------------------------------------- building bands
@@ -407,11 +403,8 @@ class FreeEndShot:
         self.crossings = tuple(reversed(descent.crossings))
         if descent.ended == "stopped":
             # residual: cos(phi) on the interface (the deflection sets it); slope along the family
-            y = descent.y
-            ds = y[5] / math.sin(y[2])
-            dphi = y[6] + _rhs.arc_rhs(0.0, y[:4])[2] * ds
             self.ended, self.s_foot = "interface", descent.s_end
-            self.residual, self.slope = math.cos(y[2]), -math.sin(y[2]) * dphi
+            self.residual, self.slope = (float(v) for v in stop_cos_and_slope(descent.y))
             self.morse_index = descent.morse_sign_changes()
             self.dissipation = descent.dissipation
             return
@@ -422,7 +415,7 @@ class FreeEndShot:
         self.ended, self.s_foot = "foot", descent.s_end
         self.residual, self.foot_head = y[0] - 1.0, y[1]
         # d(foot)/d(param): of the radius at fixed head, or of the head at fixed radius
-        self.slope = normal_variation(y) / (math.cos(y[2]) if self.to_radius else math.sin(y[2]))
+        self.slope = float(foot_slope(y, self.to_radius))
         self.morse_index = descent.morse_sign_changes()
         self.dissipation = descent.dissipation
 

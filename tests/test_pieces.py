@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import eulag
-from eulag import batch, candidates, quickshot, reverse, shooting
+from eulag import batch, candidates, quickshot, refraction, reverse, shooting
 from eulag.model import Cell
 
 #: Three layers under a load, heights and frictions with no simple ratios.
@@ -80,7 +80,7 @@ def test_free_end_piece_off_the_cached_family():
     """Without a load the free-end piece is the cached scale-free band: its state on the first
     interface is the free-end shot's there (r, phi, D), and its variation the dilation."""
     cell = PLAIN_THREE
-    corners = shooting.refraction.interfaces(cell)
+    corners = refraction.interfaces(cell)
     for kind, params in (("open", [0.2, 0.6, 0.93]), ("closed", [0.3, 0.45])):
         starts, rest = candidates.family_starts(cell, kind, np.array(params), corners)
         assert not rest
@@ -93,7 +93,7 @@ def test_free_end_piece_off_the_cached_family():
             assert abs(y[3] * cell.mu(cell.H - y[1] + 1e-9) - stop.dissipation) < 1e-9
             # the normal parts of the two Jacobi fields agree (d/dR_c, or d/dh_top = -d/du_0)
             n_fam = y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
-            n_ref = shooting.normal_variation(ref)
+            n_ref = refraction.normal_variation(ref)
             assert abs(n_fam - n_ref) < 1e-6 * max(1.0, abs(n_ref))
 
 
