@@ -85,6 +85,13 @@ def _band_at(kind, k, t):
 def extremals(kind, k, span=4):
     """Reference (R_c, h_top, D) (R_s = 1) of every band of ``kind`` at H/R_s = k that a scan of
     the scale-free shot over ``span`` units of log-length from the nearest possible root finds, in the shot's order (minimum first)."""
+    return list(_extremals(kind, k, span, mp.mp.dps))
+
+
+@functools.lru_cache(maxsize=None)
+def _extremals(kind, k, span, dps):
+    """:func:`extremals`, kept per process (the bench and the tests ask for the same cells); the
+    working precision is part of the key."""
     k = mp.mpf(k)
     if kind == "open":       # the floor is at depth w = k r >= k (r >= R_c = 1)
         lo = mp.log(k) - 1
@@ -92,7 +99,7 @@ def extremals(kind, k, span=4):
         lo = mp.log(min(mp.mpf("0.5"), 1 / (2 * k)))
     hi = lo + span
     grid = [lo + (hi - lo) * i / 400 for i in range(401)]
-    return [_band_at(kind, k, t) for t in _roots(_crossing_function(kind, k), grid)]
+    return tuple(_band_at(kind, k, t) for t in _roots(_crossing_function(kind, k), grid))
 
 
 def minimum(k):
@@ -158,6 +165,12 @@ def loaded_open(x, p, grid=10):
 
     Returns the roots of r(H) = R_s with R_c >= R_s/4, from the top radius downward (the first
     is the minimum)."""
+    return list(_loaded_open(x, p, grid, mp.mp.dps))
+
+
+@functools.lru_cache(maxsize=None)
+def _loaded_open(x, p, grid, dps):
+    """:func:`loaded_open`, kept per process; the working precision is part of the key."""
     x, p = mp.mpf(x), mp.mpf(p)
     with mp.workdps(12):      # the scan needs signs only
         # R_c in [0.25, 1): every open minimum of 0 <= h0/R_s <= 2 (R_c >= 0.39 at the open fold)
@@ -174,7 +187,7 @@ def loaded_open(x, p, grid=10):
         if fa is not None and fb is not None and fa * fb < 0:
             c = mp.findroot(g, (a, b), solver="anderson", tol=mp.mpf(10) ** -26)
             out.append((c, _loaded_open_shot(p, c, x)[2]))
-    return out
+    return tuple(out)
 
 
 def loaded_closed(x, p):

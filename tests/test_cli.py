@@ -115,12 +115,25 @@ def test_version():
     assert out.returncode == 0 and out.stdout.startswith("eulag ")
 
 
-def test_derive_and_help():
-    out = run("derive")
+def run_here(capsys, *args):
+    """The command in this process: SymPy's derivations, cached, are not redone in a new one."""
+    from eulag import cli
+    try:
+        code = cli.main(list(args))
+    except SystemExit as exc:                  # argparse's --help
+        code = exc.code
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, out.out, out.err)
+
+
+def test_derive_and_help(capsys):
+    out = run_here(capsys, "derive")
     assert out.returncode == 0 and "cos(phi)/w" in out.stdout and "sigma**2" in out.stdout
-    assert "\\frac" in run("derive", "--latex").stdout
-    for cmd in ([], ["solve"], ["derive"]):
-        h = run(*cmd, "--help")
+    assert "\\frac" in run_here(capsys, "derive", "--latex").stdout
+    h = run("--help")                          # the entry point itself, in a process of its own
+    assert h.returncode == 0 and "usage" in h.stdout
+    for cmd in (["solve"], ["derive"]):
+        h = run_here(capsys, *cmd, "--help")
         assert h.returncode == 0 and "usage" in h.stdout
 
 
