@@ -76,6 +76,16 @@ def test_quick_shot_takes_close_interfaces_in_order():
     assert abs(quickshot.foot_residual_and_slope(landing)[0] - single.residual) < 1e-11
 
 
+@pytest.mark.parametrize("kind", ["open", "closed"])
+def test_the_cached_family_descends_monotonically(kind):
+    """The head w grows along both cached scale-free shots (the band always descends), so the first
+    interface below a free end is met once, where family_starts looks for it."""
+    shot = shooting.scale_free_shot(kind)
+    assert np.all(np.diff(shot.y[1]) > 0)
+    s = np.linspace(shot.s[0], shot.s[-1], 20001)
+    assert np.all(np.sin(shot.sol(s)[2]) < 0)          # dw/ds = -sin(phi) > 0 between the nodes too
+
+
 def test_free_end_piece_off_the_cached_family():
     """Without a load the free-end piece is the cached scale-free band: its state on the first
     interface is the free-end shot's there (r, phi, D), and its variation the dilation."""
