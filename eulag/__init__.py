@@ -12,10 +12,27 @@ Pipeline: model -> derivation (sympy) -> _rhs (generated) -> pieces and shots
 (family, reverse, forward, collocation, direct) -> solvers -> branches ->
 figures / cli / bench.
 """
-from .branches import Transition, transition
+import importlib
+
 from .model import RATIO_MAX, RATIO_MIN, Band, Cell, MethodResult, SolveError, SolverStats, Status
-from .solvers import METHODS, extremals, solve
 
 __all__ = ["solve", "extremals", "transition", "Cell", "Band", "Transition", "SolverStats", "SolveError",
            "MethodResult", "Status", "METHODS", "RATIO_MIN", "RATIO_MAX"]
 __version__ = "0.2.0"
+
+# The solvers are imported on first use (PEP 562): scipy.integrate alone costs most of a second,
+# which a command that only checks its input or prints its help should not pay.
+_LAZY = {"solve": "solvers", "extremals": "solvers", "METHODS": "solvers",
+         "transition": "branches", "Transition": "branches"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -16,7 +16,7 @@ import sys
 import time
 
 from . import __version__
-from .model import RATIO_MAX, RATIO_MIN, SolveError
+from .model import RATIO_MAX, RATIO_MIN, Cell, SolveError
 
 METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA", "forward-Radau", "bvp",
                 "direct-gradient", "direct-random")
@@ -195,13 +195,14 @@ def build_parser():
 
 
 def run_solve(args):
-    from . import solvers
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
+    # the cell checks its input before the solvers (and scipy) are imported
+    cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer))
+    from . import solvers
     if args.method and args.method.startswith(("forward", "direct")):
         _progress(f"{args.method} scans or descends: a few seconds or more")
-    bands = solvers.extremals(args.H, args.Rs, surcharge=args.surcharge, layers=tuple(args.layer),
-                              method=args.method, rtol=args.rtol)
+    bands = solvers.extremals(cell, method=args.method, rtol=args.rtol)
     best = bands[0]
     if args.json:
         json.dump({"best": _details(best), "extremals": [_details(b) for b in bands]},
