@@ -10,7 +10,7 @@ The integrator is the Dormand-Prince 5(4) pair (the tableau of scipy's RK45)
 on the arc-length system with its variational equations
 (:func:`eulag._rhs.arc_rhs_variational_many`), every shot with its own
 adaptive step.  Events are located on the cubic Hermite interpolant of the
-step: the floor (or r = R_s), the axis, the surface, and each interface,
+step: the floor (or r = R_s), the axis (or a Couette cell's inner cylinder), the surface, and each interface,
 where the shot refracts by Snell's law with the Jacobi field's saltation
 (exactly as :func:`eulag.refraction.descend` does, vectorised) or ends as
 'critical'.  At every interface a shot records cos(phi) just above it: the
@@ -25,7 +25,7 @@ import dataclasses
 import numpy as np
 
 from . import _rhs
-from .refraction import AXIS_RADIUS, foot_slope, interfaces, jump, stop_cos_and_slope
+from .refraction import foot_slope, interfaces, jump, stop_cos_and_slope, wall_radius
 
 #: Dormand-Prince 5(4): nodes, stages, 5th-order weights, error weights (with the FSAL stage).
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
@@ -195,7 +195,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
             y0a, f0a, y1a, f1a, ha = yi[:, ok], fi[:, ok], y_new[:, ok], f_new[:, ok], hi[ok]
             # events, as (target, component, direction): the first one met in the step ends it
             w_next = w_iface[nxt[a]]
-            comps = ((1, bottom, 1) if not to_radius else (0, 1.0, 1), (0, AXIS_RADIUS, -1),
+            comps = ((1, bottom, 1) if not to_radius else (0, 1.0, 1), (0, wall_radius(cell), -1),
                      (1, surface_w, -1), (1, None, 1))
             theta = np.full((4, a.size), np.inf)
             for e, (c, target, direction) in enumerate(comps):

@@ -43,8 +43,26 @@ interval and its neighbours; otherwise it is bisected, up to
 critical angle, a shot that turns back), the last interval is cut into
 :data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so
 that a root between the last landed scan point and the edge is bracketed.
-A new kind of boundary (the inner wall of a Couette cell) is a new family
-here: its pieces, its start and its landing condition.
+A new kind of boundary is a new family here: its pieces, its start and its
+landing condition.  The inner cylinder of a Couette cell is one:
+
+=====================  ==========================  ================================
+wall band              h_w (contact on r = R_i)    lands on (R_s, 0)
+=====================  ==========================  ================================
+
+it starts on the cylinder at the junction angle (the tangent's vertical
+component mu_wall/mu, :func:`eulag.derivation.wall_contact_condition`),
+its Jacobi field the contact moving up the wall.  Where an interface meets
+the cylinder the slip cost has a kink, and a band may be pinned there
+(``('corner', k)``: parameter the angle at the corner, within the range that
+makes the kink a minimum in the contact height, :func:`~eulag.shooting.corner_angles`;
+condition: lands on (R_s, 0)).  The wall family replaces the cupola
+(there is no axis to close on), its residual is smooth while the contact
+stays in one layer, and with a stretch the lid runs to the cylinder instead
+of the axis and the upper piece may be a wall band.  Why a band never leaves
+the cylinder again above its contact: a piece from (R_i, h) to the surface
+costs at least integral mu R_i**2 w dh (r >= R_i, ds >= dh), no less than
+the slip it replaces.
 """
 from __future__ import annotations
 
@@ -57,7 +75,8 @@ import numpy as np
 from . import _rhs, batch, quickshot, refraction
 from .deflection import LowerShot, assemble
 from .model import MethodResult, SolverStats, Status
-from .shooting import KINDS, SERIES_HANDOVER, FreeEndShot, _param_grid, regular_start, scale_free_shot
+from .shooting import (SERIES_HANDOVER, FreeEndShot, _param_grid, cell_kinds, corner_angles, regular_start,
+                       scale_free_shot)
 
 #: The scan's tolerance: it needs signs and slopes (the roots are polished at the solve's rtol).
 SCAN_RTOL = 1e-6
@@ -105,6 +124,14 @@ class _Scan:
         self.cell = cell
         self.corners = refraction.interfaces(cell)
         self.deflecting = [k for k, (_, _, mu_b, mu_a) in enumerate(self.corners) if mu_a > mu_b]
+        self.kinds = cell_kinds(cell)
+        # the interfaces where a wall band can be pinned: their range of angles at the cylinder
+        self.pinning = {}
+        if cell.has_wall:
+            for k, (_, h_k, mu_b, mu_a) in enumerate(self.corners):
+                angles = corner_angles(cell, h_k, mu_b, mu_a)
+                if angles is not None:
+                    self.pinning[k] = angles
         self.shots = self.nfev = 0
 
     def free_end_starts(self, kind, params):
@@ -115,7 +142,7 @@ class _Scan:
         (the head alone enters the equation), so it is read off that shot down to the first
         interface below the free end, and only the pieces below are integrated."""
         starts, direct, rest = [], [], []
-        if self.cell.surcharge == 0.0 and self.corners:
+        if self.cell.surcharge == 0.0 and self.corners and kind != "wall":
             starts, rest = family_starts(self.cell, kind, np.asarray(params, dtype=float), self.corners)
         else:
             rest = params
@@ -134,7 +161,7 @@ class _Scan:
         columns, owners, mus, flags, out = [], [], [], [], {}
         for key, params in requests.items():
             name, k = key if isinstance(key, tuple) else (key, -1)
-            if name in KINDS:
+            if name in self.kinds:
                 starts, direct = self.free_end_starts(name, params)
                 for p, y0, on in starts:
                     columns.append(y0)
@@ -150,6 +177,13 @@ class _Scan:
                     for j in self.deflecting:          # a series-only band meets no interface
                         if name == "open" or shot.param > self.corners[j][1]:
                             self._put(out, ("upper-" + name, j), shot.param, math.nan, math.nan)
+            elif name == "corner":                     # a wall band pinned at interface k
+                w_k, _, mu_b, _ = self.corners[k]
+                for p in params:
+                    columns.append([cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0])
+                    owners.append((key, float(p)))
+                    mus.append(mu_b)
+                    flags.append(False)
             else:                                      # the piece below a stretch along interface k
                 w_k, _, mu_b, _ = self.corners[k]
                 for p in params:
@@ -166,11 +200,11 @@ class _Scan:
             uppers = {j: b.interface_cos(j) for j in self.deflecting}
             for i, (key, p) in enumerate(owners):
                 self._put(out, key, p, res[i], slope[i])
-                if key in KINDS:
+                if key in self.kinds:
                     for j in self.deflecting:
                         w_j, h_j, mu_b, mu_a = self.corners[j]
-                        if key == "closed" and p <= h_j:
-                            continue                   # the apex lies below the interface
+                        if key != "open" and p <= h_j:
+                            continue                   # the apex (or contact) lies below the interface
                         c, dc = uppers[j][0][i], uppers[j][1][i]
                         self._put(out, ("upper-" + key, j), p, c - mu_b / mu_a, dc)
         return out
@@ -297,25 +331,33 @@ def _polish(quick, a, b, fa, fb):
     return t
 
 
-def layered_candidates(cell, rtol):
-    """Every extremal of a layered unit cell (refracted at each interface) and every band deflected
-    along an interface, least D first, as a MethodResult whose stats count every shot."""
+def layered_candidates(cell, rtol, kinds=None):
+    """Every extremal of a layered (or Couette) unit cell, refracted at each interface, and every band
+    deflected along an interface, least D first, as a MethodResult whose stats count every shot.
+    ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`)."""
     t0 = time.perf_counter()
     scan = _Scan(cell)
-    families = {"open": Family("open"), "closed": Family("closed")}
+    kinds = scan.kinds if kinds is None else tuple(kinds)
+    families = {kind: Family(kind) for kind in kinds}
     for k in scan.deflecting:
         families[("lower", k)] = Family("lower", k)
-        families[("upper-open", k)] = Family("upper-open", k)
-        families[("upper-closed", k)] = Family("upper-closed", k)
-    # The cupolas' residual is smooth only while the apex stays in one layer: each layer's span of
-    # apex heights is scanned on its own, clustered to both of its ends.
+        for kind in scan.kinds:
+            families[("upper-" + kind, k)] = Family("upper-" + kind, k)
+    # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
+    # layer's span of heights is scanned on its own, clustered to both of its ends.
     heights = [0.0] + sorted(c[1] for c in scan.corners) + [cell.H]
-    closed = _param_grid("closed", cell, 24, 30)
+    tops = _param_grid("closed", cell, 24, 30)
     for lo, hi in zip(heights, heights[1:]):
-        closed = np.union1d(closed, _grid_ends(lo, hi, 24))
-    requests = {"open": np.union1d(_param_grid("open", cell, 24, 30), _grid_ends(0.0, 1.0)), "closed": closed}
+        tops = np.union1d(tops, _grid_ends(lo, hi, 24))
+    inner = cell.inner_radius                  # open bands and stretches reach no further in
+    radii = inner + (1.0 - inner) * np.union1d(_param_grid("open", cell, 24, 30), _grid_ends(0.0, 1.0))
+    requests = {kind: (radii if kind == "open" else tops) for kind in kinds}
     for k in scan.deflecting:
-        requests[("lower", k)] = _grid_ends(0.0, 1.0)
+        requests[("lower", k)] = inner + (1.0 - inner) * _grid_ends(0.0, 1.0)
+    if "wall" in kinds:
+        for k, (lo, hi) in scan.pinning.items():
+            families[("corner", k)] = Family("corner", k)
+            requests[("corner", k)] = _grid_ends(lo, hi, 24)
     for round_ in range(1 + max(EDGE_ROUNDS, CERTIFY_ROUNDS)):
         for key, rows in scan.run(requests).items():
             arr = np.array(rows, dtype=float)
@@ -325,7 +367,8 @@ def layered_candidates(cell, rtol):
         # new points: towards edges, and where the slope bound cannot rule a root out
         requests = {}
         for key, fam in families.items():
-            breaks = heights[1:-1] if fam.name in ("closed", "upper-closed") else ()
+            tops_family = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
+            breaks = heights[1:-1] if tops_family else ()
             pts = ((_edges(fam) if round_ < EDGE_ROUNDS else [])
                    + (_uncertain(fam, breaks) if round_ < CERTIFY_ROUNDS else []))
             if pts:
@@ -359,9 +402,16 @@ def layered_candidates(cell, rtol):
         roots = sorted(roots)
         found[key] = [r for i, r in enumerate(roots) if i == 0 or r - roots[i - 1] > 1e-10 * max(1.0, abs(r))]
     refracted = []
-    for kind in KINDS:
+    for kind in kinds:
         for root in found[kind]:
             shot = FreeEndShot(cell, kind, float(root), rtol, dense=False)
+            count(shot.nfev)
+            if shot.ended == "foot" and abs(shot.residual) < 1e-9:
+                refracted.append(shot)
+    for key in (key for key in families if isinstance(key, tuple) and key[0] == "corner"):
+        w_k, h_k, mu_b, _ = scan.corners[key[1]]
+        for root in found[key]:
+            shot = FreeEndShot(cell, "wall", h_k, rtol, dense=False, contact_phi=float(root), mu_start=mu_b)
             count(shot.nfev)
             if shot.ended == "foot" and abs(shot.residual) < 1e-9:
                 refracted.append(shot)
@@ -377,7 +427,7 @@ def layered_candidates(cell, rtol):
         if not lowers:
             continue
         uppers = []
-        for kind in KINDS:
+        for kind in scan.kinds:
             for root in found[("upper-" + kind, k)]:
                 up = FreeEndShot(cell, kind, float(root), rtol, dense=False, stop_at=w_k)
                 count(up.nfev)
@@ -410,13 +460,17 @@ def _quick(cell, key, scan, rtol, count):
         return quickshot.land(cell, shot.y0, rtol, cell.mu(top - shot.y0[1]), stop_at=stop_at)
 
     def quick(p):
-        if name in KINDS:
+        if name in scan.kinds:
             got = free_end(name, p)
             if isinstance(got, FreeEndShot):           # all on the series: no integration
                 return (got.residual, got.slope) if got.ended == "foot" else None
             count(got.nfev)
             return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
         w_k, _, mu_b, mu_a = scan.corners[k]
+        if name == "corner":
+            got = quickshot.land(cell, [cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0], rtol, mu_b)
+            count(got.nfev)
+            return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
         if name == "lower":
             got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b)
             count(got.nfev)

@@ -36,6 +36,8 @@ class Collocation:
 
     def minimum(self, cell, kind, rtol):
         """The band of ``kind`` from that guess alone."""
+        if cell.has_wall:
+            return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")
         if cell.has_friction_layers:
             return _unsupported(self.name, cell, "one mesh cannot carry the corner at an interface")
         t0 = time.perf_counter()
@@ -51,6 +53,8 @@ class Collocation:
         return _success([band], stats)
 
     def extremals(self, cell, rtol):
+        if cell.has_wall:
+            return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")
         if cell.has_friction_layers:
             return _unsupported(self.name, cell, "one mesh cannot carry the corner at an interface")
         t0 = time.perf_counter()

@@ -13,12 +13,15 @@ stretch's cost mu_b w_k (r_a**3 - r_b**3) / 3, gives
     at r_b:  mu_a sin a = -mu_b   -> it leaves into the layer above at the critical angle
 
 (a from the vertical; mu_b below, mu_a above the interface), or it runs on to
-the axis (r_b = 0, a lid on the interface).  The two pieces decouple:
+the axis (r_b = 0, a lid on the interface) or, in a Couette cell, to the inner
+cylinder (r_b = R_i; the grains above slip along the cylinder from h_k up: a
+wall band).  The two pieces decouple:
 
 * the lower piece is the band of the layers below that is horizontal at
   (r_a, h_k): a regular start, shot down to the floor, r(0) = R_s fixes r_a;
 * the upper piece is a free-end band of the layers above that meets the
-  interface with mu_a cos(phi) = mu_b: a free-end shot stopped there.
+  interface with mu_a cos(phi) = mu_b: a free-end shot stopped there
+  (in a Couette cell also a wall band's shot from its contact).
 
 A band is kept when r_b <= r_a.  Deflected bands are not extremals of D, so
 they carry no Morse index (``morse_index`` None); the least dissipation of all
@@ -34,7 +37,7 @@ import numpy as np
 
 from . import refraction
 from .model import Crossing, Segment
-from .shooting import PiecewiseCurve, _LazyCurve, make_band
+from .shooting import PiecewiseCurve, _LazyCurve, contact_angle, make_band
 
 class LowerShot:
     """The band of the layers below h_k that is horizontal at (r_a, h_k), shot to the floor."""
@@ -55,16 +58,18 @@ class LowerShot:
 
 def assemble(cell, w_k, h_k, mu_b, mu_a, lower, upper, rtol, stats):
     """The deflected band of the lower piece ``lower`` (a :class:`LowerShot`), the stretch along h_k and
-    the upper piece ``upper`` (a free-end shot stopped at h_k, or None: a lid to the axis); None
-    when the band would leave the stretch outside where it arrives (r_b > r_a).  The profile is
-    shot again, densely, when first drawn."""
+    the upper piece ``upper`` (a free-end shot stopped at h_k, or None: a lid to the axis, or to a
+    Couette cell's cylinder); None when the band would leave the stretch outside where it arrives
+    (r_b > r_a).  The profile is shot again, densely, when first drawn."""
     top = cell.H + cell.surcharge
     r_a = lower.param
-    r_b = upper.descent.y[0] if upper is not None else 0.0
+    r_b = upper.descent.y[0] if upper is not None else cell.inner_radius
     if r_b > r_a:
         return None
     stretch = mu_b * w_k * (r_a**3 - r_b**3) / 3.0
-    D = lower.descent.dissipation + stretch + (upper.dissipation if upper is not None else 0.0)
+    # a lid to the cylinder: the grains above it slip along the cylinder from h_k up
+    above = upper.dissipation if upper is not None else (cell.wall_cost(h_k) if cell.has_wall else 0.0)
+    D = lower.descent.dissipation + stretch + above
 
     def profile():
         low = LowerShot(cell, w_k, mu_b, r_a, rtol, dense=True)
@@ -83,11 +88,18 @@ def assemble(cell, w_k, h_k, mu_b, mu_a, lower, upper, rtol, stats):
         crossings += list(upper.crossings)
         kind = upper.kind
     else:
-        kind = "closed"
+        kind = "wall" if cell.has_wall else "closed"
+    h_top = upper.param if upper is not None and kind != "open" else h_k
     if kind == "open":
         R_c, h_top, deficit = upper.param, cell.H, 1.0 - upper.param
+    elif kind == "wall":
+        R_c, deficit = cell.inner_radius, 1.0 - cell.inner_radius
     else:
-        R_c, h_top, deficit = 0.0, (upper.param if upper is not None else h_k), 1.0
+        R_c, deficit = 0.0, 1.0
     band = make_band(cell, kind, R_c, h_top, D, deficit, None, _LazyCurve(profile), stats)
+    if kind == "wall":
+        # a lid meets the cylinder along the interface (horizontally); an upper piece at its junction angle
+        angle = contact_angle(cell, h_top) if upper is not None else -math.pi / 2
+        band = dataclasses.replace(band, contact_angle=angle)
     segment = Segment(height=h_k, r_from=float(r_a), r_to=float(r_b), mu=mu_b)
     return dataclasses.replace(band, crossings=tuple(crossings), segments=(segment,))

@@ -35,6 +35,8 @@ h0*mu*p*r**2/sqrt(p**2 + 1)
 Eq(p, 0)
 >>> d.corner_condition()
 Eq(mu_1*p_1/sqrt(p_1**2 + 1), mu_2*p_2/sqrt(p_2**2 + 1))
+>>> d.wall_contact_condition()[0]
+Eq(1/sqrt(p**2 + 1), mu_w/mu)
 >>> d.indicial_polynomial('open'), d.indicial_polynomial('closed')
 (sigma**2, sigma*(sigma + 1))
 >>> d.open_series(3)[0]
@@ -214,6 +216,41 @@ def deflection_conditions():
     (sin_a2,) = sp.solve(leave.subs(sp.sin(a2), S), S)
     lift = sp.diff(weight(r_, h), h)
     return sin_a1, sin_a2, lift
+
+
+def wall_contact_condition():
+    """Where a band ends on a still inner cylinder r = R_i (a split-bottom Couette cell).
+
+    Above the contact height h_w the grains slip along the cylinder, at the cost
+    mu_w R_i**2 integral_{h_w}^{H} (H + h0 - h) dh.  The contact moves along the wall (r stays
+    R_i), so the endpoint formula gives dD/dh_w = (L - r' dL/dr') - mu_w R_i**2 (H + h0 - h_w);
+    setting it to zero, the weight mu R_i**2 w cancels and leaves
+
+        1/sqrt(1 + r'**2) = mu_w/mu:
+
+    the tangent's vertical component at the contact is mu_w/mu (cos a = mu_w/mu, a the angle
+    from the vertical), so a frictionless wall is met horizontally and mu_w = mu tangentially;
+    above mu_w > mu the grains shear beside the wall at the layer's mu, which is then the
+    wall's.  The head w cancels too, so the condition is the same at every depth; but where
+    w -> 0 (the contact rising to an unloaded surface) the curvature at the contact,
+    -cos(phi)/w - 2 sin(phi)/r, grows as 1/w: the band turns vertical within a depth of order
+    w_w, the open band's regular end.  Returns (the condition, r' at the contact, the
+    curvature dphi/ds of the descending band there).
+    """
+    mu_w = sp.Symbol("mu_w", positive=True)
+    R_i, h_w = sp.symbols("R_i h_w", positive=True)
+    L = _to_plain(lagrangian())
+    energy = sp.simplify(L - p * sp.diff(L, p))            # L - r' dL/dr'
+    slip = sp.diff(sp.integrate(mu_w * R_i**2 * pressure_head(h), (h, h_w, H)), h_w)
+    first_variation = energy.subs({r_: R_i, w: pressure_head(h_w)}) + slip
+    vertical = sp.Symbol("c", positive=True)               # the tangent's vertical component
+    cond = sp.solve(sp.Eq(sp.simplify(first_variation.subs(sp.sqrt(p**2 + 1), 1 / vertical)), 0), vertical)
+    (c,) = cond
+    # the band leans inward at the contact (r decreases upward): the negative root
+    slope = -sp.sqrt(sp.simplify(1 / c**2 - 1))
+    # the descending tangent angle phi has sin(phi) = -c, cos(phi) = sqrt(1 - c**2)
+    curvature = sp.simplify(-sp.sqrt(1 - c**2) / w + 2 * c / R_i)
+    return sp.Eq(1 / sp.sqrt(1 + p**2), c), slope, curvature
 
 
 @functools.lru_cache(maxsize=None)

@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 
 from . import _rhs
 from .model import MethodResult, SolveError, SolverStats, Status
-from .shooting import PiecewiseCurve, _success, make_band
+from .shooting import PiecewiseCurve, _success, _unsupported, make_band
 
 
 def mesh(cell, n):
@@ -96,6 +96,8 @@ class _Direct:
     self_check = True     # the work-precision chart turns it off to time the bare minimiser
 
     def extremals(self, cell, rtol, n=None, start=None):
+        if cell.has_wall:
+            return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")
         try:
             band = self._checked(cell, rtol, n, start)
         except SolveError as exc:

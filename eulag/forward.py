@@ -176,6 +176,8 @@ class ForwardShooting:
 
     def minimum(self, cell, kind, rtol):
         """The least-dissipation stable band of ``kind`` this scan finds."""
+        if cell.has_wall:
+            return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")
         if any(mu_a > mu_b for _, _, mu_b, mu_a in refraction.interfaces(cell)):
             return _unsupported(self.name, cell, "a weak layer under a stronger one can hold a band "
                                 "deflected along the interface, which forward shooting cannot see")
@@ -191,6 +193,8 @@ class ForwardShooting:
         return self._extremals(cell, rtol)
 
     def _extremals(self, cell, rtol, kinds=KINDS):
+        if cell.has_wall:
+            return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")
         t0 = time.perf_counter()
         self.nfev = self.shots = 0
         self.critical = []

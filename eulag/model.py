@@ -10,6 +10,14 @@ different friction.  A narrow shear band r(h) from (R_s, 0) makes stationary
 the equations).  D scales as lambda**4 when every length scales by lambda, so
 a band depends only on the cell's lengths in units of R_s: solvers work on
 :meth:`Cell.unit` (R_s = 1) and :meth:`Band.scaled` restores units.
+
+A split-bottom *Couette* cell adds a still inner cylinder r = R_i < R_s with
+wall friction mu_w: a band may end on it at a contact height h_w, above which
+the grains slip along the cylinder at the cost
+
+    D_wall = R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) (H + h0 - h) dh
+
+(where mu_w exceeds the layer's mu the grains shear beside the wall instead).
 """
 from __future__ import annotations
 
@@ -73,6 +81,27 @@ def check_surcharge(surcharge, Rs=1.0):
     return h0
 
 
+def check_wall(inner_radius, wall_friction, Rs):
+    """R_i in [0, R_s) and, with R_i > 0, a finite wall friction mu_w > 0 (given only with R_i)."""
+    if isinstance(inner_radius, bool) or not isinstance(inner_radius, numbers.Real):
+        raise ValueError(f"inner_radius must be a real number, not {inner_radius!r}")
+    R_i = float(inner_radius)
+    if not math.isfinite(R_i) or R_i < 0:
+        raise ValueError(f"inner_radius must be a finite length >= 0, not {inner_radius!r}")
+    if R_i >= Rs:
+        raise ValueError(f"inner_radius must be smaller than Rs = {Rs:.12g}, not {inner_radius!r}")
+    if R_i == 0.0:
+        if wall_friction is not None:
+            raise ValueError(f"wall_friction = {wall_friction!r} was given without an inner_radius "
+                             "(there is no wall)")
+        return 0.0, None
+    if wall_friction is None:
+        raise ValueError("wall_friction is required with an inner_radius (mu_w relative to the "
+                         "bottom layer's friction 1)")
+    mu_w = check_positive("wall_friction", wall_friction)
+    return R_i, mu_w
+
+
 def check_layers(layers, H):
     """A tuple of (height, mu) pairs, heights strictly increasing inside (0, H), mu finite > 0."""
     try:
@@ -113,6 +142,12 @@ class Cell:
     layers : tuple of (height, mu)
         From ``height`` upward the friction coefficient is ``mu``, relative to
         the bottom layer's 1.  Heights strictly increasing inside (0, H).
+    inner_radius : float
+        R_i of a still inner cylinder (a split-bottom Couette cell), 0 <= R_i < Rs;
+        0 (the default) is the disk geometry.
+    wall_friction : float
+        mu_w, the friction of the grains on the cylinder relative to the bottom
+        layer's 1; required with ``inner_radius`` > 0, and only then.
 
     All input checks live here: bad input raises ValueError naming the
     argument.  The cell knows its symmetry (:attr:`scale_free`): D scales as
@@ -123,6 +158,8 @@ class Cell:
     Rs: float = 1.0
     surcharge: float = 0.0
     layers: tuple = ()
+    inner_radius: float = 0.0
+    wall_friction: Optional[float] = None
 
     def __post_init__(self):
         H = check_positive("H", self.H)
@@ -136,6 +173,9 @@ class Cell:
         object.__setattr__(self, "Rs", Rs)
         object.__setattr__(self, "surcharge", check_surcharge(self.surcharge, Rs))
         object.__setattr__(self, "layers", check_layers(self.layers, H))
+        R_i, mu_w = check_wall(self.inner_radius, self.wall_friction, Rs)
+        object.__setattr__(self, "inner_radius", R_i)
+        object.__setattr__(self, "wall_friction", mu_w)
 
     @property
     def ratio(self):
@@ -146,7 +186,8 @@ class Cell:
     def _beyond_range(cls, H):
         """A plain unit cell past RATIO_MAX, for internal use only (the cached family reaches it)."""
         cell = object.__new__(cls)
-        for name, value in (("H", float(H)), ("Rs", 1.0), ("surcharge", 0.0), ("layers", ())):
+        for name, value in (("H", float(H)), ("Rs", 1.0), ("surcharge", 0.0), ("layers", ()),
+                            ("inner_radius", 0.0), ("wall_friction", None)):
             object.__setattr__(cell, name, value)
         return cell
 
@@ -157,8 +198,32 @@ class Cell:
 
     @property
     def is_plain(self):
-        """No surcharge and no layers: the paper's cell."""
-        return self.surcharge == 0.0 and not any(mu != 1.0 for _, mu in self.layers)
+        """No surcharge, no layers and no inner cylinder: the paper's cell."""
+        return self.surcharge == 0.0 and not self.has_friction_layers and not self.has_wall
+
+    @property
+    def has_wall(self):
+        """A still inner cylinder (a split-bottom Couette cell)."""
+        return self.inner_radius > 0.0
+
+    def without_wall(self):
+        """The same cell without its inner cylinder (the disk geometry)."""
+        return dataclasses.replace(self, inner_radius=0.0, wall_friction=None)
+
+    def wall_mu(self, h):
+        """The friction that slip along the cylinder pays at height h: mu_w, or the layer's mu where
+        that is smaller (the grains then shear beside the wall instead)."""
+        return min(self.wall_friction, self.mu(h))
+
+    def wall_cost(self, h_w):
+        """R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) (H + h0 - h) dh: the slip above a contact at h_w."""
+        edges = [h_w] + [h for h, _ in self.layers if h_w < h < self.H] + [self.H]
+        total = 0.0
+        for a, b in zip(edges, edges[1:]):
+            # integral of (H + h0 - h) over [a, b], in heads (no cancellation near the surface)
+            wa, wb = self.head(a), self.head(b)
+            total += self.wall_mu(0.5 * (a + b)) * 0.5 * (wa - wb) * (wa + wb)
+        return self.inner_radius ** 2 * total
 
     @property
     def has_friction_layers(self):
@@ -171,14 +236,20 @@ class Cell:
         if self.is_plain:
             return ("H/Rs",)
         names = ["H/Rs"] + (["h0/Rs"] if self.surcharge else [])
-        return tuple(names + [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))])
+        names += [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))]
+        return tuple(names + (["Ri/Rs, mu_w"] if self.has_wall else []))
 
     def unit(self):
         """The same cell with R_s = 1 (where solvers work)."""
         if self.Rs == 1.0:
             return self
-        f = 1.0 / self.Rs
-        return Cell(self.H * f, 1.0, self.surcharge * f, tuple((h * f, m) for h, m in self.layers))
+        return self.scaled(1.0)
+
+    def scaled(self, Rs):
+        """The same cell with slip radius Rs (every length times Rs/self.Rs)."""
+        f = Rs / self.Rs
+        return Cell(self.H * f, Rs, self.surcharge * f, tuple((h * f, m) for h, m in self.layers),
+                    self.inner_radius * f, self.wall_friction)
 
     def head(self, h):
         """Pressure head H + h0 - h (the variable w of the equations)."""
@@ -198,16 +269,18 @@ class Cell:
             parts.append(f"surcharge h0 = {self.surcharge:g}")
         for height, friction in self.layers:
             parts.append(f"layer mu = {friction:g} from h = {height:g}")
+        if self.has_wall:
+            parts.append(f"inner cylinder Ri = {self.inner_radius:g} with wall friction {self.wall_friction:g}")
         return ", ".join(parts)
 
 
-def as_cell(H, Rs=1.0, surcharge=0.0, layers=()):
+def as_cell(H, Rs=1.0, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None):
     """A Cell from either a Cell or its parameters."""
     if isinstance(H, Cell):
-        if (Rs, surcharge, layers) != (1.0, 0.0, ()):
+        if (Rs, surcharge, layers, inner_radius, wall_friction) != (1.0, 0.0, (), 0.0, None):
             raise ValueError("pass either a Cell or its parameters, not both")
         return H
-    return Cell(H, Rs, surcharge, layers)
+    return Cell(H, Rs, surcharge, layers, inner_radius, wall_friction)
 
 
 def check_cell(H, Rs):
@@ -300,8 +373,12 @@ class Segment:
 class Band:
     """One extremal band of the cell (H, Rs).
 
-    ``kind`` is ``'open'`` (reaches the surface at radius R_c; h_top == H) or
-    ``'closed'`` (a cupola on the axis at height h_top < H; R_c == 0).
+    ``kind`` is ``'open'`` (reaches the surface at radius R_c; h_top == H),
+    ``'closed'`` (a cupola on the axis at height h_top < H; R_c == 0) or, in a
+    Couette cell, ``'wall'`` (ends on the inner cylinder at the contact height
+    h_top, with the contact angle ``contact_angle`` from the vertical; above it
+    the grains slip along the cylinder, so the surface flow is localised at
+    R_c == R_i; ``dissipation`` includes that slip).
     ``deficit`` is 1 - R_c/R_s, computed without cancellation (1 for closed).
     ``morse_index`` counts the independent directions in which D decreases
     (0 for a local minimum); ``stable`` is ``morse_index == 0``.
@@ -329,6 +406,9 @@ class Band:
     crossings: tuple = ()
     #: Stretches along an interface: a deflected band, a constrained minimiser, not an extremal.
     segments: tuple = ()
+    #: A wall band's angle from the vertical where it meets the cylinder (radians, negative: the
+    #: band leans inward); cos(angle) = mu_w/mu there.  None for other kinds.
+    contact_angle: Optional[float] = None
     # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
     _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -337,7 +417,8 @@ class Band:
             r, h = self._curve(np.linspace(0.0, 1.0, PROFILE_POINTS))
             r, h = r * self.Rs, h * self.Rs
             r[0], h[0] = self.Rs, 0.0
-            r[-1], h[-1] = (self.R_c, self.H) if self.kind == "open" else (0.0, self.h_top)
+            r[-1], h[-1] = {"open": (self.R_c, self.H), "wall": (self.R_c, self.h_top)}.get(
+                self.kind, (0.0, self.h_top))
             self._samples.update(h=h, r=r)
         return self._samples
 
@@ -348,7 +429,7 @@ class Band:
 
     @property
     def r(self):
-        """Radii at :attr:`h`, from R_s to R_c (open) or 0 (closed)."""
+        """Radii at :attr:`h`, from R_s to R_c (open), 0 (closed) or R_i (wall)."""
         return self._profile()["r"]
 
     @property
@@ -408,9 +489,7 @@ class Band:
         """The same band in a cell of slip radius Rs (lengths * Rs, D * Rs**4)."""
         Rs = check_Rs(Rs)
         f = Rs / self.Rs
-        cell = self.cell
-        if cell is not None:
-            cell = Cell(cell.H * f, Rs, cell.surcharge * f, tuple((h * f, m) for h, m in cell.layers))
+        cell = self.cell.scaled(Rs) if self.cell is not None else None
         return dataclasses.replace(
             self, H=self.H * f, Rs=Rs, R_c=self.R_c * f, h_top=self.h_top * f,
             dissipation=self.dissipation * f**4, cell=cell,
@@ -425,6 +504,8 @@ class Band:
             "R_c": self.R_c, "h_top": self.h_top, "dissipation": self.dissipation,
             "deficit": self.deficit, "stable": self.stable, "morse_index": self.morse_index,
             "crossings": len(self.crossings), "deflected": self.deflected,
+            "inner_radius": self.cell.inner_radius if self.cell is not None else 0.0,
+            "contact_angle": self.contact_angle,
             "method": self.stats.method, "shots": self.stats.shots,
             "nfev": self.stats.nfev, "seconds": self.stats.seconds,
         }

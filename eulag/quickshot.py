@@ -16,7 +16,7 @@ import numpy as np
 from scipy.integrate import ode
 
 from . import _rhs, refraction
-from .refraction import AXIS_RADIUS, interfaces
+from .refraction import interfaces, wall_radius
 
 _FOOT, _AXIS, _SURFACE, _INTERFACE = range(4)
 
@@ -101,7 +101,7 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
     foot = (_FOOT, 0, 1.0, 1) if to_radius else (_FOOT, 1, bottom, 1)
     mu, corners, y, nfev = mu_start, 0.0, list(y0), 0
     while True:
-        targets = [foot, (_AXIS, 0, AXIS_RADIUS, -1), (_SURFACE, 1, surface_w, -1)]
+        targets = [foot, (_AXIS, 0, wall_radius(cell), -1), (_SURFACE, 1, surface_w, -1)]
         if below:
             targets.append((_INTERFACE, 1, below[0][0], 1))
         code, y_end, nfev = _stage(y, rtol, targets, nfev)

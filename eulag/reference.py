@@ -452,3 +452,97 @@ def layered_minimum(x, p, layers, grid=24):
     if len(layers) == 1 and layers[0][1] > 1:
         found += [row[:4] + (True,) for row in deflected(x, p, layers, grid)]
     return min(found, key=lambda row: row[3])
+
+
+# ----------------------------------------------------------------- Couette cell (inner cylinder)
+#
+# A band that ends on the still cylinder r = R_i at depth d_w below the surface leaves it at the
+# junction angle: 1/sqrt(1 + r_d**2) = mu_wall/mu (re-derived on paper: moving the contact along
+# the wall, d/dh_w of the bulk integral is the "energy" L - r' L_r' = mu r**2 w / sqrt(1 + r'**2),
+# and of the slip integral -mu_wall R_i**2 w), so r_d = sqrt((mu/mu_wall)**2 - 1) >= 0 going down.
+# mu_wall = min(mu_w, mu of the layer); the slip costs R_i**2 integral_0^{d_w} mu_wall (p + d) dd.
+
+def _wall_slip(x, p, layers, rho, mu_w, d_w):
+    """R_i**2 integral over depths (0, d_w) of min(mu_w, mu) (p + d): the slip above the contact."""
+    total = mp.mpf(0)
+    for top, bottom, mu in _column(x, p, layers):
+        a, b = top, min(bottom, d_w)
+        if b > a:
+            total += min(mu_w, mu) * ((p + b)**2 - (p + a)**2) / 2
+    return rho**2 * total
+
+
+def wall_shot(x, p, layers, rho, mu_w, h_w):
+    """(r, q, D) at the floor of the band that leaves the cylinder r = rho at height h_w (D with the slip)."""
+    x, p, rho, mu_w, h_w = (mp.mpf(v) for v in (x, p, rho, mu_w, h_w))
+    column = _column(x, p, layers)
+    d_w = x - h_w
+    layer = next(i for i, (t, b, _) in enumerate(column) if t <= d_w < b)
+    top, first, mu = column[layer]
+    ratio = mu / min(mu_w, mu)
+    q = mp.sqrt(ratio**2 - 1)
+    r, q, dD = _layer_shot(rho, q, d_w, first, p)
+    D = mu * dD
+    if first < x:
+        q = _refract(q, mu, column[layer + 1][2])
+        r, q, D = _graph_down(r, q, D, first, column, p)
+    return r, q, D + _wall_slip(x, p, layers, rho, mu_w, d_w)
+
+
+def wall_extremals(x, p, layers, rho, mu_w, grid=12, near_surface=6):
+    """Reference wall bands [(h_w, D)] of a Couette cell (x = H/R_s, p = h0/R_s, rho = R_i/R_s), from
+    the reference's own scan of the contact height: ``grid`` even steps over (0, H) and
+    ``near_surface`` contact depths geometric from 1e-4 H up (the saddle next to the open band's
+    touching height has its contact just below the surface)."""
+    with mp.workdps(LAYERED_DPS):
+        x = mp.mpf(x)
+        heights = [x * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
+        heights += [x - x * mp.mpf(10) ** (-4 + 3 * mp.mpf(i) / max(1, near_surface)) for i in range(near_surface)]
+        heights = sorted(set(heights))
+        g = lambda h: wall_shot(x, p, layers, rho, mu_w, h)[0] - 1
+        return [(h, wall_shot(x, p, layers, rho, mu_w, h)[2]) for h in _scan_roots(g, heights)]
+
+
+def _pinned_shot(x, p, layers, rho, mu_w, k, c):
+    """(r, q, D) at the floor of the band pinned where interface k (from the bottom) meets the cylinder,
+    leaving it into the layer below with vertical tangent component c; D with the slip above."""
+    column = _column(x, p, layers)
+    h_k = mp.mpf(layers[k][0])
+    d_k = x - h_k
+    below = next(i for i, (t, b, _) in enumerate(column) if t == d_k)
+    top, first, mu = column[below]
+    r, q, dD = _layer_shot(mp.mpf(rho), mp.sqrt(1 - c**2) / c, d_k, first, p)
+    D = mu * dD
+    if first < x:
+        q = _refract(q, mu, column[below + 1][2])
+        r, q, D = _graph_down(r, q, D, first, column, p)
+    return r, q, D + _wall_slip(x, p, layers, mp.mpf(rho), mp.mpf(mu_w), d_k)
+
+
+def pinned_extremals(x, p, layers, rho, mu_w, grid=10):
+    """Reference wall bands pinned at an interface's corner with the cylinder [(h_k, c, D)].
+
+    Re-derived: the reduced cost of the contact height has a kink at h_k; it is a minimum when
+    below the corner mu_b c <= min(mu_w, mu_b) and above it the refracted tangent (Snell:
+    mu_b sqrt(1 - c**2) = mu_a sqrt(1 - c_a**2)) has mu_a c_a >= min(mu_w, mu_a)."""
+    out = []
+    with mp.workdps(LAYERED_DPS):
+        x, mu_w = mp.mpf(x), mp.mpf(mu_w)
+        mus = [mp.mpf(1)] + [mp.mpf(m) for _, m in layers]
+        for k in range(len(layers)):
+            mu_b, mu_a = mus[k], mus[k + 1]
+            if mu_a == mu_b:
+                continue
+            c_hi = min(mu_w, mu_b) / mu_b
+            c_above = min(mu_w, mu_a) / mu_a
+            # c >= c_lo  <=>  the refracted c_a >= c_above
+            s = mu_a * mp.sqrt(1 - c_above**2) / mu_b
+            c_lo = mp.sqrt(1 - s**2) if s < 1 else mp.mpf(0)
+            if not c_lo < c_hi:
+                continue
+            lo = max(c_lo, mp.mpf("0.01"))
+            cs = [lo + (c_hi - lo) * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
+            g = lambda c: _pinned_shot(x, p, layers, rho, mu_w, k, c)[0] - 1
+            for c in _scan_roots(g, cs):
+                out.append((mp.mpf(layers[k][0]), c, _pinned_shot(x, p, layers, rho, mu_w, k, c)[2]))
+    return out

@@ -36,6 +36,13 @@ from .model import Crossing
 AXIS_RADIUS = 1e-12
 
 
+def wall_radius(cell):
+    """Where a descending shot has gone astray inward: the axis, or a Couette cell's inner cylinder
+    (a band that reaches it on the way down would cross into the still cylinder).  A wall band's
+    shot starts on the cylinder, so the threshold lies a rounding error inside it."""
+    return max(AXIS_RADIUS, cell.inner_radius * (1 - 1e-12))
+
+
 def interfaces(cell):
     """(w_k, h_k, mu_below, mu_above) of every interface where mu changes, from the top down
     (w increasing); a layer of the same friction as the one below makes no corner."""
@@ -160,7 +167,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     else:
         foot = lambda s, y: y[1] - bottom
     foot.terminal, foot.direction = True, 1
-    axis = lambda s, y: y[0] - AXIS_RADIUS
+    axis = lambda s, y, inner=wall_radius(cell): y[0] - inner
     axis.terminal, axis.direction = True, -1
     surface = lambda s, y: y[1] - (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
     surface.terminal, surface.direction = True, -1

@@ -37,7 +37,7 @@ class ReverseShooting:
 
     def minimum(self, cell, kind, rtol):
         t0 = time.perf_counter()
-        if cell.has_friction_layers:
+        if cell.has_friction_layers or cell.has_wall:
             # No fold structure to start Newton from: every candidate of the kind, least D first
             # (deflected bands included; the least of them all is the global minimum).
             found = layered_candidates(cell, max(rtol, self.loaded_rtol))
@@ -99,7 +99,7 @@ class ReverseShooting:
         return _success([band_on_shot(kind, shot, cell, s=found[0], stats=stats)], stats)
 
     def extremals(self, cell, rtol):
-        if cell.has_friction_layers:
+        if cell.has_friction_layers or cell.has_wall:
             return layered_candidates(cell, max(rtol, self.loaded_rtol))
         t0 = time.perf_counter()
         bands, shots, nfev = [], 0, 0
@@ -130,6 +130,27 @@ class ReverseShooting:
 
 @functools.lru_cache(maxsize=32)
 def layered_candidates(cell, rtol):
-    """Every candidate of a layered unit cell (:func:`eulag.candidates.layered_candidates`), kept for
-    the other kind's minimum of the same solve."""
+    """Every candidate of a layered or Couette unit cell (:func:`eulag.candidates.layered_candidates`),
+    kept for the other kind's minimum of the same solve."""
+    if cell.has_wall and cell.without_wall().is_plain:
+        return _plain_couette_candidates(cell, rtol)
     return candidates.layered_candidates(cell, rtol)
+
+
+def _plain_couette_candidates(cell, rtol):
+    """A plain cell with an inner cylinder: its open bands are the plain cell's that stay off the
+    cylinder (R_c > R_i, from the cached family), and only the wall family is scanned."""
+    t0 = time.perf_counter()
+    inner = cell.inner_radius
+    plain = FamilyMethod().extremals(cell.without_wall(), DEFAULT_RTOL)
+    opens = [dataclasses.replace(b, cell=cell) for b in plain.bands
+             if b.kind == "open" and b.R_c > inner and b.r.min() >= inner]
+    walls = candidates.layered_candidates(cell, rtol, kinds=("wall",))
+    shots = plain.stats.shots + walls.stats.shots
+    # the plain cell's shots may come from the per-process cache; the wall family's never do
+    stats = SolverStats("reverse", shots, plain.stats.nfev + walls.stats.nfev, time.perf_counter() - t0)
+    bands = [dataclasses.replace(b, stats=stats) for b in opens + list(walls.bands)]
+    if not bands:
+        return MethodResult(Status.NOT_CONVERGED, message=f"no open or wall band found ({shots} shots)",
+                            stats=stats)
+    return _success(bands, stats)

@@ -51,6 +51,13 @@ SERIES_HANDOVER = {"open": 0.3, "closed": 0.5}
 FAR_RADIUS = 1e9
 DEFAULT_RTOL = 1e-13
 KINDS = ("open", "closed")
+#: The kinds of a Couette cell: no axis to close on, so the closed kind ends on the cylinder.
+WALL_KINDS = ("open", "wall")
+
+
+def cell_kinds(cell):
+    """The kinds of band the cell has: open and closed, or open and wall with an inner cylinder."""
+    return WALL_KINDS if cell.has_wall else KINDS
 
 
 def _unsupported(name, cell, why):
@@ -292,7 +299,9 @@ def family_bands(cell, kind, shot, stats):
 class FreeEndShot:
     """The band of ``cell`` that leaves its free end with ``param``, down to the floor.
 
-    ``param`` is R_c (open) or h_top (closed), at R_s = 1.  ``ended`` is
+    ``param`` is R_c (open), h_top (closed) or the contact height h_w on a Couette cell's
+    cylinder (wall: the band leaves (R_i, h_w) at the junction angle, and its D includes the
+    slip along the cylinder above), at R_s = 1.  ``ended`` is
     'foot' when the band reached h = 0, otherwise where it went astray
     ('axis', 'surface', 'lost', in a layered cell 'critical'; 'interface' when
     stopped at ``stop_at``, where ``residual`` is cos(phi) and ``slope`` its
@@ -322,6 +331,10 @@ class FreeEndShot:
     stop_at: object = None        # w of an interface to stop at: the top piece of a deflected band
     integrate: bool = True        # False: only set ``y0``, the start below the free end (a batched scan)
     y0: object = None
+    # a wall band pinned where an interface meets the cylinder (param = the interface's height):
+    # the descending tangent angle there, the shot starting in the layer below (of mu ``mu_start``)
+    contact_phi: object = None
+    mu_start: object = None
 
     def __post_init__(self):
         cell, kind, param = self.cell, self.kind, self.param
@@ -329,7 +342,18 @@ class FreeEndShot:
         h0 = cell.surcharge
         top, bottom = cell.H + h0, cell.H + h0           # w at h = 0 is H + h0
         self.bottom = bottom
-        if kind == "open":
+        if kind == "wall":                                 # the contact (R_i, h_w) on the cylinder
+            if not 0.0 < param < cell.H:
+                self.ended = "surface"
+                return
+            # the junction angle (derivation.wall_contact_condition): the descending tangent has
+            # vertical component mu_wall/mu; d/d(h_w) moves the start up the wall (dw = -1)
+            if self.contact_phi is None:
+                y0 = [cell.inner_radius, top - param, -math.asin(contact_cos(cell, param)), 0.0, 0.0, -1.0, 0.0]
+            else:                                          # pinned at a corner: the family is in the angle
+                y0 = [cell.inner_radius, top - param, self.contact_phi, 0.0, 0.0, 0.0, 1.0]
+            self.pieces_top = ()
+        elif kind == "open":
             if h0 > 0:                                     # regular end: r = R_c, r'(H) = 0
                 y0 = [param, h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]
                 self.pieces_top = ()
@@ -398,15 +422,16 @@ class FreeEndShot:
     def _integrate(self, y0):
         """Shoot down to the floor (or to r = R_s), refracting at any interface on the way."""
         descent = refraction.descend(self.cell, y0, self.rtol, dense=self.dense, to_radius=self.to_radius,
-                                     stop_at=self.stop_at)
+                                     stop_at=self.stop_at, mu_start=self.mu_start)
         self.nfev, self.descent = descent.nfev, descent
         self.crossings = tuple(reversed(descent.crossings))
+        slip = self.cell.wall_cost(self.param) if self.kind == "wall" else 0.0
         if descent.ended == "stopped":
             # residual: cos(phi) on the interface (the deflection sets it); slope along the family
             self.ended, self.s_foot = "interface", descent.s_end
             self.residual, self.slope = (float(v) for v in stop_cos_and_slope(descent.y))
             self.morse_index = descent.morse_sign_changes()
-            self.dissipation = descent.dissipation
+            self.dissipation = descent.dissipation + slip
             return
         if descent.ended != "foot":
             self.ended = descent.ended
@@ -417,7 +442,7 @@ class FreeEndShot:
         # d(foot)/d(param): of the radius at fixed head, or of the head at fixed radius
         self.slope = float(foot_slope(y, self.to_radius))
         self.morse_index = descent.morse_sign_changes()
-        self.dissipation = descent.dissipation
+        self.dissipation = descent.dissipation + slip
 
     def band(self, stats):
         """The Band (valid only when ended == 'foot' with residual ~ 0)."""
@@ -432,11 +457,48 @@ class FreeEndShot:
         pieces += list(self.pieces_top)
         if kind == "open":
             R_c, h_top, deficit = self.param, cell.H, 1.0 - self.param
+        elif kind == "wall":
+            R_c, h_top, deficit = cell.inner_radius, self.param, 1.0 - cell.inner_radius
         else:
             R_c, h_top, deficit = 0.0, self.param, 1.0
         band = make_band(cell, kind, R_c, h_top, self.dissipation, deficit, self.morse_index,
                          PiecewiseCurve(pieces), stats)
+        if kind == "wall":
+            angle = (contact_angle(cell, self.param) if self.contact_phi is None
+                     else refraction.angle_from_vertical(self.contact_phi))
+            band = dataclasses.replace(band, contact_angle=angle)
+            if self.contact_phi is not None:       # a minimiser at a kink of the slip cost, not an extremal
+                band = dataclasses.replace(band, morse_index=None, stable=None)
         return dataclasses.replace(band, crossings=self.crossings) if self.crossings else band
+
+
+def contact_cos(cell, h_w):
+    """The vertical component of a wall band's tangent at a contact at height h_w: mu_wall/mu
+    (:func:`eulag.derivation.wall_contact_condition`), 1 where the wall is as rough as the layer."""
+    return cell.wall_mu(h_w) / cell.mu(h_w)
+
+
+def contact_angle(cell, h_w):
+    """A wall band's angle from the vertical at its contact, negative (it leans inward)."""
+    return -math.acos(contact_cos(cell, h_w))
+
+
+def corner_angles(cell, h_k, mu_below, mu_above):
+    """The descending tangent angles phi (an interval, or None) of a wall band pinned where the
+    interface h_k meets the cylinder, arriving from the layer below.
+
+    The contact height's reduced cost Phi(h_w) (the best band to (R_i, h_w) plus the slip) has a
+    kink there; it is a local minimum when Phi' <= 0 below and >= 0 above, i.e. when the
+    tangent's vertical component c below satisfies mu_b c <= mu_wall_below (the junction of the
+    layer below, c1) and, refracted into the layer above by Snell's law, mu_a c_a >= mu_wall_above
+    (c >= c2).  The interval is (c2, c1) when c2 < c1, as angles phi = -asin(c)."""
+    c1 = min(cell.wall_friction, mu_below) / mu_below
+    c_a = min(cell.wall_friction, mu_above) / mu_above
+    s2 = min(1.0, mu_above * math.sqrt(max(0.0, 1.0 - c_a * c_a)) / mu_below)
+    c2 = math.sqrt(max(0.0, 1.0 - s2 * s2))
+    if not c2 < c1:
+        return None
+    return -math.asin(c1), -math.asin(c2)
 
 
 def free_end_index(cell, kind, param, rtol=1e-11):

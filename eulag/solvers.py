@@ -72,8 +72,8 @@ def get_method(method, cell=None):
     return METHODS[method]()
 
 
-def _prepare(H, Rs, surcharge, layers, method, rtol):
-    cell = as_cell(H, Rs, surcharge, layers)
+def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol):
+    cell = as_cell(H, Rs, surcharge, layers, inner_radius, wall_friction)
     solver = get_method(method, cell)
     return cell, cell.unit(), solver, check_rtol(rtol, solver.default_rtol)
 
@@ -87,7 +87,8 @@ def _raise(solver, cell, rtol, results):
     raise SolveError(f"{solver.name} (rtol={rtol:g}) in the cell {cell.describe()}: {said}")
 
 
-def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
+def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, method=None,
+              rtol=None):
     """Every extremal band of the cell, sorted by dissipation.
 
     Parameters
@@ -104,6 +105,11 @@ def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
         (``Band.crossings``); bands deflected along an interface
         (``Band.segments``, constrained minimisers with ``morse_index`` None)
         are returned too by ``reverse``, the default.
+    inner_radius, wall_friction : float, optional
+        A split-bottom Couette cell: a still inner cylinder of radius R_i < Rs
+        with wall friction mu_w (relative to the bottom layer's 1).  Bands may
+        end on it (kind ``'wall'``, contact height ``h_top``, ``contact_angle``);
+        there are then no cupolas.  Found by ``reverse``, the default.
     method : str, optional
         One of :data:`METHODS`.  The default is ``family`` for the plain cell
         (scale-free shots cached per process) and ``reverse`` otherwise
@@ -128,14 +134,15 @@ def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
     SolveError
         When the method finds no extremal or does not handle the cell.
     """
-    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, method, rtol)
+    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol)
     result = solver.extremals(unit, rtol)
     if not result.success or not result.bands:
         _raise(solver, cell, rtol, [("extremals", result)])
     return _scaled(sorted(result.bands, key=lambda b: b.dissipation), cell)
 
 
-def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
+def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, method=None,
+          rtol=None):
     """The band of least dissipation in the cell.
 
     It is a local minimum, so only the stable band of each kind is computed
@@ -153,7 +160,7 @@ def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), method=None, rtol=None):
     >>> eulag.solve(0.3, surcharge=0.5).R_c < band.R_c
     True
     """
-    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, method, rtol)
+    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol)
     results = [(kind, solver.minimum(unit, kind, rtol)) for kind in possible_minima(unit)]
     minima = [r.bands[0] for _, r in results if r.success and r.bands]
     if not minima:
@@ -170,6 +177,6 @@ PLAIN_H1, PLAIN_H2 = 0.6968031116, 0.7426791859
 def possible_minima(unit):
     """The kinds whose stable band can exist in the unit cell (both where the cell has no such bound)."""
     if not unit.is_plain:
-        return shooting.KINDS
+        return shooting.cell_kinds(unit)
     return tuple(kind for kind, ok in (("open", unit.H <= PLAIN_H2), ("closed", unit.H >= PLAIN_H1)) if ok)
 
