@@ -483,7 +483,7 @@ def wall_shot(x, p, layers, rho, mu_w, h_w):
     q = mp.sqrt(ratio**2 - 1)
     r, q, dD = _layer_shot(rho, q, d_w, first, p)
     D = mu * dD
-    if first < x:
+    if layer + 1 < len(column):                    # (not first < x: the scan rounds the column)
         q = _refract(q, mu, column[layer + 1][2])
         r, q, D = _graph_down(r, q, D, first, column, p)
     return r, q, D + _wall_slip(x, p, layers, rho, mu_w, d_w)
@@ -493,14 +493,20 @@ def wall_extremals(x, p, layers, rho, mu_w, grid=12, near_surface=6):
     """Reference wall bands [(h_w, D)] of a Couette cell (x = H/R_s, p = h0/R_s, rho = R_i/R_s), from
     the reference's own scan of the contact height: ``grid`` even steps over (0, H) and
     ``near_surface`` contact depths geometric from 1e-4 H up (the saddle next to the open band's
-    touching height has its contact just below the surface)."""
+    touching height has its contact just below the surface).  The junction angle jumps where the
+    contact crosses an interface, so each layer's span of heights is scanned on its own."""
     with mp.workdps(LAYERED_DPS):
         x = mp.mpf(x)
         heights = [x * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
         heights += [x - x * mp.mpf(10) ** (-4 + 3 * mp.mpf(i) / max(1, near_surface)) for i in range(near_surface)]
-        heights = sorted(set(heights))
+        edges = [mp.mpf(0)] + [mp.mpf(h) for h, _ in layers] + [x]
         g = lambda h: wall_shot(x, p, layers, rho, mu_w, h)[0] - 1
-        return [(h, wall_shot(x, p, layers, rho, mu_w, h)[2]) for h in _scan_roots(g, heights)]
+        out = []
+        for lo, hi in zip(edges, edges[1:]):
+            inside = (lo + (hi - lo) / 100, hi - (hi - lo) / 100)      # off the interfaces themselves
+            span = sorted(set(h for h in heights if inside[0] < h < inside[1]) | set(inside))
+            out += [(h, wall_shot(x, p, layers, rho, mu_w, h)[2]) for h in _scan_roots(g, span)]
+        return out
 
 
 def _pinned_shot(x, p, layers, rho, mu_w, k, c):
@@ -509,11 +515,11 @@ def _pinned_shot(x, p, layers, rho, mu_w, k, c):
     column = _column(x, p, layers)
     h_k = mp.mpf(layers[k][0])
     d_k = x - h_k
-    below = next(i for i, (t, b, _) in enumerate(column) if t == d_k)
+    below = len(layers) - k                        # the column runs from the surface down
     top, first, mu = column[below]
     r, q, dD = _layer_shot(mp.mpf(rho), mp.sqrt(1 - c**2) / c, d_k, first, p)
     D = mu * dD
-    if first < x:
+    if below + 1 < len(column):                    # (not first < x: the scan rounds the column)
         q = _refract(q, mu, column[below + 1][2])
         r, q, D = _graph_down(r, q, D, first, column, p)
     return r, q, D + _wall_slip(x, p, layers, mp.mpf(rho), mp.mpf(mu_w), d_k)

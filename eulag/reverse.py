@@ -41,7 +41,8 @@ class ReverseShooting:
             # No fold structure to start Newton from: every candidate of the kind, least D first
             # (deflected bands included; the least of them all is the global minimum).
             found = layered_candidates(cell, max(rtol, self.loaded_rtol))
-            bands = [b for b in found.bands if b.kind == kind and (b.deflected or b.morse_index == 0)]
+            # constrained minimisers (deflected, or pinned at a corner of the cylinder) have no index
+            bands = [b for b in found.bands if b.kind == kind and b.morse_index in (0, None)]
             stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0)
             if not bands:
                 return MethodResult(Status.NO_BRANCH, message=f"no stable or deflected {kind} band "

@@ -1,0 +1,171 @@
+"""The split-bottom Couette cell: a still inner cylinder with wall friction.
+
+Every number here is checked against the hand-written mpmath reference (its own scans and roots)
+or against an independent construction (direct minimisation of a polygon; the plain cupola as
+R_i -> 0).  The cells are chosen so that no symmetry can hide a bug: loads, three layers, a
+wall friction between the layers' frictions (so that min(mu_w, mu) picks each in turn).
+"""
+import functools
+import math
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+import eulag
+from eulag import couette, reference
+from eulag.model import Cell
+
+FENISTEIN = 65 / 85          # R_i/R_s of Fenistein & van Hecke's cell
+
+
+def wall_bands(bands):
+    return [b for b in bands if b.kind == "wall"]
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(inner_radius=-0.1, wall_friction=0.5), "inner_radius"),
+    (dict(inner_radius=1.0, wall_friction=0.5), "inner_radius"),
+    (dict(inner_radius=1.5, wall_friction=0.5), "inner_radius"),
+    (dict(inner_radius=math.nan, wall_friction=0.5), "inner_radius"),
+    (dict(inner_radius="0.5", wall_friction=0.5), "inner_radius"),
+    (dict(inner_radius=0.5, wall_friction=0.0), "wall_friction"),
+    (dict(inner_radius=0.5, wall_friction=-1.0), "wall_friction"),
+    (dict(inner_radius=0.5, wall_friction=math.inf), "wall_friction"),
+    (dict(inner_radius=0.5, wall_friction=math.nan), "wall_friction"),
+    (dict(wall_friction=0.5), "wall_friction"),
+    (dict(inner_radius=0.5), "wall_friction"),
+])
+def test_bad_wall_input_is_a_value_error_naming_the_argument(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        eulag.solve(0.5, **kwargs)
+
+
+def test_no_cylinder_changes_nothing():
+    plain = eulag.extremals(0.62)
+    same = eulag.extremals(0.62, inner_radius=0.0)
+    assert [(b.kind, b.R_c, b.h_top, b.dissipation) for b in plain] == \
+           [(b.kind, b.R_c, b.h_top, b.dissipation) for b in same]
+
+
+@functools.lru_cache(maxsize=None)
+def _reference_walls(x, p, layers, rho, mu_w, grid, near_surface):
+    return reference.wall_extremals(x, p, layers, rho, mu_w, grid=grid, near_surface=near_surface)
+
+
+def _check_walls(bands, ref, tol=1e-10):
+    # the wall bands at their junction angle (pinned and deflected bands have no Morse index)
+    got = sorted((b.h_top, b.dissipation) for b in wall_bands(bands) if b.morse_index is not None)
+    assert len(got) == len(ref), (got, ref)
+    for (h, D), (h_ref, D_ref) in zip(got, sorted(ref)):
+        assert abs(h - float(h_ref)) <= tol and abs(D - float(D_ref)) <= tol * max(1.0, float(D_ref)), \
+            (h, float(h_ref), D, float(D_ref))
+
+
+def test_loaded_couette_wall_band_against_reference():
+    """A loaded cell, R_i and mu_w off any special value: contact height and D (slip included)."""
+    x, p, rho, mu_w = 0.62, 0.13, 0.72, 0.5
+    bands = eulag.extremals(x, surcharge=p, inner_radius=rho, wall_friction=mu_w)
+    _check_walls(bands, _reference_walls(x, p, (), rho, mu_w, 8, 0))
+    (band,) = wall_bands(bands)
+    assert band.R_c == rho and band.morse_index == 0
+    # the junction: the tangent's vertical component at the contact is mu_w/mu
+    assert math.cos(band.contact_angle) == pytest.approx(mu_w, abs=1e-15)
+    r, h = band.point(1.0)
+    assert (r, h) == pytest.approx((rho, band.h_top), abs=1e-9)
+    assert band.r[-1] == rho and band.h[-1] == band.h_top
+
+
+LAYERED = (0.85, 0.17, ((0.21, 0.85), (0.37, 1.25), (0.52, 0.9)), 0.55, 0.88)
+#: pinned with the tangent's vertical component 0.52 below h = 0.25: inside the range that the
+#: refracted junction of the layer above sets (0.39, 0.6), outside (mu_w/mu_above, 0.6)
+PINNED_LOW = (0.8, 0.15, ((0.25, 1.1), (0.52, 0.95)), 0.5, 0.6)
+
+
+@pytest.mark.parametrize("case", [LAYERED, PINNED_LOW])
+def test_layered_loaded_couette_pinned_band_against_reference(case):
+    """Three layers under a load, the least-D band pinned where an interface meets the cylinder; the
+    reference finds it by its own scan of the corner angle, and finds the same unpinned wall bands
+    as eulag (none in the first cell: mu_w = 0.88 lies between the layers' 0.85 and 0.9)."""
+    x, p, layers, rho, mu_w = case
+    bands = eulag.extremals(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w)
+    if case is LAYERED:        # (the other cell's wall bands are on the slow suite)
+        _check_walls(bands, _reference_walls(x, p, layers, rho, mu_w, 8, 0))
+    ref = reference.pinned_extremals(x, p, layers, rho, mu_w)
+    pinned = [b for b in bands if b.kind == "wall" and b.morse_index is None and not b.deflected]
+    assert len(pinned) == len(ref) == 1
+    (h_k, c, D), band = ref[0], pinned[0]
+    assert band.h_top == float(h_k)
+    assert abs(math.cos(band.contact_angle) - float(c)) < 1e-10
+    assert abs(band.dissipation - float(D)) < 1e-10
+    assert eulag.solve(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w).dissipation == \
+        pytest.approx(min(b.dissipation for b in bands), rel=1e-14)
+
+
+def test_slip_cost_takes_the_smaller_friction_per_layer():
+    """D_wall = R_i**2 integral min(mu_w, mu) w dh, in heads: check against quadrature by hand."""
+    x, p, layers, rho, mu_w = LAYERED
+    cell = Cell(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w)
+    h = np.linspace(0.1, x, 200001)
+    mu = np.array([min(mu_w, cell.mu(v)) for v in h])
+    # the integrand jumps at the interfaces: the trapezoid rule is good to about 1e-6 there
+    expected = rho**2 * np.trapezoid(mu * (x + p - h), h)
+    assert cell.wall_cost(0.1) == pytest.approx(expected, rel=1e-5)
+
+
+def test_small_inner_radius_gives_back_the_cupola():
+    """R_i -> 0: the wall band tends to the plain cupola, D like R_i**2 and h_w like R_i."""
+    cupola = [b for b in eulag.extremals(1.0) if b.kind == "closed"][0]
+    gaps = []
+    for rho in (1e-2, 1e-3):
+        (band,) = [b for b in eulag.extremals(1.0, inner_radius=rho, wall_friction=0.6) if b.morse_index == 0]
+        gaps.append((band.dissipation - cupola.dissipation, band.h_top - cupola.h_top))
+    (dD2, dh2), (dD3, dh3) = gaps
+    assert 0 < dD3 < 1e-6 and dD2 / dD3 > 50          # ~ R_i**2
+    assert 0 < dh3 < 1e-3 and 8 < dh2 / dh3 < 12       # ~ R_i
+
+
+def test_touching_height_against_reference():
+    """H_touch: the open minimum with R_c = R_i, from the reference's own scale-free open band."""
+    tr = couette.wall_transition(1.0, FENISTEIN, 0.6)
+    sol = reference._solution("open")
+    with mp.workdps(30):
+        t = mp.findroot(lambda t: sol(t)[0] - 1 / mp.mpf(FENISTEIN), mp.log(mp.mpf("0.8")))
+        H_ref = mp.mpf(FENISTEIN) * mp.exp(t)
+    assert abs(tr.H_touch - float(H_ref)) < 1e-10
+    assert tr.band_touch.R_c == pytest.approx(FENISTEIN, abs=1e-10)
+
+
+def test_transition_is_first_order_below_the_grains_friction_and_continuous_at_it():
+    smooth = couette.wall_transition(1.0, FENISTEIN, 0.6)
+    assert smooth.order == "first"
+    assert smooth.H_fold < smooth.H_star < smooth.H_touch
+    open_band, wall_band = smooth.bands_H_star
+    assert open_band.kind == "open" and wall_band.kind == "wall"
+    assert abs(open_band.dissipation - wall_band.dissipation) < 1e-12
+    assert wall_band.H == pytest.approx(smooth.H_star, abs=1e-12)
+    # on either side of H_star the other kind is the least-dissipation band
+    below = eulag.solve(smooth.H_star - 1e-3, inner_radius=FENISTEIN, wall_friction=0.6)
+    above = eulag.solve(smooth.H_star + 1e-3, inner_radius=FENISTEIN, wall_friction=0.6)
+    assert (below.kind, above.kind) == ("open", "wall")
+    # inside the window both minima exist; below the fold no wall band does
+    mid = eulag.extremals(0.5 * (smooth.H_fold + smooth.H_touch), inner_radius=FENISTEIN, wall_friction=0.6)
+    assert {b.kind for b in mid if b.morse_index == 0} == {"open", "wall"}
+    assert not wall_bands(eulag.extremals(smooth.H_fold - 1e-3, inner_radius=FENISTEIN, wall_friction=0.6))
+    rough = couette.wall_transition(1.0, FENISTEIN, 1.0)
+    assert rough.order == "continuous" and rough.H_fold is None and rough.H_star == rough.H_touch
+
+
+def test_scaled_couette_band():
+    band = eulag.solve(0.8 * 85, 85.0, inner_radius=65.0, wall_friction=0.6)
+    unit = eulag.solve(0.8, inner_radius=FENISTEIN, wall_friction=0.6)
+    assert band.kind == unit.kind == "wall"
+    assert band.R_c == pytest.approx(65.0, rel=1e-14)
+    assert band.h_top == pytest.approx(unit.h_top * 85, rel=1e-12)
+    assert band.dissipation == pytest.approx(unit.dissipation * 85**4, rel=1e-12)
+    assert band.cell.inner_radius == 65.0 and band.summary()["inner_radius"] == 65.0
+
+
+def test_only_reverse_handles_the_cylinder():
+    with pytest.raises(eulag.SolveError, match="inner cylinder"):
+        eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5, method="forward")
