@@ -62,13 +62,18 @@ def _fold_band(kind, rtol):
     return dataclasses.replace(band, morse_index=0, stable=True)
 
 
-def transition(Rs=1.0, surcharge=0.0, rtol=None):
+def transition(Rs=1.0, surcharge=0.0, rtol=None, *, inner_radius=0.0, wall_friction=None):
     """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
 
     The folds are the first stationary points of H/R_s = w/r along the
     scale-free shots (solve_ivp events on r**2 d(w/r)/ds); H_star is the root
-    of D_open - D_closed on [H1, H2] (brentq).
+    of D_open - D_closed on [H1, H2] (brentq).  With an inner cylinder
+    (``inner_radius`` > 0, ``wall_friction``) the transition is from open bands
+    to bands on the cylinder: a :class:`eulag.couette.WallTransition`.
     """
+    if inner_radius or wall_friction is not None:
+        from . import couette
+        return couette.wall_transition(Rs, inner_radius, wall_friction, surcharge, rtol)
     Rs = check_Rs(Rs)
     h0 = check_surcharge(surcharge, Rs)
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
@@ -96,20 +101,6 @@ LOADED_RTOL = 1e-12
 branch_shot = shooting.branch_shot
 
 
-def _first_fold(p, kind, rtol):
-    """Parameter of the first fold met from the minimum's end of the branch, or None."""
-    prev = None
-    for param in shooting.branch_grid(kind):
-        shot = branch_shot(p, kind, param, rtol, loose=True)
-        if shot.ended != "foot":
-            prev = None
-            continue
-        if prev is not None and prev.slope * shot.slope < 0:
-            return shooting.fold_on_branch(p, kind, prev.branch_param, param, rtol)
-        prev = shot
-    return None
-
-
 def _band_of_branch(p, kind, param, rtol, index=None):
     """The Band at a point of the branch (in its own cell, H/R_s = foot head - p)."""
     shot = branch_shot(p, kind, param, rtol)
@@ -126,11 +117,11 @@ def _band_of_branch(p, kind, param, rtol, index=None):
 
 
 def _loaded_transition(Rs, p, rtol):
-    c2 = _first_fold(p, "open", rtol)
+    c2 = shooting.first_fold(p, "open", rtol)
     if c2 is None:
         raise SolveError(f"no fold of the open branch found at h0/Rs = {p:g}")
     band2 = _band_of_branch(p, "open", c2, rtol, index=0)
-    d1 = _first_fold(p, "closed", rtol)
+    d1 = shooting.first_fold(p, "closed", rtol)
     H1_kind = "fold"
     if d1 is None:            # the stable cupolas reach the surface: the junction
         d1, H1_kind = 0.0, "junction"

@@ -21,7 +21,8 @@ from .model import RATIO_MAX, RATIO_MIN, Cell, SolveError
 METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA", "forward-Radau", "bvp",
                 "direct-gradient", "direct-random")
 #: Options that take a number, which may be negative (argparse would read "-1e-8" as an option).
-NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer")
+NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer",
+                   "--inner-radius", "--wall-friction")
 SWEEP_MAX = 100000
 
 
@@ -112,6 +113,25 @@ def _plot_path(path):
     return output_file(path, "plot")
 
 
+def _add_wall_flags(p, unit="in the units of --Rs"):
+    p.add_argument("--inner-radius", dest="inner_radius", type=_number, default=0.0, metavar="R",
+                   help=f"radius R_i < Rs of a still inner cylinder, {unit} (a split-bottom Couette "
+                        "cell; default 0: none)")
+    p.add_argument("--wall-friction", dest="wall_friction", type=_number, default=None, metavar="MU",
+                   help="friction mu_w of the grains on the cylinder, relative to the bottom layer's 1 "
+                        "(required with --inner-radius)")
+
+
+def _wall(args, Rs=1.0):
+    """(R_i, mu_w) from the wall flags, checked (ValueError naming the flag)."""
+    from .model import check_wall
+    try:
+        return check_wall(args.inner_radius, args.wall_friction, Rs)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("inner_radius", "--inner-radius")
+                         .replace("wall_friction", "--wall-friction")) from None
+
+
 def build_parser():
     parser = _Parser(prog="eulag", description=(
         "Shear bands in a split-bottom cell from least dissipation "
@@ -130,6 +150,7 @@ def build_parser():
     p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
                    help="from HEIGHT upward the friction is MU times the bottom layer's (repeatable; "
                         "heights increasing)")
+    _add_wall_flags(p)
     p.add_argument("--method", default=None, choices=METHOD_NAMES, metavar="M",
                    help=f"solver: {', '.join(METHOD_NAMES)} (default: family for the plain cell, "
                         "reverse under a load or with layers)")
@@ -151,16 +172,23 @@ def build_parser():
         "the Maxwell point H* of equal dissipation, with R_c and h_top there."))
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
     p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0 (default 0)")
+    _add_wall_flags(p)
     p.add_argument("--plot", metavar="FILE", help=(
         "draw the paper's Fig. 5 (branches near the transition) to FILE and Fig. 4 (profiles, "
         "upper radius, h_top with Rs^2/(6H)) to FILE with '-profiles' added to its name"))
     p.set_defaults(run=run_phase)
 
-    p = sub.add_parser("phase-diagram", help="H1, H*, H2 against the surcharge", description=(
+    p = sub.add_parser("phase-diagram", help="H1, H*, H2 against the surcharge (or a Couette cell's wall)",
+                       description=(
         "The open-closed transition in the plane (H/Rs, h0/Rs): H1, H* and H2 at NUM loads "
-        "0 <= h0/Rs <= MAX (Rs = 1)."))
-    p.add_argument("--num", type=int, default=21, help="number of loads (default 21)")
+        "0 <= h0/Rs <= MAX (Rs = 1). With --vary wall-friction (and --inner-radius) or "
+        "--vary inner-radius (and --wall-friction): the open-to-wall transition of a Couette "
+        "cell, H_fold, H*, H_open and H_touch, each root-found at NUM values."))
+    p.add_argument("--num", type=int, default=21, help="number of loads or values (default 21)")
     p.add_argument("--max-load", dest="max_load", type=_number, default=2.0, help="largest h0/Rs (default 2)")
+    p.add_argument("--vary", choices=("load", "wall-friction", "inner-radius"), default="load",
+                   help="what the diagram varies (default load)")
+    _add_wall_flags(p, unit="in units of Rs")
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
     p.add_argument("--plot", metavar="FILE", help="draw the phase diagram (.png, .pdf, .svg)")
     p.set_defaults(run=run_phase_diagram)
@@ -169,6 +197,7 @@ def build_parser():
         "Kind, R_c, h_top, dissipation and stability of every extremal at NUM values of H/Rs "
         "(Rs = 1), read off the traced family (plain cell) or solved cell by cell (under a load)."))
     p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge h0/Rs (default 0)")
+    _add_wall_flags(p, unit="in units of Rs")
     p.add_argument("--from", dest="start", type=_number, required=True, help="first H/Rs")
     p.add_argument("--to", dest="stop", type=_number, required=True, help="last H/Rs")
     p.add_argument("--num", type=int, default=50, help="number of values (default 50)")
@@ -198,7 +227,7 @@ def run_solve(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     # the cell checks its input before the solvers (and scipy) are imported
-    cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer))
+    cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer), *_wall(args, _positive_Rs(args.Rs)))
     from . import solvers
     if args.method and args.method.startswith(("forward", "direct")):
         _progress(f"{args.method} scans or descends: a few seconds or more")
@@ -211,6 +240,8 @@ def run_solve(args):
     else:
         load = f", surcharge h0 = {best.surcharge:g}" if best.surcharge else ""
         layers = "".join(f", mu = {m:g} from h = {h:g}" for h, m in best.cell.layers) if best.cell else ""
+        if best.cell is not None and best.cell.has_wall:
+            layers += f", inner cylinder R_i = {best.cell.inner_radius:.12g} with mu_w = {best.cell.wall_friction:g}"
         print(f"H = {best.H:g}, Rs = {best.Rs:g}{load}{layers} (H/Rs = {best.ratio:.10g}), "
               f"method {best.stats.method}")
         print(f"least dissipation: {_line(best)}")
@@ -250,10 +281,20 @@ def _interface_lines(b):
 
 
 def _line(b):
-    state = "deflected along an interface (constrained)" if b.deflected else \
-        {True: "minimum", False: f"saddle (index {b.morse_index})", None: "unclassified"}[b.stable]
-    return (f"{b.kind:6s} R_c = {b.R_c:.12f}  h_top = {b.h_top:.12f}  "
-            f"D = {b.dissipation:.12g}  {state}")
+    if b.deflected:
+        state = "deflected along an interface (constrained)"
+    elif b.kind == "wall" and b.morse_index is None:
+        state = "pinned where an interface meets the cylinder (constrained)"
+    else:
+        state = {True: "minimum", False: f"saddle (index {b.morse_index})", None: "unclassified"}[b.stable]
+    contact = (f"  contact angle {math.degrees(b.contact_angle):.6f} deg" if b.contact_angle is not None else "")
+    return (f"{b.kind:6s} R_c = {b.R_c:.12g}  h_top = {b.h_top:.12g}  "
+            f"D = {b.dissipation:.12g}{contact}  {state}")
+
+
+def _positive_Rs(Rs):
+    from .model import check_Rs
+    return check_Rs(Rs)
 
 
 def run_derive(args):
@@ -296,6 +337,13 @@ def run_phase(args):
     from . import branches
     from .model import check_Rs, check_surcharge
     check_surcharge(args.surcharge, check_Rs(args.Rs))
+    inner, mu_w = _wall(args, args.Rs)
+    if inner:
+        if args.plot is not None:
+            raise ValueError("--plot draws the plain cell's Figs. 4 and 5; the Couette cell's bands are "
+                             "drawn by `eulag figures` (couette_bands)")
+        return _print_wall_transition(branches.transition(args.Rs, surcharge=args.surcharge, inner_radius=inner,
+                                                          wall_friction=mu_w))
     if args.plot is not None and args.surcharge:
         raise ValueError("--plot draws the plain cell's Figs. 4 and 5; use phase-diagram under a load")
     plot_path = _plot_path(args.plot)
@@ -321,6 +369,27 @@ def run_phase(args):
     return 0
 
 
+def _print_wall_transition(tr):
+    print(f"Rs = {tr.Rs:.12g}, surcharge h0 = {tr.surcharge:.12g}, inner cylinder R_i = {tr.inner_radius:.12g}, "
+          f"wall friction mu_w = {tr.wall_friction:.12g}")
+    if tr.open_ends == "touch":
+        print(f"H_touch = {tr.H_touch:.12g}  (the open minimum reaches the cylinder: R_c = R_i, "
+              f"D = {tr.band_open_end.dissipation:.12g})")
+    else:
+        print(f"H_open  = {tr.H_open:.12g}  (fold of the open branch, R_c = {tr.band_open_end.R_c:.12g}: the open "
+              f"minimum ends before it reaches the cylinder, whose band on the open branch would need "
+              f"H = {tr.H_touch:.12g})")
+    if tr.order == "first":
+        o, w = tr.bands_H_star
+        print(f"H_fold  = {tr.H_fold:.12g}  (fold of the wall branch: contact h_w = {tr.band_fold.h_top:.12g})")
+        print(f"H*      = {tr.H_star:.12g}  (equal dissipation D = {o.dissipation:.12g}: open R_c = {o.R_c:.12g}, "
+              f"wall contact h_w = {w.h_top:.12g})")
+        print(f"first order: open and wall minima coexist for {tr.H_fold:.12g} <= H <= {tr.H_open:.12g}")
+    else:
+        print("continuous: the open band turns into the wall band at H_touch (no fold, no hysteresis)")
+    return 0
+
+
 def run_phase_diagram(args):
     import numpy as np
     from . import branches
@@ -329,6 +398,10 @@ def run_phase_diagram(args):
         raise ValueError(f"--num must lie in [1, 400], not {args.num}")
     if not (math.isfinite(args.max_load) and 0 <= args.max_load <= SURCHARGE_MAX):
         raise ValueError(f"--max-load must lie in [0, {SURCHARGE_MAX:g}], not {args.max_load:g}")
+    if args.vary != "load":
+        return _wall_diagram(args)
+    if args.inner_radius or args.wall_friction is not None:
+        raise ValueError("--inner-radius and --wall-friction go with --vary wall-friction or --vary inner-radius")
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     loads = np.linspace(0.0, args.max_load, args.num)
@@ -351,6 +424,45 @@ def run_phase_diagram(args):
     return 0
 
 
+def _wall_diagram(args):
+    import numpy as np
+    from . import couette
+    need = "inner_radius" if args.vary == "wall-friction" else "wall_friction"
+    if getattr(args, need) in (None, 0.0):
+        raise ValueError(f"--vary {args.vary} needs --{need.replace('_', '-')}")
+    if args.vary == "wall-friction":
+        if args.wall_friction is not None:
+            raise ValueError("--vary wall-friction sweeps mu_w: do not give --wall-friction")
+        _wall(argparse.Namespace(inner_radius=args.inner_radius, wall_friction=1.0))
+    else:
+        if args.inner_radius:
+            raise ValueError("--vary inner-radius sweeps R_i/Rs: do not give --inner-radius")
+        _wall(argparse.Namespace(inner_radius=0.5, wall_friction=args.wall_friction))
+    csv_path = output_file(args.csv, "csv")
+    plot_path = _plot_path(args.plot)
+    values = couette.diagram_values(args.vary, args.num)
+    _progress(f"{args.num} Couette cells, about {0.6 * args.num:.0f} s")
+    diagram = couette.wall_diagram(args.vary, values, inner_radius=args.inner_radius,
+                                   wall_friction=args.wall_friction,
+                                   progress=lambda i, n: _progress(f"{i}/{n} values") if i % 5 == 0 and i < n else None)
+    name = args.vary.replace("-", "_")
+    header = [name] + list(couette.DIAGRAM_COLUMNS)
+    rows = [(float(v),) + couette.diagram_row(t) for v, t in zip(values, diagram)]
+    if csv_path:
+        with open(csv_path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows([["" if x is None else x for x in row] for row in rows])
+    print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s}".format(*header))
+    for v, fold, star, H_open, touch, ends, order in rows:
+        print(f"{v:14.6g} {'-' if fold is None else format(fold, '.12g'):>16s} {star:16.12g} {H_open:16.12g} "
+              f"{touch:16.12g} {ends:>9s} {order:>11s}")
+    if plot_path:
+        from .figures import plot_wall_diagram
+        plot_wall_diagram(args.vary, rows, plot_path)
+    return 0
+
+
 def run_sweep(args):
     import numpy as np
     from . import branches, solvers
@@ -361,15 +473,16 @@ def run_sweep(args):
         if not (math.isfinite(value) and RATIO_MIN <= value <= RATIO_MAX):
             raise ValueError(f"--{name} must lie in [{RATIO_MIN:g}, {RATIO_MAX:g}], not {value:g}")
     load = check_surcharge(args.surcharge)
+    inner, mu_w = _wall(args)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     space = np.geomspace if args.log else np.linspace
     ratios = space(args.start, args.stop, args.num)
     result, t0 = [], time.perf_counter()
-    if load:
-        _progress(f"{args.num} loaded cells, about {0.3 * args.num:.0f} s")
+    if load or inner:
+        _progress(f"{args.num} {'Couette' if inner else 'loaded'} cells, about {max(1, round(0.1 * args.num))} s")
         for i, k in enumerate(ratios):
-            result.append(solvers.extremals(k, surcharge=load))
+            result.append(solvers.extremals(k, surcharge=load, inner_radius=inner, wall_friction=mu_w))
             if time.perf_counter() - t0 > 2 and (i + 1) % 10 == 0:
                 _progress(f"sweep {i + 1}/{len(ratios)} values")
     else:
@@ -389,7 +502,8 @@ def run_sweep(args):
     else:
         print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s} {:>11s}".format(*header))
         for k, kind, R_c, h_top, D, stable, index in rows:
-            print(f"{k:14.10g} {kind:>7s} {R_c:16.12f} {h_top:16.12f} {D:16.12g} {str(stable):>7s} {index:>11d}")
+            index = "-" if index is None else index
+            print(f"{k:14.10g} {kind:>7s} {R_c:16.12g} {h_top:16.12g} {D:16.12g} {str(stable):>7s} {index:>11}")
     if plot_path:
         from .figures import plot_sweep
         plot_sweep(ratios, result, plot_path)

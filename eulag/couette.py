@@ -30,9 +30,9 @@ from typing import Optional
 
 import numpy as np
 
-from . import shooting, solvers
+from . import solvers
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_rtol, check_surcharge, check_wall
-from .shooting import BRANCH_H, FreeEndShot, branch_shot, brentq
+from .shooting import BRANCH_H, FreeEndShot, branch_shot, brentq, first_fold
 
 #: Shots of the wall branch: regular ends, as for a loaded cell's branches.
 WALL_RTOL = 1e-12
@@ -44,29 +44,34 @@ BRANCH_DEPTHS = np.geomspace(1e-7, 20.0, 48)
 class WallTransition:
     """How the least-dissipation band of a Couette cell changes from open to wall as H grows.
 
-    ``H_touch``: the open minimum reaches the cylinder (R_c = R_i); above it there is no open
-    band.  ``order``: 'first' (the wall branch starts backwards from H_touch and folds at
-    ``H_fold``: open and wall minima coexist on [H_fold, H_touch], with equal dissipation at
-    ``H_star``) or 'continuous' (H_fold is None and H_star == H_touch).  ``band_touch`` is the
-    open band at H_touch, ``band_fold`` the marginal wall band at the fold, ``bands_H_star`` the
-    open and wall minima at H_star.  Lengths in units of Rs.
+    ``H_touch``: the height at which the open band with R_c = R_i lands on the disk's edge.
+    ``H_open``: the highest H with an open minimum: H_touch when that band is stable
+    (``open_ends`` 'touch'), else the open branch's fold, reached before the open band can touch
+    a thin cylinder (``open_ends`` 'fold'; as in the disk geometry).  ``order``: 'first' (stable
+    wall bands start at the fold ``H_fold`` of the wall branch below H_open: open and wall minima
+    coexist on [H_fold, H_open], with equal dissipation at ``H_star``) or 'continuous' (the
+    stable wall branch starts at H_touch itself; H_fold is None and H_star == H_touch).
+    ``band_open_end`` is the open band at H_open, ``band_fold`` the marginal wall band at the
+    fold, ``bands_H_star`` the open and wall minima at H_star.  Lengths in units of Rs.
     """
     Rs: float
     inner_radius: float
     wall_friction: float
     surcharge: float
     H_touch: float
+    H_open: float
+    open_ends: str
     H_fold: Optional[float]
     H_star: float
     order: str
-    band_touch: Band
+    band_open_end: Band
     band_fold: Optional[Band]
     bands_H_star: tuple
 
     @property
     def window(self):
-        """(H_fold, H_touch), where an open and a wall minimum coexist (None when continuous)."""
-        return None if self.H_fold is None else (self.H_fold, self.H_touch)
+        """(H_fold, H_open), where an open and a wall minimum coexist (None when continuous)."""
+        return None if self.H_fold is None else (self.H_fold, self.H_open)
 
 
 def _aux_cell(p, rho, mu_w):
@@ -106,9 +111,10 @@ def wall_transition(Rs=1.0, inner_radius=None, wall_friction=None, surcharge=0.0
     """The open-to-wall transition of a Couette cell of slip radius Rs (see the module docstring).
 
     The touching height is the H of the open band with R_c = R_i (one shot stopped at r = R_s);
-    the fold is the root of dH/d(depth) along the wall branch (bracketed by a scan of
-    :data:`BRANCH_DEPTHS`, then brentq); H_star the root of D_wall - D_open along the stable wall
-    branch between the fold and H_touch.
+    when that band is not stable the open minimum ends at the open branch's fold instead.  The
+    wall branch is scanned over :data:`BRANCH_DEPTHS`; its stable bands (Morse index 0) start at
+    a fold, the root of dH/d(depth) (brentq), or at the surface (continuous).  H_star is the root
+    of D_wall - D_open along the stable wall branch between the fold and H_open.
     """
     Rs = check_Rs(Rs)
     if inner_radius is None:
@@ -123,25 +129,33 @@ def wall_transition(Rs=1.0, inner_radius=None, wall_friction=None, surcharge=0.0
     if touch.ended != "foot":
         raise SolveError(f"the open band with R_c = R_i = {rho:.12g} Rs does not reach the floor (h0/Rs = {p:.12g})")
     H_touch = touch.foot_head - p
-    band_touch = _open_minimum(H_touch, p, 1e-12)
+    if touch.morse_index == 0:
+        H_open, open_ends = H_touch, "touch"
+    else:                                  # the open minimum folds back before it reaches the cylinder
+        c = first_fold(p, "open", rtol)
+        H_open, open_ends = branch_shot(p, "open", c, rtol).foot_head - p, "fold"
+    band_open_end = _open_minimum(H_open * (1 - 1e-12), p, 1e-12)
     shots = [wall_branch_shot(p, rho, mu_w, d, 1e-9) for d in BRANCH_DEPTHS]
-    slopes = np.array([s.slope if s.ended == "foot" else math.nan for s in shots])
-    if slopes[0] >= 0:
-        # the branch rises from H_touch: the open band turns into the wall band continuously
-        unit = dict(H_touch=H_touch, H_fold=None, H_star=H_touch, order="continuous", band_fold=None,
-                    bands_H_star=(band_touch,))
+    stable = [i for i, s in enumerate(shots) if s.ended == "foot" and s.morse_index == 0]
+    if not stable:
+        raise SolveError(f"no stable wall band of R_i/Rs = {rho:.12g}, mu_w = {mu_w:.12g} over contact "
+                         f"depths up to {BRANCH_DEPTHS[-1]:g} Rs")
+    first = stable[0]
+    if first == 0 and open_ends == "touch":
+        # the stable wall branch starts at the surface: the open band turns into it continuously
+        unit = dict(H_fold=None, H_star=H_touch, order="continuous", band_fold=None,
+                    bands_H_star=(band_open_end,))
     else:
-        turn = np.nonzero((slopes[:-1] < 0) & (slopes[1:] > 0))[0]
-        if not turn.size:
-            raise SolveError(f"the wall branch of R_i/Rs = {rho:.12g}, mu_w = {mu_w:.12g} falls from H_touch "
-                             f"without a fold over contact depths up to {BRANCH_DEPTHS[-1]:g} Rs")
-        a, b = BRANCH_DEPTHS[turn[0]], BRANCH_DEPTHS[turn[0] + 1]
+        a, b = BRANCH_DEPTHS[max(first - 1, 0)], BRANCH_DEPTHS[first]
         d_fold = brentq(lambda d: wall_branch_shot(p, rho, mu_w, d).slope, a, b, xtol=1e-14, rtol=1e-14)
         H_fold = _height(p, rho, mu_w, d_fold)
         band_fold = dataclasses.replace(_wall_band(p, rho, mu_w, d_fold), morse_index=0, stable=True)
-        # the stable branch reaches H_touch at d_top; D_wall - D_open changes sign in between
-        above = np.nonzero((BRANCH_DEPTHS > d_fold) & (np.array([s.foot_head - p for s in shots]) > H_touch))[0]
-        d_top = brentq(lambda d: _height(p, rho, mu_w, d) - H_touch, d_fold, BRANCH_DEPTHS[above[0]],
+        # the stable branch rises from the fold through H_open at d_top; D_wall - D_open changes sign between
+        past = [i for i in stable if shots[i].foot_head - p > H_open]
+        if not past:
+            raise SolveError(f"the stable wall branch of R_i/Rs = {rho:.12g}, mu_w = {mu_w:.12g} does not reach "
+                             f"H_open = {H_open:.12g} Rs")
+        d_top = brentq(lambda d: _height(p, rho, mu_w, d) - H_open, d_fold, BRANCH_DEPTHS[past[0]],
                        xtol=1e-14, rtol=1e-14)
 
         def gap(d):
@@ -149,11 +163,47 @@ def wall_transition(Rs=1.0, inner_radius=None, wall_friction=None, surcharge=0.0
             return shot.dissipation - _open_minimum(shot.foot_head - p, p, 1e-12).dissipation
         d_star = brentq(gap, d_fold * (1 + 1e-9), d_top * (1 - 1e-9), xtol=1e-14, rtol=1e-14)
         H_star = _height(p, rho, mu_w, d_star)
-        unit = dict(H_touch=H_touch, H_fold=H_fold, H_star=H_star, order="first", band_fold=band_fold,
+        unit = dict(H_fold=H_fold, H_star=H_star, order="first", band_fold=band_fold,
                     bands_H_star=(_open_minimum(H_star, p, 1e-12), _wall_band(p, rho, mu_w, d_star)))
     scale = lambda b: b.scaled(Rs) if b is not None and Rs != 1.0 else b
     return WallTransition(
-        Rs=Rs, inner_radius=R_i, wall_friction=mu_w, surcharge=h0,
-        H_touch=unit["H_touch"] * Rs, H_fold=None if unit["H_fold"] is None else unit["H_fold"] * Rs,
-        H_star=unit["H_star"] * Rs, order=unit["order"], band_touch=scale(band_touch),
+        Rs=Rs, inner_radius=R_i, wall_friction=mu_w, surcharge=h0, H_touch=H_touch * Rs, H_open=H_open * Rs,
+        open_ends=open_ends, H_fold=None if unit["H_fold"] is None else unit["H_fold"] * Rs,
+        H_star=unit["H_star"] * Rs, order=unit["order"], band_open_end=scale(band_open_end),
         band_fold=scale(unit["band_fold"]), bands_H_star=tuple(scale(b) for b in unit["bands_H_star"]))
+
+
+#: What a Couette phase diagram can vary, with the range swept by default (mu_w >= 1 acts as 1).
+DIAGRAM_RANGES = {"wall-friction": (0.05, 1.0), "inner-radius": (0.05, 0.95)}
+
+
+def diagram_values(vary, num):
+    """The values of a Couette diagram: clustered towards mu_w = 1, where the fold meets H_touch."""
+    lo, hi = DIAGRAM_RANGES[vary]
+    if vary == "wall-friction":
+        return hi - (hi - lo) * np.linspace(1.0, 0.0, num) ** 2
+    return np.linspace(lo, hi, num)
+
+
+#: The columns of a Couette diagram's row after the varied value (:func:`diagram_row`).
+DIAGRAM_COLUMNS = ("H_fold", "H_star", "H_open", "H_touch", "open_ends", "order")
+
+
+def diagram_row(t):
+    """A WallTransition as the row of a diagram: (H_fold or None, H_star, H_open, H_touch, open_ends, order)."""
+    return (t.H_fold, t.H_star, t.H_open, t.H_touch, t.open_ends, t.order)
+
+
+def wall_diagram(vary, values, inner_radius=None, wall_friction=None, surcharge=0.0, progress=None):
+    """The Couette transition (R_s = 1) at each value of ``vary`` ('wall-friction' or 'inner-radius'),
+    the other held at the given value: a list of WallTransition.  Its curves H_fold, H_star and
+    H_touch are each found by root finding at every value (none is read off a grid)."""
+    if vary not in DIAGRAM_RANGES:
+        raise ValueError(f"vary must be one of {sorted(DIAGRAM_RANGES)}, not {vary!r}")
+    out = []
+    for i, v in enumerate(values):
+        rho, mu_w = (inner_radius, float(v)) if vary == "wall-friction" else (float(v), wall_friction)
+        out.append(wall_transition(1.0, rho, mu_w, surcharge))
+        if progress:
+            progress(i + 1, len(values))
+    return out

@@ -66,3 +66,19 @@ def surface_bulk_residual(H, fractions=(0.2, 0.4, 0.6, 0.8), Rs=1.0, method="bvp
         upper = solvers.solve(H - h, band.radius(h), method=method)
         worst = max(worst, abs(upper.R_c - band.R_c))
     return worst
+
+
+#: Fenistein & van Hecke's split-bottom Couette cell (Nature 2003): inner cylinder, split, outer wall (mm).
+FENISTEIN_COUETTE = (65.0, 85.0, 105.0)
+
+
+def couette_comparison(ratios, inner_radius=FENISTEIN_COUETTE[0] / FENISTEIN_COUETTE[1],
+                       wall_frictions=(0.3, 0.6, 1.0)):
+    """Rows (H/R_s, fit R_c/R_s, disk-geometry R_c/R_s, then for each mu_w the least-dissipation band's
+    surface radius in the Couette cell: its R_c while it is open, R_i once it ends on the cylinder)."""
+    rows = []
+    for k in ratios:
+        disk = solvers.solve(float(k), method="family")
+        couette = [solvers.solve(float(k), inner_radius=inner_radius, wall_friction=m).R_c for m in wall_frictions]
+        rows.append((float(k), float(fit_top_radius(k)), disk.R_c if disk.kind == "open" else 0.0, *couette))
+    return rows

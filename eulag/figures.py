@@ -356,6 +356,113 @@ def plot_phase_diagram(rows, path):
     return path
 
 
+def plot_wall_diagram(vary, rows, path, ax=None):
+    """The Couette cell's transition against mu_w or R_i/R_s: H_fold, H* and H_touch (root-found curves)."""
+    import numpy as np
+    own = ax is None
+    if own:
+        path = check_figure_path(path)
+    v = np.array([r[0] for r in rows], dtype=float)
+    fold = np.array([np.nan if r[1] is None else r[1] for r in rows], dtype=float)
+    star, H_open, touch = (np.array([r[i] for r in rows], dtype=float) for i in (2, 3, 4))
+    touches = np.array([r[5] == "touch" for r in rows])
+    with plt.rc_context(STYLE):
+        if own:
+            fig, ax = plt.subplots(figsize=(4.8, 3.6))
+        ax.fill_between(v, fold, H_open, where=np.isfinite(fold), color="0.88", lw=0,
+                        label="open and wall minima coexist")
+        ax.plot(v, np.where(touches, H_open, np.nan), color="tab:blue",
+                label="$H_{touch}$: the open minimum reaches the cylinder")
+        if not touches.all():
+            ax.plot(v, np.where(touches, np.nan, H_open), color="tab:purple",
+                    label="$H_2$: the open minimum folds first")
+        ax.plot(v, star, color="k", ls="-.", label="$H^*$: equal dissipation")
+        ax.plot(v, fold, color="tab:red", label="$H_{fold}$: fold of the wall branch")
+        ax.set_xlabel("wall friction $\\mu_w$" if vary == "wall-friction" else "$R_i/R_s$")
+        ax.set_ylabel("$H/R_s$")
+        ax.set_ylim(0.9 * np.nanmin(fold) if np.isfinite(fold).any() else 0.0, 1.12 * np.nanmax(H_open))
+        ax.text(0.04, 0.06, "open band", transform=ax.transAxes, fontsize=8)
+        ax.text(0.97, 0.95, "band on the cylinder", transform=ax.transAxes, fontsize=8, ha="right", va="top")
+        ax.legend(frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18))
+        if own:
+            fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+            plt.close(fig)
+    return path
+
+
+#: Fenistein's Couette cell for the figure, its heights and the wall frictions of its diagram.
+COUETTE_RATIO = 65 / 85
+COUETTE_HEIGHTS = (0.3, 0.45, 0.6, 0.8, 1.1)
+COUETTE_FRICTIONS = (0.3, 0.6, 1.0)
+
+
+@functools.lru_cache(maxsize=1)
+def couette_rows(num=25):
+    """Both Couette diagrams' rows (mu_w at R_i/R_s = 65/85; R_i/R_s at mu_w = 0.6), once per process."""
+    import numpy as np
+    from . import couette
+    out = {}
+    for vary, kwargs in (("wall-friction", dict(inner_radius=COUETTE_RATIO)), ("inner-radius", dict(wall_friction=0.6))):
+        values = couette.diagram_values(vary, num)
+        out[vary] = tuple((float(v),) + couette.diagram_row(t)
+                          for v, t in zip(values, couette.wall_diagram(vary, values, **kwargs)))
+    return out
+
+
+def plot_couette(path, mu_w=0.6):
+    """Fenistein's split-bottom Couette cell (R_i/R_s = 65/85): (a) the least-dissipation band for rising H
+    with the cylinder drawn and the slip along it; (b) the surface radius against the disk geometry and
+    the experimental fit; (c), (d) the transition against mu_w and against R_i/R_s."""
+    import numpy as np
+    from . import experiment, solvers
+    path = check_figure_path(path)
+    rows = couette_rows()
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(2, 2, figsize=(9.2, 7.6))
+        ax = axes[0, 0]
+        top = max(COUETTE_HEIGHTS)
+        ax.add_patch(matplotlib.patches.Rectangle((0, 0), COUETTE_RATIO, 1.08 * top, color="0.75", zorder=1,
+                                                  label="still inner cylinder"))
+        ax.plot([COUETTE_RATIO, 1.0], [0, 0], color="0.35", lw=5, solid_capstyle="butt", label="resting ring")
+        ax.plot([1.0, 1.3], [0, 0], color="0.6", lw=5, solid_capstyle="butt", label="rotating floor")
+        colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(COUETTE_HEIGHTS)))
+        for H, color in zip(COUETTE_HEIGHTS, colors):
+            band = solvers.solve(H, inner_radius=COUETTE_RATIO, wall_friction=mu_w)
+            ax.plot(band.r, band.h, color=color, lw=1.8, zorder=3,
+                    label=f"$H/R_s$ = {H:g}: {band.kind}" + (f", $h_w$ = {band.h_top:.3f}" if band.kind == "wall" else ""))
+            ax.plot([COUETTE_RATIO, 1.3], [H, H], color=color, lw=0.7, ls=":", zorder=2)
+            if band.kind == "wall":      # the grains above the contact slip along the cylinder
+                ax.plot([COUETTE_RATIO] * 2, [band.h_top, H], color=color, lw=4, alpha=0.6, zorder=2,
+                        solid_capstyle="butt")
+        ax.set_xlim(0.6, 1.3)
+        ax.set_ylim(-0.03, 1.12 * top)
+        ax.set_xlabel("$r/R_s$")
+        ax.set_ylabel("$h/R_s$")
+        ax.set_title(f"(a) least-dissipation bands, $\\mu_w$ = {mu_w:g} (thick: slip on the cylinder)", fontsize=9)
+        ax.legend(frameon=False, fontsize=6.5, loc="upper right")
+        ax = axes[0, 1]
+        ks = np.linspace(0.05, 0.9, 35)
+        table = np.array(experiment.couette_comparison(ks, COUETTE_RATIO, COUETTE_FRICTIONS))
+        ax.plot(ks, table[:, 1], "k--", lw=1, label="fit $1 - (H/R_s)^{2.5}$ (Fenistein et al.)")
+        ax.plot(ks, table[:, 2], color="0.5", lw=2.5, alpha=0.6, label="disk geometry ($R_i$ = 0)")
+        for j, (m, color) in enumerate(zip(COUETTE_FRICTIONS, ("tab:red", "tab:orange", "tab:blue"))):
+            ax.plot(ks, table[:, 3 + j], color=color, lw=1.2, label=f"Couette cell, $\\mu_w$ = {m:g}")
+        ax.axhline(COUETTE_RATIO, color="0.6", lw=0.6, ls=":")
+        ax.text(0.06, COUETTE_RATIO + 0.01, "$R_i$", fontsize=8)
+        ax.set_xlabel("$H/R_s$")
+        ax.set_ylabel("surface radius of the band $/R_s$")
+        ax.set_title("(b) the surface position (least dissipation)", fontsize=9)
+        ax.legend(frameon=False, fontsize=7, loc="lower left")
+        plot_wall_diagram("wall-friction", rows["wall-friction"], None, ax=axes[1, 0])
+        axes[1, 0].set_title(f"(c) against the wall friction, $R_i/R_s$ = 65/85", fontsize=9)
+        plot_wall_diagram("inner-radius", rows["inner-radius"], None, ax=axes[1, 1])
+        axes[1, 1].set_title("(d) against the inner radius, $\\mu_w$ = 0.6", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        plt.close(fig)
+    return path
+
+
 def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
     """Like the paper's Fig. 4 under a load: R_c/R_s and h_top/R_s of the least-dissipation band."""
     import numpy as np
@@ -497,6 +604,14 @@ _METADATA = {".pdf": {"metadata": {"CreationDate": None, "ModDate": None, "Produ
 
 
 CAPTIONS = {
+    "couette": "The split-bottom Couette cell of Fenistein & van Hecke (inner cylinder R_i/R_s = 65/85). "
+               "(a) The least-dissipation band as the cell is filled (mu_w = 0.6): open while H/R_s < H*, "
+               "then ending on the cylinder at its contact height h_w, the grains above slipping along it "
+               "(thick). (b) The band's surface radius: the disk geometry's R_c, the experimental fit, and "
+               "the Couette cell's for mu_w = 0.3, 0.6, 1 (R_c = R_i once the band ends on the cylinder). "
+               "(c), (d) The transition: H_touch (the open band reaches the cylinder), H_fold (the wall "
+               "branch's fold) and the equal-dissipation H*, each root-found at 25 values; shaded, both "
+               "minima coexist (first order). At mu_w >= 1 the fold meets H_touch: continuous.",
     "fig2": "Fig. 2. Bulk profiles in the cell of Fenistein et al. (R_s = 95 mm, H = 25, 37 and 49 mm): "
             "dashed, implied by the experimental surface fit R_c = R_s(1 - (H/R_s)^2.5) through the "
             "surface-bulk relation, eq. (4); solid thin, the model's least-dissipation bands for the same "
@@ -570,7 +685,8 @@ def write_all(out):
               "phase_diagram": lambda p: plot_phase_diagram(rows, p), "loaded_heights": plot_loaded_heights,
               "refraction": plot_refraction,
               "deflection": lambda p: plot_bands(solvers.extremals(0.5, layers=((0.25, 2.0),)), p),
-              "layer_map": lambda p: plot_layer_map(layer_rows(), p, LAYER_MAP_H)}
+              "layer_map": lambda p: plot_layer_map(layer_rows(), p, LAYER_MAP_H),
+              "couette": plot_couette}
     lines = ["<!-- GENERATED by `eulag figures` -- do not edit. -->", "# eulag figures", ""]
     written = []
     for name, make in makers.items():

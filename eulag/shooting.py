@@ -660,6 +660,20 @@ def fold_on_branch(p, kind, a, b, rtol):
     return brentq(lambda q: branch_shot(p, kind, q, rtol).slope, a, b, xtol=1e-15, rtol=1e-15)
 
 
+def first_fold(p, kind, rtol):
+    """Parameter of the first fold met from the minimum's end of the branch at load p, or None."""
+    prev = None
+    for param in branch_grid(kind):
+        shot = branch_shot(p, kind, param, rtol, loose=True)
+        if shot.ended != "foot":
+            prev = None
+            continue
+        if prev is not None and prev.slope * shot.slope < 0:
+            return fold_on_branch(p, kind, prev.branch_param, param, rtol)
+        prev = shot
+    return None
+
+
 def stable_branch_root(cell, kind, finder):
     """The stable band of ``kind``: walk the branch at this load from the minimum's end, where
     H/R_s grows monotonically up to the first fold, to the cell's H/R_s; None past the fold."""

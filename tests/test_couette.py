@@ -133,7 +133,7 @@ def test_touching_height_against_reference():
         t = mp.findroot(lambda t: sol(t)[0] - 1 / mp.mpf(FENISTEIN), mp.log(mp.mpf("0.8")))
         H_ref = mp.mpf(FENISTEIN) * mp.exp(t)
     assert abs(tr.H_touch - float(H_ref)) < 1e-10
-    assert tr.band_touch.R_c == pytest.approx(FENISTEIN, abs=1e-10)
+    assert tr.band_open_end.R_c == pytest.approx(FENISTEIN, abs=1e-10)
 
 
 def test_transition_is_first_order_below_the_grains_friction_and_continuous_at_it():
@@ -152,8 +152,21 @@ def test_transition_is_first_order_below_the_grains_friction_and_continuous_at_i
     mid = eulag.extremals(0.5 * (smooth.H_fold + smooth.H_touch), inner_radius=FENISTEIN, wall_friction=0.6)
     assert {b.kind for b in mid if b.morse_index == 0} == {"open", "wall"}
     assert not wall_bands(eulag.extremals(smooth.H_fold - 1e-3, inner_radius=FENISTEIN, wall_friction=0.6))
+    assert smooth.open_ends == "touch" and smooth.H_open == smooth.H_touch
     rough = couette.wall_transition(1.0, FENISTEIN, 1.0)
     assert rough.order == "continuous" and rough.H_fold is None and rough.H_star == rough.H_touch
+
+
+def test_thin_cylinder_the_open_minimum_folds_before_it_touches():
+    """R_i/R_s = 0.2: the open band with R_c = R_i lies beyond the open fold, so the open minimum ends
+    at the disk geometry's H2; the wall branch's fold and H* lie near the plain cell's H1 and H*."""
+    tr = couette.wall_transition(1.0, 0.2, 0.6)
+    plain = eulag.transition()
+    assert tr.open_ends == "fold"
+    assert tr.H_open == pytest.approx(plain.H2, abs=1e-10)
+    assert tr.H_touch < tr.H_open
+    assert tr.H_fold < tr.H_star < tr.H_open
+    assert abs(tr.H_star - plain.H_star) < 0.02 and abs(tr.H_fold - plain.H1) < 0.02
 
 
 def test_scaled_couette_band():
