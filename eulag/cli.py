@@ -425,7 +425,6 @@ def run_phase_diagram(args):
 
 
 def _wall_diagram(args):
-    import numpy as np
     from . import couette
     need = "inner_radius" if args.vary == "wall-friction" else "wall_friction"
     if getattr(args, need) in (None, 0.0):

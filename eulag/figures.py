@@ -399,7 +399,6 @@ COUETTE_FRICTIONS = (0.3, 0.6, 1.0)
 @functools.lru_cache(maxsize=1)
 def couette_rows(num=25):
     """Both Couette diagrams' rows (mu_w at R_i/R_s = 65/85; R_i/R_s at mu_w = 0.6), once per process."""
-    import numpy as np
     from . import couette
     out = {}
     for vary, kwargs in (("wall-friction", dict(inner_radius=COUETTE_RATIO)), ("inner-radius", dict(wall_friction=0.6))):
@@ -454,7 +453,7 @@ def plot_couette(path, mu_w=0.6):
         ax.set_title("(b) the surface position (least dissipation)", fontsize=9)
         ax.legend(frameon=False, fontsize=7, loc="lower left")
         plot_wall_diagram("wall-friction", rows["wall-friction"], None, ax=axes[1, 0])
-        axes[1, 0].set_title(f"(c) against the wall friction, $R_i/R_s$ = 65/85", fontsize=9)
+        axes[1, 0].set_title("(c) against the wall friction, $R_i/R_s$ = 65/85", fontsize=9)
         plot_wall_diagram("inner-radius", rows["inner-radius"], None, ax=axes[1, 1])
         axes[1, 1].set_title("(d) against the inner radius, $\\mu_w$ = 0.6", fontsize=9)
         fig.tight_layout()

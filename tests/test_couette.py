@@ -182,3 +182,148 @@ def test_scaled_couette_band():
 def test_only_reverse_handles_the_cylinder():
     with pytest.raises(eulag.SolveError, match="inner cylinder"):
         eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5, method="forward")
+
+
+# ----------------------------------------------------------------- a second method: the polygon
+#
+# The band as a polygon through n + 1 nodes, with D of each straight segment integrated exactly
+# (eulag.direct.discrete_dissipation, the direct method's discretisation, no Euler-Lagrange
+# equation).  A wall band is the polygon from (R_s, 0) to (R_i, h_w) at heights i h_w / n plus the
+# slip above h_w; an open band the polygon to the surface with r >= R_i.  Phi(h_w) = min over the
+# interior nodes + slip is a function of the contact height alone, scanned and root-found here.
+
+from scipy.optimize import brentq, minimize  # noqa: E402
+
+from eulag.direct import discrete_dissipation  # noqa: E402
+
+
+def _polygon_min(cell, h, r_end, r0):
+    """min over the interior radii (>= R_i) of the polygon D through heights h from R_s to r_end."""
+    rho = cell.inner_radius
+
+    def fun(x):
+        r = np.concatenate([[1.0], x, [r_end]] if r_end is not None else [[1.0], x])
+        D, g = discrete_dissipation(r, cell.H, True, cell.surcharge, h)
+        return D, (g[1:-1] if r_end is not None else g[1:])
+    res = minimize(fun, r0, jac=True, method="L-BFGS-B", bounds=[(rho, 2.0)] * r0.size,
+                   options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 20000})
+    return res.fun, res.x
+
+
+def _phi(cell, h_w, n):
+    h = np.linspace(0.0, h_w, n + 1)
+    r0 = np.linspace(1.0, cell.inner_radius, n + 1)[1:-1]
+    D, x = _polygon_min(cell, h, cell.inner_radius, r0)
+    return D + cell.wall_cost(h_w), x
+
+
+def _polygon_wall_bands(cell, n, grid=40):
+    """Stationary contact heights of Phi (its own scan of h_w, then brentq on a central difference):
+    [(h_w, Phi, 'min' or 'max')]."""
+    hs = np.linspace(0.02, 0.995, grid) * cell.H
+    step = 1e-5 * cell.H
+    dphi = lambda hw: (_phi(cell, hw + step, n)[0] - _phi(cell, hw - step, n)[0]) / (2 * step)
+    d = [dphi(hw) for hw in hs]
+    out = []
+    for a, b, da, db in zip(hs, hs[1:], d, d[1:]):
+        if da * db < 0:
+            hw = brentq(dphi, a, b, xtol=1e-12)
+            out.append((hw, _phi(cell, hw, n)[0], "min" if da < 0 else "max"))
+    return out
+
+
+def _negative_eigenvalues(cell, h_w, n):
+    """Negative eigenvalues of the Hessian of D_n(r_1..r_{n-1}, h_w) (+ slip) at its stationary point."""
+    _, x = _phi(cell, h_w, n)
+    z0 = np.concatenate([x, [h_w]])
+
+    def total(z):
+        hw = z[-1]
+        r = np.concatenate([[1.0], z[:-1], [cell.inner_radius]])
+        return discrete_dissipation(r, cell.H, False, cell.surcharge, np.linspace(0.0, hw, n + 1)) + cell.wall_cost(hw)
+    e = 1e-4
+    m = z0.size
+    hess = np.empty((m, m))
+    for i in range(m):
+        for j in range(i, m):
+            def f(di, dj):
+                z = z0.copy()
+                z[i] += di
+                z[j] += dj
+                return total(z)
+            hess[i, j] = hess[j, i] = (f(e, e) - f(e, -e) - f(-e, e) + f(-e, -e)) / (4 * e * e)
+    return int(np.sum(np.linalg.eigvalsh(hess) < 0))
+
+
+def test_wall_band_stability_against_the_polygon_hessian():
+    """H/R_s = 0.5 in Fenistein's cell, mu_w = 0.6: the polygon's reduced cost has a minimum and a
+    maximum in the contact height, found by its own scan; the Hessian of the whole discretised D
+    (interior radii and the contact height) has 0 and 1 negative eigenvalues there, eulag's Morse
+    indices; the contact heights agree to the polygon's O(1/n**2)."""
+    cell = Cell(0.5, inner_radius=FENISTEIN, wall_friction=0.6)
+    n = 24
+    polygon = _polygon_wall_bands(cell, n)
+    walls = sorted((b.h_top, b.morse_index) for b in wall_bands(eulag.extremals(cell)))
+    assert [kind for _, _, kind in polygon] == ["min", "max"]
+    for (hw, _, _), (h_top, index) in zip(polygon, walls):
+        assert abs(hw - h_top) < 5e-3
+        assert _negative_eigenvalues(cell, hw, n) == index
+
+
+def test_direct_minimisation_finds_the_same_global_minimum():
+    """Untold: the least of the polygon's open minimum (r >= R_i) and its wall minima is eulag's
+    least-dissipation band, kind and D to the polygon's error (extrapolated in n)."""
+    for H, mu_w in ((0.45, 0.3), (0.8, 0.6)):
+        cell = Cell(H, surcharge=0.07, inner_radius=0.7, wall_friction=mu_w)
+        best = eulag.solve(cell)
+        found = {}
+        for n in (20, 40):
+            h = np.linspace(0.0, H, n + 1)
+            r0 = np.clip(1.0 - (H * h - h**2 / 2), 0.7, None)[1:]
+            D_open, x = _polygon_min(cell, h, None, r0)
+            if x[-1] <= 0.7 + 1e-9:          # an "open" polygon that ran onto the cylinder is not open
+                D_open = math.inf
+            walls = [D for _, D, kind in _polygon_wall_bands(cell, n, grid=24) if kind == "min"]
+            found[n] = min([("open", D_open)] + [("wall", D) for D in walls], key=lambda t: t[1])
+        assert found[20][0] == found[40][0] == best.kind
+        extrapolated = (4 * found[40][1] - found[20][1]) / 3
+        assert abs(extrapolated - best.dissipation) < 2e-4 * best.dissipation
+
+
+# ----------------------------------------------------------------- slow: more cells against the reference
+
+@pytest.mark.slow
+def test_near_surface_saddle_against_reference():
+    """The saddle next to the touching height has its contact 0.018 below the surface: the reference
+    scans contact depths down to 1e-4 H to find it."""
+    x, rho, mu_w = 0.6, 0.7, 0.45
+    _check_walls(eulag.extremals(x, inner_radius=rho, wall_friction=mu_w),
+                 _reference_walls(x, 0.0, (), rho, mu_w, 12, 6))
+
+
+@pytest.mark.slow
+def test_pinned_low_cell_wall_bands_against_reference():
+    x, p, layers, rho, mu_w = PINNED_LOW
+    _check_walls(eulag.extremals(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w),
+                 _reference_walls(x, p, layers, rho, mu_w, 12, 0))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(6))
+def test_random_couette_cells_against_reference(seed):
+    """Random loaded, layered Couette cells: every unpinned wall band and every pinned band of eulag is
+    one the reference finds by its own scans, and none of the reference's is missing."""
+    rng = np.random.default_rng(1700 + seed)
+    x = float(rng.uniform(0.35, 1.1))
+    p = float(rng.choice([0.0, rng.uniform(0.05, 0.6)]))
+    heights = np.sort(rng.uniform(0.12, 0.88, int(rng.integers(0, 3)))) * x
+    layers = tuple((float(h), float(rng.uniform(0.6, 1.6))) for h in heights)
+    rho, mu_w = float(rng.uniform(0.3, 0.85)), float(rng.uniform(0.2, 1.3))
+    bands = eulag.extremals(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w)
+    _check_walls(bands, reference.wall_extremals(x, p, layers, rho, mu_w, grid=16, near_surface=4 if p == 0 else 0))
+    pinned = sorted((b.h_top, b.dissipation) for b in bands if b.kind == "wall" and b.morse_index is None
+                    and not b.deflected)
+    ref = sorted((float(h), float(D)) for h, _, D in reference.pinned_extremals(x, p, layers, rho, mu_w))
+    assert len(pinned) == len(ref)
+    for (h, D), (h_ref, D_ref) in zip(pinned, ref):
+        assert h == h_ref and abs(D - D_ref) < 1e-10
