@@ -12,6 +12,8 @@ so this shot decides only where Newton stops.
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.integrate import ode
 
@@ -69,7 +71,8 @@ def _stage(y0, rtol, targets, nfev):
     solver = ode(f).set_integrator("dop853", rtol=rtol, atol=rtol * 1e-3, nsteps=20000)
     solver.set_solout(solout)
     solver.set_initial_value(y0, 0.0)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # a failed shot is reported by its result, not a warning
         solver.integrate(1e3)
     if hit[0] is None:
         return None, last[0], nfev + count[0]
@@ -82,7 +85,8 @@ def _stage(y0, rtol, targets, nfev):
         return f_land(x, z)
     lander = ode(g).set_integrator("dop853", rtol=rtol, atol=rtol * 1e-3, nsteps=20000)
     lander.set_initial_value(start[others], start[comp])
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         z = lander.integrate(value)
     nfev += count[0]
     if not lander.successful() or not np.all(np.isfinite(z)):

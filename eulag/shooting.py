@@ -34,6 +34,7 @@ import dataclasses
 import functools
 import math
 import time
+import warnings
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -731,7 +732,8 @@ def _graph_integrate(rhs, y0, a, b, rtol):
     solver = ode(f).set_integrator("dop853", rtol=rtol, atol=rtol * 1e-3, nsteps=5000)
     solver.set_solout(lambda t, y: field.append(y[3]))
     solver.set_initial_value(y0, a)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # a failed shot is reported by its result, not a warning
         y = solver.integrate(b)
     if not solver.successful() or not np.all(np.isfinite(y)) or abs(y[1]) > 1e3:
         return None

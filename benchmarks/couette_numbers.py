@@ -1,0 +1,91 @@
+"""The Couette cell's numbers quoted in README.md, from the code as it is:
+
+    python benchmarks/couette_numbers.py
+
+Fenistein's cell (R_i/R_s = 65/85): the transition for mu_w = 0.3, 0.6 and 1; the R_i -> 0 limit;
+errors against the mpmath reference; solve times over random Couette cells (warm process, each cell
+fresh: the candidate cache is cleared).
+"""
+import statistics
+import time
+
+import numpy as np
+
+import eulag
+from eulag import couette, reference, reverse
+
+RHO = 65 / 85
+
+
+def transitions():
+    print("Fenistein's cell, R_i/R_s = 65/85:")
+    for m in (0.3, 0.6, 1.0):
+        tr = couette.wall_transition(1.0, RHO, m)
+        if tr.order == "first":
+            o, w = tr.bands_H_star
+            print(f"  mu_w = {m:g}: first order; H_touch = {tr.H_touch:.10f}, H_fold = {tr.H_fold:.10f} "
+                  f"(contact h_w = {tr.band_fold.h_top:.6f}), H* = {tr.H_star:.10f} (open R_c = {o.R_c:.6f}, "
+                  f"wall h_w = {w.h_top:.6f}, D = {o.dissipation:.10f}); window {tr.H_touch - tr.H_fold:.6f}")
+        else:
+            print(f"  mu_w = {m:g}: continuous at H_touch = {tr.H_touch:.10f}")
+
+
+def experiment_comparison():
+    from eulag import experiment
+    print("the cylinder leaves R_c unchanged up to H*; there the disk geometry's R_c against the fit:")
+    for m in (0.3, 0.6, 1.0):
+        tr = couette.wall_transition(1.0, RHO, m)
+        R_c = tr.bands_H_star[0].R_c
+        fit = float(experiment.fit_top_radius(tr.H_star))
+        print(f"  mu_w = {m:g}: H* = {tr.H_star:.4f}, R_c = {R_c:.4f}, fit {fit:.4f}, difference {R_c - fit:.4f}")
+
+
+def small_radius():
+    cupola = [b for b in eulag.extremals(1.0) if b.kind == "closed"][0]
+    print(f"R_i -> 0 at H/R_s = 1, mu_w = 0.6 (cupola h_top = {cupola.h_top:.10f}, D = {cupola.dissipation:.10f}):")
+    for rho in (1e-1, 1e-2, 1e-3):
+        band = [b for b in eulag.extremals(1.0, inner_radius=rho, wall_friction=0.6) if b.morse_index == 0][0]
+        print(f"  R_i = {rho:g}: h_w - h_top = {band.h_top - cupola.h_top:.3e}, "
+              f"D - D_cupola = {band.dissipation - cupola.dissipation:.3e}")
+
+
+def errors():
+    worst = 0.0
+    x, p, rho, mu_w = 0.62, 0.13, 0.72, 0.5
+    for kind_rows in (reference.wall_extremals(x, p, (), rho, mu_w, grid=8, near_surface=0),):
+        band = [b for b in eulag.extremals(x, surcharge=p, inner_radius=rho, wall_friction=mu_w) if b.kind == "wall"][0]
+        (h_ref, D_ref), = kind_rows
+        worst = max(worst, abs(band.h_top - float(h_ref)), abs(band.dissipation - float(D_ref)))
+    x, p, layers, rho, mu_w = 0.85, 0.17, ((0.21, 0.85), (0.37, 1.25), (0.52, 0.9)), 0.55, 0.88
+    (h_k, c, D_ref), = reference.pinned_extremals(x, p, layers, rho, mu_w)
+    band = eulag.solve(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w)
+    worst_pinned = max(abs(np.cos(band.contact_angle) - float(c)), abs(band.dissipation - float(D_ref)))
+    print(f"largest error against the reference: wall band {worst:.1e}, pinned band {worst_pinned:.1e}")
+
+
+def speed(n=25):
+    rng = np.random.default_rng(17)
+    plain, layered = [], []
+    for _ in range(n):
+        x, rho, mu_w = rng.uniform(0.3, 1.2), rng.uniform(0.3, 0.9), rng.uniform(0.2, 1.2)
+        reverse.layered_candidates.cache_clear()
+        t0 = time.perf_counter()
+        eulag.solve(x, inner_radius=rho, wall_friction=mu_w)
+        plain.append(time.perf_counter() - t0)
+        layers = ((0.3 * x, rng.uniform(0.6, 1.6)), (0.6 * x, rng.uniform(0.6, 1.6)))
+        reverse.layered_candidates.cache_clear()
+        t0 = time.perf_counter()
+        eulag.solve(x, surcharge=rng.uniform(0.0, 0.5), layers=layers, inner_radius=rho, wall_friction=mu_w)
+        layered.append(time.perf_counter() - t0)
+    for name, times in (("plain Couette", plain), ("three-layer loaded Couette", layered)):
+        print(f"{name} solve over {n} random cells: median {1e3 * statistics.median(times):.0f} ms "
+              f"({1e3 * min(times):.0f}-{1e3 * max(times):.0f} ms)")
+
+
+if __name__ == "__main__":
+    eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5)        # warm: imports and the cached family
+    transitions()
+    experiment_comparison()
+    small_radius()
+    errors()
+    speed()
