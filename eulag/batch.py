@@ -25,7 +25,7 @@ import dataclasses
 import numpy as np
 
 from . import _rhs
-from .refraction import foot_slope, interfaces, jump, stop_cos_and_slope, wall_radius
+from .refraction import foot_slope, interfaces, jump, stop_cos_and_slope, surface_head, wall_radius
 
 #: Dormand-Prince 5(4): nodes, stages, 5th-order weights, error weights (with the FSAL stage).
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
@@ -120,7 +120,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     """
     y = np.array(y0, dtype=float)
     m = y.shape[1]
-    h0, bottom = cell.surcharge, cell.H + cell.surcharge
+    bottom = cell.H + cell.surcharge
     corners_list = interfaces(cell)                       # (w_k, h_k, mu_below, mu_above), w increasing
     w_iface = np.array([c[0] for c in corners_list] + [np.inf])
     mu_b_iface = np.array([c[2] for c in corners_list] + [1.0])
@@ -131,7 +131,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     ended = np.zeros(m, dtype=int)
     critical_at = -np.ones(m, dtype=int)
     above = np.full((len(corners_list), 7, m), np.nan)
-    surface_w = (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
+    surface_w = surface_head(cell)
     length = 500.0                                      # in sigma: a shot astray is cut off
     atol = rtol * 1e-3
     s = np.zeros(m)

@@ -216,8 +216,10 @@ def build_parser():
     p.set_defaults(run=run_bench)
 
     p = sub.add_parser("figures", help="recompute the paper's figures", description=(
-        "Recompute the paper's Figs. 2-5 and a figure of the analytic limits, each as PNG and "
-        "PDF, with captions in index.md."))
+        "Recompute the paper's Figs. 2-5 (fig2, fig3, fig4, fig5) and limits (the asymptotic "
+        "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection and "
+        "layer_map (two-layer cells), couette (Fenistein's split-bottom Couette cell): 11 "
+        "figures, each as PNG and PDF, with captions in index.md."))
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
     p.set_defaults(run=run_figures)
     return parser
@@ -350,7 +352,7 @@ def run_phase(args):
     if plot_path:
         output_file(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix), "plot")
     if args.surcharge:
-        _progress("tracing the branches under the load (about a second)")
+        _progress("tracing the branches under the load (a few seconds)")
     tr = branches.transition(args.Rs, surcharge=args.surcharge)
     print(f"Rs = {tr.Rs:g}, surcharge h0 = {tr.surcharge:g}")
     what = "closed fold" if tr.H1_kind == "fold" else "junction: the stable cupola's apex reaches the surface"
@@ -520,7 +522,7 @@ def run_bench(args):
 
 def run_figures(args):
     out = output_dir(args.out, "out")
-    _progress("figures: about a minute and a half")
+    _progress("figures: about two and a half minutes")
     from .figures import write_all
     for path in write_all(out):
         print(path)

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.integrate import ode
 
 from . import _rhs, refraction
-from .refraction import interfaces, wall_radius
+from .refraction import interfaces, surface_head, wall_radius
 
 _FOOT, _AXIS, _SURFACE, _INTERFACE = range(4)
 
@@ -99,9 +99,9 @@ def _stage(y0, rtol, targets, nfev):
 def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
     """Shoot the state ``y0`` (7 components) down through the layers of the unit ``cell``, refracting by
     Snell's law with the Jacobi field's saltation (:func:`eulag.refraction._jump`)."""
-    h0, bottom = cell.surcharge, cell.H + cell.surcharge
+    bottom = cell.H + cell.surcharge
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
-    surface_w = (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
+    surface_w = surface_head(cell)
     foot = (_FOOT, 0, 1.0, 1) if to_radius else (_FOOT, 1, bottom, 1)
     mu, corners, y, nfev = mu_start, 0.0, list(y0), 0
     while True:

@@ -36,6 +36,21 @@ from .model import Crossing
 AXIS_RADIUS = 1e-12
 
 
+#: Loads h0/R_s below this start an open band's free end on the plain cell's regular series (in
+#: heads, the band of the plain cell of height H + h0): the load's own boundary layer at the surface
+#: changes the band by O(h0**2 ln(1/h0)) < 2e-15 there, and a regular start at w = h0 this small
+#: would make the shot stiff (1/w overflows below about 1e-300).
+TINY_LOAD = 1e-8
+
+
+def surface_head(cell):
+    """The head below which a shot has turned back up through the surface: h0 under a load, a
+    rounding error of the depth without one (or under a load too small to start the free end on,
+    :data:`TINY_LOAD`, where the band starts on the plain series)."""
+    h0, bottom = cell.surcharge, cell.H + cell.surcharge
+    return (h0 if h0 > TINY_LOAD else max(h0, 1e-12 * bottom)) * (1 - 1e-12)
+
+
 def wall_radius(cell):
     """Where a descending shot has gone astray inward: the axis, or a Couette cell's inner cylinder
     (a band that reaches it on the way down would cross into the still cylinder).  A wall band's
@@ -152,7 +167,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     ``stop_at`` = w of an interface at which to stop (before refracting).  The start lies in the
     layer of mu ``mu_start`` (default: the layer of y0's head).
     """
-    h0, top = cell.surcharge, cell.H + cell.surcharge
+    top = cell.H + cell.surcharge
     bottom = top
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
@@ -169,7 +184,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     foot.terminal, foot.direction = True, 1
     axis = lambda s, y, inner=wall_radius(cell): y[0] - inner
     axis.terminal, axis.direction = True, -1
-    surface = lambda s, y: y[1] - (h0 if h0 > 0 else 1e-12 * bottom) * (1 - 1e-12)
+    surface = lambda s, y, w_s=surface_head(cell): y[1] - w_s
     surface.terminal, surface.direction = True, -1
     while True:
         events = [foot, axis, surface]

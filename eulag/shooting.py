@@ -40,7 +40,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import _rhs, refraction
-from .refraction import foot_slope, stop_cos_and_slope
+from .refraction import TINY_LOAD, foot_slope, stop_cos_and_slope
 from .model import Band, MethodResult, SolveError, Status
 
 #: x = w/R_c (open) or rho/u_0 (closed) where the series hands over to the ODE.
@@ -355,7 +355,7 @@ class FreeEndShot:
                 y0 = [cell.inner_radius, top - param, self.contact_phi, 0.0, 0.0, 0.0, 1.0]
             self.pieces_top = ()
         elif kind == "open":
-            if h0 > 0:                                     # regular end: r = R_c, r'(H) = 0
+            if h0 > TINY_LOAD:                             # regular end: r = R_c, r'(H) = 0
                 y0 = [param, h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]
                 self.pieces_top = ()
             else:                                          # singular end: the regular series
@@ -366,7 +366,7 @@ class FreeEndShot:
                     return self._series_only(bottom / param)
                 st = regular_start("open", x0)
                 y0 = [param * st[0], param * st[1], st[2], param**4 * st[3], st[0], st[1], 0.0]
-                self.pieces_top = ((x0 * param, _series_piece("open", x0, 0.0, param, cell.H)),)
+                self.pieces_top = ((x0 * param, _series_piece("open", x0, 0.0, param, top)),)
         else:
             u0 = top - param                               # head at the apex
             if h0 * (1 - 1e-12) <= u0 < h0:
@@ -405,7 +405,7 @@ class FreeEndShot:
             self.slope = (1 + delta) - slope * x
             self.dissipation = diss * self.param**4
             self.morse_index = 0
-            self.pieces_top = ((1.0, _series_piece("open", x, 0.0, self.param, cell.H)),)
+            self.pieces_top = ((1.0, _series_piece("open", x, 0.0, self.param, cell.H + cell.surcharge)),)
         else:
             u0 = cell.H + cell.surcharge - self.param
             delta, slope, diss = _rhs.closed_series(x)
@@ -751,6 +751,8 @@ def graph_shot(cell, kind, param, rtol):
     where the floor lies on the series.
     """
     h0, bottom = cell.surcharge, cell.H + cell.surcharge
+    if kind == "open" and h0 <= TINY_LOAD:
+        return None                        # the free end starts on the series (FreeEndShot)
     if kind == "open":
         out = _graph_integrate(_rhs.depth_graph_variational, [param, 0.0, 0.0, 1.0, 0.0], h0, bottom, rtol)
         if out is None:
@@ -805,4 +807,5 @@ def small_height_deficit(x, p):
     """
     if p == 0:
         return x * x / 2
-    return ((p + x) ** 2 - p * p) / 2 - p * p * math.log1p(x / p)
+    # log((p + x)/p) as a difference of logs: x/p overflows for a subnormal p
+    return ((p + x) ** 2 - p * p) / 2 - p * p * (math.log(p + x) - math.log(p))

@@ -73,3 +73,39 @@ def test_extreme_slip_radius_is_rejected_not_overflowed():
 def test_layered_cell_is_solved_by_the_default_method():
     band = eulag.solve(0.3, layers=((0.1, 2.0),))
     assert band.stats.method.startswith("reverse") and band.cell.layers == ((0.1, 2.0),)
+
+
+TINY_LOADS_SCRIPT = r"""
+import time, warnings, json
+import eulag
+warnings.simplefilter("error")           # no numpy or scipy warning may reach a user
+out = {}
+for p in (5e-324, 1e-200, 1e-9, 2e-8):
+    t0 = time.perf_counter()
+    open_band = eulag.solve(0.3, surcharge=p)
+    cupola = eulag.solve(0.9, surcharge=p)
+    out[repr(p)] = (open_band.R_c, open_band.dissipation, cupola.h_top, cupola.dissipation,
+                    time.perf_counter() - t0)
+print(json.dumps(out))
+"""
+
+
+def test_tiny_surcharges_answer_fast_and_tend_to_the_plain_cell():
+    """Every load down to the smallest subnormal answers in the time of its neighbours, warns about
+    nothing, and is continuous in h0: R_c and h_top move by about h0 (the load adds head), D too."""
+    import json
+    import subprocess
+    import sys
+    run = subprocess.run([sys.executable, "-c", TINY_LOADS_SCRIPT], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr == ""
+    got = json.loads(run.stdout)
+    plain_open, plain_cupola = eulag.solve(0.3), eulag.solve(0.9)
+    for p, (R_c, D, h_top, D_c, seconds) in got.items():
+        p = float(p)
+        assert seconds < 10
+        # the loaded solves run at rtol 1e-12 (the plain family at 1e-13): 1e-12 apart at h0 -> 0
+        assert abs(R_c - plain_open.R_c) < 1e-12 + 2 * p
+        assert abs(D - plain_open.dissipation) < 1e-12 + 2 * p
+        assert abs(h_top - plain_cupola.h_top) < 1e-12 + 2 * p
+        assert abs(D_c - plain_cupola.dissipation) < 1e-12 + 2 * p

@@ -33,17 +33,36 @@ def test_layer_figures_draw(tmp_path):
     assert figures.plot_layer_map(rows, tmp_path / "map.png", 0.8).read_bytes()[:4] == b"\x89PNG"
 
 
+def test_couette_figure_data(tmp_path):
+    """The Couette figure's data: the surface radius is the disk geometry's below H* and R_i above it;
+    the diagram's rows are the transitions' (quick version of the full figure)."""
+    from eulag import couette, figures
+    rho = 65 / 85
+    rows = experiment.couette_comparison([0.3, 0.5, 0.7], rho, (0.3, 1.0))
+    (k1, fit1, disk1, a1, b1), (k2, _, disk2, a2, b2), (k3, _, _, a3, b3) = rows
+    assert fit1 == pytest.approx(1 - 0.3**2.5)
+    assert a1 == b1 == disk1                      # below both H*: the open band, untouched
+    assert a2 == rho and b2 == disk2 > rho        # mu_w = 0.3 has H* = 0.408 < 0.5 < 0.603
+    assert a3 == b3 == rho
+    diagram = couette.wall_diagram("wall-friction", [0.3, 1.0], inner_radius=rho)
+    table = [(v,) + couette.diagram_row(t) for v, t in zip([0.3, 1.0], diagram)]
+    assert table[0][-1] == "first" and table[1][-1] == "continuous" and table[1][1] is None
+    assert table[0][1] < table[0][2] < table[0][3] == table[0][4]
+    path = figures.plot_wall_diagram("wall-friction", table, tmp_path / "wall.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
 @pytest.mark.slow
 def test_figures_command_writes_png_pdf_and_index(tmp_path):
     out = subprocess.run([sys.executable, "-m", "eulag", "figures", "--out", str(tmp_path)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     for name in ("fig2", "fig3", "fig4", "fig5", "limits", "phase_diagram", "loaded_heights", "refraction",
-                 "deflection", "layer_map"):
+                 "deflection", "layer_map", "couette"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     index = (tmp_path / "index.md").read_text()
-    assert index.startswith("<!-- GENERATED") and index.count("![") == 10
+    assert index.startswith("<!-- GENERATED") and index.count("![") == 11
     # the PDFs carry no creation date, so a re-run writes the same bytes
     assert b"CreationDate" not in (tmp_path / "fig5.pdf").read_bytes()
 
