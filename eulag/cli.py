@@ -31,8 +31,40 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)        # `--h` is not `--H`
+        super().__init__(*args, **kwargs)
+
     def error(self, message):
         raise UsageError(message)
+
+
+#: Options that may be given more than once.
+REPEATABLE = ("--layer",)
+
+
+def _reject_repeated(argv):
+    """A flag given twice is an error (argparse would keep the last one silently)."""
+    seen = set()
+    for token in argv:
+        if not token.startswith("--"):
+            continue
+        flag = token.split("=", 1)[0]
+        if flag in seen and flag not in REPEATABLE:
+            raise UsageError(f"{flag} given more than once")
+        seen.add(flag)
+
+
+def _distinct_outputs(**paths):
+    """No two outputs may go to the same file (the second would overwrite the first)."""
+    seen = {}
+    for name, path in paths.items():
+        if path is None:
+            continue
+        key = pathlib.Path(path).resolve()
+        if key in seen:
+            raise ValueError(f"--{seen[key]} and --{name} name the same file {path}")
+        seen[key] = name
 
 
 def _number(text):
@@ -142,7 +174,7 @@ def build_parser():
 
     p = sub.add_parser("solve", help="the band (and every extremal) of one cell", description=(
         "Find every extremal band of the cell (H, Rs, surcharge) and report the one of least "
-        f"dissipation first. Supported: {RATIO_MIN:g} <= H/Rs <= {RATIO_MAX:g}."))
+        f"dissipation first. Supported: {RATIO_MIN:.12g} <= H/Rs <= {RATIO_MAX:.12g}."))
     p.add_argument("--H", type=_number, required=True, help="filling height H")
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
     p.add_argument("--surcharge", type=_number, default=0.0,
@@ -226,6 +258,7 @@ def build_parser():
 
 
 def run_solve(args):
+    _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     # the cell checks its input before the solvers (and scipy) are imported
@@ -240,11 +273,11 @@ def run_solve(args):
                   sys.stdout, indent=2)
         print()
     else:
-        load = f", surcharge h0 = {best.surcharge:g}" if best.surcharge else ""
-        layers = "".join(f", mu = {m:g} from h = {h:g}" for h, m in best.cell.layers) if best.cell else ""
+        load = f", surcharge h0 = {best.surcharge:.12g}" if best.surcharge else ""
+        layers = "".join(f", mu = {m:.12g} from h = {h:.12g}" for h, m in best.cell.layers) if best.cell else ""
         if best.cell is not None and best.cell.has_wall:
-            layers += f", inner cylinder R_i = {best.cell.inner_radius:.12g} with mu_w = {best.cell.wall_friction:g}"
-        print(f"H = {best.H:g}, Rs = {best.Rs:g}{load}{layers} (H/Rs = {best.ratio:.10g}), "
+            layers += f", inner cylinder R_i = {best.cell.inner_radius:.12g} with mu_w = {best.cell.wall_friction:.12g}"
+        print(f"H = {best.H:.12g}, Rs = {best.Rs:.12g}{load}{layers} (H/Rs = {best.ratio:.12g}), "
               f"method {best.stats.method}")
         print(f"least dissipation: {_line(best)}")
         for line in _interface_lines(best):
@@ -274,12 +307,12 @@ def _details(b):
 
 def _interface_lines(b):
     for c in b.crossings:
-        yield (f"crosses h = {c.height:.10g} at r = {c.radius:.10g}: angle from the vertical "
+        yield (f"crosses h = {c.height:.12g} at r = {c.radius:.12g}: angle from the vertical "
                f"{math.degrees(c.angle_below):.6f} deg below, {math.degrees(c.angle_above):.6f} deg above "
                f"(Snell residual {c.snell_residual:.1e})")
     for g in b.segments:
-        yield (f"runs along h = {g.height:.10g} from r = {g.r_from:.10g} to r = {g.r_to:.10g} "
-               f"on the side with mu = {g.mu:g}")
+        yield (f"runs along h = {g.height:.12g} from r = {g.r_from:.12g} to r = {g.r_to:.12g} "
+               f"on the side with mu = {g.mu:.12g}")
 
 
 def _line(b):
@@ -354,16 +387,16 @@ def run_phase(args):
     if args.surcharge:
         _progress("tracing the branches under the load (a few seconds)")
     tr = branches.transition(args.Rs, surcharge=args.surcharge)
-    print(f"Rs = {tr.Rs:g}, surcharge h0 = {tr.surcharge:g}")
+    print(f"Rs = {tr.Rs:.12g}, surcharge h0 = {tr.surcharge:.12g}")
     what = "closed fold" if tr.H1_kind == "fold" else "junction: the stable cupola's apex reaches the surface"
-    print(f"H1 = {tr.H1:.12f}  ({what}: h_top = {tr.band_H1.h_top:.12f}, D = {tr.band_H1.dissipation:.12g})")
+    print(f"H1 = {tr.H1:.12g}  ({what}: h_top = {tr.band_H1.h_top:.12g}, D = {tr.band_H1.dissipation:.12g})")
     if tr.bands_H_star:
         o, c = tr.bands_H_star
-        print(f"H* = {tr.H_star:.12f}  (open R_c = {o.R_c:.12f}; closed h_top = {c.h_top:.12f}; "
+        print(f"H* = {tr.H_star:.12g}  (open R_c = {o.R_c:.12g}; closed h_top = {c.h_top:.12g}; "
               f"D = {o.dissipation:.12g})")
     else:
         print("H* : none (no coexistence of the two minima)")
-    print(f"H2 = {tr.H2:.12f}  (open fold: R_c = {tr.band_H2.R_c:.12f}, D = {tr.band_H2.dissipation:.12g})")
+    print(f"H2 = {tr.H2:.12g}  (open fold: R_c = {tr.band_H2.R_c:.12g}, D = {tr.band_H2.dissipation:.12g})")
     if plot_path:
         from .figures import plot_phase, plot_profiles_and_limits
         plot_phase(tr, plot_path)
@@ -399,11 +432,12 @@ def run_phase_diagram(args):
     if not 1 <= args.num <= 400:
         raise ValueError(f"--num must lie in [1, 400], not {args.num}")
     if not (math.isfinite(args.max_load) and 0 <= args.max_load <= SURCHARGE_MAX):
-        raise ValueError(f"--max-load must lie in [0, {SURCHARGE_MAX:g}], not {args.max_load:g}")
+        raise ValueError(f"--max-load must lie in [0, {SURCHARGE_MAX:.12g}], not {args.max_load:.12g}")
     if args.vary != "load":
         return _wall_diagram(args)
     if args.inner_radius or args.wall_friction is not None:
         raise ValueError("--inner-radius and --wall-friction go with --vary wall-friction or --vary inner-radius")
+    _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     loads = np.linspace(0.0, args.max_load, args.num)
@@ -419,7 +453,7 @@ def run_phase_diagram(args):
             w.writerows(rows)
     print("{:>10s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
     for p, H1, kind, Hs, H2 in rows:
-        print(f"{p:10.4f} {H1:16.12f} {kind:>9s} {Hs:16.12f} {H2:16.12f}")
+        print(f"{p:10.6g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
     if plot_path:
         from .figures import plot_phase_diagram
         plot_phase_diagram(rows, plot_path)
@@ -439,6 +473,7 @@ def _wall_diagram(args):
         if args.inner_radius:
             raise ValueError("--vary inner-radius sweeps R_i/Rs: do not give --inner-radius")
         _wall(argparse.Namespace(inner_radius=0.5, wall_friction=args.wall_friction))
+    _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     values = couette.diagram_values(args.vary, args.num)
@@ -472,9 +507,10 @@ def run_sweep(args):
         raise ValueError(f"--num must lie in [1, {SWEEP_MAX}], not {args.num}")
     for name, value in (("from", args.start), ("to", args.stop)):
         if not (math.isfinite(value) and RATIO_MIN <= value <= RATIO_MAX):
-            raise ValueError(f"--{name} must lie in [{RATIO_MIN:g}, {RATIO_MAX:g}], not {value:g}")
+            raise ValueError(f"--{name} must lie in [{RATIO_MIN:.12g}, {RATIO_MAX:.12g}], not {value:.12g}")
     load = check_surcharge(args.surcharge)
     inner, mu_w = _wall(args)
+    _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     space = np.geomspace if args.log else np.linspace
@@ -550,7 +586,9 @@ def main(argv=None):
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = parser.parse_args(_join_negative_numbers(argv))
+        argv = _join_negative_numbers(argv)
+        _reject_repeated(argv)
+        args = parser.parse_args(argv)
         return args.run(args)
     except UsageError as exc:
         print(f"eulag: error: {exc}", file=sys.stderr)

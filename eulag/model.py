@@ -63,7 +63,7 @@ def check_Rs(Rs):
     """A slip radius for which D ~ Rs**4 is representable."""
     Rs = check_positive("Rs", Rs)
     if not RS_MIN <= Rs <= RS_MAX:
-        raise ValueError(f"Rs must lie in [{RS_MIN:g}, {RS_MAX:g}] so that D ~ Rs**4 is a "
+        raise ValueError(f"Rs must lie in [{RS_MIN:.12g}, {RS_MAX:.12g}] so that D ~ Rs**4 is a "
                          f"representable number, not {Rs!r}")
     return Rs
 
@@ -76,8 +76,8 @@ def check_surcharge(surcharge, Rs=1.0):
     if not math.isfinite(h0) or h0 < 0:
         raise ValueError(f"surcharge must be a finite length >= 0, not {surcharge!r}")
     if h0 / Rs > SURCHARGE_MAX:
-        raise ValueError(f"surcharge/Rs = {h0 / Rs:.6g} is outside the supported range "
-                         f"[0, {SURCHARGE_MAX:g}]")
+        raise ValueError(f"surcharge/Rs = {h0 / Rs:.12g} is outside the supported range "
+                         f"[0, {SURCHARGE_MAX:.12g}]")
     return h0
 
 
@@ -118,10 +118,10 @@ def check_layers(layers, H):
                 raise ValueError(f"layers[{i}]: {what} must be a finite real number, not {v!r}")
         height, friction = float(height), float(friction)
         if not last < height < H:
-            raise ValueError(f"layers[{i}]: heights must increase strictly inside (0, H={H:g}); "
-                             f"got {height:g} after {last:g}")
+            raise ValueError(f"layers[{i}]: heights must increase strictly inside (0, H={H:.12g}); "
+                             f"got {height:.12g} after {last:.12g}")
         if friction <= 0:
-            raise ValueError(f"layers[{i}]: mu must be > 0, not {friction:g}")
+            raise ValueError(f"layers[{i}]: mu must be > 0, not {friction:.12g}")
         out.append((height, friction))
         last = height
     return tuple(out)
@@ -167,8 +167,8 @@ class Cell:
         ratio = H / Rs
         if not RATIO_MIN <= ratio <= RATIO_MAX:
             raise ValueError(
-                f"H/Rs = {ratio:.6g} is outside the supported range "
-                f"[{RATIO_MIN:g}, {RATIO_MAX:g}] (H={H:g}, Rs={Rs:g})")
+                f"H/Rs = {ratio:.12g} is outside the supported range "
+                f"[{RATIO_MIN:.12g}, {RATIO_MAX:.12g}] (H={H:.12g}, Rs={Rs:.12g})")
         object.__setattr__(self, "H", H)
         object.__setattr__(self, "Rs", Rs)
         object.__setattr__(self, "surcharge", check_surcharge(self.surcharge, Rs))
@@ -264,13 +264,13 @@ class Cell:
         return value
 
     def describe(self):
-        parts = [f"H = {self.H:g}", f"Rs = {self.Rs:g}"]
+        parts = [f"H = {self.H:.12g}", f"Rs = {self.Rs:.12g}"]
         if self.surcharge:
-            parts.append(f"surcharge h0 = {self.surcharge:g}")
+            parts.append(f"surcharge h0 = {self.surcharge:.12g}")
         for height, friction in self.layers:
-            parts.append(f"layer mu = {friction:g} from h = {height:g}")
+            parts.append(f"layer mu = {friction:.12g} from h = {height:.12g}")
         if self.has_wall:
-            parts.append(f"inner cylinder Ri = {self.inner_radius:g} with wall friction {self.wall_friction:g}")
+            parts.append(f"inner cylinder Ri = {self.inner_radius:.12g} with wall friction {self.wall_friction:.12g}")
         return ", ".join(parts)
 
 
@@ -450,7 +450,7 @@ class Band:
         (on a segment along an interface, the radius where the band arrives from below)."""
         h = np.asarray(h, dtype=float)
         if np.any((h < 0) | (h > self.h_top * (1 + 1e-14))) or not np.all(np.isfinite(h)):
-            raise ValueError(f"h must lie in [0, h_top={self.h_top:g}]")
+            raise ValueError(f"h must lie in [0, h_top={self.h_top:.12g}]")
         # a deflected band is flat along its segment: r(h) there is where it arrives from below
         if np.any(np.diff(self.h) < 0 if self.segments else np.diff(self.h) <= 0):
             raise ValueError("this band is not a graph r(h); use Band.point")

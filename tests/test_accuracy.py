@@ -10,7 +10,9 @@ from eulag import reference
 
 TOL = 1e-10
 # H/R_s points spread over both branches, the coexistence region and the ends of the range.
-PLAIN_POINTS = [0.001, 0.05, 0.3, 0.6, 0.7, 0.72, 0.74, 0.75, 1.2, 10.0, 100.0]
+# (0.001 on the slow suite: the reference's shot to so small a depth takes 20 s; 0.05 is its quick version)
+PLAIN_POINTS = [pytest.param(0.001, marks=pytest.mark.slow), 0.05, 0.3, 0.6, 0.7, 0.72, 0.74, 0.75, 1.2, 10.0,
+                100.0]
 
 
 def close(a, b, tol=TOL):
@@ -51,7 +53,7 @@ def test_value_given_in_the_issue():
     assert abs(b.dissipation - 0.19714324815845695107) < TOL
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.1, 0.1), (0.02, 1.0),
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), pytest.param(0.1, 0.1, marks=pytest.mark.slow), (0.02, 1.0),
                                   pytest.param(0.4, 2.0, marks=pytest.mark.slow),
                                   pytest.param(0.6, 0.05, marks=pytest.mark.slow)])
 def test_loaded_open_band_matches_the_reference(x, p):

@@ -6,8 +6,23 @@ import sys
 import pytest
 
 
-def run(*args):
+def run_process(*args):
+    """The entry point in a process of its own (an interpreter start costs about a second of CPU)."""
     return subprocess.run([sys.executable, "-m", "eulag", *args], capture_output=True, text=True)
+
+
+def run(*args):
+    """The command in this process, its stdout and stderr captured: ``cli.main`` is the entry point."""
+    import contextlib
+    import io
+    from eulag import cli
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main(list(args))
+        except SystemExit as exc:              # argparse's --help and --version
+            code = exc.code
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def test_solve_summary():
@@ -130,7 +145,7 @@ def test_derive_and_help(capsys):
     out = run_here(capsys, "derive")
     assert out.returncode == 0 and "cos(phi)/w" in out.stdout and "sigma**2" in out.stdout
     assert "\\frac" in run_here(capsys, "derive", "--latex").stdout
-    h = run("--help")                          # the entry point itself, in a process of its own
+    h = run_process("--help")                  # the entry point itself, in a process of its own
     assert h.returncode == 0 and "usage" in h.stdout
     for cmd in (["solve"], ["derive"]):
         h = run_here(capsys, *cmd, "--help")
@@ -167,6 +182,58 @@ def test_a_closed_pipe_and_a_full_disk_give_no_traceback():
     err = p.stderr.read().decode()
     p.wait()
     assert "Traceback" not in err and "Exception ignored" not in err
-    full = run("solve", "--H", "0.3", "--csv", "/dev/full")
+    full = run_process("solve", "--H", "0.3", "--csv", "/dev/full")
     assert full.returncode == 1 and "Traceback" not in full.stderr
     assert len(full.stderr.strip().splitlines()) == 1 and "cannot write" in full.stderr
+
+
+@pytest.mark.parametrize("args, word", [
+    (["solve", "--H", "0.5", "--inner-radius", "1.2", "--wall-friction", "0.5"], "--inner-radius"),
+    (["solve", "--H", "0.5", "--inner-radius", "-0.1", "--wall-friction", "0.5"], "--inner-radius"),
+    (["solve", "--H", "0.5", "--inner-radius", "0.5", "--wall-friction", "0"], "--wall-friction"),
+    (["solve", "--H", "0.5", "--inner-radius", "0.5", "--wall-friction", "nan"], "--wall-friction"),
+    (["solve", "--H", "0.5", "--wall-friction", "0.5"], "--inner-radius"),
+    (["solve", "--H", "0.5", "--inner-radius", "0.5"], "--wall-friction"),
+    (["sweep", "--from", "0.3", "--to", "0.5", "--inner-radius", "0.5"], "--wall-friction"),
+    (["phase", "--inner-radius", "2", "--wall-friction", "0.5"], "--inner-radius"),
+    (["phase-diagram", "--vary", "wall-friction"], "--inner-radius"),
+    (["phase-diagram", "--vary", "inner-radius", "--inner-radius", "0.5", "--wall-friction", "0.6"], "inner-radius"),
+    (["phase-diagram", "--inner-radius", "0.5", "--wall-friction", "0.6"], "--vary"),
+    (["solve", "--h", "0.3"], "--H"),                        # no abbreviations: --h is not --H
+    (["solve", "--H", "0.3", "--H", "0.4"], "--H given more than once"),
+    (["solve", "--H=0.3", "--H", "0.4"], "--H given more than once"),
+    (["solve", "--H", "0.3", "--csv", "same.png", "--plot", "same.png"], "same file"),
+    (["solve", "--H", "100.0001"], "100.0001"),              # enough digits to tell it from the limit
+])
+def test_wall_flags_and_grammar_errors_are_one_line_and_status_2(capsys, args, word):
+    out = run_here(capsys, *args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("eulag: error") and word in lines[0], lines
+
+
+def test_couette_solve_phase_sweep_and_diagram(capsys, tmp_path):
+    out = run_here(capsys, "solve", "--H", "0.5", "--inner-radius", "0.7647", "--wall-friction", "0.6")
+    assert out.returncode == 0
+    lines = out.stdout.splitlines()
+    assert "least dissipation: wall" in lines[1] and "contact angle -53.130102 deg" in lines[1]
+    assert "all 3 extremals" in out.stdout and "saddle (index 1)" in out.stdout
+    out = run_here(capsys, "phase", "--inner-radius", "0.7647", "--wall-friction", "0.3")
+    assert out.returncode == 0 and "first order" in out.stdout and "H_fold  = 0.3627" in out.stdout
+    out = run_here(capsys, "sweep", "--from", "0.4", "--to", "0.6", "--num", "2", "--inner-radius", "0.7647",
+                   "--wall-friction", "0.6")
+    assert out.returncode == 0 and " wall " in out.stdout and " open " in out.stdout
+    csv_file = tmp_path / "d.csv"
+    out = run_here(capsys, "phase-diagram", "--vary", "wall-friction", "--inner-radius", "0.7647", "--num", "2",
+                   "--csv", str(csv_file))
+    assert out.returncode == 0
+    rows = csv_file.read_text().splitlines()
+    assert rows[0] == "wall_friction,H_fold,H_star,H_open,H_touch,open_ends,order"
+    assert rows[1].endswith("touch,first") and rows[2].startswith("1.0,,") and rows[2].endswith("continuous")
+
+
+def test_lengths_print_with_significant_digits(capsys):
+    out = run_here(capsys, "solve", "--H", "3e-76", "--Rs", "1e-75")
+    assert out.returncode == 0 and "R_c = 9.52782525132e-76" in out.stdout.splitlines()[1]
+    out = run_here(capsys, "solve", "--H", "3e74", "--Rs", "1e75")
+    assert "R_c = 9.52782525132e+74" in out.stdout.splitlines()[1]

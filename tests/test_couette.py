@@ -91,7 +91,7 @@ def test_layered_loaded_couette_pinned_band_against_reference(case):
     bands = eulag.extremals(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w)
     if case is LAYERED:        # (the other cell's wall bands are on the slow suite)
         _check_walls(bands, _reference_walls(x, p, layers, rho, mu_w, 8, 0))
-    ref = reference.pinned_extremals(x, p, layers, rho, mu_w)
+    ref = reference.pinned_extremals(x, p, layers, rho, mu_w, grid=6)
     pinned = [b for b in bands if b.kind == "wall" and b.morse_index is None and not b.deflected]
     assert len(pinned) == len(ref) == 1
     (h_k, c, D), band = ref[0], pinned[0]
@@ -270,24 +270,25 @@ def test_wall_band_stability_against_the_polygon_hessian():
         assert _negative_eigenvalues(cell, hw, n) == index
 
 
-def test_direct_minimisation_finds_the_same_global_minimum():
+@pytest.mark.parametrize("H, mu_w", [(0.45, 0.3), pytest.param(0.8, 0.6, marks=pytest.mark.slow),
+                                     pytest.param(0.3, 0.9, marks=pytest.mark.slow)])
+def test_direct_minimisation_finds_the_same_global_minimum(H, mu_w):
     """Untold: the least of the polygon's open minimum (r >= R_i) and its wall minima is eulag's
     least-dissipation band, kind and D to the polygon's error (extrapolated in n)."""
-    for H, mu_w in ((0.45, 0.3), (0.8, 0.6)):
-        cell = Cell(H, surcharge=0.07, inner_radius=0.7, wall_friction=mu_w)
-        best = eulag.solve(cell)
-        found = {}
-        for n in (20, 40):
-            h = np.linspace(0.0, H, n + 1)
-            r0 = np.clip(1.0 - (H * h - h**2 / 2), 0.7, None)[1:]
-            D_open, x = _polygon_min(cell, h, None, r0)
-            if x[-1] <= 0.7 + 1e-9:          # an "open" polygon that ran onto the cylinder is not open
-                D_open = math.inf
-            walls = [D for _, D, kind in _polygon_wall_bands(cell, n, grid=24) if kind == "min"]
-            found[n] = min([("open", D_open)] + [("wall", D) for D in walls], key=lambda t: t[1])
-        assert found[20][0] == found[40][0] == best.kind
-        extrapolated = (4 * found[40][1] - found[20][1]) / 3
-        assert abs(extrapolated - best.dissipation) < 2e-4 * best.dissipation
+    cell = Cell(H, surcharge=0.07, inner_radius=0.7, wall_friction=mu_w)
+    best = eulag.solve(cell)
+    found = {}
+    for n in (20, 40):
+        h = np.linspace(0.0, H, n + 1)
+        r0 = np.clip(1.0 - (H * h - h**2 / 2), 0.7, None)[1:]
+        D_open, x = _polygon_min(cell, h, None, r0)
+        if x[-1] <= 0.7 + 1e-9:          # an "open" polygon that ran onto the cylinder is not open
+            D_open = math.inf
+        walls = [D for _, D, kind in _polygon_wall_bands(cell, n, grid=24) if kind == "min"]
+        found[n] = min([("open", D_open)] + [("wall", D) for D in walls], key=lambda t: t[1])
+    assert found[20][0] == found[40][0] == best.kind
+    extrapolated = (4 * found[40][1] - found[20][1]) / 3
+    assert abs(extrapolated - best.dissipation) < 2e-4 * best.dissipation
 
 
 # ----------------------------------------------------------------- slow: more cells against the reference
