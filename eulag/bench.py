@@ -3,7 +3,7 @@
 Every method is driven through the same protocol call, ``minimum(kind, k,
 rtol)`` (the local minimum of one kind at H/R_s = k), on the same three
 problems, and judged by the same error against the mpmath reference
-(:mod:`eulag.reference`, 30 digits):
+(:mod:`eulag.reference`, 20 digits):
 
 * R_c/R_s of the open band at H/R_s = 0.3 and 0.6,
 * h_top/R_s of the closed band at H/R_s = 1.2,

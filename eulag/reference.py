@@ -1,4 +1,4 @@
-"""Independent high-precision reference (mpmath, 30 digits), written by hand on purpose.
+"""Independent high-precision reference (mpmath, 20 digits), written by hand on purpose.
 
 It shares no code with the rest of eulag (not the generated right-hand
 sides, not the weight of :mod:`eulag.derivation`): the Euler-Lagrange
@@ -10,7 +10,7 @@ on the two-term Frobenius series very close to it:
 
 open, R_c = 1, depth w = exp(t), v = w dr/dw:
     r_t = v,   v_t = 2 (w**2 + v**2) / r - v**3 / w**2,   D_t = r**2 w sqrt(w**2 + v**2)
-    start: r = 1 + w**2/2, v = w**2, D = w**2/2 at w = 1e-7 (error O(w**4) ~ 1e-28)
+    start: r = 1 + w**2/2, v = w**2, D = w**2/2 at w = 1e-7 (error O(w**4) ~ 1e-28, below the working precision)
 closed, u_0 = 1, radius rho = exp(t), v = rho du/drho, u = head:
     u_t = v,   v_t = -v - 2 v**3 / rho**2 + (rho**2 + v**2) / u,   D_t = rho**2 u sqrt(rho**2 + v**2)
     start: u = 1 + rho**2/6, v = rho**2/3, D = rho**3/3 at rho = 1e-7
@@ -31,7 +31,8 @@ import functools
 
 import mpmath as mp
 
-mp.mp.dps = 30
+#: Working digits: ten more than the 1e-10 the tests ask for (the errors quoted go down to 1e-15).
+mp.mp.dps = 20
 START = mp.mpf("1e-7")
 
 

@@ -1,4 +1,4 @@
-"""Accuracy against the independent mpmath reference (eulag/reference.py, 30 digits).
+"""Accuracy against the independent mpmath reference (eulag/reference.py, 20 digits).
 
 The reference finds its own roots by its own scan (it never starts from eulag's
 answer) and decides by itself which root is the least-dissipation band.

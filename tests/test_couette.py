@@ -129,7 +129,7 @@ def test_touching_height_against_reference():
     """H_touch: the open minimum with R_c = R_i, from the reference's own scale-free open band."""
     tr = couette.wall_transition(1.0, FENISTEIN, 0.6)
     sol = reference._solution("open")
-    with mp.workdps(30):
+    with mp.workdps(20):
         t = mp.findroot(lambda t: sol(t)[0] - 1 / mp.mpf(FENISTEIN), mp.log(mp.mpf("0.8")))
         H_ref = mp.mpf(FENISTEIN) * mp.exp(t)
     assert abs(tr.H_touch - float(H_ref)) < 1e-10

@@ -1,8 +1,11 @@
 """The derivation notebook runs top to bottom and its committed outputs are current."""
+import contextlib
 import importlib.util
+import io
 import pathlib
 
 import nbformat
+import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 spec = importlib.util.spec_from_file_location("run_notebook", ROOT / "derivations" / "run_notebook.py")
@@ -10,6 +13,28 @@ run_notebook = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(run_notebook)
 
 
+def test_notebook_code_prints_the_committed_text():
+    """Quick version of the kernel run below: every code cell executed in this process, in order, in
+    one namespace (SymPy's cached derivations and the cached families are shared with the other
+    tests); what each prints must be the committed stream output of that cell."""
+    committed = nbformat.read(run_notebook.NOTEBOOK, as_version=4)
+    namespace = {"__name__": "__notebook__"}
+    import matplotlib
+    matplotlib.use("Agg")
+    for i, cell in enumerate(c for c in committed.cells if c.cell_type == "code"):
+        source = "\n".join(line for line in cell.source.splitlines() if not line.lstrip().startswith("%"))
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            exec(compile(source, f"<notebook cell {i}>", "exec"), namespace)
+        if "display" in namespace:                # rendered maths and figures: nothing to print here
+            namespace["display"] = lambda *args, **kwargs: None
+        stream = "".join(o.text for o in cell.get("outputs", []) if o.output_type == "stream" and o.name == "stdout")
+        assert printed.getvalue() == stream, f"code cell {i} prints other text: run python derivations/run_notebook.py"
+    import matplotlib.pyplot as plt
+    plt.close("all")
+
+
+@pytest.mark.slow
 def test_notebook_executes_and_committed_outputs_are_current():
     committed = nbformat.read(run_notebook.NOTEBOOK, as_version=4)
     executed = run_notebook.execute()          # raises CellExecutionError if any cell raises
