@@ -98,7 +98,8 @@ def test_surface_bulk_relation(k, frac):
     assert abs(upper.R_c - b.R_c) < 1e-10
 
 
-@pytest.mark.parametrize("k", [0.05, 0.4, 0.72, 1.2, 2.0])
+@pytest.mark.parametrize("k", [0.05, pytest.param(0.4, marks=pytest.mark.slow), 0.72,
+                               pytest.param(1.2, marks=pytest.mark.slow), 2.0])
 def test_forward_and_reverse_shooting_agree(k):
     rev = eulag.extremals(k, method="reverse")
     fwd = eulag.extremals(k, method="forward")
