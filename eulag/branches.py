@@ -15,11 +15,12 @@ does over the friction contrast and the interface height.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
 
-from . import reverse, shooting
+from . import parallel, reverse, shooting
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_cell, check_rtol, check_surcharge
 from .family import FamilyMethod
 from .shooting import brentq, scale_free_shot
@@ -146,14 +147,18 @@ def _loaded_transition(Rs, p, rtol):
                       surcharge=p * Rs, H1_kind=H1_kind)
 
 
-def phase_diagram(loads, rtol=None, progress=None):
-    """H1, H_star and H2 (R_s = 1) at each load p = h0/R_s in ``loads``: a list of Transition."""
-    out = []
-    for i, p in enumerate(loads):
-        out.append(transition(1.0, float(p), rtol))
-        if progress:
-            progress(i + 1, len(loads))
-    return out
+def phase_diagram(loads, rtol=None, progress=None, executor=None):
+    """H1, H_star and H2 (R_s = 1) at each load p = h0/R_s in ``loads``: a list of Transition, in the
+    order of ``loads``; on ``executor`` (any concurrent.futures.Executor) if given, with the same
+    numbers (:mod:`eulag.parallel`)."""
+    loads = [float(p) for p in loads]
+    if executor is None:
+        return parallel.map_in_order(lambda p: transition(1.0, p, rtol), loads, None, progress)
+    return parallel.map_in_order(functools.partial(_portable_transition, rtol=rtol), loads, executor, progress)
+
+
+def _portable_transition(p, rtol):
+    return parallel.portable_fields(transition(1.0, p, rtol))
 
 
 def effective_exponent(H, Rs=1.0, rtol=None):
@@ -185,14 +190,21 @@ def _stable_or_raise(kind, k, rtol):
     return result.bands[0]
 
 
-def sweep(ratios, rtol=None):
+def sweep(ratios, rtol=None, executor=None):
     """Every extremal at each H/R_s in ``ratios`` (R_s = 1), traced on the cached family.
 
     All crossings of both scale-free shots are located together (one
     vectorised Newton iteration), not by a root search per ratio.  Returns a
-    list (one entry per ratio) of bands sorted by dissipation.
+    list (one entry per ratio) of bands sorted by dissipation.  On ``executor``
+    the ratios go out in chunks, one or more per worker, and come back in
+    order with the same numbers.
     """
     ks = np.array([check_cell(k, 1.0)[2] for k in ratios])
+    if executor is not None:
+        parallel.check_executor(executor)
+        chunks = np.array_split(ks, max(1, min(ks.size, SWEEP_CHUNKS)))
+        done = parallel.map_in_order(functools.partial(_portable_sweep, rtol=rtol), chunks, executor)
+        return [bands for chunk in done for bands in chunk]
     rtol = check_rtol(rtol, shooting.DEFAULT_RTOL)
     out = [[] for _ in ks]
     cells = [Cell(k) for k in ks]
@@ -208,6 +220,21 @@ def sweep(ratios, rtol=None):
     for bands in out:
         bands.sort(key=lambda b: b.dissipation)
     return out
+
+
+#: Chunks of a parallel sweep (each a vectorised sweep of its own on the worker's cached family).
+SWEEP_CHUNKS = 16
+
+
+def extremals_at(k, surcharge=0.0, inner_radius=0.0, wall_friction=None, portable=False):
+    """Every extremal of the unit cell H/R_s = k (a loaded or Couette sweep solves cell by cell)."""
+    from . import solvers
+    bands = solvers.extremals(k, surcharge=surcharge, inner_radius=inner_radius, wall_friction=wall_friction)
+    return [parallel.portable(b) for b in bands] if portable else bands
+
+
+def _portable_sweep(ks, rtol):
+    return [[parallel.portable(b) for b in bands] for bands in sweep(ks, rtol)]
 
 
 # ----------------------------------------------------------------- layered cells
@@ -226,17 +253,21 @@ def band_behaviour(band):
     return "closed in the top layer" if band.crossings else "closed in the bottom layer"
 
 
-def layer_map(H, contrasts, fractions, Rs=1.0, progress=None):
-    """The least-dissipation band of the two-layer cell (H, Rs, layers=((f H, m),)) for every
-    contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.
+def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, surcharge=0.0):
+    """The least-dissipation band of the two-layer cell (H, Rs, surcharge, layers=((f H, m),)) for
+    every contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.
 
-    Returns rows (m, f, behaviour, band), contrast-major."""
+    Returns rows (m, f, behaviour, band), contrast-major; on ``executor`` (any
+    concurrent.futures.Executor) if given, in the same order with the same numbers.
+    ``progress(done, total)`` counts cells."""
+    cells = [(float(m), float(f)) for m in contrasts for f in fractions]
+    Cell(H, Rs, surcharge)                                  # bad input fails here, before any work
+    work = functools.partial(_layer_cell, H=H, Rs=Rs, surcharge=surcharge, portable=executor is not None)
+    return parallel.map_in_order(work, cells, executor, progress)
+
+
+def _layer_cell(cell, H, Rs, surcharge, portable):
     from . import solvers
-    rows = []
-    for i, m in enumerate(contrasts):
-        for f in fractions:
-            band = solvers.solve(Cell(H, Rs, layers=((f * H, m),)))
-            rows.append((float(m), float(f), band_behaviour(band), band))
-        if progress:
-            progress(i + 1, len(contrasts))
-    return rows
+    m, f = cell
+    band = solvers.solve(Cell(H, Rs, surcharge, layers=((f * H, m),)))
+    return (m, f, band_behaviour(band), parallel.portable(band) if portable else band)

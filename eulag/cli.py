@@ -15,15 +15,18 @@ import pathlib
 import sys
 import time
 
-from . import __version__
+from . import __version__, parallel
 from .model import RATIO_MAX, RATIO_MIN, Cell, SolveError
 
 METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA", "forward-Radau", "bvp",
                 "direct-gradient", "direct-random")
 #: Options that take a number, which may be negative (argparse would read "-1e-8" as an option).
 NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer",
-                   "--inner-radius", "--wall-friction")
+                   "--inner-radius", "--wall-friction", "--workers", "--num-mu", "--num-height")
 SWEEP_MAX = 100000
+#: Seconds per load of a phase diagram and per value of a Couette diagram on this machine (measured),
+#: for the progress estimates.
+PHASE_SECONDS, WALL_SECONDS = 1.0, 1.0
 
 
 class UsageError(Exception):
@@ -154,6 +157,28 @@ def _add_wall_flags(p, unit="in the units of --Rs"):
                         "(required with --inner-radius)")
 
 
+def _workers(text):
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 256:
+        raise argparse.ArgumentTypeError(f"must be a whole number in [1, 256], not {text!r}")
+    return n
+
+
+def _add_workers_flag(p):
+    p.add_argument("--workers", type=_workers, default=1, metavar="N",
+                   help="solve the cells in N processes (default 1: serial); the results are the same, in "
+                        "the same order")
+
+
+def _executor(args):
+    """A process pool for --workers N > 1 (closed by the caller), None for a serial run."""
+    from .parallel import workers_executor
+    return workers_executor(args.workers)
+
+
 def _wall(args, Rs=1.0):
     """(R_i, mu_w) from the wall flags, checked (ValueError naming the flag)."""
     from .model import check_wall
@@ -221,6 +246,7 @@ def build_parser():
     p.add_argument("--vary", choices=("load", "wall-friction", "inner-radius"), default="load",
                    help="what the diagram varies (default load)")
     _add_wall_flags(p, unit="in units of Rs")
+    _add_workers_flag(p)
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
     p.add_argument("--plot", metavar="FILE", help="draw the phase diagram (.png, .pdf, .svg)")
     p.set_defaults(run=run_phase_diagram)
@@ -234,9 +260,28 @@ def build_parser():
     p.add_argument("--to", dest="stop", type=_number, required=True, help="last H/Rs")
     p.add_argument("--num", type=int, default=50, help="number of values (default 50)")
     p.add_argument("--log", action="store_true", help="space the values logarithmically")
+    _add_workers_flag(p)
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
     p.add_argument("--plot", metavar="FILE", help="draw R_c and h_top of every extremal (.png, .pdf, .svg)")
     p.set_defaults(run=run_sweep)
+
+    p = sub.add_parser("layer-map", help="what the band of a two-layer cell does, over contrast and height",
+                       description=(
+        "The least-dissipation band of the cell (H, Rs, surcharge) with a top layer of friction "
+        "mu2 (relative to the bottom layer's 1) from h1 = f H up, for NUM-MU contrasts mu2 from 1/4 "
+        "to 4 (log-spaced) and NUM-HEIGHT fractions f from 0.1 to 0.9: refracted, deflected, or "
+        "closed in the bottom or the top layer. Writes the table (CSV) and the map (plot)."))
+    p.add_argument("--H", type=_number, required=True, help="filling height H")
+    p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
+    p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0 (default 0)")
+    p.add_argument("--num-mu", dest="num_mu", type=int, default=13, help="number of contrasts (default 13)")
+    p.add_argument("--num-height", dest="num_height", type=int, default=9,
+                   help="number of interface heights (default 9)")
+    _add_workers_flag(p)
+    p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
+    p.add_argument("--plot", metavar="FILE", help="draw the map (.png, .pdf, .svg)")
+    p.set_defaults(run=run_layer_map)
 
     p = sub.add_parser("bench", help="work-precision chart, stability map and sweep timing", description=(
         "Time every method against the mpmath reference on the same problems, map where each "
@@ -441,10 +486,15 @@ def run_phase_diagram(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     loads = np.linspace(0.0, args.max_load, args.num)
-    _progress(f"{args.num} loads, about {0.35 * args.num:.0f} s")
-    rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
-            for t in branches.phase_diagram(loads, progress=lambda i, n: _progress(f"{i}/{n} loads")
-                                            if i % 5 == 0 and i < n else None)]
+    _progress(f"{args.num} loads, about {max(1, round(PHASE_SECONDS * args.num / args.workers))} s")
+    executor = _executor(args)
+    try:
+        rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
+                for t in branches.phase_diagram(loads, progress=lambda i, n: _progress(f"{i}/{n} loads")
+                                                if i % 5 == 0 and i < n else None, executor=executor)]
+    finally:
+        if executor is not None:
+            executor.shutdown()
     header = ["h0_over_Rs", "H1", "H1_kind", "H_star", "H2"]
     if csv_path:
         with open(csv_path, "w", newline="") as f:
@@ -477,10 +527,16 @@ def _wall_diagram(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     values = couette.diagram_values(args.vary, args.num)
-    _progress(f"{args.num} Couette cells, about {0.6 * args.num:.0f} s")
-    diagram = couette.wall_diagram(args.vary, values, inner_radius=args.inner_radius,
-                                   wall_friction=args.wall_friction,
-                                   progress=lambda i, n: _progress(f"{i}/{n} values") if i % 5 == 0 and i < n else None)
+    _progress(f"{args.num} Couette cells, about {max(1, round(WALL_SECONDS * args.num / args.workers))} s")
+    executor = _executor(args)
+    try:
+        diagram = couette.wall_diagram(args.vary, values, inner_radius=args.inner_radius,
+                                       wall_friction=args.wall_friction, executor=executor,
+                                       progress=lambda i, n: _progress(f"{i}/{n} values") if i % 5 == 0 and i < n
+                                       else None)
+    finally:
+        if executor is not None:
+            executor.shutdown()
     name = args.vary.replace("-", "_")
     header = [name] + list(couette.DIAGRAM_COLUMNS)
     rows = [(float(v),) + couette.diagram_row(t) for v, t in zip(values, diagram)]
@@ -501,7 +557,7 @@ def _wall_diagram(args):
 
 def run_sweep(args):
     import numpy as np
-    from . import branches, solvers
+    from . import branches
     from .model import check_surcharge
     if not 1 <= args.num <= SWEEP_MAX:
         raise ValueError(f"--num must lie in [1, {SWEEP_MAX}], not {args.num}")
@@ -517,17 +573,30 @@ def run_sweep(args):
     ratios = space(args.start, args.stop, args.num)
     result, t0 = [], time.perf_counter()
     if load or inner:
-        _progress(f"{args.num} {'Couette' if inner else 'loaded'} cells, about {max(1, round(0.1 * args.num))} s")
-        for i, k in enumerate(ratios):
-            result.append(solvers.extremals(k, surcharge=load, inner_radius=inner, wall_friction=mu_w))
-            if time.perf_counter() - t0 > 2 and (i + 1) % 10 == 0:
-                _progress(f"sweep {i + 1}/{len(ratios)} values")
+        import functools
+        _progress(f"{args.num} {'Couette' if inner else 'loaded'} cells, about "
+                  f"{max(1, round(0.1 * args.num / args.workers))} s")
+        executor = _executor(args)
+        work = functools.partial(branches.extremals_at, surcharge=load, inner_radius=inner, wall_friction=mu_w,
+                                 portable=executor is not None)
+        progress = lambda i, n: (_progress(f"sweep {i}/{n} values")
+                                 if time.perf_counter() - t0 > 2 and i % 10 == 0 and i < n else None)
+        try:
+            result = parallel.map_in_order(work, [float(k) for k in ratios], executor, progress)
+        finally:
+            if executor is not None:
+                executor.shutdown()
     else:
         chunks = np.array_split(ratios, max(1, args.num // 2000))
-        for i, chunk in enumerate(chunks):
-            result += branches.sweep(chunk)
-            if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
-                _progress(f"sweep {len(result)}/{len(ratios)} values")
+        executor = _executor(args)
+        try:
+            for i, chunk in enumerate(chunks):
+                result += branches.sweep(chunk, executor=executor)
+                if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
+                    _progress(f"sweep {len(result)}/{len(ratios)} values")
+        finally:
+            if executor is not None:
+                executor.shutdown()
     header = ["H_over_Rs", "kind", "R_c", "h_top", "dissipation", "stable", "morse_index"]
     rows = [[k, b.kind, b.R_c, b.h_top, b.dissipation, b.stable, b.morse_index]
             for k, bands in zip(ratios, result) for b in bands]
@@ -544,6 +613,54 @@ def run_sweep(args):
     if plot_path:
         from .figures import plot_sweep
         plot_sweep(ratios, result, plot_path)
+    return 0
+
+
+def run_layer_map(args):
+    import numpy as np
+    from . import branches
+    for name, n in (("num-mu", args.num_mu), ("num-height", args.num_height)):
+        if not 1 <= n <= 200:
+            raise ValueError(f"--{name} must lie in [1, 200], not {n}")
+    Cell(args.H, args.Rs, args.surcharge)          # the cell's own checks, before any work
+    _distinct_outputs(csv=args.csv, plot=args.plot)
+    csv_path = output_file(args.csv, "csv")
+    plot_path = _plot_path(args.plot)
+    contrasts = np.geomspace(0.25, 4.0, args.num_mu)
+    fractions = np.linspace(0.1, 0.9, args.num_height)
+    n = contrasts.size * fractions.size
+    _progress(f"{n} two-layer cells on {args.workers} worker{'s' if args.workers > 1 else ''}, about "
+              f"{max(1, round(0.15 * n / args.workers))} s")
+    t0 = time.perf_counter()
+    step = max(1, n // 10)
+
+    def progress(i, total):
+        if i % step == 0 and i < total and time.perf_counter() - t0 > 2:
+            _progress(f"{i}/{total} cells")
+    executor = _executor(args)
+    try:
+        rows = branches.layer_map(args.H, contrasts, fractions, args.Rs, progress=progress, executor=executor,
+                                  surcharge=args.surcharge)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    header = ["mu_ratio", "height_fraction", "behaviour", "kind", "R_c", "h_top", "dissipation"]
+    table = [[m, f, what, b.kind, b.R_c, b.h_top, b.dissipation] for m, f, what, b in rows]
+    if csv_path:
+        with open(csv_path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(table)
+    if args.json:
+        json.dump([dict(zip(header, row)) for row in table], sys.stdout, indent=2)
+        print()
+    else:
+        print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(*header))
+        for m, f, what, kind, R_c, h_top, D in table:
+            print(f"{m:10.6g} {f:15.6g} {what:>27s} {kind:>6s} {R_c:16.12g} {h_top:16.12g} {D:16.12g}")
+    if plot_path:
+        from .figures import plot_layer_map
+        plot_layer_map(rows, plot_path, args.H / args.Rs)
     return 0
 
 

@@ -25,12 +25,13 @@ wall band, with no hysteresis.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Optional
 
 import numpy as np
 
-from . import solvers
+from . import parallel, solvers
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_rtol, check_surcharge, check_wall
 from .shooting import BRANCH_H, FreeEndShot, branch_shot, brentq, first_fold
 
@@ -194,16 +195,20 @@ def diagram_row(t):
     return (t.H_fold, t.H_star, t.H_open, t.H_touch, t.open_ends, t.order)
 
 
-def wall_diagram(vary, values, inner_radius=None, wall_friction=None, surcharge=0.0, progress=None):
+def wall_diagram(vary, values, inner_radius=None, wall_friction=None, surcharge=0.0, progress=None,
+                 executor=None):
     """The Couette transition (R_s = 1) at each value of ``vary`` ('wall-friction' or 'inner-radius'),
-    the other held at the given value: a list of WallTransition.  Its curves H_fold, H_star and
-    H_touch are each found by root finding at every value (none is read off a grid)."""
+    the other held at the given value: a list of WallTransition, in the order of ``values`` (on
+    ``executor`` if given, with the same numbers).  Its curves H_fold, H_star and H_touch are each
+    found by root finding at every value (none is read off a grid)."""
     if vary not in DIAGRAM_RANGES:
         raise ValueError(f"vary must be one of {sorted(DIAGRAM_RANGES)}, not {vary!r}")
-    out = []
-    for i, v in enumerate(values):
-        rho, mu_w = (inner_radius, float(v)) if vary == "wall-friction" else (float(v), wall_friction)
-        out.append(wall_transition(1.0, rho, mu_w, surcharge))
-        if progress:
-            progress(i + 1, len(values))
-    return out
+    work = functools.partial(_diagram_point, vary=vary, inner_radius=inner_radius, wall_friction=wall_friction,
+                             surcharge=surcharge, portable=executor is not None)
+    return parallel.map_in_order(work, [float(v) for v in values], executor, progress)
+
+
+def _diagram_point(v, vary, inner_radius, wall_friction, surcharge, portable):
+    rho, mu_w = (inner_radius, v) if vary == "wall-friction" else (v, wall_friction)
+    t = wall_transition(1.0, rho, mu_w, surcharge)
+    return parallel.portable_fields(t) if portable else t

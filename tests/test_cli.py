@@ -237,3 +237,29 @@ def test_lengths_print_with_significant_digits(capsys):
     assert out.returncode == 0 and "R_c = 9.52782525132e-76" in out.stdout.splitlines()[1]
     out = run_here(capsys, "solve", "--H", "3e74", "--Rs", "1e75")
     assert "R_c = 9.52782525132e+74" in out.stdout.splitlines()[1]
+
+
+def test_layer_map_command_with_workers(tmp_path):
+    csv_file = tmp_path / "map.csv"
+    serial = run("layer-map", "--H", "0.6", "--num-mu", "2", "--num-height", "2", "--csv", str(csv_file))
+    assert serial.returncode == 0, serial.stderr
+    rows = csv_file.read_text().splitlines()
+    assert rows[0] == "mu_ratio,height_fraction,behaviour,kind,R_c,h_top,dissipation" and len(rows) == 5
+    pooled = run("layer-map", "--H", "0.6", "--num-mu", "2", "--num-height", "2", "--workers", "2", "--json")
+    assert pooled.returncode == 0, pooled.stderr
+    data = json.loads(pooled.stdout)
+    assert [[str(v) for v in row.values()] for row in data] == [r.split(",") for r in rows[1:]]
+    assert "4 two-layer cells on 2 workers" in pooled.stderr
+
+
+@pytest.mark.parametrize("args, word", [
+    (["layer-map", "--H", "0.6", "--workers", "0"], "--workers"),
+    (["layer-map", "--H", "0.6", "--num-mu", "0"], "--num-mu"),
+    (["layer-map", "--H", "-1"], "H"),
+    (["sweep", "--from", "0.3", "--to", "0.5", "--workers", "-2"], "--workers"),
+])
+def test_layer_map_and_workers_bad_input(args, word):
+    out = run(*args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0], lines
