@@ -53,7 +53,8 @@ def test_value_given_in_the_issue():
     assert abs(b.dissipation - 0.19714324815845695107) < TOL
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), pytest.param(0.1, 0.1, marks=pytest.mark.slow), (0.02, 1.0),
+@pytest.mark.parametrize("x, p", [pytest.param(0.3, 0.5, marks=pytest.mark.slow),
+                                  pytest.param(0.1, 0.1, marks=pytest.mark.slow), (0.02, 1.0),
                                   pytest.param(0.4, 2.0, marks=pytest.mark.slow),
                                   pytest.param(0.6, 0.05, marks=pytest.mark.slow)])
 def test_loaded_open_band_matches_the_reference(x, p):

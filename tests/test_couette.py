@@ -82,7 +82,7 @@ LAYERED = (0.85, 0.17, ((0.21, 0.85), (0.37, 1.25), (0.52, 0.9)), 0.55, 0.88)
 PINNED_LOW = (0.8, 0.15, ((0.25, 1.1), (0.52, 0.95)), 0.5, 0.6)
 
 
-@pytest.mark.parametrize("case", [LAYERED, PINNED_LOW])
+@pytest.mark.parametrize("case", [pytest.param(LAYERED, marks=pytest.mark.slow), PINNED_LOW])
 def test_layered_loaded_couette_pinned_band_against_reference(case):
     """Three layers under a load, the least-D band pinned where an interface meets the cylinder; the
     reference finds it by its own scan of the corner angle, and finds the same unpinned wall bands

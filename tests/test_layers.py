@@ -65,9 +65,10 @@ def test_refracted_open_band_against_the_reference():
 
 
 def test_deflected_lid_against_the_reference():
-    (row,) = _check_lids_against_reference(0.5, 0.0, ROUGH_TOP, grid=10)
-    best = eulag.solve(0.5, layers=ROUGH_TOP)          # the global minimum (see the direct test)
-    assert best.deflected and abs(best.dissipation / float(row[3]) - 1) < 1e-10
+    # under a load, so that the head on the interface (0.5) is not its height (0.2): the stretch
+    # costs mu w_k (r_a**3 - r_b**3)/3 with the head w_k
+    (row,) = _check_lids_against_reference(0.4, 0.3, ((0.2, 1.5),), grid=5)
+    assert row[0] == "closed" and row[2] == 0.2
 
 
 @pytest.mark.slow

@@ -94,7 +94,7 @@ def test_collocation_finds_a_saddle_and_calls_it_one():
         assert ref[(b.kind, round(b.h_top, 6))] == b.morse_index
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), (1.0, 0.5)])
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), pytest.param(1.0, 0.5, marks=pytest.mark.slow)])
 def test_loaded_cell_methods_agree(x, p):
     # reverse (default), forward shooting at r'(H) = 0 and solve_bvp on the regular BVP
     ref = eulag.solve(x, surcharge=p)

@@ -99,7 +99,7 @@ def test_surface_bulk_relation(k, frac):
 
 
 @pytest.mark.parametrize("k", [0.05, pytest.param(0.4, marks=pytest.mark.slow), 0.72,
-                               pytest.param(1.2, marks=pytest.mark.slow), 2.0])
+                               pytest.param(1.2, marks=pytest.mark.slow), pytest.param(2.0, marks=pytest.mark.slow)])
 def test_forward_and_reverse_shooting_agree(k):
     rev = eulag.extremals(k, method="reverse")
     fwd = eulag.extremals(k, method="forward")

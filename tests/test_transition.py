@@ -104,7 +104,8 @@ def _lowest_eigenvalues(band, n=120):
     return np.linalg.eigvalsh((hess + hess.T) / 2)[:3]
 
 
-@pytest.mark.parametrize("k", [0.3, pytest.param(0.70, marks=pytest.mark.slow), 0.72, 1.2])
+@pytest.mark.parametrize("k", [0.3, pytest.param(0.70, marks=pytest.mark.slow), 0.72,
+                               pytest.param(1.2, marks=pytest.mark.slow)])
 def test_hessian_of_discretised_D_confirms_stability(k):
     # open bands as r(h), cupolas as h(r); at 0.70 a closed minimum and a closed saddle
     for band in eulag.extremals(k):
@@ -113,7 +114,8 @@ def test_hessian_of_discretised_D_confirms_stability(k):
         assert negative == band.morse_index, (band, eig)
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), (0.45, 1.0), pytest.param(0.35, 1.0, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("x, p", [(0.3, 0.5), pytest.param(0.45, 1.0, marks=pytest.mark.slow),
+                                  pytest.param(0.35, 1.0, marks=pytest.mark.slow)])
 def test_hessian_confirms_stability_under_a_load(x, p):
     # (0.45, 1.0) lies in the coexistence region: an open minimum, an open saddle, a cupola
     for band in eulag.extremals(x, surcharge=p):
