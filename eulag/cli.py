@@ -230,6 +230,8 @@ def build_parser():
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
     p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0 (default 0)")
     _add_wall_flags(p)
+    p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the summary")
+    p.add_argument("--csv", metavar="FILE", help="write the special points as a one-row CSV table")
     p.add_argument("--plot", metavar="FILE", help=(
         "draw the paper's Fig. 5 (branches near the transition) to FILE and Fig. 4 (profiles, "
         "upper radius, h_top with Rs^2/(6H)) to FILE with '-profiles' added to its name"))
@@ -248,6 +250,7 @@ def build_parser():
     _add_wall_flags(p, unit="in units of Rs")
     _add_workers_flag(p)
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
     p.add_argument("--plot", metavar="FILE", help="draw the phase diagram (.png, .pdf, .svg)")
     p.set_defaults(run=run_phase_diagram)
 
@@ -262,6 +265,7 @@ def build_parser():
     p.add_argument("--log", action="store_true", help="space the values logarithmically")
     _add_workers_flag(p)
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
     p.add_argument("--plot", metavar="FILE", help="draw R_c and h_top of every extremal (.png, .pdf, .svg)")
     p.set_defaults(run=run_sweep)
 
@@ -413,17 +417,43 @@ def run_derive(args):
     return 0
 
 
+def _transition_record(tr):
+    """The scalar numbers of a transition (plain, loaded or Couette), for JSON and CSV."""
+    if hasattr(tr, "H_touch"):
+        keys = ("Rs", "surcharge", "inner_radius", "wall_friction", "order", "H_fold", "H_star", "H_open",
+                "open_ends", "H_touch")
+    else:
+        keys = ("Rs", "surcharge", "H1", "H1_kind", "H_star", "H2")
+    return {k: getattr(tr, k) for k in keys}
+
+
+def _write_record(args, tr):
+    """--csv and --json of a transition; True when JSON replaced the summary."""
+    record = _transition_record(tr)
+    if args.csv:
+        with open(args.csv, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(record)
+            w.writerow(["" if v is None else v for v in record.values()])
+    if args.json:
+        json.dump(record, sys.stdout, indent=2)
+        print()
+    return args.json
+
+
 def run_phase(args):
     from . import branches
     from .model import check_Rs, check_surcharge
     check_surcharge(args.surcharge, check_Rs(args.Rs))
     inner, mu_w = _wall(args, args.Rs)
+    _distinct_outputs(csv=args.csv, plot=args.plot)
+    output_file(args.csv, "csv")
     if inner:
         if args.plot is not None:
             raise ValueError("--plot draws the plain cell's Figs. 4 and 5; the Couette cell's bands are "
-                             "drawn by `eulag figures` (couette_bands)")
-        return _print_wall_transition(branches.transition(args.Rs, surcharge=args.surcharge, inner_radius=inner,
-                                                          wall_friction=mu_w))
+                             "drawn by `eulag figures` (couette)")
+        tr = branches.transition(args.Rs, surcharge=args.surcharge, inner_radius=inner, wall_friction=mu_w)
+        return 0 if _write_record(args, tr) else _print_wall_transition(tr)
     if args.plot is not None and args.surcharge:
         raise ValueError("--plot draws the plain cell's Figs. 4 and 5; use phase-diagram under a load")
     plot_path = _plot_path(args.plot)
@@ -431,7 +461,11 @@ def run_phase(args):
         output_file(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix), "plot")
     if args.surcharge:
         _progress("tracing the branches under the load (a few seconds)")
+    elif plot_path:
+        _progress("drawing Figs. 4 and 5 (about 15 s)")
     tr = branches.transition(args.Rs, surcharge=args.surcharge)
+    if _write_record(args, tr):
+        return _phase_plots(tr, plot_path)
     print(f"Rs = {tr.Rs:.12g}, surcharge h0 = {tr.surcharge:.12g}")
     what = "closed fold" if tr.H1_kind == "fold" else "junction: the stable cupola's apex reaches the surface"
     print(f"H1 = {tr.H1:.12g}  ({what}: h_top = {tr.band_H1.h_top:.12g}, D = {tr.band_H1.dissipation:.12g})")
@@ -442,6 +476,10 @@ def run_phase(args):
     else:
         print("H* : none (no coexistence of the two minima)")
     print(f"H2 = {tr.H2:.12g}  (open fold: R_c = {tr.band_H2.R_c:.12g}, D = {tr.band_H2.dissipation:.12g})")
+    return _phase_plots(tr, plot_path)
+
+
+def _phase_plots(tr, plot_path):
     if plot_path:
         from .figures import plot_phase, plot_profiles_and_limits
         plot_phase(tr, plot_path)
@@ -501,7 +539,12 @@ def run_phase_diagram(args):
             w = csv.writer(f)
             w.writerow(header)
             w.writerows(rows)
-    print("{:>10s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
+    if args.json:
+        json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
+        print()
+        rows = []
+    else:
+        print("{:>10s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
     for p, H1, kind, Hs, H2 in rows:
         print(f"{p:10.6g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
     if plot_path:
@@ -545,10 +588,14 @@ def _wall_diagram(args):
             w = csv.writer(f)
             w.writerow(header)
             w.writerows([["" if x is None else x for x in row] for row in rows])
-    print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s}".format(*header))
-    for v, fold, star, H_open, touch, ends, order in rows:
-        print(f"{v:14.6g} {'-' if fold is None else format(fold, '.12g'):>16s} {star:16.12g} {H_open:16.12g} "
-              f"{touch:16.12g} {ends:>9s} {order:>11s}")
+    if args.json:
+        json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
+        print()
+    else:
+        print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s}".format(*header))
+        for v, fold, star, H_open, touch, ends, order in rows:
+            print(f"{v:14.6g} {'-' if fold is None else format(fold, '.12g'):>16s} {star:16.12g} {H_open:16.12g} "
+                  f"{touch:16.12g} {ends:>9s} {order:>11s}")
     if plot_path:
         from .figures import plot_wall_diagram
         plot_wall_diagram(args.vary, rows, plot_path)
@@ -605,7 +652,10 @@ def run_sweep(args):
             out = csv.writer(f)
             out.writerow(header)
             out.writerows(rows)
-    else:
+    if args.json:
+        json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
+        print()
+    else:                          # the screen table is printed with --csv too, as by every command
         print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s} {:>11s}".format(*header))
         for k, kind, R_c, h_top, D, stable, index in rows:
             index = "-" if index is None else index

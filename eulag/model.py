@@ -33,6 +33,8 @@ import numpy as np
 RATIO_MIN, RATIO_MAX = 1e-3, 100.0
 #: Largest surcharge h0/R_s accepted (the tests cover 0 <= h0/R_s <= 2).
 SURCHARGE_MAX = 10.0
+#: Most layers a cell may have (a solve's cost grows about linearly with them: 6 s at 50 on this machine).
+LAYERS_MAX = 100
 #: R_s range for which D ~ R_s**4 stays a normal float.
 RS_MIN, RS_MAX = 1e-75, 1e75
 
@@ -108,6 +110,8 @@ def check_layers(layers, H):
         pairs = tuple(tuple(layer) for layer in layers)
     except TypeError:
         raise ValueError(f"layers must be a sequence of (height, mu) pairs, not {layers!r}") from None
+    if len(pairs) > LAYERS_MAX:
+        raise ValueError(f"layers: at most {LAYERS_MAX} layers are supported, not {len(pairs)}")
     out, last = [], 0.0
     for i, pair in enumerate(pairs):
         if len(pair) != 2:

@@ -263,3 +263,22 @@ def test_layer_map_and_workers_bad_input(args, word):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and word in lines[0], lines
+
+
+def test_every_table_command_takes_csv_and_json(tmp_path):
+    f = tmp_path / "phase.csv"
+    out = run("phase", "--json", "--csv", str(f))
+    assert out.returncode == 0
+    data = json.loads(out.stdout)
+    assert data["H1_kind"] == "fold" and abs(data["H1"] - 0.696803111693) < 1e-11
+    header, row = f.read_text().splitlines()
+    assert header == "Rs,surcharge,H1,H1_kind,H_star,H2" and row.split(",")[3] == "fold"
+    couette = json.loads(run("phase", "--inner-radius", "0.7", "--wall-friction", "0.5", "--json").stdout)
+    assert couette["order"] == "first" and couette["H_fold"] < couette["H_star"] < couette["H_open"]
+    sweep = run("sweep", "--from", "0.3", "--to", "0.72", "--num", "2", "--json", "--csv", str(tmp_path / "s.csv"))
+    rows = json.loads(sweep.stdout)
+    assert [(r["H_over_Rs"], r["kind"]) for r in rows] == [(0.3, "open"), (0.72, "open"), (0.72, "closed"), (0.72, "open")]
+    table = run("sweep", "--from", "0.3", "--to", "0.72", "--num", "2", "--csv", str(tmp_path / "t.csv"))
+    assert "H_over_Rs" in table.stdout                 # --csv does not silence the screen table
+    diagram = json.loads(run("phase-diagram", "--num", "2", "--max-load", "0.1", "--json").stdout)
+    assert [r["h0_over_Rs"] for r in diagram] == [0.0, 0.1]

@@ -109,3 +109,9 @@ def test_tiny_surcharges_answer_fast_and_tend_to_the_plain_cell():
         assert abs(D - plain_open.dissipation) < 1e-12 + 2 * p
         assert abs(h_top - plain_cupola.h_top) < 1e-12 + 2 * p
         assert abs(D_c - plain_cupola.dissipation) < 1e-12 + 2 * p
+
+
+def test_too_many_layers_is_a_value_error_naming_layers():
+    layers = tuple((0.5 * (i + 1) / 102, 1.0 + 0.1 * (i % 2)) for i in range(101))
+    with pytest.raises(ValueError, match="layers: at most 100"):
+        eulag.Cell(0.6, layers=layers)
