@@ -199,7 +199,9 @@ def build_parser():
 
     p = sub.add_parser("solve", help="the band (and every extremal) of one cell", description=(
         "Find every extremal band of the cell (H, Rs, surcharge) and report the one of least "
-        f"dissipation first. Supported: {RATIO_MIN:.12g} <= H/Rs <= {RATIO_MAX:.12g}."))
+        f"dissipation first. Supported: {RATIO_MIN:g} <= H/Rs <= {RATIO_MAX:g}. Angles (at an "
+        "interface, at the cylinder) are from the vertical, negative where the band leans inward as "
+        "it rises, as in the API and the figures."))
     p.add_argument("--H", type=_number, required=True, help="filling height H")
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
     p.add_argument("--surcharge", type=_number, default=0.0,
@@ -382,7 +384,7 @@ def _positive_Rs(Rs):
 
 
 def run_derive(args):
-    _progress("deriving with SymPy (about 5 s)")
+    _progress("deriving with SymPy (about 10 s)")
     from . import derivation as d
     import sympy as sp
     show = sp.latex if args.latex else sp.sstr
@@ -462,7 +464,7 @@ def run_phase(args):
     if args.surcharge:
         _progress("tracing the branches under the load (a few seconds)")
     elif plot_path:
-        _progress("drawing Figs. 4 and 5 (about 15 s)")
+        _progress("drawing Figs. 4 and 5 (about 5 s)")
     tr = branches.transition(args.Rs, surcharge=args.surcharge)
     if _write_record(args, tr):
         return _phase_plots(tr, plot_path)

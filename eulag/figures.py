@@ -503,14 +503,15 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
     """(a) Refracted bands of the two-layer cell (H, layers=((fraction H, m),)) for several
     contrasts m = mu_2/mu_1, the interface drawn; (b) the angle from the vertical below (incidence)
     against above (refraction) at the crossings of bands over a range of interface heights, with
-    Snell's law sin a_2 = sin a_1 / m."""
+    Snell's law sin a_2 = sin a_1 / m.  Angles are signed as in the API (``Crossing``): negative where
+    the band leans inward as it rises, which every band here does."""
     import numpy as np
     from . import solvers
     path = check_figure_path(path)
     cmap = plt.get_cmap("plasma")
     color = lambda i: cmap(0.85 * i / max(1, len(contrasts) - 1))
     with plt.rc_context(STYLE):
-        fig, (a, b) = plt.subplots(1, 2, figsize=(8.4, 3.6))
+        fig, (a, b) = plt.subplots(1, 2, figsize=(10.2, 3.6))
         draw_cell(a, H, 1.0)
         h1 = fraction * H
         a.axhline(h1, color="k", lw=0.8, ls="--")
@@ -528,7 +529,7 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
         a.set_ylim(-0.05 * H, 1.12 * H)
         a.set_xlabel("$r/R_s$")
         a.set_ylabel("$h/R_s$")
-        a.legend(frameon=False, fontsize=7, loc="lower left")
+        a.legend(frameon=False, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))   # left of the bands
         a.set_title(f"(a) refracted bands, $H/R_s$ = {H:g}", loc="left", fontsize=10)
         s1 = np.linspace(0.0, 1.0, 200)
         worst = 0.0
@@ -540,21 +541,21 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
                 for band in solvers.extremals(H, layers=((f * H, m),)):
                     for c in band.crossings:
                         if c.angle_below != -np.pi / 2:        # not where a deflected band leaves
-                            pts.append((-c.angle_below, -c.angle_above))
+                            pts.append((c.angle_below, c.angle_above))
                             worst = max(worst, abs(c.snell_residual))
             if pts:
                 p1, p2 = np.degrees(np.array(pts)).T
                 b.plot(p1, p2, "o", ms=3.5, color=color(i), mfc="none")
             ok = s1 / m <= 1
-            b.plot(np.degrees(np.arcsin(s1[ok])), np.degrees(np.arcsin(s1[ok] / m)), color=color(i), lw=1,
+            b.plot(-np.degrees(np.arcsin(s1[ok])), -np.degrees(np.arcsin(s1[ok] / m)), color=color(i), lw=1,
                    label=f"Snell, $\\mu_2/\\mu_1$ = {m:g}" + (
-                       f" (critical {np.degrees(np.arcsin(m)):.0f}°)" if m < 1 else ""))
-        b.plot([0, 90], [0, 90], color="0.6", ls=":", lw=0.8)
-        b.set_xlim(0, 90)
-        b.set_ylim(0, 90)
-        b.set_xlabel("incidence: angle below the interface (deg)")
+                       f" (critical {-np.degrees(np.arcsin(m)):.0f}°)" if m < 1 else ""))
+        b.plot([0, -90], [0, -90], color="0.6", ls=":", lw=0.8)
+        b.set_xlim(-90, 0)
+        b.set_ylim(-90, 0)
+        b.set_xlabel("incidence: angle below the interface (deg, < 0: leaning inward)")
         b.set_ylabel("refraction: angle above (deg)")
-        b.legend(frameon=False, fontsize=6.5, loc="lower right")
+        b.legend(frameon=False, fontsize=6.5, loc="upper left", bbox_to_anchor=(1.02, 1.0))
         b.set_title(f"(b) crossings (circles), max |Snell residual| {worst:.0e}", loc="left", fontsize=10)
         fig.tight_layout()
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
