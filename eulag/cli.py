@@ -422,8 +422,8 @@ def run_derive(args):
 def _transition_record(tr):
     """The scalar numbers of a transition (plain, loaded or Couette), for JSON and CSV."""
     if hasattr(tr, "H_touch"):
-        keys = ("Rs", "surcharge", "inner_radius", "wall_friction", "order", "H_fold", "H_star", "H_open",
-                "open_ends", "H_touch")
+        keys = ("Rs", "surcharge", "inner_radius", "wall_friction", "order", "H_fold", "fold_kind", "H_star",
+                "H_open", "open_ends", "H_touch")
     else:
         keys = ("Rs", "surcharge", "H1", "H1_kind", "H_star", "H2")
     return {k: getattr(tr, k) for k in keys}
@@ -501,7 +501,9 @@ def _print_wall_transition(tr):
               f"H = {tr.H_touch:.12g})")
     if tr.order == "first":
         o, w = tr.bands_H_star
-        print(f"H_fold  = {tr.H_fold:.12g}  (fold of the wall branch: contact h_w = {tr.band_fold.h_top:.12g})")
+        what = ("fold of the wall branch" if tr.fold_kind == "fold" else
+                "junction: the stable wall band's contact reaches the surface")
+        print(f"H_fold  = {tr.H_fold:.12g}  ({what}: contact h_w = {tr.band_fold.h_top:.12g})")
         print(f"H*      = {tr.H_star:.12g}  (equal dissipation D = {o.dissipation:.12g}: open R_c = {o.R_c:.12g}, "
               f"wall contact h_w = {w.h_top:.12g})")
         print(f"first order: open and wall minima coexist for {tr.H_fold:.12g} <= H <= {tr.H_open:.12g}")
@@ -518,10 +520,8 @@ def run_phase_diagram(args):
         raise ValueError(f"--num must lie in [1, 400], not {args.num}")
     if not (math.isfinite(args.max_load) and 0 <= args.max_load <= SURCHARGE_MAX):
         raise ValueError(f"--max-load must lie in [0, {SURCHARGE_MAX:.12g}], not {args.max_load:.12g}")
-    if args.vary != "load":
+    if args.vary != "load" or args.inner_radius or args.wall_friction is not None:
         return _wall_diagram(args)
-    if args.inner_radius or args.wall_friction is not None:
-        raise ValueError("--inner-radius and --wall-friction go with --vary wall-friction or --vary inner-radius")
     _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
@@ -556,11 +556,16 @@ def run_phase_diagram(args):
 
 
 def _wall_diagram(args):
+    import numpy as np
     from . import couette
-    need = "inner_radius" if args.vary == "wall-friction" else "wall_friction"
-    if getattr(args, need) in (None, 0.0):
-        raise ValueError(f"--vary {args.vary} needs --{need.replace('_', '-')}")
-    if args.vary == "wall-friction":
+    needs = {"wall-friction": ("inner_radius",), "inner-radius": ("wall_friction",),
+             "load": ("inner_radius", "wall_friction")}[args.vary]
+    for need in needs:
+        if getattr(args, need) in (None, 0.0):
+            raise ValueError(f"--vary {args.vary} with a cylinder needs --{need.replace('_', '-')}")
+    if args.vary == "load":
+        _wall(args)
+    elif args.vary == "wall-friction":
         if args.wall_friction is not None:
             raise ValueError("--vary wall-friction sweeps mu_w: do not give --wall-friction")
         _wall(argparse.Namespace(inner_radius=args.inner_radius, wall_friction=1.0))
@@ -571,7 +576,8 @@ def _wall_diagram(args):
     _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
-    values = couette.diagram_values(args.vary, args.num)
+    values = (np.linspace(0.0, args.max_load, args.num) if args.vary == "load"
+              else couette.diagram_values(args.vary, args.num))
     _progress(f"{args.num} Couette cells, about {max(1, round(WALL_SECONDS * args.num / args.workers))} s")
     executor = _executor(args)
     try:
@@ -582,7 +588,7 @@ def _wall_diagram(args):
     finally:
         if executor is not None:
             executor.shutdown()
-    name = args.vary.replace("-", "_")
+    name = {"load": "h0_over_Rs"}.get(args.vary, args.vary.replace("-", "_"))
     header = [name] + list(couette.DIAGRAM_COLUMNS)
     rows = [(float(v),) + couette.diagram_row(t) for v, t in zip(values, diagram)]
     if csv_path:
@@ -594,10 +600,10 @@ def _wall_diagram(args):
         json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
         print()
     else:
-        print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s}".format(*header))
-        for v, fold, star, H_open, touch, ends, order in rows:
+        print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s} {:>9s}".format(*header))
+        for v, fold, star, H_open, touch, ends, order, fold_kind in rows:
             print(f"{v:14.6g} {'-' if fold is None else format(fold, '.12g'):>16s} {star:16.12g} {H_open:16.12g} "
-                  f"{touch:16.12g} {ends:>9s} {order:>11s}")
+                  f"{touch:16.12g} {ends:>9s} {order:>11s} {fold_kind or '-':>9s}")
     if plot_path:
         from .figures import plot_wall_diagram
         plot_wall_diagram(args.vary, rows, plot_path)

@@ -52,6 +52,10 @@ class WallTransition:
     wall bands start at the fold ``H_fold`` of the wall branch below H_open: open and wall minima
     coexist on [H_fold, H_open], with equal dissipation at ``H_star``) or 'continuous' (the
     stable wall branch starts at H_touch itself; H_fold is None and H_star == H_touch).
+    ``fold_kind`` says where the stable wall bands start: 'fold' (of the wall branch, whose bands
+    nearer the surface are saddles) or 'junction' (under a load: the stable wall band whose contact
+    reaches the surface, which meets it at the junction angle while the open band meets it
+    vertically, so the two kinds do not join there).
     ``band_open_end`` is the open band at H_open, ``band_fold`` the marginal wall band at the
     fold, ``bands_H_star`` the open and wall minima at H_star.  Lengths in units of Rs.
     """
@@ -63,6 +67,7 @@ class WallTransition:
     H_open: float
     open_ends: str
     H_fold: Optional[float]
+    fold_kind: Optional[str]
     H_star: float
     order: str
     band_open_end: Band
@@ -142,14 +147,23 @@ def wall_transition(Rs=1.0, inner_radius=None, wall_friction=None, surcharge=0.0
         raise SolveError(f"no stable wall band of R_i/Rs = {rho:.12g}, mu_w = {mu_w:.12g} over contact "
                          f"depths up to {BRANCH_DEPTHS[-1]:g} Rs")
     first = stable[0]
-    if first == 0 and open_ends == "touch":
-        # the stable wall branch starts at the surface: the open band turns into it continuously
-        unit = dict(H_fold=None, H_star=H_touch, order="continuous", band_fold=None,
+    if first == 0:
+        # stable from the surface on: the wall branch starts where its contact leaves the surface,
+        # at H(d -> 0) (extrapolated from the first depth with the branch's slope, error O(d**2))
+        d0 = BRANCH_DEPTHS[0]
+        H_start = shots[0].foot_head - p - shots[0].slope * d0
+    if first == 0 and open_ends == "touch" and abs(H_start - H_touch) <= 1e-9:
+        # it starts at the open band itself (unloaded, mu_w >= mu): the open band turns into it
+        unit = dict(H_fold=None, fold_kind=None, H_star=H_touch, order="continuous", band_fold=None,
                     bands_H_star=(band_open_end,))
     else:
-        a, b = BRANCH_DEPTHS[max(first - 1, 0)], BRANCH_DEPTHS[first]
-        d_fold = brentq(lambda d: wall_branch_shot(p, rho, mu_w, d).slope, a, b, xtol=1e-14, rtol=1e-14)
-        H_fold = _height(p, rho, mu_w, d_fold)
+        if first == 0:            # a junction: the wall kind starts with its contact at the surface
+            d_fold, fold_kind = d0, "junction"
+            H_fold = H_start
+        else:
+            a, b = BRANCH_DEPTHS[first - 1], BRANCH_DEPTHS[first]
+            d_fold = brentq(lambda d: wall_branch_shot(p, rho, mu_w, d).slope, a, b, xtol=1e-14, rtol=1e-14)
+            H_fold, fold_kind = _height(p, rho, mu_w, d_fold), "fold"
         band_fold = dataclasses.replace(_wall_band(p, rho, mu_w, d_fold), morse_index=0, stable=True)
         # the stable branch rises from the fold through H_open at d_top; D_wall - D_open changes sign between
         past = [i for i in stable if shots[i].foot_head - p > H_open]
@@ -164,18 +178,19 @@ def wall_transition(Rs=1.0, inner_radius=None, wall_friction=None, surcharge=0.0
             return shot.dissipation - _open_minimum(shot.foot_head - p, p, 1e-12).dissipation
         d_star = brentq(gap, d_fold * (1 + 1e-9), d_top * (1 - 1e-9), xtol=1e-14, rtol=1e-14)
         H_star = _height(p, rho, mu_w, d_star)
-        unit = dict(H_fold=H_fold, H_star=H_star, order="first", band_fold=band_fold,
+        unit = dict(H_fold=H_fold, fold_kind=fold_kind, H_star=H_star, order="first", band_fold=band_fold,
                     bands_H_star=(_open_minimum(H_star, p, 1e-12), _wall_band(p, rho, mu_w, d_star)))
     scale = lambda b: b.scaled(Rs) if b is not None and Rs != 1.0 else b
     return WallTransition(
         Rs=Rs, inner_radius=R_i, wall_friction=mu_w, surcharge=h0, H_touch=H_touch * Rs, H_open=H_open * Rs,
         open_ends=open_ends, H_fold=None if unit["H_fold"] is None else unit["H_fold"] * Rs,
+        fold_kind=unit["fold_kind"],
         H_star=unit["H_star"] * Rs, order=unit["order"], band_open_end=scale(band_open_end),
         band_fold=scale(unit["band_fold"]), bands_H_star=tuple(scale(b) for b in unit["bands_H_star"]))
 
 
 #: What a Couette phase diagram can vary, with the range swept by default (mu_w >= 1 acts as 1).
-DIAGRAM_RANGES = {"wall-friction": (0.05, 1.0), "inner-radius": (0.05, 0.95)}
+DIAGRAM_RANGES = {"wall-friction": (0.05, 1.0), "inner-radius": (0.05, 0.95), "load": (0.0, 2.0)}
 
 
 def diagram_values(vary, num):
@@ -187,18 +202,19 @@ def diagram_values(vary, num):
 
 
 #: The columns of a Couette diagram's row after the varied value (:func:`diagram_row`).
-DIAGRAM_COLUMNS = ("H_fold", "H_star", "H_open", "H_touch", "open_ends", "order")
+DIAGRAM_COLUMNS = ("H_fold", "H_star", "H_open", "H_touch", "open_ends", "order", "fold_kind")
 
 
 def diagram_row(t):
-    """A WallTransition as the row of a diagram: (H_fold or None, H_star, H_open, H_touch, open_ends, order)."""
-    return (t.H_fold, t.H_star, t.H_open, t.H_touch, t.open_ends, t.order)
+    """A WallTransition as the row of a diagram: (H_fold or None, H_star, H_open, H_touch, open_ends,
+    order, fold_kind or None)."""
+    return (t.H_fold, t.H_star, t.H_open, t.H_touch, t.open_ends, t.order, t.fold_kind)
 
 
 def wall_diagram(vary, values, inner_radius=None, wall_friction=None, surcharge=0.0, progress=None,
                  executor=None):
-    """The Couette transition (R_s = 1) at each value of ``vary`` ('wall-friction' or 'inner-radius'),
-    the other held at the given value: a list of WallTransition, in the order of ``values`` (on
+    """The Couette transition (R_s = 1) at each value of ``vary`` ('wall-friction', 'inner-radius' or
+    'load', the surcharge h0/R_s), the others held at the given values: a list of WallTransition, in the order of ``values`` (on
     ``executor`` if given, with the same numbers).  Its curves H_fold, H_star and H_touch are each
     found by root finding at every value (none is read off a grid)."""
     if vary not in DIAGRAM_RANGES:
@@ -209,6 +225,7 @@ def wall_diagram(vary, values, inner_radius=None, wall_friction=None, surcharge=
 
 
 def _diagram_point(v, vary, inner_radius, wall_friction, surcharge, portable):
-    rho, mu_w = (inner_radius, v) if vary == "wall-friction" else (v, wall_friction)
-    t = wall_transition(1.0, rho, mu_w, surcharge)
+    rho, mu_w, p = {"wall-friction": (inner_radius, v, surcharge), "inner-radius": (v, wall_friction, surcharge),
+                    "load": (inner_radius, wall_friction, v)}[vary]
+    t = wall_transition(1.0, rho, mu_w, p)
     return parallel.portable_fields(t) if portable else t

@@ -1,6 +1,7 @@
 """Figures: publication-quality plots of bands and branches (matplotlib, Agg)."""
 from __future__ import annotations
 
+import csv
 import functools
 import pathlib
 
@@ -377,7 +378,7 @@ def plot_wall_diagram(vary, rows, path, ax=None):
             ax.plot(v, np.where(touches, np.nan, H_open), color="tab:purple",
                     label="$H_2$: the open minimum folds first")
         ax.plot(v, star, color="k", ls="-.", label="$H^*$: equal dissipation")
-        ax.plot(v, fold, color="tab:red", label="$H_{fold}$: fold of the wall branch")
+        ax.plot(v, fold, color="tab:red", label="$H_{fold}$: the stable wall bands start (a fold, or a junction)")
         ax.set_xlabel("wall friction $\\mu_w$" if vary == "wall-friction" else "$R_i/R_s$")
         ax.set_ylabel("$H/R_s$")
         ax.set_ylim(0.9 * np.nanmin(fold) if np.isfinite(fold).any() else 0.0, 1.12 * np.nanmax(H_open))
@@ -693,5 +694,16 @@ def write_all(out):
         for ext in (".png", ".pdf"):
             written.append(make(out / f"{name}{ext}"))
         lines += [f"## {name}", "", f"![{name}]({name}.png) ([PDF]({name}.pdf))", "", CAPTIONS[name], ""]
+    # the Couette diagrams' root-found curves, as CSV
+    from . import couette
+    for vary, rows_ in couette_rows().items():
+        path = out / f"couette_{vary.replace('-', '_')}.csv"
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow([vary.replace("-", "_")] + list(couette.DIAGRAM_COLUMNS))
+            w.writerows([["" if x is None else x for x in row] for row in rows_])
+        written.append(path)
+        lines += [f"CSV of panel {'(c)' if vary == 'wall-friction' else '(d)'} of the Couette figure: "
+                  f"[{path.name}]({path.name})", ""]
     (out / "index.md").write_text("\n".join(lines))
     return written + [out / "index.md"]

@@ -198,7 +198,7 @@ def test_a_closed_pipe_and_a_full_disk_give_no_traceback():
     (["phase", "--inner-radius", "2", "--wall-friction", "0.5"], "--inner-radius"),
     (["phase-diagram", "--vary", "wall-friction"], "--inner-radius"),
     (["phase-diagram", "--vary", "inner-radius", "--inner-radius", "0.5", "--wall-friction", "0.6"], "inner-radius"),
-    (["phase-diagram", "--inner-radius", "0.5", "--wall-friction", "0.6"], "--vary"),
+    (["phase-diagram", "--inner-radius", "0.5"], "--wall-friction"),
     (["solve", "--h", "0.3"], "--H"),                        # no abbreviations: --h is not --H
     (["solve", "--H", "0.3", "--H", "0.4"], "--H given more than once"),
     (["solve", "--H=0.3", "--H", "0.4"], "--H given more than once"),
@@ -228,8 +228,12 @@ def test_couette_solve_phase_sweep_and_diagram(capsys, tmp_path):
                    "--csv", str(csv_file))
     assert out.returncode == 0
     rows = csv_file.read_text().splitlines()
-    assert rows[0] == "wall_friction,H_fold,H_star,H_open,H_touch,open_ends,order"
-    assert rows[1].endswith("touch,first") and rows[2].startswith("1.0,,") and rows[2].endswith("continuous")
+    assert rows[0] == "wall_friction,H_fold,H_star,H_open,H_touch,open_ends,order,fold_kind"
+    assert rows[1].endswith("touch,first,fold") and rows[2].startswith("1.0,,") and rows[2].endswith("continuous,")
+    out = run_here(capsys, "phase-diagram", "--inner-radius", "0.7647", "--wall-friction", "0.6", "--num", "2",
+                   "--max-load", "0.3", "--json")
+    loads = json.loads(out.stdout)
+    assert [r["h0_over_Rs"] for r in loads] == [0.0, 0.3] and loads[0]["order"] == "first"
 
 
 def test_lengths_print_with_significant_digits(capsys):

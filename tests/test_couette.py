@@ -157,6 +157,21 @@ def test_transition_is_first_order_below_the_grains_friction_and_continuous_at_i
     assert rough.order == "continuous" and rough.H_fold is None and rough.H_star == rough.H_touch
 
 
+def test_under_a_load_the_wall_branch_starts_at_a_junction():
+    """Under a load the wall band whose contact reaches the surface meets it at the junction angle and
+    the open band meets it vertically: the stable wall bands start there (a junction), below H_touch,
+    first order.  The head alone enters, so a small load only shifts the fold by h0 (its contact's
+    head lies below the load's); mu_w = 1 stays continuous (both meet the surface vertically)."""
+    loaded = couette.wall_transition(1.0, FENISTEIN, 0.6, 0.5)
+    assert loaded.order == "first" and loaded.fold_kind == "junction"
+    assert loaded.H_fold < loaded.H_star < loaded.H_open == loaded.H_touch
+    o, w = loaded.bands_H_star
+    assert abs(o.dissipation - w.dissipation) < 1e-12 and o.kind == "open" and w.kind == "wall"
+    plain, shifted = couette.wall_transition(1.0, FENISTEIN, 0.6), couette.wall_transition(1.0, FENISTEIN, 0.6, 0.05)
+    assert shifted.fold_kind == "fold" and abs(shifted.H_fold - (plain.H_fold - 0.05)) < 1e-11
+    assert couette.wall_transition(1.0, FENISTEIN, 1.0, 0.5).order == "continuous"
+
+
 def test_thin_cylinder_the_open_minimum_folds_before_it_touches():
     """R_i/R_s = 0.2: the open band with R_c = R_i lies beyond the open fold, so the open minimum ends
     at the disk geometry's H2; the wall branch's fold and H* lie near the plain cell's H1 and H*."""

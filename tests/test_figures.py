@@ -46,7 +46,7 @@ def test_couette_figure_data(tmp_path):
     assert a3 == b3 == rho
     diagram = couette.wall_diagram("wall-friction", [0.3, 1.0], inner_radius=rho)
     table = [(v,) + couette.diagram_row(t) for v, t in zip([0.3, 1.0], diagram)]
-    assert table[0][-1] == "first" and table[1][-1] == "continuous" and table[1][1] is None
+    assert table[0][-2:] == ("first", "fold") and table[1][-2:] == ("continuous", None) and table[1][1] is None
     assert table[0][1] < table[0][2] < table[0][3] == table[0][4]
     path = figures.plot_wall_diagram("wall-friction", table, tmp_path / "wall.png")
     assert path.read_bytes()[:4] == b"\x89PNG"
@@ -61,6 +61,8 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
                  "deflection", "layer_map", "couette"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+    head = (tmp_path / "couette_wall_friction.csv").read_text().splitlines()[0]
+    assert head == "wall_friction,H_fold,H_star,H_open,H_touch,open_ends,order,fold_kind"
     index = (tmp_path / "index.md").read_text()
     assert index.startswith("<!-- GENERATED") and index.count("![") == 11
     # the PDFs carry no creation date, so a re-run writes the same bytes
