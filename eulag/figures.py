@@ -56,7 +56,9 @@ def plot_bands(bands, path):
         ax.set_ylim(-0.05 * H / Rs, 1.12 * H / Rs)
         ax.set_xlabel("$r/R_s$")
         ax.set_ylabel("$h/R_s$")
-        ax.set_title(f"Extremal shear bands, $H/R_s$ = {H / Rs:.4g}")
+        constrained = any(b.deflected or (b.kind == "wall" and b.morse_index is None) for b in bands)
+        ax.set_title(("Shear bands (extremals and constrained minimisers)" if constrained else
+                      "Extremal shear bands") + f", $H/R_s$ = {H / Rs:.4g}")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
@@ -246,7 +248,9 @@ def plot_fig3(path, ratios=(0.15, 0.25, 0.35, 0.45, 0.55)):
         for bands in branches.sweep(ratios):
             b = bands[0]
             ax.plot(b.r, b.h, color="tab:blue", lw=1.2)
-            ax.text(b.R_c, b.H + 0.008, f"{b.ratio:g}", ha="center", fontsize=7)
+            # H/R_s left of the band below its top, clear of the R_c(H) curves through the top ends
+            h_label = 0.8 * b.H
+            ax.text(float(b.radius(h_label)) - 0.003, h_label, f"{b.ratio:g}", ha="right", va="center", fontsize=6.5)
         grid = np.linspace(1e-3, 0.6, 120)
         model = [bands[0].R_c for bands in branches.sweep(grid)]
         ax.plot(model, grid, color="tab:red", ls="--", label="model $R_c(H)$")
@@ -256,7 +260,7 @@ def plot_fig3(path, ratios=(0.15, 0.25, 0.35, 0.45, 0.55)):
         ax.set_xlim(0.6, 1.02)
         ax.set_ylim(0, 0.62)
         ax.legend(frameon=False, loc="lower left", fontsize=8)
-        ax.set_title("bulk profiles, $H/R_s$ = 0.15 ... 0.55", fontsize=9)
+        ax.set_title("bulk profiles, $H/R_s$ = 0.15 ... 0.55 (labels)", fontsize=9)
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path

@@ -115,3 +115,35 @@ def test_too_many_layers_is_a_value_error_naming_layers():
     layers = tuple((0.5 * (i + 1) / 102, 1.0 + 0.1 * (i % 2)) for i in range(101))
     with pytest.raises(ValueError, match="layers: at most 100"):
         eulag.Cell(0.6, layers=layers)
+
+
+def test_input_checks_that_a_mutation_audit_found_unguarded():
+    # the surcharge range is on h0/Rs, not on h0
+    with pytest.raises(ValueError, match="surcharge/Rs = 50"):
+        eulag.Cell(0.5e-3, Rs=1e-3, surcharge=0.05)
+    assert eulag.Cell(500.0, Rs=100.0, surcharge=500.0).load == 5.0
+    # layer heights must increase strictly
+    for layers in (((0.3, 2.0), (0.3, 0.5)), ((0.3, 2.0), (0.2, 0.5))):
+        with pytest.raises(ValueError, match="increase strictly"):
+            eulag.Cell(0.6, layers=layers)
+
+
+def test_cli_checks_that_a_mutation_audit_found_unguarded(tmp_path):
+    import contextlib
+    import io
+    from eulag import cli
+
+    def run(*args):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = cli.main(list(args))
+        return code, err.getvalue()
+    code, err = run("phase-diagram", "--num", "0")
+    assert code == 2 and "--num" in err
+    # the plot suffix is checked before any computing, and the write probe leaves no empty file behind
+    target = tmp_path / "table.csv"
+    import time
+    t0 = time.perf_counter()
+    code, err = run("phase-diagram", "--num", "30", "--csv", str(target), "--plot", str(tmp_path / "x.txt"))
+    assert code == 2 and "plot" in err and not target.exists()
+    assert time.perf_counter() - t0 < 5          # 30 loads would take half a minute

@@ -1,10 +1,11 @@
-"""The Couette cell's numbers quoted in README.md, from the code as it is:
+"""Numbers quoted in README.md that `eulag bench` does not make, from the code as it is:
 
-    python benchmarks/couette_numbers.py
+    python benchmarks/readme_numbers.py
 
-Fenistein's cell (R_i/R_s = 65/85): the transition for mu_w = 0.3, 0.6 and 1; the R_i -> 0 limit;
-errors against the mpmath reference; solve times over random Couette cells (warm process, each cell
-fresh: the candidate cache is cleared).
+Layered solves over random cells; the Couette cell: Fenistein's cell (R_i/R_s = 65/85), the
+transition for mu_w = 0.3, 0.6 and 1 and under a load, the experiment comparison, the R_i -> 0 limit,
+errors against the mpmath reference; solve times over random cells (warm process, each cell fresh:
+the candidate cache is cleared); the cost against the number of layers.
 """
 import statistics
 import time
@@ -28,6 +29,9 @@ def transitions():
                   f"wall h_w = {w.h_top:.6f}, D = {o.dissipation:.10f}); window {tr.H_touch - tr.H_fold:.6f}")
         else:
             print(f"  mu_w = {m:g}: continuous at H_touch = {tr.H_touch:.10f}")
+    tr = couette.wall_transition(1.0, RHO, 0.6, 0.5)
+    print(f"  under a load h0/R_s = 0.5, mu_w = 0.6: {tr.order} order, stable wall bands from H = {tr.H_fold:.10f} "
+          f"({tr.fold_kind}), H* = {tr.H_star:.10f}, H_touch = {tr.H_touch:.10f}")
 
 
 def experiment_comparison():
@@ -82,8 +86,40 @@ def speed(n=25):
               f"({1e3 * min(times):.0f}-{1e3 * max(times):.0f} ms)")
 
 
+def layered_speed(n=25):
+    rng = np.random.default_rng(16)
+    for layers_count in (1, 2):
+        times = []
+        for _ in range(n):
+            x = rng.uniform(0.3, 1.2)
+            heights = np.sort(rng.uniform(0.15, 0.85, layers_count)) * x
+            layers = tuple((float(h), float(rng.choice([rng.uniform(0.3, 0.9), rng.uniform(1.1, 3.0)])))
+                           for h in heights)
+            reverse.layered_candidates.cache_clear()
+            t0 = time.perf_counter()
+            eulag.solve(x, layers=layers)
+            times.append(time.perf_counter() - t0)
+        print(f"{layers_count + 1}-layer solve over {n} random cells: median {1e3 * statistics.median(times):.0f} ms "
+              f"({1e3 * min(times):.0f}-{1e3 * max(times):.0f} ms)")
+
+
+def many_layers():
+    rng = np.random.default_rng(3)
+    out = []
+    for n in (2, 5, 10, 20, 50):
+        hs = np.sort(rng.uniform(0.05, 0.95, n)) * 0.8
+        layers = tuple((float(h), float(rng.uniform(0.7, 1.4))) for h in hs)
+        reverse.layered_candidates.cache_clear()
+        t0 = time.perf_counter()
+        eulag.solve(0.8, layers=layers)
+        out.append(f"{n} layers {time.perf_counter() - t0:.1f} s")
+    print("cost against the number of layers (H/R_s = 0.8, random frictions 0.7-1.4): " + ", ".join(out))
+
+
 if __name__ == "__main__":
     eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5)        # warm: imports and the cached family
+    layered_speed()
+    many_layers()
     transitions()
     experiment_comparison()
     small_radius()
