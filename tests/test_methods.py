@@ -143,3 +143,29 @@ def test_graph_fast_path_slope_is_the_jacobi_field_and_is_taken(kind, x, p, para
     # and eulag.solve takes it (the slower shots are only the fallback)
     band = solvers.get_method("reverse").minimum(cell, kind, 1e-13).bands[0]
     assert band.stats.method == "reverse (graph)" and band.kind == kind
+
+
+def test_the_loaded_fast_path_never_returns_a_saddle():
+    """Newton on the graph shots from a guess next to the open saddle converges to the saddle, which
+    the fast path must refuse (the minimum comes from the branch walk instead)."""
+    from eulag.model import Cell
+    from eulag.shooting import fast_minimum
+    cell = Cell(0.45, surcharge=1.0)                 # an open minimum, an open saddle and a cupola
+    opens = sorted((b for b in eulag.extremals(cell) if b.kind == "open"), key=lambda b: b.morse_index)
+    minimum, saddle = opens[0], opens[1]
+    assert (minimum.morse_index, saddle.morse_index) == (0, 1)
+    assert fast_minimum(cell, "open", 1e-10, saddle.R_c) is None
+    c, D, _ = fast_minimum(cell, "open", 1e-10, minimum.R_c)
+    assert abs(c - minimum.R_c) < 1e-9 and abs(D - minimum.dissipation) < 1e-9
+
+
+def test_a_cupola_with_its_apex_on_the_loaded_surface_is_shot():
+    """(H + h0) - H rounds below h0 for H = 0.7, h0 = 0.1: the apex at the surface (the junction of a
+    loaded cell's branches) must still be shot, not taken for an apex above the surface."""
+    from eulag.model import Cell
+    from eulag.shooting import FreeEndShot
+    assert (0.7 + 0.1) - 0.7 < 0.1
+    shot = FreeEndShot(Cell(0.7, surcharge=0.1), "closed", 0.7, 1e-11)
+    assert shot.ended == "foot"
+    above = FreeEndShot(Cell(0.7, surcharge=0.1), "closed", 0.7 * (1 + 1e-9), 1e-11)
+    assert above.ended == "surface"
