@@ -226,10 +226,11 @@ def sweep(ratios, rtol=None, executor=None):
 SWEEP_CHUNKS = 16
 
 
-def extremals_at(k, surcharge=0.0, inner_radius=0.0, wall_friction=None, portable=False):
-    """Every extremal of the unit cell H/R_s = k (a loaded or Couette sweep solves cell by cell)."""
+def extremals_at(k, surcharge=0.0, inner_radius=0.0, wall_friction=None, layers=(), portable=False):
+    """Every band of the unit cell H/R_s = k (a loaded, layered or Couette sweep solves cell by cell)."""
     from . import solvers
-    bands = solvers.extremals(k, surcharge=surcharge, inner_radius=inner_radius, wall_friction=wall_friction)
+    bands = solvers.extremals(k, surcharge=surcharge, layers=layers, inner_radius=inner_radius,
+                              wall_friction=wall_friction)
     return [parallel.portable(b) for b in bands] if portable else bands
 
 

@@ -259,7 +259,10 @@ def build_parser():
     p = sub.add_parser("sweep", help="every extremal over a range of H/Rs", description=(
         "Kind, R_c, h_top, dissipation and stability of every extremal at NUM values of H/Rs "
         "(Rs = 1), read off the traced family (plain cell) or solved cell by cell (under a load)."))
-    p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge h0/Rs (default 0)")
+    p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0 (Rs = 1 here; default 0)")
+    p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
+                   help="from HEIGHT upward the friction is MU (repeatable); the heights are absolute, so "
+                        "every H must lie above the top interface")
     _add_wall_flags(p, unit="in units of Rs")
     p.add_argument("--from", dest="start", type=_number, required=True, help="first H/Rs")
     p.add_argument("--to", dest="stop", type=_number, required=True, help="last H/Rs")
@@ -621,19 +624,23 @@ def run_sweep(args):
             raise ValueError(f"--{name} must lie in [{RATIO_MIN:.12g}, {RATIO_MAX:.12g}], not {value:.12g}")
     load = check_surcharge(args.surcharge)
     inner, mu_w = _wall(args)
+    layers = tuple(args.layer)
+    if layers:                     # every cell of the sweep must hold the layers (checked before any work)
+        for k in (args.start, args.stop):
+            Cell(k, 1.0, load, layers)
     _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     space = np.geomspace if args.log else np.linspace
     ratios = space(args.start, args.stop, args.num)
     result, t0 = [], time.perf_counter()
-    if load or inner:
+    if load or inner or layers:
         import functools
-        _progress(f"{args.num} {'Couette' if inner else 'loaded'} cells, about "
-                  f"{max(1, round(0.1 * args.num / args.workers))} s")
+        what = "Couette" if inner else "layered" if layers else "loaded"
+        _progress(f"{args.num} {what} cells, about {max(1, round(0.1 * args.num / args.workers))} s")
         executor = _executor(args)
         work = functools.partial(branches.extremals_at, surcharge=load, inner_radius=inner, wall_friction=mu_w,
-                                 portable=executor is not None)
+                                 layers=layers, portable=executor is not None)
         progress = lambda i, n: (_progress(f"sweep {i}/{n} values")
                                  if time.perf_counter() - t0 > 2 and i % 10 == 0 and i < n else None)
         try:

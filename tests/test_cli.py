@@ -286,3 +286,16 @@ def test_every_table_command_takes_csv_and_json(tmp_path):
     assert "H_over_Rs" in table.stdout                 # --csv does not silence the screen table
     diagram = json.loads(run("phase-diagram", "--num", "2", "--max-load", "0.1", "--json").stdout)
     assert [r["h0_over_Rs"] for r in diagram] == [0.0, 0.1]
+
+
+def test_sweep_takes_layers(tmp_path):
+    out = run("sweep", "--from", "0.5", "--to", "0.6", "--num", "2", "--layer", "0.2:1.3", "--layer", "0.35:0.8",
+              "--json")
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    import eulag
+    best = eulag.solve(0.5, layers=((0.2, 1.3), (0.35, 0.8)))
+    first = [r for r in rows if r["H_over_Rs"] == 0.5][0]
+    assert first["kind"] == best.kind and first["dissipation"] == best.dissipation
+    bad = run("sweep", "--from", "0.3", "--to", "0.6", "--layer", "0.35:0.8")
+    assert bad.returncode == 2 and "layers" in bad.stderr
