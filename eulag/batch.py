@@ -131,7 +131,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     ended = np.zeros(m, dtype=int)
     critical_at = -np.ones(m, dtype=int)
     above = np.full((len(corners_list), 7, m), np.nan)
-    surface_w = surface_head(cell)
+    surface_w, inner = surface_head(cell), wall_radius(cell)
     length = 500.0                                      # in sigma: a shot astray is cut off
     atol = rtol * 1e-3
     s = np.zeros(m)
@@ -195,7 +195,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
             y0a, f0a, y1a, f1a, ha = yi[:, ok], fi[:, ok], y_new[:, ok], f_new[:, ok], hi[ok]
             # events, as (target, component, direction): the first one met in the step ends it
             w_next = w_iface[nxt[a]]
-            comps = ((1, bottom, 1) if not to_radius else (0, 1.0, 1), (0, wall_radius(cell), -1),
+            comps = ((1, bottom, 1) if not to_radius else (0, 1.0, 1), (0, inner, -1),
                      (1, surface_w, -1), (1, None, 1))
             theta = np.full((4, a.size), np.inf)
             for e, (c, target, direction) in enumerate(comps):

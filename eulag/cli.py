@@ -7,6 +7,7 @@ reports bad input as one line on stderr with exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import json
@@ -173,10 +174,30 @@ def _add_workers_flag(p):
                         "the same order")
 
 
-def _executor(args):
-    """A process pool for --workers N > 1 (closed by the caller), None for a serial run."""
+@contextlib.contextmanager
+def _pool(args):
+    """A process pool for --workers N > 1, shut down on leaving; None for a serial run."""
     from .parallel import workers_executor
-    return workers_executor(args.workers)
+    executor = workers_executor(args.workers)
+    try:
+        yield executor
+    finally:
+        if executor is not None:
+            executor.shutdown()
+
+
+def _write_csv(path, header, rows):
+    """A table as CSV (None is written as an empty field)."""
+    if path:
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows(rows)
+
+
+def _print_json(header, rows):
+    json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
+    print()
 
 
 def _wall(args, Rs=1.0):
@@ -341,11 +362,7 @@ def run_solve(args):
             print(f"all {len(bands)} {what}, by dissipation:")
             for b in bands:
                 print(f"  {_line(b)}")
-    if csv_path:
-        with open(csv_path, "w", newline="") as f:
-            out = csv.writer(f)
-            out.writerow(["h", "r"])
-            out.writerows(zip(best.h.tolist(), best.r.tolist()))
+    _write_csv(csv_path, ["h", "r"], zip(best.h.tolist(), best.r.tolist()))
     if plot_path:
         from .figures import plot_bands
         plot_bands(bands, plot_path)
@@ -435,11 +452,7 @@ def _transition_record(tr):
 def _write_record(args, tr):
     """--csv and --json of a transition; True when JSON replaced the summary."""
     record = _transition_record(tr)
-    if args.csv:
-        with open(args.csv, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(record)
-            w.writerow(["" if v is None else v for v in record.values()])
+    _write_csv(args.csv, list(record), [list(record.values())])
     if args.json:
         json.dump(record, sys.stdout, indent=2)
         print()
@@ -530,28 +543,18 @@ def run_phase_diagram(args):
     plot_path = _plot_path(args.plot)
     loads = np.linspace(0.0, args.max_load, args.num)
     _progress(f"{args.num} loads, about {max(1, round(PHASE_SECONDS * args.num / args.workers))} s")
-    executor = _executor(args)
-    try:
+    with _pool(args) as executor:
         rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
                 for t in branches.phase_diagram(loads, progress=lambda i, n: _progress(f"{i}/{n} loads")
                                                 if i % 5 == 0 and i < n else None, executor=executor)]
-    finally:
-        if executor is not None:
-            executor.shutdown()
     header = ["h0_over_Rs", "H1", "H1_kind", "H_star", "H2"]
-    if csv_path:
-        with open(csv_path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            w.writerows(rows)
+    _write_csv(csv_path, header, rows)
     if args.json:
-        json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
-        print()
-        rows = []
+        _print_json(header, rows)
     else:
         print("{:>10s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
-    for p, H1, kind, Hs, H2 in rows:
-        print(f"{p:10.6g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
+        for p, H1, kind, Hs, H2 in rows:
+            print(f"{p:10.6g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
     if plot_path:
         from .figures import plot_phase_diagram
         plot_phase_diagram(rows, plot_path)
@@ -582,26 +585,17 @@ def _wall_diagram(args):
     values = (np.linspace(0.0, args.max_load, args.num) if args.vary == "load"
               else couette.diagram_values(args.vary, args.num))
     _progress(f"{args.num} Couette cells, about {max(1, round(WALL_SECONDS * args.num / args.workers))} s")
-    executor = _executor(args)
-    try:
+    with _pool(args) as executor:
         diagram = couette.wall_diagram(args.vary, values, inner_radius=args.inner_radius,
                                        wall_friction=args.wall_friction, executor=executor,
                                        progress=lambda i, n: _progress(f"{i}/{n} values") if i % 5 == 0 and i < n
                                        else None)
-    finally:
-        if executor is not None:
-            executor.shutdown()
     name = {"load": "h0_over_Rs"}.get(args.vary, args.vary.replace("-", "_"))
     header = [name] + list(couette.DIAGRAM_COLUMNS)
     rows = [(float(v),) + couette.diagram_row(t) for v, t in zip(values, diagram)]
-    if csv_path:
-        with open(csv_path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            w.writerows([["" if x is None else x for x in row] for row in rows])
+    _write_csv(csv_path, header, rows)
     if args.json:
-        json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
-        print()
+        _print_json(header, rows)
     else:
         print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s} {:>9s}".format(*header))
         for v, fold, star, H_open, touch, ends, order, fold_kind in rows:
@@ -638,38 +632,25 @@ def run_sweep(args):
         import functools
         what = "Couette" if inner else "layered" if layers else "loaded"
         _progress(f"{args.num} {what} cells, about {max(1, round(0.1 * args.num / args.workers))} s")
-        executor = _executor(args)
-        work = functools.partial(branches.extremals_at, surcharge=load, inner_radius=inner, wall_friction=mu_w,
-                                 layers=layers, portable=executor is not None)
         progress = lambda i, n: (_progress(f"sweep {i}/{n} values")
                                  if time.perf_counter() - t0 > 2 and i % 10 == 0 and i < n else None)
-        try:
+        with _pool(args) as executor:
+            work = functools.partial(branches.extremals_at, surcharge=load, inner_radius=inner, wall_friction=mu_w,
+                                     layers=layers, portable=executor is not None)
             result = parallel.map_in_order(work, [float(k) for k in ratios], executor, progress)
-        finally:
-            if executor is not None:
-                executor.shutdown()
     else:
         chunks = np.array_split(ratios, max(1, args.num // 2000))
-        executor = _executor(args)
-        try:
+        with _pool(args) as executor:
             for i, chunk in enumerate(chunks):
                 result += branches.sweep(chunk, executor=executor)
                 if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
                     _progress(f"sweep {len(result)}/{len(ratios)} values")
-        finally:
-            if executor is not None:
-                executor.shutdown()
     header = ["H_over_Rs", "kind", "R_c", "h_top", "dissipation", "stable", "morse_index"]
     rows = [[k, b.kind, b.R_c, b.h_top, b.dissipation, b.stable, b.morse_index]
             for k, bands in zip(ratios, result) for b in bands]
-    if csv_path:
-        with open(csv_path, "w", newline="") as f:
-            out = csv.writer(f)
-            out.writerow(header)
-            out.writerows(rows)
+    _write_csv(csv_path, header, rows)
     if args.json:
-        json.dump([dict(zip(header, row)) for row in rows], sys.stdout, indent=2)
-        print()
+        _print_json(header, rows)
     else:                          # the screen table is printed with --csv too, as by every command
         print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s} {:>11s}".format(*header))
         for k, kind, R_c, h_top, D, stable, index in rows:
@@ -702,23 +683,14 @@ def run_layer_map(args):
     def progress(i, total):
         if i % step == 0 and i < total and time.perf_counter() - t0 > 2:
             _progress(f"{i}/{total} cells")
-    executor = _executor(args)
-    try:
+    with _pool(args) as executor:
         rows = branches.layer_map(args.H, contrasts, fractions, args.Rs, progress=progress, executor=executor,
                                   surcharge=args.surcharge)
-    finally:
-        if executor is not None:
-            executor.shutdown()
     header = ["mu_ratio", "height_fraction", "behaviour", "kind", "R_c", "h_top", "dissipation"]
     table = [[m, f, what, b.kind, b.R_c, b.h_top, b.dissipation] for m, f, what, b in rows]
-    if csv_path:
-        with open(csv_path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            w.writerows(table)
+    _write_csv(csv_path, header, table)
     if args.json:
-        json.dump([dict(zip(header, row)) for row in table], sys.stdout, indent=2)
-        print()
+        _print_json(header, table)
     else:
         print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(*header))
         for m, f, what, kind, R_c, h_top, D in table:
