@@ -147,6 +147,29 @@ def _loaded_transition(Rs, p, rtol):
                       surcharge=p * Rs, H1_kind=H1_kind)
 
 
+def loaded_branch(p, kind, num=200, rtol=1e-8):
+    """Samples of one branch at the load p = h0/R_s for plotting: H/R_s, R_c/R_s, h_top/R_s and the
+    Morse index of each band, from the minimum's end inwards (R_c from 1 down; the apex depth from
+    deep down to the junction).  One shot per sample (:func:`eulag.shooting.branch_shot`), only
+    those that land on the disk's edge."""
+    p = check_surcharge(p, 1.0)
+    if kind not in ("open", "closed"):
+        raise ValueError(f"kind must be 'open' or 'closed', not {kind!r}")
+    grid = shooting.branch_grid(kind, num)
+    # the geometric grids are coarse near the folds: add even ones (R_c, and the apex depth)
+    even = np.linspace(0.01, 0.99, num) if kind == "open" else np.linspace(0.005, 1.5, num)
+    grid = np.unique(np.concatenate([grid, even]))[::-1]     # from the minimum's end inwards
+    rows = []
+    for param in grid:
+        shot = branch_shot(p, kind, param, rtol)
+        if shot.ended == "foot":
+            H = shot.foot_head - p
+            rows.append((H, param if kind == "open" else 0.0, H if kind == "open" else H - param,
+                         shot.morse_index))
+    H, R_c, h_top, index = (np.array(c) for c in zip(*rows))
+    return H, R_c, h_top, index.astype(int)
+
+
 def phase_diagram(loads, rtol=None, progress=None, executor=None):
     """H1, H_star and H2 (R_s = 1) at each load p = h0/R_s in ``loads``: a list of Transition, in the
     order of ``loads``; on ``executor`` (any concurrent.futures.Executor) if given, with the same

@@ -28,6 +28,8 @@ SWEEP_MAX = 100000
 #: Seconds per load of a phase diagram and per value of a Couette diagram on this machine (measured),
 #: for the progress estimates.
 PHASE_SECONDS, WALL_SECONDS = 1.0, 1.0
+#: Seconds of one loaded transition and of drawing its branches (measured, for the estimate).
+LOADED_PHASE_SECONDS, LOADED_PLOT_SECONDS = 1, 5
 
 
 class UsageError(Exception):
@@ -256,8 +258,9 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the summary")
     p.add_argument("--csv", metavar="FILE", help="write the special points as a one-row CSV table")
     p.add_argument("--plot", metavar="FILE", help=(
-        "draw the paper's Fig. 5 (branches near the transition) to FILE and Fig. 4 (profiles, "
-        "upper radius, h_top with Rs^2/(6H)) to FILE with '-profiles' added to its name"))
+        "draw the paper's Fig. 5 (every branch near the transition, H1, H*, H2) to FILE and, "
+        "without a load, Fig. 4 (profiles, upper radius, h_top with Rs^2/(6H)) to FILE with "
+        "'-profiles' added to its name; under a load FILE shows that load's branches"))
     p.set_defaults(run=run_phase)
 
     p = sub.add_parser("phase-diagram", help="H1, H*, H2 against the surcharge (or a Couette cell's wall)",
@@ -472,13 +475,11 @@ def run_phase(args):
                              "drawn by `eulag figures` (couette)")
         tr = branches.transition(args.Rs, surcharge=args.surcharge, inner_radius=inner, wall_friction=mu_w)
         return 0 if _write_record(args, tr) else _print_wall_transition(tr)
-    if args.plot is not None and args.surcharge:
-        raise ValueError("--plot draws the plain cell's Figs. 4 and 5; use phase-diagram under a load")
     plot_path = _plot_path(args.plot)
-    if plot_path:
+    if plot_path and not args.surcharge:
         output_file(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix), "plot")
     if args.surcharge:
-        _progress("tracing the branches under the load (a few seconds)")
+        _progress(f"tracing the branches under the load (about {LOADED_PHASE_SECONDS + (LOADED_PLOT_SECONDS if plot_path else 0)} s)")
     elif plot_path:
         _progress("drawing Figs. 4 and 5 (about 5 s)")
     tr = branches.transition(args.Rs, surcharge=args.surcharge)
@@ -501,7 +502,8 @@ def _phase_plots(tr, plot_path):
     if plot_path:
         from .figures import plot_phase, plot_profiles_and_limits
         plot_phase(tr, plot_path)
-        plot_profiles_and_limits(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix))
+        if not tr.surcharge:        # Fig. 4 is the plain cell's; under a load FILE alone shows its branches
+            plot_profiles_and_limits(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix))
     return 0
 
 

@@ -99,30 +99,44 @@ def _draw_branch(ax, k, y, index, color, label):
                 label=label if i == 0 else (label.replace("minimum", "saddle") if i == 1 else None))
 
 
-def plot_phase(transition, path, window=(0.6, 0.8)):
-    """The paper's Fig. 5: upper radius and h_top against H/R_s, all branches, H1, H2, H*."""
+def plot_phase(transition, path, window=None):
+    """The paper's Fig. 5: upper radius and h_top against H/R_s, all branches, H1, H2, H*.
+
+    Under a load (``transition.surcharge`` > 0) the branches are those of the
+    loaded family (:func:`eulag.branches.loaded_branch`) and the window is
+    fitted around H1 and H2 unless given."""
+    import math
+    from . import branches
     path = check_figure_path(path)
+    Rs, p = transition.Rs, transition.surcharge / transition.Rs
+    marks = [(transition.H1 / Rs, "$H_1$", ":"), (transition.H2 / Rs, "$H_2$", ":")]
+    if math.isfinite(transition.H_star):
+        marks.append((transition.H_star / Rs, "$H^*$", "-."))
+    if window is None:
+        lo, hi = sorted(m[0] for m in marks[:2])
+        pad = max(0.25 * (hi - lo), 0.02)
+        window = (0.6, 0.8) if p == 0 else (max(0.0, lo - pad), hi + pad)
     with plt.rc_context(STYLE):
         fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
         for kind, color in (("open", "tab:blue"), ("closed", "tab:red")):
-            k, R_c, h_top, index = branch_curves(kind)
+            k, R_c, h_top, index = branch_curves(kind) if p == 0 else branches.loaded_branch(p, kind)
             _draw_branch(a, k, R_c, index, color, f"{kind}, minimum")
             _draw_branch(b, k, h_top, index, color, f"{kind}, minimum")
-        Rs = transition.Rs
         for ax in (a, b):
-            for H, name, ls in ((transition.H1, "$H_1$", ":"), (transition.H2, "$H_2$", ":"),
-                                (transition.H_star, "$H^*$", "-.")):
-                ax.axvline(H / Rs, color="0.4", ls=ls, lw=0.9)
-                ax.text(H / Rs, 1.01, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom")
+            for H, name, ls in marks:
+                ax.axvline(H, color="0.4", ls=ls, lw=0.9)
+                ax.text(H, 1.01, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom")
             ax.set_xlim(*window)
             ax.set_xlabel("$H/R_s$")
-        a.set_ylim(-0.02, 0.8)
-        b.set_ylim(0, 0.85)
+        a.set_ylim(-0.02, 0.8 if p == 0 else 1.02)
+        b.set_ylim(0, 0.85 if p == 0 else 1.1 * window[1])
         a.set_ylabel("upper radius $R_c/R_s$")
         b.set_ylabel("band height $h_\\mathrm{top}/R_s$")
         a.set_title("(a)", loc="left")
         b.set_title("(b)", loc="left")
-        a.legend(frameon=False, loc="lower left")
+        if p:
+            a.text(0.97, 0.96, f"$h_0/R_s$ = {p:.4g}", transform=a.transAxes, ha="right", va="top")
+        a.legend(frameon=False, loc="lower left" if p == 0 else "center left")
         fig.tight_layout()
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)

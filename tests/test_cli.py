@@ -299,3 +299,11 @@ def test_sweep_takes_layers(tmp_path):
     assert first["kind"] == best.kind and first["dissipation"] == best.dissipation
     bad = run("sweep", "--from", "0.3", "--to", "0.6", "--layer", "0.35:0.8")
     assert bad.returncode == 2 and "layers" in bad.stderr
+
+
+def test_loaded_phase_draws_that_loads_branches(tmp_path):
+    fig = tmp_path / "phase.png"
+    out = run("phase", "--surcharge", "0.3", "--plot", str(fig))
+    assert out.returncode == 0, out.stderr
+    assert "H2 = 0.5706917765" in out.stdout and fig.read_bytes()[:4] == b"\x89PNG"
+    assert not (tmp_path / "phase-profiles.png").exists()       # Fig. 4 is the plain cell's

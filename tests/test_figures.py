@@ -90,3 +90,20 @@ def test_comparison_with_the_experimental_fit():
         assert model < 1 and fit < 1
     # the model lies inside the fit at small H (alpha = 2 < 2.5 means a larger deficit)
     assert rows[0][1] < rows[0][2]
+
+
+def test_loaded_branches_of_fig5_fold_where_the_transition_says(tmp_path):
+    # The loaded Fig. 5 draws sampled branches; their turning points must be the root-found folds,
+    # the Morse index must change there, and the load must shift the branches (not the plain ones).
+    import eulag
+    from eulag import branches, figures
+    p = 0.03
+    tr = eulag.transition(surcharge=p)
+    H_open, _, _, i_open = branches.loaded_branch(p, "open", num=80)
+    H_closed, _, h_top, i_closed = branches.loaded_branch(p, "closed", num=80)
+    assert abs(H_open[i_open == 0].max() - tr.H2) < 2e-4 and abs(H_closed[i_closed == 0].min() - tr.H1) < 2e-4
+    for index in (i_open, i_closed):        # minima first, then saddles past each fold
+        assert index[0] == 0 and 1 in index and np.all(np.diff(index) >= 0)
+    assert np.all(H_open[i_open == 0] <= tr.H2 + 1e-9) and np.all(H_closed[i_closed == 0] >= tr.H1 - 1e-9)
+    assert np.all(h_top <= H_closed + 1e-12)                 # every cupola's apex under its surface
+    assert figures.plot_phase(tr, tmp_path / "f5.png").read_bytes()[:4] == b"\x89PNG"
