@@ -143,8 +143,12 @@ def plot_phase(transition, path, window=None):
     return path
 
 
-def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, 7.0)):
-    """The paper's Fig. 4: (a) upper radius, (b) bulk profiles, (c, d) h_top with R_s**2/(6H)."""
+def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 3.0), focus=1.2):
+    """The paper's Fig. 4: (a) upper radius, (b) bulk profiles, (c) h_top, (d) h_top with R_s**2/(6H).
+
+    (a) and (c) show 0 < H/R_s < ``focus``, where the band jumps at H*; an inset
+    in each gives the whole range up to H/R_s = 7.  The profiles in (b) are
+    labelled at their upper ends (open) or apexes (closed)."""
     import numpy as np
     from . import branches
     path = check_figure_path(path)
@@ -152,35 +156,46 @@ def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 2.
     best = [bands[0] for bands in branches.sweep(grid)]
     H_star = branches.transition().H_star
     is_open = np.array([x.kind == "open" for x in best])
+    R_c = np.array([x.R_c for x in best])
+    htop = np.array([x.h_top for x in best])
     with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(2, 2, figsize=(8.0, 6.4))
+        fig, ax = plt.subplots(2, 2, figsize=(8.0, 6.6))
         a, b, c, d = ax.ravel()
-        R_c = np.array([x.R_c for x in best])
-        # open and closed parts drawn apart: the jump at H* is a first-order transition, not a curve
-        a.plot(grid[is_open], R_c[is_open], color="tab:blue", label="open")
-        a.plot(grid[~is_open], R_c[~is_open], color="tab:red", label="closed")
-        for axis in (a, c):
+
+        def draw(axis, y, lw=1.6):
+            # open and closed parts drawn apart: the jump at H* is a first-order transition, not a curve
+            axis.plot(grid[is_open], y[is_open], color="tab:blue", lw=lw, label="open")
+            axis.plot(grid[~is_open], y[~is_open], color="tab:red", lw=lw, label="closed (cupola)")
             axis.axvline(H_star, color="0.4", ls="-.", lw=0.9)
-            axis.text(H_star + 0.12, 0.62, f"$H^* = {H_star:.4f}\\,R_s$: the band jumps", rotation=90,
-                      transform=axis.get_xaxis_transform(), ha="left", va="center", fontsize=8)
-        a.legend(frameon=False, loc="lower left")
-        a.set_xlabel("$H/R_s$")
+
+        for axis, y in ((a, R_c), (c, htop)):
+            draw(axis, y)
+            axis.set_xlim(0, focus)
+            axis.set_xlabel("$H/R_s$")
+            axis.text(H_star, 1.01, f"$H^* = {H_star:.4f}\\,R_s$", transform=axis.get_xaxis_transform(),
+                      ha="center", va="bottom", fontsize=8)
+            inset = axis.inset_axes([0.62, 0.5, 0.35, 0.4])
+            draw(inset, y, lw=1.0)
+            inset.set_xlim(0, 7)
+            inset.tick_params(labelsize=7)
+            inset.set_title("whole range", fontsize=7)
         a.set_ylabel("upper radius $R_c/R_s$")
-        cmap = plt.get_cmap("viridis")
-        for i, band in enumerate(branches.sweep(ratios)):
-            x = band[0]
-            b.plot(x.r, x.h, color=cmap(i / max(1, len(ratios) - 1)), label=f"{x.ratio:g}")
+        a.legend(frameon=False, loc="lower left")
+        c.set_ylabel("$h_\\mathrm{top}/R_s$ (= $H$ for open bands)")
+        colors = plt.get_cmap("tab10").colors
+        for i, bands in enumerate(branches.sweep(ratios)):
+            x = bands[0]
+            color = colors[i % len(colors)]
+            b.plot(x.r, x.h, color=color)
+            if x.kind == "open":
+                b.text(x.R_c, x.H + 0.01, f"{x.ratio:g}", color=color, ha="center", va="bottom", fontsize=7)
+            else:
+                b.text(0.015, x.h_top + 0.004, f"{x.ratio:g}", color=color, ha="left", va="bottom", fontsize=7)
+        b.text(0.98, 0.97, "labels: $H/R_s$", transform=b.transAxes, ha="right", va="top", fontsize=8)
         b.set_xlabel("$r/R_s$")
         b.set_ylabel("$h/R_s$")
         b.set_xlim(0, 1.05)
-        b.legend(title="$H/R_s$", fontsize=7, ncol=1, frameon=False, loc="upper left",
-                 bbox_to_anchor=(1.0, 1.02))
-        htop = np.array([x.h_top for x in best])
-        c.plot(grid[is_open], htop[is_open], color="tab:blue", label="open ($h_\\mathrm{top} = H$)")
-        c.plot(grid[~is_open], htop[~is_open], color="tab:red", label="closed (cupola)")
-        c.set_xlabel("$H/R_s$")
-        c.set_ylabel("$h_\\mathrm{top}/R_s$")
-        c.legend(frameon=False)
+        b.set_ylim(0, 0.8)
         closed = grid > 1.0
         d.loglog(grid[closed], htop[closed], color="tab:red", label="computed")
         d.loglog(grid[closed], 1 / (6 * grid[closed]), color="k", ls="--", lw=1, label="$R_s^2/(6H)$")
@@ -639,9 +654,10 @@ CAPTIONS = {
     "fig3": "Fig. 3. The model's bulk profiles for H/R_s = 0.15, 0.25, 0.35, 0.45 and 0.55 (labels at their "
             "tops) and the surface position against the filling height: model (dashed) and experimental "
             "fit (solid).",
-    "fig4": "Fig. 4. (a) Upper radius of the least-dissipation band; (b) bulk profiles for 0.2 <= H/R_s <= 7, "
-            "open and closed; (c) band height h_top (= H for open bands); (d) h_top of the cupolas against "
-            "the analytic large-H limit R_s^2/(6H).",
+    "fig4": "Fig. 4. (a) Upper radius of the least-dissipation band near the transition, where it jumps at "
+            "H* (inset: up to H/R_s = 7); (b) bulk profiles for 0.2 <= H/R_s <= 3, open and closed, each "
+            "labelled with its H/R_s; (c) band height h_top (= H for open bands; inset: up to 7); (d) h_top "
+            "of the cupolas against the analytic large-H limit R_s^2/(6H).",
     "fig5": "Fig. 5. Hysteresis: (a) upper radius and (b) band height of every extremal near the transition; "
             "solid, local minima; dashed, saddles; H1 and H2 are the folds, H* the Maxwell point of equal "
             "dissipation (global-minimum transition).",
