@@ -170,6 +170,20 @@ def loaded_branch(p, kind, num=200, rtol=1e-8):
     return H, R_c, h_top, index.astype(int)
 
 
+def junction_load(rtol=LOADED_RTOL):
+    """The load p_J = h0/R_s above which H1 is a junction, not a fold, and H1/R_s there.
+
+    At p_J the closed branch's fold reaches the surface: the cupola whose apex
+    touches the surface (apex depth 0) is marginal, d(H/R_s)/d(depth) = 0.
+    That slope is one shot per load (:func:`eulag.shooting.branch_shot`), so p_J
+    is its root by brentq (negative below p_J, where the fold lies deeper).  The bracket starts at
+    p = 0.05: below about 0.02 the slope at depth 0 turns positive again, where a later fold of the
+    spiralling branch (saddles only) reaches the surface."""
+    slope = lambda p: branch_shot(p, "closed", 0.0, rtol).slope
+    p_J = brentq(slope, 0.05, 1.0, xtol=1e-13, rtol=1e-14)
+    return p_J, branch_shot(p_J, "closed", 0.0, rtol).foot_head - p_J
+
+
 def phase_diagram(loads, rtol=None, progress=None, executor=None):
     """H1, H_star and H2 (R_s = 1) at each load p = h0/R_s in ``loads``: a list of Transition, in the
     order of ``loads``; on ``executor`` (any concurrent.futures.Executor) if given, with the same

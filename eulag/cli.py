@@ -559,7 +559,8 @@ def run_phase_diagram(args):
             print(f"{p:10.6g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
     if plot_path:
         from .figures import plot_phase_diagram
-        plot_phase_diagram(rows, plot_path)
+        junction = branches.junction_load()
+        plot_phase_diagram(rows, plot_path, junction if junction[0] <= args.max_load else None)
     return 0
 
 

@@ -47,22 +47,39 @@ def plot_bands(bands, path):
             ax.axhline(height / Rs, color="k", lw=0.7, ls="--")
             ax.text(1.33, height / Rs, f"$\\mu$ = {mu:g} above", ha="right", va="bottom", fontsize=7)
         for i, b in enumerate(bands):
-            state = "deflected" if b.deflected else \
+            state = "along an interface" if b.deflected else \
                 "minimum" if b.stable else "saddle" if b.stable is not None else "unclassified"
             label = (f"{b.kind}, $D/R_s^4$={b.dissipation / Rs**4:.6f} ({state})")
-            ax.plot(b.r / Rs, b.h / Rs, lw=2.4 if i == 0 else 1.2, ls="-" if b.stable or b.deflected else "--",
-                    label=label, zorder=3)
+            # the least-dissipation band thick and beneath, so that bands sharing its path show inside it
+            ax.plot(b.r / Rs, b.h / Rs, lw=4.0 if i == 0 else 1.2, ls="-" if b.stable or b.deflected else "--",
+                    label=label, zorder=3 if i == 0 else 4, alpha=0.75 if i == 0 else 1.0)
+            _mark_critical_departures(ax, b, Rs)
         ax.set_xlim(0, 1.35)
         ax.set_ylim(-0.05 * H / Rs, 1.12 * H / Rs)
         ax.set_xlabel("$r/R_s$")
         ax.set_ylabel("$h/R_s$")
         constrained = any(b.deflected or (b.kind == "wall" and b.morse_index is None) for b in bands)
-        ax.set_title(("Shear bands (extremals and constrained minimisers)" if constrained else
+        ax.set_title(("Shear bands: extremals and bands along an interface" if constrained else
                       "Extremal shear bands") + f", $H/R_s$ = {H / Rs:.4g}")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
+
+
+def _mark_critical_departures(ax, band, Rs):
+    """Annotate where a band leaves a stretch along an interface: at the critical angle
+    sin a = mu_below/mu_above from the vertical, drawn against a vertical guide."""
+    import math
+    ends = {round(g.r_to, 12) for g in band.segments}
+    for c in band.crossings:
+        if round(c.radius, 12) in ends and abs(abs(c.angle_below) - math.pi / 2) < 1e-9:
+            x, y = c.radius / Rs, c.height / Rs
+            ax.plot([x, x], [y, y + 0.12 * band.H / Rs], color="0.3", lw=0.7, ls=":", zorder=5)
+            ax.annotate(f"leaves at the critical angle\n$|a|$ = {math.degrees(abs(c.angle_above)):.4g}°"
+                        f" ($\\sin a = \\mu_1/\\mu_2$ = {c.mu_below / c.mu_above:.4g})",
+                        xy=(x, y), xytext=(x - 0.45, y + 0.3 * band.H / Rs), fontsize=7,
+                        arrowprops=dict(arrowstyle="->", lw=0.7, color="0.3"), zorder=6)
 
 
 def branch_curves(kind, rtol=None):
@@ -365,29 +382,53 @@ def plot_limits(path, small_orders=5, large_orders=3):
     return path
 
 
-def plot_phase_diagram(rows, path):
-    """H1, H* and H2 against the load p = h0/R_s: the phase diagram of the open-closed transition."""
+def plot_phase_diagram(rows, path, junction=None):
+    """H1, H* and H2 against the load p = h0/R_s: the phase diagram of the open-closed transition.
+
+    ``rows`` are (p, H1, H1_kind, H*, H2); ``junction`` = (p_J, H1 there), from
+    :func:`eulag.branches.junction_load`, marks where the closed fold H1 gives way
+    to the junction."""
     import numpy as np
     path = check_figure_path(path)
     p, H1, kinds, Hs, H2 = (np.array(c) for c in zip(*rows))
     with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(4.8, 3.8))
+        fig, ax = plt.subplots(figsize=(4.8, 4.0))
         ax.fill_betweenx(p, H1, H2, color="0.88", lw=0, label="both minima coexist")
         fold = kinds == "fold"
-        ax.plot(H1, p, color="tab:red", label="$H_1$ (closed fold, then junction)")
-        ax.plot(H1[fold], p[fold], "o", color="tab:red", ms=3, label="$H_1$ at a fold")
-        ax.plot(H2, p, color="tab:blue", label="$H_2$ (open fold)")
+        # both parts of H1 end at the junction point itself, where they meet
+        join = ([junction[1]], [junction[0]]) if junction is not None else ([], [])
+        ax.plot(np.append(H1[fold], join[0]), np.append(p[fold], join[1]), color="tab:red", lw=1.6,
+                label="$H_1$: fold of the closed branch")
+        ax.plot(np.append(join[0], H1[~fold]), np.append(join[1], p[~fold]), color="tab:red", lw=1.6, ls="--",
+                label="$H_1$: junction (stable cupola's apex at the surface)")
+        ax.plot(H2, p, color="tab:blue", lw=1.6, label="$H_2$: fold of the open branch")
         ax.plot(Hs, p, color="k", ls="-.", label="$H^*$ (equal dissipation)")
+        if junction is not None:
+            p_J, H_J = junction
+            ax.axhline(p_J, color="0.5", lw=0.7, ls=":")
+            ax.plot([H_J], [p_J], "o", color="tab:red", ms=4, zorder=5)
+            ax.annotate(f"$p_J$ = {p_J:.4f}", xy=(H_J, p_J), xytext=(H_J - 0.33, p_J + 0.18), fontsize=8,
+                        arrowprops=dict(arrowstyle="->", lw=0.7, color="0.3"))
         ax.set_xlabel("$H/R_s$")
-        ax.set_ylabel("surcharge $h_0/R_s = P_0/(\\rho g R_s)$")
-        ax.text(0.05, 0.92, "open", transform=ax.transAxes)
-        ax.text(0.85, 0.92, "closed", transform=ax.transAxes)
-        ax.legend(frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+        ax.set_ylabel("surcharge $p = h_0/R_s = P_0/(\\rho g R_s)$")
+        ax.text(0.04, 0.94, "open", transform=ax.transAxes)
+        ax.text(0.83, 0.94, "closed", transform=ax.transAxes)
+        ax.legend(frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.45, -0.14), ncol=2)
         ax.set_xlim(0, max(0.8, float(np.nanmax(H2)) * 1.05))
         ax.set_ylim(0, float(p.max()))
-        fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        fig.savefig(path, bbox_inches="tight", **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
+
+
+#: Loads of the committed phase diagram: dense where the curves bend (p < 0.6), coarser above.
+PHASE_DIAGRAM_LOADS = (0.0, 0.6, 41, 2.0, 15)
+
+
+def phase_diagram_loads():
+    import numpy as np
+    a, b, n, c, m = PHASE_DIAGRAM_LOADS
+    return np.unique(np.concatenate([np.linspace(a, b, n), np.linspace(b, c, m)]))
 
 
 def plot_wall_diagram(vary, rows, path, ax=None):
@@ -496,37 +537,39 @@ def plot_couette(path, mu_w=0.6):
     return path
 
 
-def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
-    """Like the paper's Fig. 4 under a load: R_c/R_s and h_top/R_s of the least-dissipation band."""
+@functools.lru_cache(maxsize=16)
+def _least_dissipation_under_load(p, grid):
+    """Kind, R_c and h_top of the least-dissipation band at each H/R_s of ``grid`` under the load p,
+    and H*(p); once per process (the PNG and the PDF share them)."""
     import numpy as np
     from . import branches, solvers
+    best = ([bands[0] for bands in branches.sweep(grid)] if p == 0 else
+            [solvers.solve(k, surcharge=p) for k in grid])
+    return (np.array([x.kind == "open" for x in best]), np.array([x.R_c for x in best]),
+            np.array([x.h_top for x in best]), branches.transition(surcharge=p).H_star)
+
+
+def plot_loaded_heights(path, loads=(0.0, 0.1, 0.5, 1.0, 2.0)):
+    """Like the paper's Fig. 4 under a load, one panel per load h0/R_s: the least-dissipation band's
+    R_c/R_s while it is open and h_top/R_s once it is a cupola, with the jump at H*(h0) marked."""
+    import numpy as np
     path = check_figure_path(path)
-    grid = np.linspace(0.02, 1.6, 60)
-    cmap = plt.get_cmap("viridis")
+    grid = np.linspace(0.02, 1.6, 80)
     with plt.rc_context(STYLE):
-        fig, (a, b) = plt.subplots(1, 2, figsize=(8.0, 3.4))
-        for i, p in enumerate(loads):
-            if p == 0:
-                best = [bands[0] for bands in branches.sweep(grid)]
-            else:
-                best = [solvers.solve(k, surcharge=p) for k in grid]
-            color = cmap(i / max(1, len(loads) - 1))
-            is_open = np.array([x.kind == "open" for x in best])
-            R_c, h_top = np.array([x.R_c for x in best]), np.array([x.h_top for x in best])
-            # open and closed parts apart: the band jumps at H*(h0), a first-order transition
-            for part, ls in ((is_open, "-"), (~is_open, "--")):
-                a.plot(grid[part], R_c[part], color=color, ls=ls,
-                       label=f"$h_0/R_s$ = {p:g}" if ls == "-" else None)
-                b.plot(grid[part], h_top[part], color=color, ls=ls)
-        b.plot(grid, grid, color="0.6", ls=":", lw=0.9, label="$h_\\mathrm{top} = H$")
-        for ax in (a, b):
+        fig, axes = plt.subplots(1, len(loads), figsize=(1.9 * len(loads) + 0.6, 3.0), sharey=True)
+        for ax, p in zip(np.atleast_1d(axes), loads):
+            is_open, R_c, h_top, H_star = _least_dissipation_under_load(p, tuple(grid))
+            ax.plot(grid[is_open], R_c[is_open], color="tab:blue", label="$R_c/R_s$ (open band)")
+            ax.plot(grid[~is_open], h_top[~is_open], color="tab:red", label="$h_\\mathrm{top}/R_s$ (cupola)")
+            ax.axvline(H_star, color="0.4", ls="-.", lw=0.9)
+            ax.text(H_star + 0.04, 0.97, f"$H^*$ = {H_star:.3f}", fontsize=7, ha="left", va="top",
+                    transform=ax.get_xaxis_transform())
+            ax.set_title(f"$h_0/R_s$ = {p:g}", fontsize=9)
             ax.set_xlabel("$H/R_s$")
-        a.set_ylabel("upper radius $R_c/R_s$")
-        b.set_ylabel("band height $h_\\mathrm{top}/R_s$")
-        a.legend(frameon=False, fontsize=7)
-        b.legend(frameon=False, fontsize=7, loc="upper left")
-        for label, ax in zip("ab", (a, b)):
-            ax.set_title(f"({label})", loc="left")
+            ax.set_xlim(0, grid[-1])
+        axes[0].set_ylabel("$R_c/R_s$ or $h_\\mathrm{top}/R_s$")
+        axes[0].set_ylim(0, 1.05)
+        axes[-1].legend(frameon=False, fontsize=7, loc="center right")
         fig.tight_layout()
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
@@ -662,13 +705,16 @@ CAPTIONS = {
             "solid, local minima; dashed, saddles; H1 and H2 are the folds, H* the Maxwell point of equal "
             "dissipation (global-minimum transition).",
     "phase_diagram": "Phase diagram under a surcharge h0 = P0/(rho g): H1 (lowest H with a stable cupola), "
-                     "H* (equal dissipation) and H2 (open fold) against h0/R_s. Dots: H1 is a fold of the "
-                     "closed branch; above h0/R_s ~ 0.185 it is the junction, where the stable cupola's apex "
-                     "reaches the surface and the family continues as open saddles. The coexistence "
-                     "region (grey) widens with the load.",
-    "loaded_heights": "Upper radius (a) and band height (b) of the least-dissipation band against H/R_s for "
-                      "several surcharges h0/R_s: solid, open bands; dashed, cupolas. The band jumps from open "
-                      "to closed at the Maxwell point H*(h0), which falls with the load.",
+                     "H* (equal dissipation) and H2 (the open branch's fold) against p = h0/R_s, at 55 loads. "
+                     "Below the junction load p_J (dot, root-found) H1 is the closed branch's fold (solid): "
+                     "the cupola does not feel the load's origin, so H1 + h0 is constant there. Above p_J it "
+                     "is the junction (dashed), where the stable cupola's apex reaches the surface and the "
+                     "family continues as open saddles. The coexistence region (grey) widens with the load.",
+    "loaded_heights": "The least-dissipation band against H/R_s under a surcharge h0/R_s = 0, 0.1, 0.5, 1, 2 "
+                      "(one panel each): its upper radius R_c/R_s while it is open (blue), its apex height "
+                      "h_top/R_s once it is a cupola (red). The band jumps from open to closed at the Maxwell "
+                      "point H*(h0) (dash-dotted, root-found), which falls with the load, and the cupola "
+                      "that takes over is flatter.",
     "refraction": "Shear-band refraction in a two-layer cell (friction mu_1 = 1 below h_1, mu_2 above). "
                   "(a) The stable refracted band for several contrasts mu_2/mu_1 at H/R_s = 0.5, h_1 = H/2 "
                   "(bold: the least-dissipation band; dashed: a refracted minimum beaten by a band deflected "
@@ -677,8 +723,9 @@ CAPTIONS = {
                   "sin a_1 (lines); for mu_2 < mu_1 no band crosses beyond the critical angle.",
     "deflection": "Every band of the two-layer cell H/R_s = 0.5 with friction 2 above h = 0.25: the refracted "
                   "open minimum; a band that rises tangentially to the interface, runs along it on the weak "
-                  "side and leaves into the strong layer at the critical angle (sin a = -1/2, 30 degrees); and "
-                  "the lid, which runs along the interface to the axis and dissipates least.",
+                  "side and leaves into the strong layer at the critical angle (sin a = -1/2, 30 degrees, "
+                  "annotated); and the lid (thick, beneath the band that shares its path), which runs along "
+                  "the interface to the axis and dissipates least.",
     "layer_map": "What the least-dissipation band of a two-layer cell does over the contrast mu_2/mu_1 and "
                  "the interface height h_1/H at H/R_s = 0.8: it refracts and reaches the surface, runs along "
                  "the interface on the weak side (deflected, a constrained minimiser), or closes as a cupola "
@@ -714,10 +761,11 @@ def write_all(out):
     out.mkdir(parents=True, exist_ok=True)
     tr = branches.transition()
     rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
-            for t in branches.phase_diagram(np.linspace(0.0, 2.0, 21))]
+            for t in branches.phase_diagram(phase_diagram_loads())]
+    junction = branches.junction_load()
     makers = {"fig2": plot_fig2, "fig3": plot_fig3, "fig4": plot_profiles_and_limits,
               "fig5": lambda p: plot_phase(tr, p), "limits": plot_limits,
-              "phase_diagram": lambda p: plot_phase_diagram(rows, p), "loaded_heights": plot_loaded_heights,
+              "phase_diagram": lambda p: plot_phase_diagram(rows, p, junction), "loaded_heights": plot_loaded_heights,
               "refraction": plot_refraction,
               "deflection": lambda p: plot_bands(solvers.extremals(0.5, layers=((0.25, 2.0),)), p),
               "layer_map": lambda p: plot_layer_map(layer_rows(), p, LAYER_MAP_H),

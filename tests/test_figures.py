@@ -107,3 +107,43 @@ def test_loaded_branches_of_fig5_fold_where_the_transition_says(tmp_path):
     assert np.all(H_open[i_open == 0] <= tr.H2 + 1e-9) and np.all(H_closed[i_closed == 0] >= tr.H1 - 1e-9)
     assert np.all(h_top <= H_closed + 1e-12)                 # every cupola's apex under its surface
     assert figures.plot_phase(tr, tmp_path / "f5.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_junction_load_is_where_the_plain_closed_fold_apex_meets_the_surface():
+    # A cupola sees only H + h0, so below p_J the closed fold is the plain cell's shifted by h0:
+    # p_J = H1(0) - h_top(H1(0)), from the scale-free family, a method independent of the loaded shots.
+    import eulag
+    from eulag import branches
+    plain = eulag.transition()
+    p_J, H_J = branches.junction_load()
+    assert abs(p_J - (plain.H1 - plain.band_H1.h_top)) < 1e-10
+    assert abs(H_J - plain.band_H1.h_top) < 1e-10
+    below, above = eulag.transition(surcharge=p_J - 0.02), eulag.transition(surcharge=p_J + 0.02)
+    assert below.H1_kind == "fold" and above.H1_kind == "junction"
+    assert abs(below.H1 - (plain.H1 - (p_J - 0.02))) < 1e-9
+
+
+def test_loaded_heights_data_jump_at_the_root_found_H_star():
+    from eulag import figures
+    grid = (0.3, 0.48, 0.51, 0.9)
+    is_open, R_c, h_top, H_star = figures._least_dissipation_under_load(0.5, grid)
+    assert 0.48 < H_star < 0.51 and list(is_open) == [True, True, False, False]
+    assert np.all(R_c[:2] > 0.7) and np.all(R_c[2:] == 0) and np.all(h_top[2:] < 0.2)
+    assert np.all(np.diff(R_c[:2]) < 0) and h_top[3] < h_top[2]
+
+
+def test_deflection_figure_marks_the_critical_departure(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import eulag
+    from eulag import figures
+    bands = eulag.extremals(0.5, layers=((0.2, 2.0), (0.4, 0.7)))
+    fig, ax = plt.subplots()
+    for b in bands:
+        figures._mark_critical_departures(ax, b, 1.0)
+    notes = [t.get_text() for t in ax.texts]
+    plt.close(fig)
+    departures = [c for b in bands for c in b.crossings if b.deflected and abs(c.angle_below) > 1.5707963]
+    assert len(notes) == len(departures) >= 1
+    assert all("30" in n and "0.5" in n for n in notes)
