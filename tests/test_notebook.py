@@ -13,15 +13,30 @@ run_notebook = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(run_notebook)
 
 
-def test_notebook_code_prints_the_committed_text():
-    """Quick version of the kernel run below: every code cell executed in this process, in order, in
-    one namespace (SymPy's cached derivations and the cached families are shared with the other
-    tests); what each prints must be the committed stream output of that cell."""
+#: The derivation's sections come before this heading; the numbers after it run in the kernel test.
+NUMBERS_FROM = "## 10."
+
+
+def _derivation_cells(nb):
+    for cell in nb.cells:
+        if cell.cell_type == "markdown" and cell.source.startswith(NUMBERS_FROM):
+            return
+        if cell.cell_type == "code":
+            yield cell
+
+
+def test_notebook_derivation_cells_run_and_agree_with_the_library():
+    """Quick version of the kernel run below: the derivation's code cells (sections 1-9, each of
+    which asserts that eulag.derivation gives the notebook's own working) executed in this process,
+    in order, in one namespace; what each prints must be the committed stream output of that cell."""
     committed = nbformat.read(run_notebook.NOTEBOOK, as_version=4)
     namespace = {"__name__": "__notebook__"}
     import matplotlib
     matplotlib.use("Agg")
-    for i, cell in enumerate(c for c in committed.cells if c.cell_type == "code"):
+    cells = list(_derivation_cells(committed))
+    assert 10 <= len(cells) < sum(c.cell_type == "code" for c in committed.cells)
+    assert sum("same(" in c.source or "assert" in c.source for c in cells) >= 8    # sections 1-8 check
+    for i, cell in enumerate(cells):
         source = "\n".join(line for line in cell.source.splitlines() if not line.lstrip().startswith("%"))
         printed = io.StringIO()
         with contextlib.redirect_stdout(printed):
