@@ -175,6 +175,15 @@ def time_to_reach(runs, method, target):
     return min(ok) if ok else math.nan
 
 
+def outcome(right_kind, error, tol, wrong_extremal):
+    """How one solve of a stability map ended: 'converged' only with the reference's kind *and*
+    every error within tol; else 'wrong extremal' if it returned another extremal (``wrong_extremal``),
+    else 'wrong, unreported' (a solve that raised SolveError is a 'reported failure')."""
+    if right_kind and error <= tol:
+        return "converged"
+    return "wrong extremal" if wrong_extremal else "wrong, unreported"
+
+
 def stability_map(ratios, methods, log=_log):
     """Outcome of eulag.solve with each method at each H/R_s, judged against the reference."""
     grid = []
@@ -193,12 +202,9 @@ def stability_map(ratios, methods, log=_log):
                 row.append("reported failure")
                 continue
             err = lambda b, Rc, ht, d: max(abs(b.R_c - Rc), abs(b.h_top - ht), abs(b.dissipation - d))
-            if band.kind == kind and err(band, R_c, h_top, D) <= tol:
-                row.append("converged")
-            elif any(err(band, t.R_c, t.h_top, t.dissipation) <= tol and t is not truth[0] for t in truth):
-                row.append("wrong extremal")
-            else:
-                row.append("wrong, unreported")
+            row.append(outcome(band.kind == kind, err(band, R_c, h_top, D), tol,
+                               any(err(band, t.R_c, t.h_top, t.dissipation) <= tol and t is not truth[0]
+                                   for t in truth)))
         outcomes[name] = row
         log(f"map {name:16s}: " + ", ".join(f"{o}: {row.count(o)}" for o in OUTCOMES if row.count(o)))
     return outcomes
@@ -217,12 +223,8 @@ def loaded_stability_map(xs, p=LOADED_MAP_LOAD, methods=LOADED_MAP_METHODS, log=
                 row.append("reported failure")
                 continue
             value = band.R_c if kind == "open" else band.h_top
-            if band.kind == kind and abs(value - float(q)) <= tol and abs(band.dissipation - float(D)) <= tol:
-                row.append("converged")
-            elif band.kind != kind:
-                row.append("wrong extremal")
-            else:
-                row.append("wrong, unreported")
+            row.append(outcome(band.kind == kind, max(abs(value - float(q)), abs(band.dissipation - float(D))),
+                               tol, band.kind != kind))
         outcomes[f"{name} (h0/Rs={p:g})"] = row
         log(f"loaded map {name:16s}: " + ", ".join(f"{o}: {row.count(o)}" for o in OUTCOMES if row.count(o)))
     return outcomes
@@ -243,12 +245,7 @@ def layered_stability_map(xs, contrasts=LAYERED_MAP_CONTRASTS, methods=LAYERED_M
                 row.append("reported failure")
                 continue
             err = max(abs(band.R_c - float(R_c)), abs(band.h_top - float(h_top)), abs(band.dissipation - float(D)))
-            if band.kind == kind and err <= tol:
-                row.append("converged")
-            elif band.kind != kind or band.deflected != deflected:
-                row.append("wrong extremal")
-            else:
-                row.append("wrong, unreported")
+            row.append(outcome(band.kind == kind, err, tol, band.kind != kind or band.deflected != deflected))
         outcomes[f"{name} (layered)"] = row
         log(f"layered map {name:16s}: " + ", ".join(f"{o}: {row.count(o)}" for o in OUTCOMES if row.count(o)))
     labels = [f"{x:g} (mu2={m:g})" for m, x, _ in cells]

@@ -640,18 +640,28 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
     return path
 
 
-def plot_layer_map(rows, path, H):
-    """What the least-dissipation band of a two-layer cell does over (mu_2/mu_1, h_1/H)."""
+def layer_map_grid(rows):
+    """The layer map's rows as the drawn image: (contrasts, fractions, grid) with
+    grid[i, j] the index in BEHAVIOURS of the band at fractions[i] (row) and contrasts[j] (column)."""
     import numpy as np
-    from matplotlib.colors import ListedColormap
     from .branches import BEHAVIOURS
-    path = check_figure_path(path)
     contrasts = np.unique([r[0] for r in rows])
     fractions = np.unique([r[1] for r in rows])
     code = {name: i for i, name in enumerate(BEHAVIOURS)}
     grid = np.full((fractions.size, contrasts.size), np.nan)
     for m, f, behaviour, _ in rows:
         grid[np.searchsorted(fractions, f), np.searchsorted(contrasts, m)] = code[behaviour]
+    return contrasts, fractions, grid
+
+
+def plot_layer_map(rows, path, H):
+    """What the least-dissipation band of a two-layer cell does over (mu_2/mu_1, h_1/H)."""
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+    from .branches import BEHAVIOURS
+    path = check_figure_path(path)
+    contrasts, fractions, grid = layer_map_grid(rows)
+    code = {name: i for i, name in enumerate(BEHAVIOURS)}
     colours = ["#4c9be8", "#f2a541", "#7cc47c", "#c97cc4"]
     with plt.rc_context(STYLE):
         fig, ax = plt.subplots(figsize=(5.2, 3.8))

@@ -50,3 +50,27 @@ def test_quick_bench_writes_every_output(tmp_path):
     grid = list(csv.reader(line for line in open(tmp_path / "stability_map.csv") if not line.startswith("#")))
     assert all(cell == "converged" for cell in grid[1][1:]) and grid[1][0] == "reverse"
     assert all(cell == "converged" for cell in grid[2][1:]) and grid[2][0] == "family"
+
+
+def test_time_to_accuracy_is_the_fastest_run_that_reaches_it():
+    runs = [bench.Run("family", 1e-8, 1e-6, 0.01, 10), bench.Run("family", 1e-10, 1e-11, 0.3, 30),
+            bench.Run("family", 1e-12, 1e-13, 0.2, 20), bench.Run("family", 1e-9, 1e-12, 0.05, 5, failed="raised"),
+            bench.Run("bvp", 1e-8, 1e-12, 0.001, 1)]
+    assert bench.time_to_reach(runs, "family", 1e-10) == 0.2
+    assert bench.time_to_reach(runs, "family", 1e-14) != bench.time_to_reach(runs, "family", 1e-14)   # NaN
+
+
+def test_stability_map_counts_a_right_kind_with_wrong_numbers_as_wrong(monkeypatch):
+    # the judgement itself, then the plain map with solvers that return a chosen band
+    assert bench.outcome(True, 1e-12, 1e-10, False) == "converged"
+    assert bench.outcome(True, 1e-6, 1e-10, False) == "wrong, unreported"
+    assert bench.outcome(False, 1e-12, 1e-10, True) == "wrong extremal"
+    import dataclasses
+    import eulag
+    truth = eulag.extremals(0.72)
+    monkeypatch.setattr(bench.reference, "minimum", lambda k: (truth[0].kind, truth[0].R_c, truth[0].h_top,
+                                                               truth[0].dissipation))
+    for returned, expected in ((truth[0], "converged"), (truth[1], "wrong extremal"),
+                               (dataclasses.replace(truth[0], R_c=truth[0].R_c + 1e-4), "wrong, unreported")):
+        monkeypatch.setattr(bench.solvers, "solve", lambda *a, returned=returned, **k: returned)
+        assert bench.stability_map([0.72], ["family"], log=lambda m: None) == {"family": [expected]}

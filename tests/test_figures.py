@@ -31,6 +31,10 @@ def test_layer_figures_draw(tmp_path):
     assert [r[2] for r in rows] == ["closed in the top layer", "refracted", "deflected",
                                     "closed in the bottom layer"]
     assert figures.plot_layer_map(rows, tmp_path / "map.png", 0.8).read_bytes()[:4] == b"\x89PNG"
+    # the drawn image: rows are interface heights (y), columns contrasts (x)
+    contrasts, fractions, grid = figures.layer_map_grid(rows)
+    assert list(contrasts) == [0.5, 2.0] and list(fractions) == [0.1, 0.5]
+    assert grid.tolist() == [[3, 1], [0, 2]]
 
 
 def test_couette_figure_data(tmp_path):
@@ -147,3 +151,20 @@ def test_deflection_figure_marks_the_critical_departure(tmp_path):
     departures = [c for b in bands for c in b.crossings if b.deflected and abs(c.angle_below) > 1.5707963]
     assert len(notes) == len(departures) >= 1
     assert all("30" in n and "0.5" in n for n in notes)
+
+
+def test_fig5_branch_data_are_the_cells_bands():
+    # Fig. 5's samples of the scale-free shots, in the cell's units: the stable parts fold at the
+    # root-found H1 and H2, and at H/R_s = 0.71 they carry the solver's R_c and h_top.
+    import eulag
+    from eulag import figures
+    tr = eulag.transition()
+    bands = {b.kind: b for b in eulag.extremals(0.71) if b.stable}
+    for kind, fold in (("open", tr.H2), ("closed", tr.H1)):
+        k, R_c, h_top, index = figures.branch_curves(kind)
+        stable = index == 0
+        assert abs((k[stable].max() if kind == "open" else k[stable].min()) - fold) < 1e-4
+        near = stable & (np.abs(k - 0.71) < 2e-3)
+        order = np.argsort(k[near])
+        for values, exact in ((R_c, bands[kind].R_c), (h_top, bands[kind].h_top)):
+            assert abs(np.interp(0.71, k[near][order], values[near][order]) - exact) < 1e-4

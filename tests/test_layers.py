@@ -268,3 +268,14 @@ def test_layer_map_agrees_with_direct_minimisation(m, f, behaviour):
     _, b, D = min(results, key=lambda t: t[1].dissipation)
     assert b.kind == best.kind
     assert abs(D / best.dissipation - 1) < 2e-5
+
+
+def test_morse_index_counts_the_jacobi_zeros_in_every_layer():
+    # Weak contrasts (1.05, 0.97, 1.02 from h = 0.1, 0.3, 0.5) barely move the plain cell's extremals
+    # at H/R_s = 0.72, so the refracted bands keep its Morse indices; the open saddle's Jacobi zero
+    # lies above the lowest interface, so a count in the foot's layer alone would call it a minimum.
+    plain = sorted((b.kind, b.morse_index, b.R_c) for b in eulag.extremals(0.72))
+    layered = sorted((b.kind, b.morse_index, b.R_c) for b in
+                     eulag.extremals(0.72, layers=((0.1, 1.05), (0.3, 0.97), (0.5, 1.02))) if not b.deflected)
+    assert [x[:2] for x in layered] == [x[:2] for x in plain] == [("closed", 0), ("open", 0), ("open", 1)]
+    assert all(abs(a[2] - b[2]) < 0.06 for a, b in zip(layered, plain))

@@ -169,3 +169,15 @@ def test_a_cupola_with_its_apex_on_the_loaded_surface_is_shot():
     assert shot.ended == "foot"
     above = FreeEndShot(Cell(0.7, surcharge=0.1), "closed", 0.7 * (1 + 1e-9), 1e-11)
     assert above.ended == "surface"
+
+
+def test_collocation_refuses_a_cupola_whose_apex_lies_above_the_loaded_surface():
+    # H = 0.1 under h0 = 1: the cupola of the plain cell of height 1.1 has its apex near 1/(6.6) > H,
+    # so solve_bvp's closed guess converges to a curve that is no band of this cell
+    from eulag.collocation import Collocation
+    from eulag.model import Cell
+    cell = Cell(0.1, surcharge=1.0)
+    result = Collocation().minimum(cell, "closed", 1e-8)
+    assert not result.success and "apex above the surface" in result.message
+    bands = Collocation().extremals(cell, 1e-8).bands
+    assert [b.kind for b in bands] == ["open"] and all(b.h_top <= cell.H for b in bands)
