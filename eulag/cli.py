@@ -760,9 +760,9 @@ def main(argv=None):
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except OSError as exc:          # e.g. a disk that fills up while writing
+    except OSError as exc:          # e.g. a disk that fills up while writing: a bad output, like the others
         print(f"eulag: error: cannot write {exc.filename or 'output'}: {exc.strerror or exc}", file=sys.stderr)
-        return 1
+        return 2
     except KeyboardInterrupt:
         print("eulag: interrupted", file=sys.stderr)
         return 130

@@ -183,7 +183,7 @@ def test_a_closed_pipe_and_a_full_disk_give_no_traceback():
     p.wait()
     assert "Traceback" not in err and "Exception ignored" not in err
     full = run_process("solve", "--H", "0.3", "--csv", "/dev/full")
-    assert full.returncode == 1 and "Traceback" not in full.stderr
+    assert full.returncode == 2 and "Traceback" not in full.stderr
     assert len(full.stderr.strip().splitlines()) == 1 and "cannot write" in full.stderr
 
 
@@ -307,3 +307,50 @@ def test_loaded_phase_draws_that_loads_branches(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "H2 = 0.5706917765" in out.stdout and fig.read_bytes()[:4] == b"\x89PNG"
     assert not (tmp_path / "phase-profiles.png").exists()       # Fig. 4 is the plain cell's
+
+
+#: A bad-input battery over every command: (arguments, a word the one-line message must contain).
+BATTERY = [
+    ([], "COMMAND"), (["nonsense"], "invalid choice"),
+    (["solve"], "--H"), (["solve", "--H"], "--H"), (["solve", "--H", "abc"], "not a number"),
+    (["solve", "--H", "0"], "H"), (["solve", "--H", "100.0001"], "100.0001"), (["solve", "--H", "nan"], "H"),
+    (["solve", "--H", "0.3", "--Rs", "0"], "Rs"), (["solve", "--H", "0.3", "--Rs", "-1"], "Rs"),
+    (["solve", "--H", "0.3", "--surcharge", "11"], "surcharge"), (["solve", "--H", "0.3", "--surcharge", "inf"], "surcharge"),
+    (["solve", "--H", "0.3", "--method", "nope"], "--method"), (["solve", "--H", "0.3", "--rtol", "0"], "rtol"),
+    (["solve", "--H", "0.3", "--layer", "0.5:2"], "layers"), (["solve", "--H", "0.3", "--layer", "0.1"], "--layer"),
+    (["solve", "--H", "0.3", "--layer", "0.1:-2"], "layers"), (["solve", "--H", "0.3", "--layer", "x:2"], "--layer"),
+    (["solve", "--H", "0.3", "--H", "0.4"], "--H"), (["solve", "--h", "0.3"], "--H"),
+    (["solve", "--H", "0.3", "--bogus", "1"], "--bogus"),
+    (["solve", "--H", "0.3", "--csv", "x.csv", "--plot", "x.csv"], "x.csv"),
+    (["solve", "--H", "0.3", "--plot", "x.txt"], "plot"), (["solve", "--H", "0.3", "--plot", "/nonexistent/x.png"], "plot"),
+    (["solve", "--H", "0.3", "--inner-radius", "1", "--wall-friction", "0.5"], "--inner-radius"),
+    (["derive", "--latex", "3"], "3"), (["derive", "--latex", "--latex"], "--latex"),
+    (["phase", "--num", "3"], "--num"), (["phase", "--Rs", "0"], "Rs"), (["phase", "--surcharge", "-0.1"], "surcharge"),
+    (["phase", "--plot", "p.jpg"], "plot"), (["phase", "--csv", "/nonexistent/p.csv"], "csv"),
+    (["phase", "--wall-friction", "0.5"], "--inner-radius"),
+    (["phase-diagram", "--num", "0"], "--num"), (["phase-diagram", "--num", "401"], "--num"),
+    (["phase-diagram", "--max-load", "-1"], "--max-load"), (["phase-diagram", "--max-load", "nan"], "--max-load"),
+    (["phase-diagram", "--vary", "height"], "--vary"), (["phase-diagram", "--workers", "0"], "--workers"),
+    (["phase-diagram", "--plot", "d.gif"], "plot"),
+    (["sweep", "--from", "0.3"], "--to"), (["sweep", "--to", "0.3"], "--from"),
+    (["sweep", "--from", "0", "--to", "0.5"], "--from"), (["sweep", "--from", "0.3", "--to", "0.5", "--num", "0"], "num"),
+    (["sweep", "--from", "0.3", "--to", "0.5", "--log", "--log"], "--log"),
+    (["sweep", "--from", "0.3", "--to", "0.5", "--layer", "0.4:2"], "layers"),
+    (["sweep", "--from", "0.3", "--to", "0.5", "--surcharge", "20"], "surcharge"),
+    (["layer-map"], "--H"), (["layer-map", "--H", "0.6", "--num-height", "0"], "--num-height"),
+    (["layer-map", "--H", "0.6", "--surcharge", "-1"], "surcharge"), (["layer-map", "--H", "0.6", "--plot", "m.bmp"], "plot"),
+    (["figures", "--out"], "--out"), (["figures", "--out", "/proc/x"], "out"), (["figures", "--out", ""], "out"),
+    (["bench", "--quick", "--quick"], "--quick"), (["bench", "--out", "/etc/hostname"], "out"),
+]
+
+
+def test_bad_input_battery_over_every_command(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    commands = {args[0] for args, _ in BATTERY if args and not args[0].startswith("-")}
+    assert commands >= {"solve", "derive", "phase", "phase-diagram", "sweep", "layer-map", "figures", "bench"}
+    for args, word in BATTERY:
+        out = run(*args)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2 and out.stdout == "", (args, out.returncode, out.stdout)
+        assert len(lines) == 1 and lines[0].startswith("eulag") and word in lines[0], (args, lines)
+    assert list(tmp_path.iterdir()) == []            # no file left behind by a refused command
