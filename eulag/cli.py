@@ -317,10 +317,13 @@ def build_parser():
     p.set_defaults(run=run_layer_map)
 
     p = sub.add_parser("bench", help="work-precision chart, stability map and sweep timing", description=(
-        "Time every method against the mpmath reference on the same problems, map where each "
-        "fails over 1e-3 <= H/Rs <= 100 and across the transition, and time a 1000-point sweep "
-        "against a solve_bvp loop. Writes work_precision.png/.svg, stability_map.png/.svg, "
-        "runs.csv, stability_map.csv and summary.txt."))
+        "Time every method against the mpmath reference on the same problems (plain, loaded and "
+        "two-layer cells), map where each fails over 1e-3 <= H/Rs <= 100 and across the transition, "
+        "under a load and in two-layer cells, time warm eulag.solve against a tuned solve_bvp, and "
+        "time a 1000-point sweep against a solve_bvp loop. Writes work_precision.png/.svg, "
+        "stability_map.png/.svg, stability_map_loaded.png/.svg, stability_map_layered.png/.svg, "
+        "runs.csv, stability_map.csv, stability_map_loaded.csv, stability_map_layered.csv and "
+        "summary.txt."))
     p.add_argument("--quick", action="store_true", help="fewer settings and points")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)

@@ -354,3 +354,16 @@ def test_bad_input_battery_over_every_command(tmp_path, monkeypatch):
         assert out.returncode == 2 and out.stdout == "", (args, out.returncode, out.stdout)
         assert len(lines) == 1 and lines[0].startswith("eulag") and word in lines[0], (args, lines)
     assert list(tmp_path.iterdir()) == []            # no file left behind by a refused command
+
+
+def test_help_lists_what_figures_and_bench_write(capsys):
+    import pathlib
+    import re
+    from eulag import figures
+    text = " ".join(run_here(capsys, "figures", "--help").stdout.split())
+    assert all(name in text for name in figures.CAPTIONS) and f"{len(figures.CAPTIONS)} figures" in text
+    text = " ".join(run_here(capsys, "bench", "--help").stdout.split())
+    written = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "results"   # a committed bench run
+    for path in written.iterdir():
+        stem, suffix = path.stem, path.suffix
+        assert re.search(rf"\b{re.escape(stem)}(\.\w+/)?(\.png/)?\.?{suffix[1:]}\b", text) or path.name in text, path.name
