@@ -394,7 +394,8 @@ def _interface_lines(b):
 
 def _line(b):
     if b.deflected:
-        state = "deflected along an interface (constrained)"
+        state = ("deflected along an interface: " +
+                 ("a constrained minimum" if b.stable else f"a constrained saddle (index {b.morse_index})"))
     elif b.kind == "wall" and b.morse_index is None:
         state = "pinned where an interface meets the cylinder (constrained)"
     else:

@@ -23,10 +23,33 @@ wall band).  The two pieces decouple:
   interface with mu_a cos(phi) = mu_b: a free-end shot stopped there
   (in a Couette cell also a wall band's shot from its contact).
 
-A band is kept when r_b <= r_a.  Deflected bands are not extremals of D, so
-they carry no Morse index (``morse_index`` None); the least dissipation of all
-candidates is the global minimum, checked independently by direct
-minimisation (:mod:`eulag.direct`), which needs no telling.
+A band is kept when r_b <= r_a.  The least dissipation of all candidates is
+the global minimum, checked independently by direct minimisation
+(:mod:`eulag.direct`), which needs no telling.
+
+Stability (:func:`morse_index`).  A deflected band is a minimiser under the
+obstacle h <= h_k of its weak layer, not an extremal of D, so its second
+variation lives on the critical cone: the weight's push on the stretch is
+first order (d(weight)/dh = -mu r**2 != 0), so a perturbation that moves the
+stretch off the interface costs at first order and the stretch is held; what
+remains are the two pieces with their ends on the interface, and they decouple:
+
+* the lower piece has its end held at (r_a, h_k) (as a graph h(r) it is C1 there,
+  h' = 0, and the perturbation vanishes on the contact set): its index is the
+  number of zeros, between r_a and the foot, of the Jacobi field that vanishes
+  at r_a -- the variation of the lower family's start along the interface,
+  which :class:`LowerShot` integrates;
+* the upper piece's end r_b slides along the interface with the end cost
+  S(r_b) = -mu_b w_k r_b**3 / 3: a natural boundary condition P eta' = sigma eta
+  at h_k with P = L_pp, sigma = S'' - L_rp.  With u the free-end family's Jacobi
+  field (it meets the free end's condition) and n its zeros above the
+  interface, Sturm's oscillation argument (the Riccati quotient rho = P u'/u at
+  h_k grows with the eigenvalue and passes sigma once per negative eigenvalue)
+  gives the index n + [rho > sigma].
+
+A lid (r_b on the axis or on a Couette cell's cylinder) has the lower piece's
+index.  The count is checked against the Hessian of a discretised D whose
+stretch is held by the interface (tests/test_layers.py).
 """
 from __future__ import annotations
 
@@ -54,6 +77,31 @@ class LowerShot:
             self.slope = float(refraction.foot_slope(y))
         else:
             self.residual = self.slope = math.nan
+
+
+def upper_boundary_excess(y, w_k, mu_b, mu_a):
+    """rho - sigma at the interface for the upper piece's end state ``y`` (its Jacobi field in
+    columns 4-6): > 0 adds one to the upper piece's index (see the module docstring)."""
+    r, w, phi, _, dr, dw, dphi = (float(v) for v in y[:7])
+    p = math.cos(phi) / math.sin(phi)                       # r' = dr/dh of the graph r(h)
+    q = 1.0 + p * p
+    r_pp = q * (p * r + 2.0 * w) / (r * w)                  # the Euler-Lagrange r'' (derivation)
+    eta = dr + p * dw                                      # the variation of r at fixed h
+    eta_h = -dphi / math.sin(phi) ** 2 + r_pp * dw          # and of r'
+    P = mu_a * r * r * w / q ** 1.5
+    sigma = -2.0 * mu_b * w_k * r - 2.0 * mu_a * r * w * p / math.sqrt(q)    # S'' - L_rp
+    return P * eta_h / eta - sigma
+
+
+def morse_index(w_k, mu_b, mu_a, lower, upper):
+    """The index of a deflected band's second variation on the critical cone (module docstring):
+    the lower piece's conjugate count plus, with an upper piece, its free-end count and one more
+    if the Riccati quotient at the interface exceeds the end condition's sigma."""
+    index = lower.descent.morse_sign_changes()
+    if upper is not None:
+        index += upper.descent.morse_sign_changes()
+        index += int(upper_boundary_excess(upper.descent.y, w_k, mu_b, mu_a) > 0)
+    return index
 
 
 def assemble(cell, w_k, h_k, mu_b, mu_a, lower, upper, rtol, stats):
@@ -96,7 +144,8 @@ def assemble(cell, w_k, h_k, mu_b, mu_a, lower, upper, rtol, stats):
         R_c, deficit = cell.inner_radius, 1.0 - cell.inner_radius
     else:
         R_c, deficit = 0.0, 1.0
-    band = make_band(cell, kind, R_c, h_top, D, deficit, None, _LazyCurve(profile), stats)
+    band = make_band(cell, kind, R_c, h_top, D, deficit, morse_index(w_k, mu_b, mu_a, lower, upper),
+                     _LazyCurve(profile), stats)
     if kind == "wall":
         # a lid meets the cylinder along the interface (horizontally); an upper piece at its junction angle
         angle = contact_angle(cell, h_top) if upper is not None else -math.pi / 2

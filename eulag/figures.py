@@ -47,11 +47,11 @@ def plot_bands(bands, path):
             ax.axhline(height / Rs, color="k", lw=0.7, ls="--")
             ax.text(1.33, height / Rs, f"$\\mu$ = {mu:g} above", ha="right", va="bottom", fontsize=7)
         for i, b in enumerate(bands):
-            state = "along an interface" if b.deflected else \
-                "minimum" if b.stable else "saddle" if b.stable is not None else "unclassified"
+            state = "minimum" if b.stable else "saddle" if b.stable is not None else "unclassified"
+            state = f"along an interface, {state}" if b.deflected else state
             label = (f"{b.kind}, $D/R_s^4$={b.dissipation / Rs**4:.6f} ({state})")
             # the least-dissipation band thick and beneath, so that bands sharing its path show inside it
-            ax.plot(b.r / Rs, b.h / Rs, lw=4.0 if i == 0 else 1.2, ls="-" if b.stable or b.deflected else "--",
+            ax.plot(b.r / Rs, b.h / Rs, lw=4.0 if i == 0 else 1.2, ls="-" if b.stable or b.stable is None else "--",
                     label=label, zorder=3 if i == 0 else 4, alpha=0.75 if i == 0 else 1.0)
             _mark_critical_departures(ax, b, Rs)
         ax.set_xlim(0, 1.35)

@@ -391,7 +391,9 @@ class Band:
     :class:`Cell` it belongs to.  In a layered cell ``crossings`` lists the
     interfaces the band crosses (:class:`Crossing`) and ``segments`` the
     stretches it runs along one (:class:`Segment`); a band with segments is
-    ``deflected``: a constrained minimiser, whose ``morse_index`` is None.
+    ``deflected``: a constrained band (it runs along an interface, held by it), whose
+    ``morse_index`` counts the negative directions of its second variation on the critical
+    cone (the stretch held, its ends moving; :mod:`eulag.deflection`).
     """
     kind: str
     H: float
@@ -408,7 +410,7 @@ class Band:
     cell: Optional[Cell] = dataclasses.field(default=None, repr=False)
     #: Interfaces crossed, from the bottom up (layered cells).
     crossings: tuple = ()
-    #: Stretches along an interface: a deflected band, a constrained minimiser, not an extremal.
+    #: Stretches along an interface: a deflected band, constrained by the interface, not an extremal.
     segments: tuple = ()
     #: A wall band's angle from the vertical where it meets the cylinder (radians, negative: the
     #: band leans inward); cos(angle) = mu_w/mu there.  None for other kinds.

@@ -204,7 +204,7 @@ def test_deflected_band_structure():
     for b in deflected:
         (g,) = b.segments
         assert g.height == 0.45 and g.mu == 1.0 and 0 <= g.r_to < g.r_from
-        assert b.morse_index is None and b.stable is None
+        assert b.morse_index == (0 if b.kind == "closed" else 1) and b.stable == (b.kind == "closed")
         assert b.radius(0.45) == pytest.approx(g.r_from, abs=1e-6)     # where it arrives from below
         r, h = b.point(np.linspace(0, 1, 2001))
         on = np.abs(h - 0.45) < 1e-12
@@ -279,3 +279,137 @@ def test_morse_index_counts_the_jacobi_zeros_in_every_layer():
                      eulag.extremals(0.72, layers=((0.1, 1.05), (0.3, 0.97), (0.5, 1.02))) if not b.deflected)
     assert [x[:2] for x in layered] == [x[:2] for x in plain] == [("closed", 0), ("open", 0), ("open", 1)]
     assert all(abs(a[2] - b[2]) < 0.06 for a, b in zip(layered, plain))
+
+
+# ---------------------------------------------------------------- stability of deflected bands
+
+_GAUSS = np.polynomial.legendre.leggauss(4)
+
+
+def _segment_cost(cell, a, b):
+    """The integral of mu(h) r**2 (H + h0 - h) ds along the straight segment a -> b, split where it
+    crosses an interface (Gauss-Legendre on each part)."""
+    (ra, ha), (rb, hb) = a, b
+    cuts = sorted([0.0, 1.0] + [(h_k - ha) / (hb - ha) for h_k, _ in cell.layers if (ha - h_k) * (hb - h_k) < 0])
+    length, total = math.hypot(rb - ra, hb - ha), 0.0
+    for t0, t1 in zip(cuts[:-1], cuts[1:]):
+        mu = cell.mu(ha + 0.5 * (t0 + t1) * (hb - ha))
+        t = t0 + (t1 - t0) * (_GAUSS[0] + 1) / 2
+        r, h = ra + t * (rb - ra), ha + t * (hb - ha)
+        total += mu * np.sum(_GAUSS[1] * r**2 * (cell.H + cell.surcharge - h)) * (t1 - t0) / 2 * length
+    return total
+
+
+def _polygon_of_deflected_band(band, n):
+    """Nodes of a polygon along a deflected band and the direction each may move in (None: held):
+    the foot and the arrival r_a are held (the stretch between r_b and r_a lies on the interface,
+    where the weight holds it at first order), r_b and every interface crossing move along the
+    interface, the other nodes along their normals, the free end along the surface (open) or the
+    axis (closed)."""
+    (g,) = band.segments
+    r, h = band.point(np.linspace(0, 1, 20001))
+    on = np.nonzero(np.abs(h - g.height) < 1e-10)[0]
+    crossings = [c.height for c in band.crossings if abs(c.height - g.height) > 1e-12]
+    length = np.sum(np.hypot(np.diff(r), np.diff(h)))
+    along = np.array([1.0, 0.0])
+
+    def piece(rr, hh, first_dir, last_dir):
+        cuts = [hh[0]] + sorted((c for c in crossings if min(hh[0], hh[-1]) < c < max(hh[0], hh[-1])),
+                                reverse=bool(hh[-1] < hh[0])) + [hh[-1]]
+        nodes, dirs = [], []
+        for k, (c0, c1) in enumerate(zip(cuts[:-1], cuts[1:])):
+            i0 = 0 if k == 0 else int(np.argmin(np.abs(hh - c0)))
+            i1 = len(hh) - 1 if k == len(cuts) - 2 else int(np.argmin(np.abs(hh - c1)))
+            pts = np.vstack([rr[i0:i1 + 1], hh[i0:i1 + 1]])
+            pts[1, 0], pts[1, -1] = c0, c1                     # crossings exactly on their interface
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=1)))])
+            m = max(4, int(round(n * s[-1] / length)))
+            u = np.linspace(0, s[-1], m + 1)
+            sub = np.vstack([np.interp(u, s, pts[0]), np.interp(u, s, pts[1])])
+            tangent = np.gradient(sub, axis=1)
+            normals = np.vstack([-tangent[1], tangent[0]]) / np.hypot(*tangent)
+            for i in range(0 if k == 0 else 1, m + 1):
+                nodes.append(sub[:, i])
+                dirs.append(first_dir if i == 0 else (last_dir if k == len(cuts) - 2 else along) if i == m
+                            else normals[:, i])
+        return nodes, dirs
+
+    nodes, dirs = piece(r[:on[0] + 1], h[:on[0] + 1], None, None)
+    nodes[-1] = np.array([g.r_from, g.height])
+    arrival = len(nodes) - 1
+    if on[-1] < len(r) - 1:
+        top = along if band.kind == "open" else np.array([0.0, 1.0])
+        up, up_dirs = piece(r[on[-1]:], h[on[-1]:], along, top)
+        up[0] = np.array([g.r_to, g.height])
+        nodes, dirs = nodes + up, dirs + up_dirs
+    return np.array(nodes), dirs, arrival
+
+
+def _held_stretch_hessian_eigenvalues(band, n=40, eps=1e-5):
+    """The Hessian of the polygon's D in the moving nodes' displacements (tridiagonal: each
+    segment couples its two nodes), by central differences of the segments that change."""
+    cell, (g,) = band.cell, band.segments
+    nodes, dirs, arrival = _polygon_of_deflected_band(band, n)
+    w_k = cell.H + cell.surcharge - g.height
+    lid = len(nodes) - 1 == arrival
+
+    def segment(X, k):
+        if k == arrival:                         # the stretch from r_a in to r_b (or the axis)
+            r_b = 0.0 if lid else X[k + 1][0]
+            return g.mu * w_k * (X[k][0] ** 3 - r_b ** 3) / 3
+        return _segment_cost(cell, X[k], X[k + 1])
+    count = len(nodes) - 1 + (1 if lid else 0)
+    free = [i for i, d in enumerate(dirs) if d is not None]
+    hess = np.zeros((len(free), len(free)))
+    for a, i in enumerate(free):
+        for b in range(a, min(len(free), a + 2)):
+            j = free[b]
+            touched = {k for k in (i - 1, i, j - 1, j) if 0 <= k < count}
+            vals = []
+            for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                X = nodes.copy()
+                X[i] = X[i] + si * eps * dirs[i]
+                X[j] = X[j] + sj * eps * dirs[j]
+                vals.append(sum(segment(X, k) for k in touched))
+            hess[a, b] = hess[b, a] = (vals[0] - vals[1] - vals[2] + vals[3]) / (4 * eps**2)
+    return np.linalg.eigvalsh(hess)
+
+
+@pytest.mark.parametrize("x, p, layers", [
+    (0.5, 0.0, ((0.25, 2.0),)),                                  # a lid and a deflected open band
+    (0.4, 0.3, ((0.2, 1.5),)),                                   # under a load
+    (0.6, 0.2, ((0.15, 0.8), (0.3, 2.0), (0.45, 1.2))),          # three layers, loaded: a lid
+])
+def test_deflected_bands_morse_index_against_the_held_stretch_hessian(x, p, layers):
+    bands = [b for b in eulag.extremals(x, layers=layers, surcharge=p) if b.deflected]
+    assert bands
+    for band in bands:
+        eig = _held_stretch_hessian_eigenvalues(band)
+        negative = int(np.sum(eig < 0))
+        assert negative == band.morse_index and band.stable == (negative == 0), (band.kind, eig[:3])
+        assert np.min(np.abs(eig)) > 1e-4                   # no eigenvalue near zero: the count is clear
+    assert sorted(b.morse_index for b in bands) == ([0, 1] if len(layers) == 1 and p == 0 else [0])
+
+
+def test_the_upper_pieces_boundary_term_is_the_derivative_of_its_end_condition():
+    # E = -L_p + S'(r) at the interface (the critical-angle condition, = mu_a r**2 w G with the landing
+    # residual G = cos phi - mu_b/mu_a) changes along the free-end family by dE/dc = -(P eta' - sigma eta):
+    # the boundary term of the second variation, which the index reads, against the slope of G.
+    from eulag import deflection, refraction
+    from eulag.shooting import FreeEndShot
+    for x, p, layers in ((0.5, 0.0, ((0.25, 2.0),)), (0.4, 0.37, ((0.12, 0.9), (0.2, 1.6)))):
+        cell = Cell(x, surcharge=p, layers=layers)
+        h_k, mu_a = layers[-1]
+        mu_b = cell.mu(h_k - 1e-9)
+        w_k = x + p - h_k
+        for R_c in (0.3, 0.45, 0.6):
+            shot = FreeEndShot(cell, "open", R_c, 1e-12, dense=False, stop_at=w_k)
+            assert shot.ended == "interface"
+            y = shot.descent.y
+            r, w, phi = y[0], y[1], y[2]
+            eta = y[4] + math.cos(phi) / math.sin(phi) * y[5]
+            slope = float(refraction.stop_cos_and_slope(y)[1])
+            excess = deflection.upper_boundary_excess(y, w_k, mu_b, mu_a)
+            G = math.cos(phi) - mu_b / mu_a
+            dE = mu_a * (2 * r * w * eta * G + r * r * w * slope)
+            assert abs(excess * eta + dE) < 1e-9 * max(1.0, abs(dE))
