@@ -5,7 +5,10 @@
 Layered solves over random cells; the Couette cell: Fenistein's cell (R_i/R_s = 65/85), the
 transition for mu_w = 0.3, 0.6 and 1 and under a load, the experiment comparison, the R_i -> 0 limit,
 errors against the mpmath reference; solve times over random cells (warm process, each cell fresh:
-the candidate cache is cleared); the cost against the number of layers.
+the candidate cache is cleared); the cost against the number of layers.  The layered transitions
+(slower, a minute or more a cell) alone:
+
+    python benchmarks/readme_numbers.py layered-transitions
 """
 import statistics
 import time
@@ -116,7 +119,32 @@ def many_layers():
     print("cost against the number of layers (H/R_s = 0.8, random frictions 0.7-1.4): " + ", ".join(out))
 
 
+def layered_transitions(only=None):
+    """The transition as a two-layer cell is filled (interfaces fixed), against the plain cell's window."""
+    import sys
+    plain = eulag.transition()
+    print(f"plain cell: H1 = {plain.H1:.10f}, H* = {plain.H_star:.10f}, H2 = {plain.H2:.10f} "
+          f"(window {plain.H2 - plain.H1:.6f})")
+    for h1, m in only or ((0.2, 0.5), (0.2, 2.0), (0.4, 0.5), (0.4, 2.0)):
+        t0 = time.process_time()
+        tr = eulag.transition(layers=((h1, m),))
+        print(f"h1 = {h1:g} R_s, mu2/mu1 = {m:g} ({time.process_time() - t0:.0f} s CPU):")
+        for e in tr.events:
+            print(f"  change at H = {e.H:.10f}: {e.what}, {e.type_before} -> {e.type_after}")
+        for r in tr.ranges:
+            print(f"  minima '{r.type}': {r.start:.10f} ({r.start_is}) to {r.end:.10f} ({r.end_is})")
+        for a, b, lo, hi in tr.windows:
+            print(f"  coexist: {a} & {b}: [{lo:.10f}, {hi:.10f}] (width {hi - lo:.6f})")
+        if tr.unresolved:
+            print(f"  the search found no band at H = {list(tr.unresolved)}")
+        sys.stdout.flush()
+
+
 if __name__ == "__main__":
+    import sys
+    if sys.argv[1:] == ["layered-transitions"]:
+        layered_transitions()
+        sys.exit(0)
     eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5)        # warm: imports and the cached family
     layered_speed()
     many_layers()

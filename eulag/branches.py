@@ -63,15 +63,23 @@ def _fold_band(kind, rtol):
     return dataclasses.replace(band, morse_index=0, stable=True)
 
 
-def transition(Rs=1.0, surcharge=0.0, rtol=None, *, inner_radius=0.0, wall_friction=None):
+def transition(Rs=1.0, surcharge=0.0, rtol=None, *, inner_radius=0.0, wall_friction=None, layers=(),
+               H_range=None, num=40, progress=None):
     """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
 
     The folds are the first stationary points of H/R_s = w/r along the
     scale-free shots (solve_ivp events on r**2 d(w/r)/ds); H_star is the root
     of D_open - D_closed on [H1, H2] (brentq).  With an inner cylinder
     (``inner_radius`` > 0, ``wall_friction``) the transition is from open bands
-    to bands on the cylinder: a :class:`eulag.couette.WallTransition`.
+    to bands on the cylinder: a :class:`eulag.couette.WallTransition`.  With ``layers`` the
+    interfaces stay at their heights as H rises over ``H_range`` (``num`` scan cells): a
+    :class:`eulag.filling.LayeredTransition` with every change of the least-dissipation band.
     """
+    if layers:
+        if inner_radius or wall_friction is not None:
+            raise ValueError("layers: the layered transition is for cells without an inner cylinder")
+        from . import filling
+        return filling.layered_transition(Rs, layers, surcharge, H_range=H_range, num=num, progress=progress)
     if inner_radius or wall_friction is not None:
         from . import couette
         return couette.wall_transition(Rs, inner_radius, wall_friction, surcharge, rtol)

@@ -23,13 +23,15 @@ METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA",
                 "direct-gradient", "direct-random")
 #: Options that take a number, which may be negative (argparse would read "-1e-8" as an option).
 NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer",
-                   "--inner-radius", "--wall-friction", "--workers", "--num-mu", "--num-height")
+                   "--inner-radius", "--wall-friction", "--workers", "--num-mu", "--num-height", "--scan")
 SWEEP_MAX = 100000
 #: Seconds per load of a phase diagram and per value of a Couette diagram on this machine (measured),
 #: for the progress estimates.
 PHASE_SECONDS, WALL_SECONDS = 1.0, 1.0
 #: Seconds of one loaded transition and of drawing its branches (measured, for the estimate).
 LOADED_PHASE_SECONDS, LOADED_PLOT_SECONDS = 1, 5
+#: Seconds of a layered transition with 40 scan cells and its changes located (measured).
+LAYERED_PHASE_SECONDS = 30
 
 
 class UsageError(Exception):
@@ -254,9 +256,18 @@ def build_parser():
         "the Maxwell point H* of equal dissipation, with R_c and h_top there."))
     p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk (default 1)")
     p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0 (default 0)")
+    p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
+                   help="from HEIGHT upward the friction is MU (repeatable): the transition as the layered "
+                        "cell is filled, the interfaces at their heights, H rising from just above the top "
+                        "one to max(1.5 Rs, 2 x its height); every change of the least-dissipation band")
+    p.add_argument("--scan", type=int, default=None, metavar="N",
+                   help="with --layer: the number of cells scanned before the changes are located (default 40)")
+    p.add_argument("--from", dest="start", type=_number, default=None, help="with --layer: the lowest H scanned")
+    p.add_argument("--to", dest="stop", type=_number, default=None, help="with --layer: the highest H scanned")
     _add_wall_flags(p)
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the summary")
-    p.add_argument("--csv", metavar="FILE", help="write the special points as a one-row CSV table")
+    p.add_argument("--csv", metavar="FILE", help="write the special points as a one-row CSV table "
+                                                 "(with --layer: one row per change of the band)")
     p.add_argument("--plot", metavar="FILE", help=(
         "draw the paper's Fig. 5 (every branch near the transition, H1, H*, H2) to FILE and, "
         "without a load, Fig. 4 (profiles, upper radius, h_top with Rs^2/(6H)) to FILE with "
@@ -355,7 +366,7 @@ def run_solve(args):
         print()
     else:
         load = f", surcharge h0 = {best.surcharge:.12g}" if best.surcharge else ""
-        layers = "".join(f", mu = {m:.12g} from h = {h:.12g}" for h, m in best.cell.layers) if best.cell else ""
+        layers = "".join(f", mu = {_exact(m)} from h = {_exact(h)}" for h, m in best.cell.layers) if best.cell else ""
         if best.cell is not None and best.cell.has_wall:
             layers += f", inner cylinder R_i = {best.cell.inner_radius:.12g} with mu_w = {best.cell.wall_friction:.12g}"
         print(f"H = {best.H:.12g}, Rs = {best.Rs:.12g}{load}{layers} (H/Rs = {best.ratio:.12g}), "
@@ -473,6 +484,11 @@ def run_phase(args):
     inner, mu_w = _wall(args, args.Rs)
     _distinct_outputs(csv=args.csv, plot=args.plot)
     output_file(args.csv, "csv")
+    if args.layer:
+        return _layered_phase(args, inner)
+    for flag, value in (("--scan", args.scan), ("--from", args.start), ("--to", args.stop)):
+        if value is not None:
+            raise ValueError(f"{flag} is the scan of a layered cell: give --layer too")
     if inner:
         if args.plot is not None:
             raise ValueError("--plot draws the plain cell's Figs. 4 and 5; the Couette cell's bands are "
@@ -500,6 +516,68 @@ def run_phase(args):
         print("H* : none (no coexistence of the two minima)")
     print(f"H2 = {tr.H2:.12g}  (open fold: R_c = {tr.band_H2.R_c:.12g}, D = {tr.band_H2.dissipation:.12g})")
     return _phase_plots(tr, plot_path)
+
+
+def _layered_phase(args, inner):
+    from . import branches
+    if inner:
+        raise ValueError("--layer: the layered transition is for cells without an inner cylinder")
+    if args.plot is not None:
+        raise ValueError("--plot draws the plain or loaded cell's branches; with --layer use --csv or --json")
+    Cell(max(h for h, _ in args.layer) * 1.001, args.Rs, args.surcharge, tuple(args.layer))   # checks, first
+    num = 40 if args.scan is None else args.scan
+    if not 3 <= num <= 2000:
+        raise ValueError(f"--scan must lie in [3, 2000], not {num}")
+    H_range = None
+    if args.start is not None or args.stop is not None:
+        top = max(h for h, _ in args.layer)
+        H_range = (top * (1 + 1e-3) if args.start is None else args.start,
+                   max(1.5 * args.Rs, 2 * top) if args.stop is None else args.stop)
+        if not top < H_range[0] < H_range[1]:
+            raise ValueError(f"--from and --to must satisfy top interface {top:.12g} < from < to, "
+                             f"not {H_range[0]:.12g}, {H_range[1]:.12g}")
+    _progress(f"{num} layered cells and the changes between them, about "
+              f"{max(1, round(LAYERED_PHASE_SECONDS * (num + 20) / 60))} s")
+    tr = branches.transition(args.Rs, args.surcharge, layers=tuple(args.layer), num=num, H_range=H_range)
+    header = ["H", "what", "band_before", "band_after", "D_before", "D_after"]
+    rows = [[e.H, e.what, e.type_before, e.type_after, _dissipation(e.before), _dissipation(e.after)]
+            for e in tr.events]
+    _write_csv(args.csv, header, rows)
+    if args.json:
+        json.dump({"Rs": tr.Rs, "surcharge": tr.surcharge, "layers": [list(x) for x in tr.layers],
+                   "H_range": list(tr.H_range), "events": [dict(zip(header, r)) for r in rows],
+                   "ranges": [dataclasses.asdict(r) for r in tr.ranges],
+                   "windows": [{"bands": [a, b], "from": lo, "to": hi} for a, b, lo, hi in tr.windows],
+                   "unresolved": list(tr.unresolved)},
+                  sys.stdout, indent=2)
+        print()
+        return 0
+    layers = ", ".join(f"mu = {_exact(m)} from h = {_exact(h)}" for h, m in tr.layers)
+    print(f"Rs = {tr.Rs:.12g}, surcharge h0 = {tr.surcharge:.12g}, {layers}; "
+          f"H from {tr.H_range[0]:.12g} to {tr.H_range[1]:.12g}")
+    print("the least-dissipation band changes:" if rows else "the least-dissipation band keeps its kind")
+    for H, what, before, after, d0, d1 in rows:
+        print(f"  H = {H:.12g}  {what}: {before} -> {after}")
+    print("minima:")
+    for r in tr.ranges:
+        print(f"  {r.type}: {r.start:.12g} ({r.start_is}) to {r.end:.12g} ({r.end_is})")
+    print("two minima coexist:" if tr.windows else "no two minima coexist")
+    for a, b, lo, hi in tr.windows:
+        print(f"  {a} and {b}: {lo:.12g} to {hi:.12g}")
+    if tr.unresolved:
+        print(f"the search found no band at H = {', '.join(f'{H:.12g}' for H in tr.unresolved)}: the ends "
+              f"next to them are located only to that gap")
+    return 0
+
+
+def _exact(x):
+    """x with 12 significant digits, or all of them where 12 would print another number."""
+    text = f"{x:.12g}"
+    return text if float(text) == x else repr(float(x))
+
+
+def _dissipation(band):
+    return "" if band is None else band.dissipation
 
 
 def _phase_plots(tr, plot_path):

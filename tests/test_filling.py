@@ -1,0 +1,70 @@
+"""The transition as a layered cell is filled (eulag.filling): interfaces fixed, H rising."""
+import pytest
+
+import eulag
+from eulag import filling
+from eulag.model import Cell
+
+
+def _plain_limit_check(tr, plain, H1=True):
+    (event,) = [e for e in tr.events if e.type_before.startswith("open")]
+    assert event.what == "equal dissipation" and abs(event.H - plain.H_star) < 1e-10
+    assert abs(event.before.dissipation - event.after.dissipation) < 1e-12
+    (open_range,) = [r for r in tr.ranges if r.type == "open, crossing 1"]
+    assert open_range.end_is == "fold" and abs(open_range.end - plain.H2) < 1e-10
+    if H1:
+        (closed,) = [r for r in tr.ranges if r.type == "closed, crossing 1"]
+        assert closed.start_is == "fold" and abs(closed.start - plain.H1) < 1e-10
+        assert tr.window("open, crossing 1", "closed, crossing 1") == (closed.start, open_range.end)
+
+
+def test_a_vanishing_contrast_gives_the_plain_cells_H_star_and_H2():
+    # quick version of the slow test below: a window around H* and H2 only.  (The lid on the
+    # interface is a constrained minimum for any contrast > 0; it never dissipates least here.)
+    tr = eulag.transition(layers=((0.2, 1 + 1e-12),), H_range=(0.72, 0.745), num=3)
+    _plain_limit_check(tr, eulag.transition(), H1=False)
+    assert {r.type for r in tr.ranges} == {"open, crossing 1", "closed, crossing 1", "lid on h=0.2"}
+
+
+@pytest.mark.slow
+def test_a_vanishing_contrast_gives_the_plain_cells_H1_H_star_and_H2():
+    tr = eulag.transition(layers=((0.2, 1 - 1e-12),), H_range=(0.6, 0.8), num=9)
+    _plain_limit_check(tr, eulag.transition())
+    assert not any(r.type.startswith("lid") for r in tr.ranges)     # no lid under a weaker top
+
+
+def test_layered_transition_rejects_bad_input():
+    with pytest.raises(ValueError, match="layers"):
+        filling.layered_transition(1.0, ())
+    with pytest.raises(ValueError, match="H_range"):
+        filling.layered_transition(1.0, ((0.3, 2.0),), H_range=(0.2, 0.5))
+    with pytest.raises(ValueError, match="num"):
+        filling.layered_transition(1.0, ((0.3, 2.0),), num=2)
+    with pytest.raises(ValueError, match="layers"):
+        eulag.transition(layers=((0.3, 2.0),), inner_radius=0.5, wall_friction=0.5)
+
+
+def _direct_type(x, layers):
+    """The global minimum's type by direct minimisation of a discretised D, untold (both starts)."""
+    from eulag.direct import DirectGradient
+    method = DirectGradient()
+    method.self_check = False
+    cell = Cell(x, layers=layers)
+    best = min((method._minimise(cell, 200, start) for start in ("open", "closed")), key=lambda b: b.dissipation)
+    return best
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("h1, m", [(0.2, 0.5), (0.2, 2.0), (0.4, 0.5), (0.4, 2.0)])
+def test_each_change_of_the_band_against_direct_minimisation(h1, m):
+    layers = ((h1, m),)
+    tr = eulag.transition(layers=layers)
+    assert tr.events
+    for e in tr.events:
+        for x, band in ((e.H - 0.02, e.before), (e.H + 0.02, e.after)):
+            if not tr.H_range[0] < x < tr.H_range[1]:
+                continue
+            mine = eulag.solve(x, layers=layers)
+            direct = _direct_type(x, layers)
+            assert (direct.kind, direct.deflected) == (mine.kind, mine.deflected), (h1, m, e.H, x)
+            assert abs(direct.dissipation / mine.dissipation - 1) < 1e-3
