@@ -202,6 +202,22 @@ def phase_diagram(loads, rtol=None, progress=None, executor=None):
     return parallel.map_in_order(functools.partial(_portable_transition, rtol=rtol), loads, executor, progress)
 
 
+def layered_phase_diagram(loads, layers, H_range=None, num=40, progress=None, executor=None):
+    """The layered transition (:func:`eulag.filling.layered_transition`, R_s = 1) at each load p in
+    ``loads``: per load, the rows (p, H, what, type before, type after, D before, D after) of every
+    change of the least-dissipation band, in the order of ``loads`` (on ``executor`` if given)."""
+    loads = [float(p) for p in loads]
+    work = functools.partial(_layered_changes, layers=tuple(layers), H_range=H_range, num=num)
+    return parallel.map_in_order(work, loads, executor, progress)
+
+
+def _layered_changes(p, layers, H_range, num):
+    from . import filling
+    tr = filling.layered_transition(1.0, layers, p, H_range=H_range, num=num)
+    dis = lambda b: math.nan if b is None else b.dissipation
+    return [(p, e.H, e.what, e.type_before, e.type_after, dis(e.before), dis(e.after)) for e in tr.events]
+
+
 def _portable_transition(p, rtol):
     return parallel.portable_fields(transition(1.0, p, rtol))
 

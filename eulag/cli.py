@@ -260,10 +260,7 @@ def build_parser():
                    help="from HEIGHT upward the friction is MU (repeatable): the transition as the layered "
                         "cell is filled, the interfaces at their heights, H rising from just above the top "
                         "one to max(1.5 Rs, 2 x its height); every change of the least-dissipation band")
-    p.add_argument("--scan", type=int, default=None, metavar="N",
-                   help="with --layer: the number of cells scanned before the changes are located (default 40)")
-    p.add_argument("--from", dest="start", type=_number, default=None, help="with --layer: the lowest H scanned")
-    p.add_argument("--to", dest="stop", type=_number, default=None, help="with --layer: the highest H scanned")
+    _add_layered_scan_flags(p)
     _add_wall_flags(p)
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the summary")
     p.add_argument("--csv", metavar="FILE", help="write the special points as a one-row CSV table "
@@ -284,6 +281,10 @@ def build_parser():
     p.add_argument("--max-load", dest="max_load", type=_number, default=2.0, help="largest h0/Rs (default 2)")
     p.add_argument("--vary", choices=("load", "wall-friction", "inner-radius"), default="load",
                    help="what the diagram varies (default load)")
+    p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
+                   help="from HEIGHT upward the friction is MU (repeatable): at each load, every change of the "
+                        "least-dissipation band as the layered cell is filled (phase --layer), one row each")
+    _add_layered_scan_flags(p)
     _add_wall_flags(p, unit="in units of Rs")
     _add_workers_flag(p)
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
@@ -486,9 +487,7 @@ def run_phase(args):
     output_file(args.csv, "csv")
     if args.layer:
         return _layered_phase(args, inner)
-    for flag, value in (("--scan", args.scan), ("--from", args.start), ("--to", args.stop)):
-        if value is not None:
-            raise ValueError(f"{flag} is the scan of a layered cell: give --layer too")
+    _reject_layered_scan_flags(args)
     if inner:
         if args.plot is not None:
             raise ValueError("--plot draws the plain cell's Figs. 4 and 5; the Couette cell's bands are "
@@ -518,13 +517,15 @@ def run_phase(args):
     return _phase_plots(tr, plot_path)
 
 
-def _layered_phase(args, inner):
-    from . import branches
-    if inner:
-        raise ValueError("--layer: the layered transition is for cells without an inner cylinder")
-    if args.plot is not None:
-        raise ValueError("--plot draws the plain or loaded cell's branches; with --layer use --csv or --json")
-    Cell(max(h for h, _ in args.layer) * 1.001, args.Rs, args.surcharge, tuple(args.layer))   # checks, first
+def _add_layered_scan_flags(p):
+    p.add_argument("--scan", type=int, default=None, metavar="N",
+                   help="with --layer: the number of cells scanned before the changes are located (default 40)")
+    p.add_argument("--from", dest="start", type=_number, default=None, help="with --layer: the lowest H scanned")
+    p.add_argument("--to", dest="stop", type=_number, default=None, help="with --layer: the highest H scanned")
+
+
+def _layered_scan(args):
+    """(num, H_range) of a layered transition from --scan, --from and --to (checked)."""
     num = 40 if args.scan is None else args.scan
     if not 3 <= num <= 2000:
         raise ValueError(f"--scan must lie in [3, 2000], not {num}")
@@ -536,6 +537,23 @@ def _layered_phase(args, inner):
         if not top < H_range[0] < H_range[1]:
             raise ValueError(f"--from and --to must satisfy top interface {top:.12g} < from < to, "
                              f"not {H_range[0]:.12g}, {H_range[1]:.12g}")
+    return num, H_range
+
+
+def _reject_layered_scan_flags(args):
+    for flag, value in (("--scan", args.scan), ("--from", args.start), ("--to", args.stop)):
+        if value is not None:
+            raise ValueError(f"{flag} is the scan of a layered cell: give --layer too")
+
+
+def _layered_phase(args, inner):
+    from . import branches
+    if inner:
+        raise ValueError("--layer: the layered transition is for cells without an inner cylinder")
+    if args.plot is not None:
+        raise ValueError("--plot draws the plain or loaded cell's branches; with --layer use --csv or --json")
+    Cell(max(h for h, _ in args.layer) * 1.001, args.Rs, args.surcharge, tuple(args.layer))   # checks, first
+    num, H_range = _layered_scan(args)
     _progress(f"{num} layered cells and the changes between them, about "
               f"{max(1, round(LAYERED_PHASE_SECONDS * (num + 20) / 60))} s")
     tr = branches.transition(args.Rs, args.surcharge, layers=tuple(args.layer), num=num, H_range=H_range)
@@ -620,6 +638,11 @@ def run_phase_diagram(args):
         raise ValueError(f"--num must lie in [1, 400], not {args.num}")
     if not (math.isfinite(args.max_load) and 0 <= args.max_load <= SURCHARGE_MAX):
         raise ValueError(f"--max-load must lie in [0, {SURCHARGE_MAX:.12g}], not {args.max_load:.12g}")
+    if args.layer:
+        if args.vary != "load" or args.inner_radius or args.wall_friction is not None:
+            raise ValueError("--layer: the layered phase diagram varies the load, without an inner cylinder")
+        return _layered_diagram(args)
+    _reject_layered_scan_flags(args)
     if args.vary != "load" or args.inner_radius or args.wall_friction is not None:
         return _wall_diagram(args)
     _distinct_outputs(csv=args.csv, plot=args.plot)
@@ -643,6 +666,36 @@ def run_phase_diagram(args):
         from .figures import plot_phase_diagram
         junction = branches.junction_load()
         plot_phase_diagram(rows, plot_path, junction if junction[0] <= args.max_load else None)
+    return 0
+
+
+def _layered_diagram(args):
+    import numpy as np
+    from . import branches
+    if args.plot is not None:
+        raise ValueError("--plot draws the plain cell's phase diagram; with --layer use --csv or --json")
+    top = max(h for h, _ in args.layer)
+    for p in np.linspace(0.0, args.max_load, args.num):
+        Cell(top * 1.001, 1.0, float(p), tuple(args.layer))       # bad layers fail here, before any work
+    csv_path = output_file(args.csv, "csv")
+    args.Rs = 1.0
+    num, H_range = _layered_scan(args)
+    _progress(f"{args.num} layered transitions, about "
+              f"{max(1, round(LAYERED_PHASE_SECONDS * (num + 20) / 60 * args.num / args.workers))} s")
+    loads = np.linspace(0.0, args.max_load, args.num)
+    with _pool(args) as executor:
+        per_load = branches.layered_phase_diagram(loads, tuple(args.layer), H_range=H_range, num=num,
+                                                  executor=executor,
+                                                  progress=lambda i, n: _progress(f"{i}/{n} loads") if i < n else None)
+    rows = [list(r) for changes in per_load for r in changes]
+    header = ["h0_over_Rs", "H", "what", "band_before", "band_after", "D_before", "D_after"]
+    _write_csv(csv_path, header, rows)
+    if args.json:
+        _print_json(header, rows)
+    else:
+        print("{:>10s} {:>16s}  {:18s} {}".format("h0_over_Rs", "H", "what", "band before -> after"))
+        for p, H, what, before, after, _, _ in rows:
+            print(f"{p:10.6g} {H:16.12g}  {what:18s} {before} -> {after}")
     return 0
 
 

@@ -367,29 +367,3 @@ def test_help_lists_what_figures_and_bench_write(capsys):
     for path in written.iterdir():
         stem, suffix = path.stem, path.suffix
         assert re.search(rf"\b{re.escape(stem)}(\.\w+/)?(\.png/)?\.?{suffix[1:]}\b", text) or path.name in text, path.name
-
-
-def test_phase_with_layers_gives_the_changes_of_the_band(tmp_path, monkeypatch):
-    # quick: a window around H* and H2 of a vanishing contrast (the full scan is in the slow suite);
-    # the text run reads the JSON run's transition (the same arguments) instead of computing it again
-    from eulag import branches
-    computed = {}
-    real = branches.transition
-    monkeypatch.setattr(branches, "transition", lambda *a, **k: computed.setdefault(repr((a, k)), real(*a, **k)))
-    f = tmp_path / "changes.csv"
-    out = run("phase", "--layer", "0.2:1.000000000001", "--from", "0.72", "--to", "0.745", "--scan", "3",
-              "--json", "--csv", str(f))
-    assert out.returncode == 0, out.stderr
-    data = json.loads(out.stdout)
-    (event,) = data["events"]
-    assert event["what"] == "equal dissipation" and abs(event["H"] - 0.7256343535032) < 1e-10
-    header, row = f.read_text().splitlines()
-    assert header == "H,what,band_before,band_after,D_before,D_after" and "equal dissipation" in row
-    assert any(r["end_is"] == "fold" and abs(r["end"] - 0.7426791858654) < 1e-10 for r in data["ranges"])
-    text = run("phase", "--layer", "0.2:1.000000000001", "--from", "0.72", "--to", "0.745", "--scan", "3")
-    assert "mu = 1.000000000001 from h = 0.2" in text.stdout and "equal dissipation" in text.stdout
-    for args, word in ((["phase", "--scan", "5"], "--scan"), (["phase", "--layer", "0.2:2", "--from", "0.1"], "--from"),
-                       (["phase", "--layer", "0.2:2", "--scan", "2"], "--scan"),
-                       (["phase", "--layer", "0.2:2", "--plot", "x.png"], "--plot")):
-        bad = run(*args)
-        assert bad.returncode == 2 and word in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

@@ -1,4 +1,6 @@
 """The transition as a layered cell is filled (eulag.filling): interfaces fixed, H rising."""
+import json
+
 import pytest
 
 import eulag
@@ -18,12 +20,48 @@ def _plain_limit_check(tr, plain, H1=True):
         assert tr.window("open, crossing 1", "closed, crossing 1") == (closed.start, open_range.end)
 
 
-def test_a_vanishing_contrast_gives_the_plain_cells_H_star_and_H2():
+def test_a_vanishing_contrast_gives_the_plain_cells_H_star_and_H2(tmp_path, monkeypatch):
     # quick version of the slow test below: a window around H* and H2 only.  (The lid on the
     # interface is a constrained minimum for any contrast > 0; it never dissipates least here.)
+    # The same transition then serves `eulag phase --layer` and `phase-diagram --layer`, in process:
+    # the CLI's calls read it instead of computing it again.
     tr = eulag.transition(layers=((0.2, 1 + 1e-12),), H_range=(0.72, 0.745), num=3)
     _plain_limit_check(tr, eulag.transition(), H1=False)
     assert {r.type for r in tr.ranges} == {"open, crossing 1", "closed, crossing 1", "lid on h=0.2"}
+    calls = []
+
+    def computed(Rs, layers, surcharge, H_range=None, num=40, progress=None):
+        calls.append((Rs, layers, surcharge, H_range, num))
+        return tr
+    monkeypatch.setattr(filling, "layered_transition", computed)
+    from test_cli import run
+    f = tmp_path / "changes.csv"
+    out = run("phase", "--layer", "0.2:1.000000000001", "--from", "0.72", "--to", "0.745", "--scan", "3",
+              "--json", "--csv", str(f))
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    (event,) = data["events"]
+    assert event["what"] == "equal dissipation" and event["H"] == tr.events[0].H
+    header, row = f.read_text().splitlines()
+    assert header == "H,what,band_before,band_after,D_before,D_after" and "equal dissipation" in row
+    assert any(r["end_is"] == "fold" and r["end"] == tr.ranges[-1].end for r in data["ranges"])
+    text = run("phase", "--layer", "0.2:1.000000000001", "--from", "0.72", "--to", "0.745", "--scan", "3")
+    assert "mu = 1.000000000001 from h = 0.2" in text.stdout and "equal dissipation" in text.stdout
+    diagram = run("phase-diagram", "--layer", "0.2:1.000000000001", "--from", "0.72", "--to", "0.745",
+                  "--scan", "3", "--num", "1", "--max-load", "0", "--json")
+    assert diagram.returncode == 0, diagram.stderr
+    (row,) = json.loads(diagram.stdout)
+    assert row["h0_over_Rs"] == 0 and row["H"] == event["H"] and row["what"] == "equal dissipation"
+    # every call asked for this cell and scan
+    assert {c[1:] for c in calls} == {(((0.2, 1.000000000001),), 0.0, (0.72, 0.745), 3)}
+    for args, word in ((["phase", "--scan", "5"], "--scan"), (["phase", "--layer", "0.2:2", "--from", "0.1"], "--from"),
+                       (["phase", "--layer", "0.2:2", "--scan", "2"], "--scan"),
+                       (["phase", "--layer", "0.2:2", "--plot", "x.png"], "--plot"),
+                       (["phase-diagram", "--scan", "4"], "--scan"),
+                       (["phase-diagram", "--layer", "0.2:2", "--vary", "wall-friction"], "--layer"),
+                       (["phase-diagram", "--layer", "0.2:2", "--plot", "d.png"], "--plot")):
+        bad = run(*args)
+        assert bad.returncode == 2 and word in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.slow
