@@ -312,7 +312,9 @@ def band_behaviour(band):
         return "deflected"
     if band.kind == "open":
         return "refracted"
-    return "closed in the top layer" if band.crossings else "closed in the bottom layer"
+    # by where the apex lies, not by the crossings recorded: a contrast of exactly 1 records none
+    interfaces = [h for h, _ in band.cell.layers] if band.cell is not None else []
+    return "closed in the top layer" if interfaces and band.h_top > min(interfaces) else "closed in the bottom layer"
 
 
 def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, surcharge=0.0):
@@ -333,3 +335,17 @@ def _layer_cell(cell, H, Rs, surcharge, portable):
     m, f = cell
     band = solvers.solve(Cell(H, Rs, surcharge, layers=((f * H, m),)))
     return (m, f, band_behaviour(band), parallel.portable(band) if portable else band)
+
+
+def layer_map_boundaries(H, rows, Rs=1.0, surcharge=0.0, progress=None):
+    """The boundaries of a :func:`layer_map` (its ``rows``), root-found along the grid lines between
+    cells of different behaviours (:mod:`eulag.boundaries`): a list of BoundaryPoint with x the
+    contrast mu_2/mu_1 and y the interface height fraction h_1/H."""
+    from . import boundaries
+    xs = sorted({r[0] for r in rows})
+    ys = sorted({r[1] for r in rows})
+    labels = [[None] * len(ys) for _ in xs]
+    for m, f, behaviour, _ in rows:
+        labels[xs.index(m)][ys.index(f)] = behaviour
+    cell_of = lambda m, f: Cell(H, Rs, surcharge, layers=((f * H, m),))
+    return boundaries.map_boundaries(xs, ys, labels, cell_of, log_x=True, progress=progress)

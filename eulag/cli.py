@@ -323,6 +323,10 @@ def build_parser():
     p.add_argument("--num-height", dest="num_height", type=int, default=9,
                    help="number of interface heights (default 9)")
     _add_workers_flag(p)
+    p.add_argument("--boundaries", action="store_true", help=(
+        "root-find the boundaries between behaviours on every grid line between two of them (equal "
+        "dissipation, or where one ceases to exist): printed, in the CSV/JSON (a 'row' column: cell or "
+        "boundary) and drawn on the plot; seconds each"))
     p.add_argument("--csv", metavar="FILE", help="write the table as CSV")
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
     p.add_argument("--plot", metavar="FILE", help="draw the map (.png, .pdf, .svg)")
@@ -826,16 +830,28 @@ def run_layer_map(args):
                                   surcharge=args.surcharge)
     header = ["mu_ratio", "height_fraction", "behaviour", "kind", "R_c", "h_top", "dissipation"]
     table = [[m, f, what, b.kind, b.R_c, b.h_top, b.dissipation] for m, f, what, b in rows]
+    points = None
+    if args.boundaries:
+        _progress("root-finding the boundaries on every grid line between two behaviours (seconds each)")
+        points = branches.layer_map_boundaries(args.H, rows, args.Rs, args.surcharge)
+        header = ["row"] + header + ["boundary_is", "D_gap"]
+        table = ([["cell"] + r + ["", ""] for r in table] +
+                 [["boundary", q.x, q.y, f"{q.between[0]} | {q.between[1]}", "", "", "", "", q.what, q.D_gap]
+                  for q in points])
     _write_csv(csv_path, header, table)
     if args.json:
         _print_json(header, table)
     else:
-        print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(*header))
-        for m, f, what, kind, R_c, h_top, D in table:
+        cells = [r[1:8] for r in table if r[0] == "cell"] if points is not None else table
+        print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(*header[1:8] if points else header))
+        for m, f, what, kind, R_c, h_top, D in cells:
             print(f"{m:10.6g} {f:15.6g} {what:>27s} {kind:>6s} {R_c:16.12g} {h_top:16.12g} {D:16.12g}")
+        for q in points or ():
+            print(f"boundary at mu_ratio = {q.x:.12g}, height_fraction = {q.y:.12g}: {q.between[0]} | "
+                  f"{q.between[1]} ({q.what}; the two bands differ in D by {q.D_gap:.2g})")
     if plot_path:
         from .figures import plot_layer_map
-        plot_layer_map(rows, plot_path, args.H / args.Rs)
+        plot_layer_map(rows, plot_path, args.H / args.Rs, points)
     return 0
 
 

@@ -88,8 +88,13 @@ def _direct_type(x, layers):
     method = DirectGradient()
     method.self_check = False
     cell = Cell(x, layers=layers)
-    best = min((method._minimise(cell, 200, start) for start in ("open", "closed")), key=lambda b: b.dissipation)
-    return best
+    found = []
+    for start in ("open", "closed"):
+        try:
+            found.append(method._minimise(cell, 200, start))
+        except eulag.SolveError:        # this start did not converge: the other one decides
+            pass
+    return min(found, key=lambda b: b.dissipation)
 
 
 @pytest.mark.slow
@@ -104,5 +109,53 @@ def test_each_change_of_the_band_against_direct_minimisation(h1, m):
                 continue
             mine = eulag.solve(x, layers=layers)
             direct = _direct_type(x, layers)
-            assert (direct.kind, direct.deflected) == (mine.kind, mine.deflected), (h1, m, e.H, x)
+            assert direct.kind == mine.kind, (h1, m, e.H, x)
+            if mine.deflected:          # a lid: the polygon's apex lies on the interface (to a node)
+                assert mine.kind == "closed" and abs(direct.h_top - h1) < 3 * x / 200, (h1, m, x, direct.h_top)
+            elif mine.kind == "closed":
+                assert abs(direct.h_top - mine.h_top) < 0.01 and abs(direct.h_top - h1) > 3 * x / 200
+            else:
+                assert abs(direct.R_c - mine.R_c) < 0.01
             assert abs(direct.dissipation / mine.dissipation - 1) < 1e-3
+
+
+# ---------------------------------------------------------------- exact boundaries of a layer map
+
+def test_a_layer_map_boundary_is_root_found_on_its_grid_line():
+    # H/R_s = 0.8 with a slippery top (mu_2/mu_1 = 0.25): a cupola closed in the top layer at
+    # h_1/H = 0.1, a refracted band at 0.2; the boundary between is an equal-dissipation point
+    from eulag import boundaries, branches
+    H, m = 0.8, 0.25
+    cell_at = lambda t: Cell(H, layers=(((0.1 + 0.1 * t) * H, m),))
+    t, what, gap, beyond = boundaries.locate(cell_at, "closed in the top layer", "refracted")
+    assert what == "equal dissipation" and beyond == "refracted" and gap < 1e-13
+    f = 0.1 + 0.1 * t
+    assert abs(f - 0.1178177013) < 1e-9
+    below, above = (eulag.solve(H, layers=((x * H, m),)) for x in (f - 1e-6, f + 1e-6))
+    assert branches.band_behaviour(below) == "closed in the top layer"
+    assert branches.band_behaviour(above) == "refracted"
+    # the curve machinery chains points of one pair and splits far ones
+    pts = [boundaries.BoundaryPoint(x, y, ("a", "b"), what, 0.0) for x, y in ((1, 0.1), (1.2, 0.2), (4, 0.9))]
+    (chains,) = boundaries.curves(pts, (0.23, 0.1), log_x=True).values()
+    assert [len(c) for c in chains] == [2, 1]
+
+
+@pytest.mark.slow
+def test_layer_map_boundaries_against_direct_minimisation():
+    # H/R_s = 0.8, 7 contrasts x 5 heights: every boundary point root-found, and on either side of it
+    # direct minimisation (untold) agrees on what the least-dissipation band does
+    import numpy as np
+    from eulag import branches
+    H = 0.8
+    rows = branches.layer_map(H, np.geomspace(0.25, 4.0, 7), np.linspace(0.1, 0.9, 5))
+    points = branches.layer_map_boundaries(H, rows)
+    assert len(points) >= 8 and all(p.D_gap < 1e-10 for p in points)
+    for p in points:
+        for side, expected in ((-1, p.between[0]), (1, p.between[1])):
+            vertical = p.x in {r[0] for r in rows}            # on a line of fixed contrast: along h_1/H
+            m, f = (p.x, p.y + side * 0.01) if vertical else (p.x * (1 + side * 0.02), p.y)
+            layers = ((f * H, m),)
+            mine = eulag.solve(H, layers=layers)
+            assert branches.band_behaviour(mine) == expected, (p, side)
+            direct = _direct_type(H, layers)
+            assert direct.kind == mine.kind and abs(direct.dissipation / mine.dissipation - 1) < 1e-3, (p, side)
