@@ -155,7 +155,7 @@ def _loaded_transition(Rs, p, rtol):
                       surcharge=p * Rs, H1_kind=H1_kind)
 
 
-def loaded_branch(p, kind, num=200, rtol=1e-8):
+def loaded_branch(p, kind, num=120, rtol=1e-8):
     """Samples of one branch at the load p = h0/R_s for plotting: H/R_s, R_c/R_s, h_top/R_s and the
     Morse index of each band, from the minimum's end inwards (R_c from 1 down; the apex depth from
     deep down to the junction).  One shot per sample (:func:`eulag.shooting.branch_shot`), only
@@ -163,6 +163,11 @@ def loaded_branch(p, kind, num=200, rtol=1e-8):
     p = check_surcharge(p, 1.0)
     if kind not in ("open", "closed"):
         raise ValueError(f"kind must be 'open' or 'closed', not {kind!r}")
+    return tuple(a.copy() for a in _loaded_branch(p, kind, int(num), float(rtol)))
+
+
+@functools.lru_cache(maxsize=16)
+def _loaded_branch(p, kind, num, rtol):
     grid = shooting.branch_grid(kind, num)
     # the geometric grids are coarse near the folds: add even ones (R_c, and the apex depth)
     even = np.linspace(0.01, 0.99, num) if kind == "open" else np.linspace(0.005, 1.5, num)

@@ -97,19 +97,23 @@ def test_comparison_with_the_experimental_fit():
 
 
 def test_loaded_branches_of_fig5_fold_where_the_transition_says(tmp_path):
-    # The loaded Fig. 5 draws sampled branches; their turning points must be the root-found folds,
-    # the Morse index must change there, and the load must shift the branches (not the plain ones).
+    # The loaded Fig. 5 draws sampled branches; their turning points must be the root-found H2 and
+    # junction H1 (above p_J the stable cupolas end where the apex reaches the surface), and the Morse
+    # index must change there.  p = 0.3 and the plot's own sampling: `phase --surcharge 0.3 --plot`
+    # (test_cli) reads the same cached branches.
     import eulag
     from eulag import branches, figures
-    p = 0.03
+    p = 0.3
     tr = eulag.transition(surcharge=p)
-    H_open, _, _, i_open = branches.loaded_branch(p, "open", num=80)
-    H_closed, _, h_top, i_closed = branches.loaded_branch(p, "closed", num=80)
-    assert abs(H_open[i_open == 0].max() - tr.H2) < 2e-4 and abs(H_closed[i_closed == 0].min() - tr.H1) < 2e-4
-    for index in (i_open, i_closed):        # minima first, then saddles past each fold
-        assert index[0] == 0 and 1 in index and np.all(np.diff(index) >= 0)
-    assert np.all(H_open[i_open == 0] <= tr.H2 + 1e-9) and np.all(H_closed[i_closed == 0] >= tr.H1 - 1e-9)
+    assert tr.H1_kind == "junction"
+    H_open, _, _, i_open = branches.loaded_branch(p, "open")
+    H_closed, _, h_top, i_closed = branches.loaded_branch(p, "closed")
+    assert abs(H_open[i_open == 0].max() - tr.H2) < 2e-4 and abs(H_closed.min() - tr.H1) < 2e-4
+    assert i_open[0] == 0 and 1 in i_open and np.all(np.diff(i_open) >= 0)    # minima, then saddles
+    assert set(i_closed) == {0}                                               # no fold: a junction
+    assert np.all(H_open[i_open == 0] <= tr.H2 + 1e-9) and np.all(H_closed >= tr.H1 - 1e-9)
     assert np.all(h_top <= H_closed + 1e-12)                 # every cupola's apex under its surface
+    assert abs(h_top[np.argmin(H_closed)] - H_closed.min()) < 1e-3        # at the junction the apex is at it
     assert figures.plot_phase(tr, tmp_path / "f5.png").read_bytes()[:4] == b"\x89PNG"
 
 

@@ -98,9 +98,10 @@ def test_surface_bulk_relation(k, frac):
     assert abs(upper.R_c - b.R_c) < 1e-10
 
 
-@pytest.mark.parametrize("k", [0.05, pytest.param(0.4, marks=pytest.mark.slow), 0.72,
+@pytest.mark.parametrize("k", [0.05, pytest.param(0.4, marks=pytest.mark.slow), pytest.param(0.72, marks=pytest.mark.slow),
                                pytest.param(1.2, marks=pytest.mark.slow), pytest.param(2.0, marks=pytest.mark.slow)])
 def test_forward_and_reverse_shooting_agree(k):
+    # 0.05 is the quick version; the coexistence region (0.72) is covered by default in test_methods
     rev = eulag.extremals(k, method="reverse")
     fwd = eulag.extremals(k, method="forward")
     for f in fwd:       # forward may miss saddles near the spiral; what it finds must match
