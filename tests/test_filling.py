@@ -159,3 +159,14 @@ def test_layer_map_boundaries_against_direct_minimisation():
             assert branches.band_behaviour(mine) == expected, (p, side)
             direct = _direct_type(H, layers)
             assert direct.kind == mine.kind and abs(direct.dissipation / mine.dissipation - 1) < 1e-3, (p, side)
+
+
+def test_phase_map_of_a_layered_cell_labels_every_cell():
+    from eulag import boundaries, branches
+    rows = boundaries.phase_map(0.3, [0.6, 1.0], [0.5, 2.0])
+    assert [(x, m) for x, m, _, _ in rows] == [(0.6, 0.5), (0.6, 2.0), (1.0, 0.5), (1.0, 2.0)]
+    for x, m, what, band in rows:
+        assert what == branches.band_behaviour(band) and band.H == x and band.cell.layers == ((0.3, m),)
+    assert [r[2] for r in rows] == ["refracted", "deflected", "closed in the top layer", "closed in the bottom layer"]
+    with pytest.raises(ValueError, match="ratios"):
+        boundaries.phase_map(0.3, [0.2, 0.5], [2.0])
