@@ -33,6 +33,22 @@ from .model import Cell, SolveError
 XTOL = 1e-7
 
 
+#: What the least-dissipation band of a two-layer cell does (see :func:`band_behaviour`).
+BEHAVIOURS = ("refracted", "deflected", "closed in the bottom layer", "closed in the top layer")
+
+
+def band_behaviour(band):
+    """'refracted' (an open band that crosses the interface), 'deflected' (runs along it), or
+    'closed in the bottom/top layer' (a cupola whose apex lies below/above every interface it meets)."""
+    if band.deflected:
+        return "deflected"
+    if band.kind == "open":
+        return "refracted"
+    # by where the apex lies, not by the crossings recorded: a contrast of exactly 1 records none
+    interfaces = [h for h, _ in band.cell.layers] if band.cell is not None else []
+    return "closed in the top layer" if interfaces and band.h_top > min(interfaces) else "closed in the bottom layer"
+
+
 @dataclasses.dataclass(frozen=True)
 class BoundaryPoint:
     """A point (x, y) of the map's boundary between behaviours ``between`` (below, above along the
@@ -48,7 +64,6 @@ class BoundaryPoint:
 def _behaviours(cell):
     """{behaviour: least-dissipation minimum of that behaviour}, the behaviour of the least band, that band."""
     from . import solvers
-    from .branches import band_behaviour
     bands = solvers.extremals(cell)
     best = {}
     for b in bands:
@@ -103,10 +118,10 @@ def locate(cell_at, A, B, xtol=XTOL):
     return 0.5 * (lo + hi), "existence limit", abs(least_hi.dissipation - least_lo.dissipation), C
 
 
-def map_boundaries(xs, ys, labels, cell_of, log_x=False, progress=None):
+def map_boundaries(xs, ys, labels, cell_of, log_x=False, log_y=False, progress=None):
     """Every boundary point of a map whose cell (x, y) is cell_of(x, y) and whose label at grid
     point (i, j) is labels[i][j] (x = xs[i], y = ys[j]); each grid line between two labels is
-    root-found (``log_x``: along log x)."""
+    root-found (``log_x``, ``log_y``: along log x, log y)."""
     points = []
     lines = []
     for i in range(len(xs)):
@@ -116,10 +131,8 @@ def map_boundaries(xs, ys, labels, cell_of, log_x=False, progress=None):
             if j + 1 < len(ys) and labels[i][j] != labels[i][j + 1]:
                 lines.append(((xs[i], ys[j]), (xs[i], ys[j + 1]), labels[i][j], labels[i][j + 1]))
     for n, ((x0, y0), (x1, y1), A, B) in enumerate(lines):
-        if log_x:
-            along = lambda t: (math.exp((1 - t) * math.log(x0) + t * math.log(x1)), (1 - t) * y0 + t * y1)
-        else:
-            along = lambda t: ((1 - t) * x0 + t * x1, (1 - t) * y0 + t * y1)
+        mix = lambda a, b, t, log: math.exp((1 - t) * math.log(a) + t * math.log(b)) if log else (1 - t) * a + t * b
+        along = lambda t: (mix(x0, x1, t, log_x), mix(y0, y1, t, log_y))
         try:
             t, what, gap, beyond = locate(lambda t: cell_of(*along(t)), A, B)
         except SolveError:          # a cell on the line without any band found: no point there
@@ -131,12 +144,12 @@ def map_boundaries(xs, ys, labels, cell_of, log_x=False, progress=None):
     return points
 
 
-def curves(points, steps, log_x=False):
+def curves(points, steps, log_x=False, log_y=False):
     """The boundary points of each pair of behaviours chained into polylines by nearest neighbours,
     a new curve where the next point is more than about two grid steps away (``steps`` = (dx, dy),
-    dx in log x with ``log_x``): {frozenset pair: [[(x, y), ...], ...]}."""
+    in log x or log y with ``log_x``, ``log_y``): {frozenset pair: [[(x, y), ...], ...]}."""
     dx, dy = steps
-    scale = lambda q: np.array([(math.log(q[0]) if log_x else q[0]) / dx, q[1] / dy])
+    scale = lambda q: np.array([(math.log(q[0]) if log_x else q[0]) / dx, (math.log(q[1]) if log_y else q[1]) / dy])
     out = {}
     for pair in {frozenset(p.between) for p in points}:
         todo = sorted(((p.x, p.y) for p in points if frozenset(p.between) == pair), key=lambda q: tuple(scale(q)))
@@ -170,7 +183,19 @@ def phase_map(h1, ratios, contrasts, surcharge=0.0, progress=None, executor=None
 
 
 def _phase_cell(cell, h1, surcharge, portable):
-    from . import branches, parallel, solvers
+    from . import parallel, solvers
     x, m = cell
     band = solvers.solve(Cell(x, 1.0, surcharge, ((h1, m),)))
-    return (x, m, branches.band_behaviour(band), parallel.portable(band) if portable else band)
+    return (x, m, band_behaviour(band), parallel.portable(band) if portable else band)
+
+
+def phase_map_boundaries(h1, rows, surcharge=0.0, progress=None):
+    """The boundaries of a :func:`phase_map` (its ``rows``): BoundaryPoint with x = H/R_s and
+    y = mu_2/mu_1, root-found along the grid lines (the contrast in log)."""
+    xs = sorted({r[0] for r in rows})
+    ys = sorted({r[1] for r in rows})
+    labels = [[None] * len(ys) for _ in xs]
+    for x, m, behaviour, _ in rows:
+        labels[xs.index(x)][ys.index(m)] = behaviour
+    return map_boundaries(xs, ys, labels, lambda x, m: Cell(x, 1.0, surcharge, ((h1, m),)), log_y=True,
+                          progress=progress)

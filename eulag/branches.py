@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from . import parallel, reverse, shooting
+from .boundaries import band_behaviour
 from .model import Band, Cell, SolveError, SolverStats, check_Rs, check_cell, check_rtol, check_surcharge
 from .family import FamilyMethod
 from .shooting import brentq, scale_free_shot
@@ -306,22 +307,6 @@ def _portable_sweep(ks, rtol):
 
 # ----------------------------------------------------------------- layered cells
 
-#: What the least-dissipation band of a two-layer cell does (see :func:`band_behaviour`).
-BEHAVIOURS = ("refracted", "deflected", "closed in the bottom layer", "closed in the top layer")
-
-
-def band_behaviour(band):
-    """'refracted' (an open band that crosses the interface), 'deflected' (runs along it), or
-    'closed in the bottom/top layer' (a cupola whose apex lies below/above every interface it meets)."""
-    if band.deflected:
-        return "deflected"
-    if band.kind == "open":
-        return "refracted"
-    # by where the apex lies, not by the crossings recorded: a contrast of exactly 1 records none
-    interfaces = [h for h, _ in band.cell.layers] if band.cell is not None else []
-    return "closed in the top layer" if interfaces and band.h_top > min(interfaces) else "closed in the bottom layer"
-
-
 def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, surcharge=0.0):
     """The least-dissipation band of the two-layer cell (H, Rs, surcharge, layers=((f H, m),)) for
     every contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.
@@ -346,7 +331,7 @@ def layer_map_boundaries(H, rows, Rs=1.0, surcharge=0.0, progress=None):
     """The boundaries of a :func:`layer_map` (its ``rows``), root-found along the grid lines between
     cells of different behaviours (:mod:`eulag.boundaries`): a list of BoundaryPoint with x the
     contrast mu_2/mu_1 and y the interface height fraction h_1/H."""
-    from . import boundaries
+    from . import boundaries                # noqa: F811
     xs = sorted({r[0] for r in rows})
     ys = sorted({r[1] for r in rows})
     labels = [[None] * len(ys) for _ in xs]

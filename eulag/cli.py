@@ -346,9 +346,10 @@ def build_parser():
 
     p = sub.add_parser("figures", help="recompute the paper's figures", description=(
         "Recompute the paper's Figs. 2-5 (fig2, fig3, fig4, fig5) and limits (the asymptotic "
-        "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection and "
-        "layer_map (two-layer cells), couette (Fenistein's split-bottom Couette cell): 11 "
-        "figures, each as PNG and PDF, with captions in index.md."))
+        "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection, "
+        "layer_map and layer_phase (two-layer cells, with the root-found boundaries also as CSV), "
+        "couette (Fenistein's split-bottom Couette cell, with its diagrams' CSV): 12 figures, each as "
+        "PNG and PDF, with captions in index.md."))
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
     p.set_defaults(run=run_figures)
     return parser

@@ -645,7 +645,7 @@ def layer_map_grid(rows):
     """The layer map's rows as the drawn image: (contrasts, fractions, grid) with
     grid[i, j] the index in BEHAVIOURS of the band at fractions[i] (row) and contrasts[j] (column)."""
     import numpy as np
-    from .branches import BEHAVIOURS
+    from .boundaries import BEHAVIOURS
     contrasts = np.unique([r[0] for r in rows])
     fractions = np.unique([r[1] for r in rows])
     code = {name: i for i, name in enumerate(BEHAVIOURS)}
@@ -655,44 +655,76 @@ def layer_map_grid(rows):
     return contrasts, fractions, grid
 
 
+def _draw_behaviour_map(ax, rows, points, log_x, log_y):
+    """One map of behaviours (rows (x, y, behaviour, band)) with its boundary curves; the legend handles."""
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+    from .boundaries import BEHAVIOURS
+    xs, ys, grid = layer_map_grid(rows)
+    code = {name: i for i, name in enumerate(BEHAVIOURS)}
+    colours = ["#4c9be8", "#f2a541", "#7cc47c", "#c97cc4"]
+    fx = (np.log, np.exp) if log_x else (lambda v: v, lambda v: v)
+    fy = (np.log, np.exp) if log_y else (lambda v: v, lambda v: v)
+    edges = lambda v: np.concatenate([[1.5 * v[0] - 0.5 * v[1]], (v[1:] + v[:-1]) / 2, [1.5 * v[-1] - 0.5 * v[-2]]])
+    ax.pcolormesh(fx[1](edges(fx[0](xs))), fy[1](edges(fy[0](ys))), grid, cmap=ListedColormap(colours),
+                  vmin=-0.5, vmax=3.5, shading="flat")
+    for log, axis, setter in ((log_x, ax.xaxis, ax.set_xscale), (log_y, ax.yaxis, ax.set_yscale)):
+        if log:
+            setter("log")
+            axis.set_major_locator(matplotlib.ticker.FixedLocator([0.25, 0.5, 1, 2, 4]))
+            axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    handles = [matplotlib.patches.Patch(color=c, label=n) for c, n in zip(colours, BEHAVIOURS) if code[n] in grid]
+    if points:
+        from .boundaries import curves
+        step = lambda v, f: float(np.diff(f(v)).max()) if v.size > 1 else 1.0
+        for chains in curves(points, (step(xs, fx[0]), step(ys, fy[0])), log_x=log_x, log_y=log_y).values():
+            for chain in chains:
+                cx, cy = zip(*chain)
+                ax.plot(cx, cy, "-o", color="k", lw=1.1, ms=2.5, zorder=4)
+        handles.append(matplotlib.lines.Line2D([], [], color="k", lw=1.1, marker="o", ms=2.5,
+                                               label="boundary, root-found on each grid line"))
+    return handles
+
+
 def plot_layer_map(rows, path, H, boundary_points=None):
     """What the least-dissipation band of a two-layer cell does over (mu_2/mu_1, h_1/H); with
     ``boundary_points`` (:func:`eulag.branches.layer_map_boundaries`) the root-found boundaries
     drawn as curves over the grid's cells."""
-    import numpy as np
-    from matplotlib.colors import ListedColormap
-    from .branches import BEHAVIOURS
+    return plot_layer_maps([(rows, H, boundary_points)], path)
+
+
+def plot_layer_maps(maps, path):
+    """Panels of :func:`plot_layer_map`, one per (rows, H, boundary points) in ``maps``."""
     path = check_figure_path(path)
-    contrasts, fractions, grid = layer_map_grid(rows)
-    code = {name: i for i, name in enumerate(BEHAVIOURS)}
-    colours = ["#4c9be8", "#f2a541", "#7cc47c", "#c97cc4"]
     with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(5.2, 3.8))
-        lc, lf = np.log(contrasts), fractions
-        edges = lambda v: np.concatenate([[1.5 * v[0] - 0.5 * v[1]], (v[1:] + v[:-1]) / 2, [1.5 * v[-1] - 0.5 * v[-2]]])
-        ax.pcolormesh(np.exp(edges(lc)), edges(lf), grid, cmap=ListedColormap(colours), vmin=-0.5, vmax=3.5,
-                      shading="flat")
-        ax.set_xscale("log")
-        ax.set_xticks([0.25, 0.5, 1, 2, 4])
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.set_xlabel("friction contrast $\\mu_2/\\mu_1$ (top over bottom)")
-        ax.set_ylabel("interface height $h_1/H$")
-        handles = [matplotlib.patches.Patch(color=c, label=n) for c, n in zip(colours, BEHAVIOURS)
-                   if code[n] in grid]
-        if boundary_points:
-            from .boundaries import curves
-            steps = (float(np.diff(lc).max()) if lc.size > 1 else 1.0, float(np.diff(lf).max()) if lf.size > 1 else 1.0)
-            for chains in curves(boundary_points, steps, log_x=True).values():
-                for chain in chains:
-                    xs, ys = zip(*chain)
-                    ax.plot(xs, ys, "-o", color="k", lw=1.1, ms=2.5, zorder=4)
-            handles.append(matplotlib.lines.Line2D([], [], color="k", lw=1.1, marker="o", ms=2.5,
-                                                   label="boundary, root-found on each grid line"))
-        ax.legend(handles=handles, frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
-                  ncol=2)
-        ax.set_title(f"Least-dissipation band of a two-layer cell, $H/R_s$ = {H:g}", fontsize=10)
+        fig, axes = plt.subplots(1, len(maps), figsize=(4.4 * len(maps) + 0.8, 4.0), squeeze=False)
+        handles = {}
+        for ax, (rows, H, points), label in zip(axes[0], maps, "abcd"):
+            for h in _draw_behaviour_map(ax, rows, points, log_x=True, log_y=False):
+                handles[h.get_label()] = h
+            ax.set_xlabel("friction contrast $\\mu_2/\\mu_1$ (top over bottom)")
+            ax.set_ylabel("interface height $h_1/H$")
+            ax.set_title((f"({label}) " if len(maps) > 1 else "") + f"two-layer cell, $H/R_s$ = {H:g}", fontsize=10)
+        fig.legend(handles=list(handles.values()), frameon=False, fontsize=7, loc="lower center", ncol=3)
+        fig.tight_layout(rect=(0, 0.12, 1, 1))
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
+        plt.close(fig)
+    return path
+
+
+def plot_layer_phase(rows, path, h1, boundary_points=None):
+    """The phase diagram of a layered cell: the least-dissipation band's behaviour over H/R_s and
+    mu_2/mu_1 with the interface at h1 (:func:`eulag.boundaries.phase_map`), boundaries drawn."""
+    path = check_figure_path(path)
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(5.2, 4.2))
+        handles = _draw_behaviour_map(ax, rows, boundary_points, log_x=False, log_y=True)
+        ax.set_xlabel("filling height $H/R_s$")
+        ax.set_ylabel("friction contrast $\\mu_2/\\mu_1$ (top over bottom)")
+        ax.set_title(f"Least-dissipation band, interface at $h_1/R_s$ = {h1:g}", fontsize=10)
+        ax.legend(handles=handles, frameon=False, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+        fig.savefig(path, bbox_inches="tight", **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
 
@@ -748,8 +780,11 @@ CAPTIONS = {
                   "side and leaves into the strong layer at the critical angle (sin a = -1/2, 30 degrees, "
                   "annotated); and the lid (thick, beneath the band that shares its path), which runs along "
                   "the interface to the axis and dissipates least.",
+    "layer_phase": "The phase diagram of a layered cell: what the least-dissipation band does over the filling "
+                   "height H/R_s and the contrast mu_2/mu_1, the interface fixed at h_1 = 0.3 R_s (12 x 9 cells); "
+                   "black, the boundaries, root-found on every grid line between two behaviours.",
     "layer_map": "What the least-dissipation band of a two-layer cell does over the contrast mu_2/mu_1 and "
-                 "the interface height h_1/H at H/R_s = 0.8: it refracts and reaches the surface, runs along "
+                 "the interface height h_1/H at (a) H/R_s = 0.5 and (b) 0.8: it refracts and reaches the surface, runs along "
                  "the interface on the weak side (deflected, a constrained minimiser), or closes as a cupola "
                  "below or above the interface. Black: the boundaries, root-found on every grid line between "
                  "two behaviours (equal dissipation of the two minima, or where one ceases to exist).",
@@ -761,25 +796,43 @@ CAPTIONS = {
 }
 
 
-#: The layer map's cell and grid (contrast mu_2/mu_1 log-spaced, interface height fraction).
+#: The layer maps' cells and grid (contrast mu_2/mu_1 log-spaced, interface height fraction).
+LAYER_MAP_HS = (0.5, 0.8)
 LAYER_MAP_H = 0.8
 LAYER_MAP_GRID = (13, 9)
+#: The layered cell's phase diagram: interface height, H/R_s and contrast grid.
+LAYER_PHASE_H1 = 0.3
+LAYER_PHASE_GRID = (12, 9)
 
 
-@functools.lru_cache(maxsize=1)
-def layer_rows():
-    """The layer map's rows, computed once per process (PNG and PDF share them)."""
+@functools.lru_cache(maxsize=4)
+def layer_rows(H=LAYER_MAP_H):
+    """A layer map's rows, computed once per process (PNG and PDF share them)."""
     import numpy as np
     from . import branches
     nm, nf = LAYER_MAP_GRID
-    return tuple(branches.layer_map(LAYER_MAP_H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf)))
+    return tuple(branches.layer_map(H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf)))
+
+
+@functools.lru_cache(maxsize=4)
+def layer_boundaries(H=LAYER_MAP_H):
+    """A layer map's root-found boundaries, once per process."""
+    from . import branches
+    return tuple(branches.layer_map_boundaries(H, layer_rows(H)))
 
 
 @functools.lru_cache(maxsize=1)
-def layer_boundaries():
-    """The layer map's root-found boundaries, once per process."""
-    from . import branches
-    return tuple(branches.layer_map_boundaries(LAYER_MAP_H, layer_rows()))
+def layer_phase_data():
+    """The layered cell's phase diagram (rows, boundary points), once per process."""
+    import numpy as np
+    from . import boundaries
+    nx, nm = LAYER_PHASE_GRID
+    rows = tuple(boundaries.phase_map(LAYER_PHASE_H1, np.linspace(0.35, 1.5, nx), np.geomspace(0.25, 4.0, nm)))
+    return rows, tuple(boundaries.phase_map_boundaries(LAYER_PHASE_H1, rows))
+
+
+def _rows_of_points(points):
+    return [[p.x, p.y, p.between[0], p.between[1], p.what, p.D_gap] for p in points]
 
 
 def write_all(out):
@@ -797,7 +850,8 @@ def write_all(out):
               "phase_diagram": lambda p: plot_phase_diagram(rows, p, junction), "loaded_heights": plot_loaded_heights,
               "refraction": plot_refraction,
               "deflection": lambda p: plot_bands(solvers.extremals(0.5, layers=((0.25, 2.0),)), p),
-              "layer_map": lambda p: plot_layer_map(layer_rows(), p, LAYER_MAP_H, layer_boundaries()),
+              "layer_map": lambda p: plot_layer_maps([(layer_rows(H), H, layer_boundaries(H)) for H in LAYER_MAP_HS], p),
+              "layer_phase": lambda p: plot_layer_phase(*layer_phase_data(), p, LAYER_PHASE_H1),
               "couette": plot_couette}
     lines = ["<!-- GENERATED by `eulag figures` -- do not edit. -->", "# eulag figures", ""]
     written = []
@@ -816,5 +870,17 @@ def write_all(out):
         written.append(path)
         lines += [f"CSV of panel {'(c)' if vary == 'wall-friction' else '(d)'} of the Couette figure: "
                   f"[{path.name}]({path.name})", ""]
+    # the maps' root-found boundaries, as CSV
+    tables = [(f"layer_map_boundaries_H{H:g}".replace(".", "p"), ["mu_ratio", "height_fraction"], layer_boundaries(H))
+              for H in LAYER_MAP_HS]
+    tables.append(("layer_phase_boundaries", ["H_over_Rs", "mu_ratio"], layer_phase_data()[1]))
+    for name, cols, points in tables:
+        path = out / f"{name}.csv"
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols + ["below", "above", "what", "D_gap"])
+            w.writerows(_rows_of_points(points))
+        written.append(path)
+        lines += [f"CSV of the root-found boundaries: [{path.name}]({path.name})", ""]
     (out / "index.md").write_text("\n".join(lines))
     return written + [out / "index.md"]

@@ -31,6 +31,14 @@ def test_layer_figures_draw(tmp_path):
     assert [r[2] for r in rows] == ["closed in the top layer", "refracted", "deflected",
                                     "closed in the bottom layer"]
     assert figures.plot_layer_map(rows, tmp_path / "map.png", 0.8).read_bytes()[:4] == b"\x89PNG"
+    # with boundary points, and the phase diagram of a layered cell (points given, not root-found here)
+    from eulag.boundaries import BoundaryPoint
+    points = [BoundaryPoint(1.2, 0.3, ("refracted", "deflected"), "equal dissipation", 0.0),
+              BoundaryPoint(1.3, 0.4, ("refracted", "deflected"), "equal dissipation", 0.0)]
+    assert figures.plot_layer_map(rows, tmp_path / "map2.png", 0.8, points).read_bytes()[:4] == b"\x89PNG"
+    phase_rows = [(x, m, what, band) for (m, x), (_, _, what, band) in
+                  zip([(0.5, 0.6), (0.5, 1.0), (2.0, 0.6), (2.0, 1.0)], rows)]
+    assert figures.plot_layer_phase(phase_rows, tmp_path / "phase.png", 0.3, points).read_bytes()[:4] == b"\x89PNG"
     # the drawn image: rows are interface heights (y), columns contrasts (x)
     contrasts, fractions, grid = figures.layer_map_grid(rows)
     assert list(contrasts) == [0.5, 2.0] and list(fractions) == [0.1, 0.5]
@@ -61,14 +69,19 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
     out = subprocess.run([sys.executable, "-m", "eulag", "figures", "--out", str(tmp_path)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    for name in ("fig2", "fig3", "fig4", "fig5", "limits", "phase_diagram", "loaded_heights", "refraction",
-                 "deflection", "layer_map", "couette"):
+    from eulag import figures
+    assert len(figures.CAPTIONS) == 12
+    for name in figures.CAPTIONS:
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     head = (tmp_path / "couette_wall_friction.csv").read_text().splitlines()[0]
     assert head == "wall_friction,H_fold,H_star,H_open,H_touch,open_ends,order,fold_kind"
     index = (tmp_path / "index.md").read_text()
-    assert index.startswith("<!-- GENERATED") and index.count("![") == 11
+    assert index.startswith("<!-- GENERATED") and index.count("![") == 12
+    head = (tmp_path / "layer_phase_boundaries.csv").read_text().splitlines()
+    assert head[0] == "H_over_Rs,mu_ratio,below,above,what,D_gap" and len(head) > 5
+    for line in head[1:]:
+        assert float(line.split(",")[-1]) < 1e-9          # the two candidates agree in D at each boundary point
     # the PDFs carry no creation date, so a re-run writes the same bytes
     assert b"CreationDate" not in (tmp_path / "fig5.pdf").read_bytes()
 

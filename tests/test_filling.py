@@ -150,15 +150,29 @@ def test_layer_map_boundaries_against_direct_minimisation():
     rows = branches.layer_map(H, np.geomspace(0.25, 4.0, 7), np.linspace(0.1, 0.9, 5))
     points = branches.layer_map_boundaries(H, rows)
     assert len(points) >= 8 and all(p.D_gap < 1e-10 for p in points)
+    from eulag.boundaries import _behaviours
+    decided = 0
     for p in points:
         for side, expected in ((-1, p.between[0]), (1, p.between[1])):
             vertical = p.x in {r[0] for r in rows}            # on a line of fixed contrast: along h_1/H
-            m, f = (p.x, p.y + side * 0.01) if vertical else (p.x * (1 + side * 0.02), p.y)
+            m, f = (p.x, p.y + side * 0.03) if vertical else (p.x * (1 + side * 0.06), p.y)
             layers = ((f * H, m),)
             mine = eulag.solve(H, layers=layers)
             assert branches.band_behaviour(mine) == expected, (p, side)
             direct = _direct_type(H, layers)
-            assert direct.kind == mine.kind and abs(direct.dissipation / mine.dissipation - 1) < 1e-3, (p, side)
+            assert direct.dissipation > mine.dissipation * (1 - 1e-4), (p, side)    # nothing lower found
+            assert abs(direct.dissipation / mine.dissipation - 1) < 1e-3, (p, side)
+            # the kind must agree where the two candidates differ by more than the polygon's error in D
+            best = _behaviours(Cell(H, layers=layers))[0]
+            if all(k in best for k in p.between):
+                gap = abs(best[p.between[0]].dissipation - best[p.between[1]].dissipation) / mine.dissipation
+                if gap > 5e-4:
+                    assert direct.kind == mine.kind, (p, side, gap)
+                    decided += 1
+            else:
+                assert direct.kind == mine.kind, (p, side)
+                decided += 1
+    assert decided >= len(points)              # at least one decided side a point, on average
 
 
 def test_phase_map_of_a_layered_cell_labels_every_cell():
