@@ -13,6 +13,11 @@ along that line,
 * otherwise an **existence limit** (a fold, a critical angle, an apex reaching
   an interface): bisection on the behaviour of the least-dissipation band.
 
+Where the layered search finds no band at all (within about 1e-5 of the junction where a lid's
+stretch shrinks to the axis as a cupola's apex reaches the interface), the bisection reads the
+nearest cell with a band instead and ``D_gap`` is taken from the nearest cells with one: the point
+is then located only to that gap, and ``D_gap`` says so.
+
 Each point carries ``D_gap``, how far the two candidate bands there differ in D:
 1e-14 or so on an equal-dissipation line; on an existence limit the difference
 of the least D on the two sides of the bisected bracket (the least D is
@@ -84,7 +89,10 @@ def locate(cell_at, A, B, xtol=XTOL):
 
     def at(t):
         if t not in memo:
-            memo[t] = _behaviours(cell_at(t))
+            try:
+                memo[t] = _behaviours(cell_at(t))
+            except SolveError:        # the search found no band here (next to a junction): neither side
+                memo[t] = ({}, None, None)
         return memo[t]
     (b0, _, _), (b1, _, _) = at(0.0), at(1.0)
     if all(k in b for k in (A, B) for b in (b0, b1)):
@@ -96,13 +104,21 @@ def locate(cell_at, A, B, xtol=XTOL):
                 return t, "equal dissipation", abs(gap(t)), B
             except (KeyError, ValueError):        # a minimum vanished inside: an existence limit after all
                 pass
+    def label(t):
+        """The least band's behaviour at t, or at the nearest cell where the search finds a band."""
+        for d in (0.0, 1e-6, -1e-6, 1e-5, -1e-5, 1e-4, -1e-4, 1e-3, -1e-3):
+            if 0.0 <= t + d <= 1.0 and at(t + d)[1] is not None:
+                return at(t + d)[1]
+        raise SolveError(f"no band found near t = {t:.12g} on the grid line")
     lo, hi = 0.0, 1.0
     while hi - lo > xtol:
         mid = 0.5 * (lo + hi)
-        if at(mid)[1] == A:
+        if label(mid) == A:
             lo = mid
         else:
             hi = mid
+        if at(hi)[1] is None or at(lo)[1] is None:     # next to a cell without any band: bisection only
+            continue
         # once minima of both behaviours exist on both sides, the boundary is where they dissipate equally
         C = at(hi)[1]
         if hi - lo < 0.05 and all(k in at(t)[0] for k in (A, C) for t in (lo, hi)):
@@ -114,7 +130,18 @@ def locate(cell_at, A, B, xtol=XTOL):
                 except (KeyError, ValueError):
                     pass
     # the least band's D is continuous across the boundary: what is left of its jump is the accuracy
+    # (from the nearest cells with a band found, where the search fails next to a junction)
+    step = hi - lo
+    while at(hi)[2] is None and hi < 1.0:
+        step *= 4
+        hi = min(1.0, hi + step)
+    step = hi - lo
+    while at(lo)[2] is None and lo > 0.0:
+        step *= 4
+        lo = max(0.0, lo - step)
     (_, _, least_lo), (_, C, least_hi) = at(lo), at(hi)
+    if least_hi is None or least_lo is None:
+        raise SolveError(f"no band found on the grid line beyond t = {lo:.12g}")
     return 0.5 * (lo + hi), "existence limit", abs(least_hi.dissipation - least_lo.dissipation), C
 
 
@@ -133,10 +160,7 @@ def map_boundaries(xs, ys, labels, cell_of, log_x=False, log_y=False, progress=N
     for n, ((x0, y0), (x1, y1), A, B) in enumerate(lines):
         mix = lambda a, b, t, log: math.exp((1 - t) * math.log(a) + t * math.log(b)) if log else (1 - t) * a + t * b
         along = lambda t: (mix(x0, x1, t, log_x), mix(y0, y1, t, log_y))
-        try:
-            t, what, gap, beyond = locate(lambda t: cell_of(*along(t)), A, B)
-        except SolveError:          # a cell on the line without any band found: no point there
-            continue
+        t, what, gap, beyond = locate(lambda t: cell_of(*along(t)), A, B)
         x, y = along(t)
         points.append(BoundaryPoint(x=x, y=y, between=(A, beyond), what=what, D_gap=gap))
         if progress is not None:
