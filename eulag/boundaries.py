@@ -66,17 +66,22 @@ class BoundaryPoint:
     D_gap: float
 
 
+def least_minima(bands, label):
+    """{label(b): the least-dissipation band of index 0 with that label} over ``bands``."""
+    best = {}
+    for b in bands:
+        if b.morse_index == 0:
+            what = label(b)
+            if what not in best or b.dissipation < best[what].dissipation:
+                best[what] = b
+    return best
+
+
 def _behaviours(cell):
     """{behaviour: least-dissipation minimum of that behaviour}, the behaviour of the least band, that band."""
     from . import solvers
     bands = solvers.extremals(cell)
-    best = {}
-    for b in bands:
-        if b.morse_index == 0:
-            what = band_behaviour(b)
-            if what not in best or b.dissipation < best[what].dissipation:
-                best[what] = b
-    return best, band_behaviour(bands[0]), bands[0]
+    return least_minima(bands, band_behaviour), band_behaviour(bands[0]), bands[0]
 
 
 def locate(cell_at, A, B, xtol=XTOL):

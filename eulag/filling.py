@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from .boundaries import least_minima
 from .model import Cell, SolveError, check_Rs, check_surcharge
 
 #: Bisection tolerance (units of R_s) of a range end that is not refined on its family.
@@ -126,13 +127,7 @@ def layered_transition(Rs=1.0, layers=(), surcharge=0.0, H_range=None, num=40, p
             except SolveError:          # said in the result: a gap of the search, not of the physics
                 unresolved.append(H)
                 bands = ()
-            best = {}
-            for b in bands:
-                if b.morse_index == 0:
-                    t = band_type(b)
-                    if t not in best or b.dissipation < best[t].dissipation:
-                        best[t] = b
-            cache[H] = (best, bands)
+            cache[H] = (least_minima(bands, band_type), bands)
         return cache[H]
 
     grid = [lo + (hi - lo) * i / (num - 1) for i in range(num)]
