@@ -867,7 +867,7 @@ def run_bench(args):
 
 def run_figures(args):
     out = output_dir(args.out, "out")
-    _progress("figures: about two and a half minutes")
+    _progress("figures: about ten minutes (the maps' boundaries are root-found)")
     from .figures import write_all
     for path in write_all(out):
         print(path)
