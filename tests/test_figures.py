@@ -80,8 +80,9 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
     assert index.startswith("<!-- GENERATED") and index.count("![") == 12
     head = (tmp_path / "layer_phase_boundaries.csv").read_text().splitlines()
     assert head[0] == "H_over_Rs,mu_ratio,below,above,what,D_gap" and len(head) > 5
-    for line in head[1:]:
-        assert float(line.split(",")[-1]) < 1e-9          # the two candidates agree in D at each boundary point
+    for line in head[1:]:                  # the two candidates agree in D at each boundary point (an
+        what, gap = line.split(",")[-2:]    # existence limit next to a junction: to the search's gap there)
+        assert float(gap) < (1e-12 if what == "equal dissipation" else 1e-5), line
     # the PDFs carry no creation date, so a re-run writes the same bytes
     assert b"CreationDate" not in (tmp_path / "fig5.pdf").read_bytes()
 
