@@ -104,9 +104,11 @@ def _lowest_eigenvalues(band, n=120):
     return np.linalg.eigvalsh((hess + hess.T) / 2)[:3]
 
 
-@pytest.mark.parametrize("k", [0.3, pytest.param(0.70, marks=pytest.mark.slow), 0.72,
+@pytest.mark.parametrize("k", [0.3, pytest.param(0.70, marks=pytest.mark.slow), pytest.param(0.72, marks=pytest.mark.slow),
                                pytest.param(1.2, marks=pytest.mark.slow)])
 def test_hessian_of_discretised_D_confirms_stability(k):
+    # 0.3 by default; saddles (index 1) against a Hessian by default: the refracted pair of
+    # test_layers and the deflected open bands of test_layers
     # open bands as r(h), cupolas as h(r); at 0.70 a closed minimum and a closed saddle
     for band in eulag.extremals(k):
         eig = _lowest_eigenvalues(band)
