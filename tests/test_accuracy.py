@@ -10,10 +10,10 @@ from eulag import reference
 
 TOL = 1e-10
 # H/R_s points spread over both branches, the coexistence region and the ends of the range.
-# (0.001 and 0.05 on the slow suite: the reference's shot to a small depth takes 5-20 s; 0.3 is their quick
-# version, and the small-H series tests of test_asymptotics cover shallow cells by default)
-PLAIN_POINTS = [pytest.param(0.001, marks=pytest.mark.slow), pytest.param(0.05, marks=pytest.mark.slow), 0.3, 0.6,
-                0.7, 0.72, 0.74, 0.75, 1.2, 10.0, 100.0]
+# (0.001, 0.05 and 0.3 on the slow suite: the reference's shot to a small depth takes 5-20 s; the small-H
+# series tests of test_asymptotics cover shallow cells by default, 0.6 ... 100 the rest)
+PLAIN_POINTS = [pytest.param(0.001, marks=pytest.mark.slow), pytest.param(0.05, marks=pytest.mark.slow),
+                pytest.param(0.3, marks=pytest.mark.slow), 0.6, 0.7, 0.72, 0.74, 0.75, 1.2, 10.0, 100.0]
 
 
 def close(a, b, tol=TOL):

@@ -14,14 +14,10 @@ def test_bench_pieces_on_a_small_problem(tmp_path):
     runs = bench.work_precision({"family": [1e-13], "bvp": [1e-8]}, 1, refs)
     assert [r.method for r in runs] == ["family", "bvp"]
     assert runs[0].error < 1e-10 and not runs[0].failed
-    loaded = bench.work_precision({"reverse": [1e-12]}, 1, bench.loaded_reference_values(bench.LOADED_PROBLEMS[:1]),
-                                  bench.LOADED_PROBLEMS[:1], label=" (loaded)")
-    assert loaded[0].method == "reverse (loaded)" and loaded[0].error < 1e-10
+    # (the loaded and layered rows and maps: the slow end-to-end bench below)
     outcomes = bench.stability_map([0.3, 1.2], ["family", "bvp"], log=lambda m: None)
     assert outcomes["family"] == ["converged", "converged"]
-    loaded_map = bench.loaded_stability_map([0.3], methods={"reverse": (None, 1e-8)}, log=lambda m: None)
-    assert loaded_map == {"reverse (h0/Rs=0.5)": ["converged"]}
-    bench.plot_work_precision(runs + loaded, tmp_path / "wp")
+    bench.plot_work_precision(runs, tmp_path / "wp")
     assert (tmp_path / "wp.png").stat().st_size > 1000
 
 

@@ -62,7 +62,9 @@ def _check_walls(bands, ref, tol=1e-10):
             (h, float(h_ref), D, float(D_ref))
 
 
+@pytest.mark.slow
 def test_loaded_couette_wall_band_against_reference():
+    # slow: the default run checks Couette bands against the reference with the pinned cell below
     """A loaded cell, R_i and mu_w off any special value: contact height and D (slip included)."""
     x, p, rho, mu_w = 0.62, 0.13, 0.72, 0.5
     bands = eulag.extremals(x, surcharge=p, inner_radius=rho, wall_friction=mu_w)

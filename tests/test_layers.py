@@ -55,7 +55,9 @@ def _check_against_reference(x, p, layers, tol=1e-10, deflection=False, grid=24)
     assert abs(best.dissipation / float(D) - 1) < tol
 
 
+@pytest.mark.slow
 def test_refracted_open_band_against_the_reference():
+    # slow: the default run checks the layered path against the reference with the lid below
     # the quick version (open bands only) of the slow test below, which has this cell in full
     rows = reference.layered_extremals(0.5, 0.0, SLIPPERY_TOP, grid=10, kinds=("open",))
     (kind, R_c, h_top, D), = rows

@@ -116,7 +116,7 @@ def test_hessian_of_discretised_D_confirms_stability(k):
         assert negative == band.morse_index, (band, eig)
 
 
-@pytest.mark.parametrize("x, p", [(0.3, 0.5), pytest.param(0.45, 1.0, marks=pytest.mark.slow),
+@pytest.mark.parametrize("x, p", [pytest.param(0.3, 0.5, marks=pytest.mark.slow), pytest.param(0.45, 1.0, marks=pytest.mark.slow),
                                   pytest.param(0.35, 1.0, marks=pytest.mark.slow)])
 def test_hessian_confirms_stability_under_a_load(x, p):
     # (0.45, 1.0) lies in the coexistence region: an open minimum, an open saddle, a cupola
