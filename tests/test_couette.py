@@ -54,8 +54,8 @@ def _reference_walls(x, p, layers, rho, mu_w, grid, near_surface):
 
 
 def _check_walls(bands, ref, tol=1e-10):
-    # the wall bands at their junction angle (pinned and deflected bands have no Morse index)
-    got = sorted((b.h_top, b.dissipation) for b in wall_bands(bands) if b.morse_index is not None)
+    # the wall bands at their junction angle: not pinned (no Morse index) and not along an interface
+    got = sorted((b.h_top, b.dissipation) for b in wall_bands(bands) if b.morse_index is not None and not b.deflected)
     assert len(got) == len(ref), (got, ref)
     for (h, D), (h_ref, D_ref) in zip(got, sorted(ref)):
         assert abs(h - float(h_ref)) <= tol and abs(D - float(D_ref)) <= tol * max(1.0, float(D_ref)), \
