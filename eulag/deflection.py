@@ -58,7 +58,7 @@ import math
 
 import numpy as np
 
-from . import refraction
+from . import _rhs, refraction
 from .model import Crossing, Segment
 from .shooting import PiecewiseCurve, _LazyCurve, contact_angle, make_band
 
@@ -85,7 +85,7 @@ def upper_boundary_excess(y, w_k, mu_b, mu_a):
     r, w, phi, _, dr, dw, dphi = (float(v) for v in y[:7])
     p = math.cos(phi) / math.sin(phi)                       # r' = dr/dh of the graph r(h)
     q = 1.0 + p * p
-    r_pp = q * (p * r + 2.0 * w) / (r * w)                  # the Euler-Lagrange r'' (derivation)
+    r_pp = _rhs.open_graph_regular(w, r, -p) + p / w         # r'' = r_ww, with r_w = -p (generated)
     eta = dr + p * dw                                      # the variation of r at fixed h
     eta_h = -dphi / math.sin(phi) ** 2 + r_pp * dw          # and of r'
     P = mu_a * r * r * w / q ** 1.5
