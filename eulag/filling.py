@@ -39,6 +39,9 @@ from .model import Cell, SolveError, check_Rs, check_surcharge
 
 #: Bisection tolerance (units of R_s) of a range end that is not refined on its family.
 XTOL = 1e-9
+#: Steps (in units of 1e-7 H) back from a range end to where the search still sees its minimum:
+#: it may lose a minimum up to ~1e-4 before a fold.
+BACK_OFF = (1.0, 1e2, 1e3, 1e4)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -276,11 +279,11 @@ def _events(grid, minima, ranges):
         gap = lambda H: minima(H)[0][ta].dissipation - minima(H)[0][tb].dissipation
         both = lambda H: ta in minima(H)[0] and tb in minima(H)[0]
         # the search may lose a minimum up to ~1e-4 before its fold: step in until both are seen
-        for back in (1.0, 1e2, 1e3, 1e4):
+        for back in BACK_OFF:
             if end_a is None or lo >= hi or both(hi):
                 break
             hi = end_a - back * side
-        for back in (1.0, 1e2, 1e3, 1e4):
+        for back in BACK_OFF:
             if start_b is None or lo >= hi or both(lo):
                 break
             lo = start_b + back * side
@@ -304,7 +307,7 @@ def _events(grid, minima, ranges):
 def _nearest(minima, t, H, side):
     """The minimum of type t seen nearest to H on the side of ``side`` (the search may lose one
     up to ~1e-4 before a fold), or None."""
-    for back in (1.0, 1e2, 1e3, 1e4):
+    for back in BACK_OFF:
         band = minima(H + back * side)[0].get(t)
         if band is not None:
             return band
