@@ -331,46 +331,75 @@ def indicial_polynomial(end):
     return sp.factor(sp.limit(lead, x, 0))
 
 
-def _truncate(expr, var, order):
-    """The polynomial expr with every power of var above ``order`` dropped."""
-    P = sp.Poly(sp.expand(expr), var)
-    return sum(c * var**m for (m,), c in P.terms() if m <= order)
+# Power series as lists of rational coefficients, truncated at a given order: the series below
+# are solved and integrated this way because a full symbolic expansion of their products costs seconds.
+
+def _times(a, b, n):
+    """The product of the coefficient lists a and b through order n."""
+    out = [sp.Integer(0)] * (n + 1)
+    for i, ai in enumerate(a[:n + 1]):
+        if ai:
+            for j, bj in enumerate(b[:n + 1 - i]):
+                out[i + j] += ai * bj
+    return out
 
 
-def _sqrt1p(z, var, order):
-    """sqrt(1 + z) as a polynomial in var to ``order``, for a polynomial z = O(var**2)."""
-    total, power = sp.Integer(1), sp.Integer(1)
-    for n in range(1, order // 2 + 1):
-        power = _truncate(power * z, var, order)
-        total += sp.binomial(sp.Rational(1, 2), n) * power
-    return sp.expand(total)
+def _derivative(a):
+    return [m * a[m] for m in range(1, len(a))] or [sp.Integer(0)]
 
 
-def _solve_even_series(residual, var, base, terms):
-    """y = base + sum_k c_k var**(2k) solving residual(y) = 0 order by order.
+def _sqrt1p(z, n):
+    """sqrt(1 + z) through order n, for a coefficient list z = O(var**2)."""
+    total, power = [sp.Integer(1)] + [sp.Integer(0)] * n, [sp.Integer(1)]
+    for k in range(1, n // 2 + 1):
+        power = _times(power, z, n)
+        total = [t + sp.binomial(sp.Rational(1, 2), k) * p for t, p in zip(total, power + [0] * (n + 1))]
+    return total
 
-    ``residual`` is polynomial in y and its derivatives; c_k enters linearly
-    at the lowest order not yet satisfied, var**(2k - 1).
+
+def _solve_even_series(g, y_sym, slope_sym, var, terms):
+    """The coefficients of y = 1 + sum_k c_k var**(2k) solving y'' = g(var, y, y') order by order.
+
+    With g = num/den, the residual y'' den - num is polynomial in y and its
+    derivatives, and c_k enters linearly at the lowest order not yet
+    satisfied, var**(2k - 1): its coefficient is A + B c_k, read at c_k = 0 and 1.
     """
-    y = base
-    c = sp.Symbol("c")
-    for k in range(1, terms + 1):
-        trial = y + c * var ** (2 * k)
-        lowest = sp.Poly(sp.expand(residual(trial)), var).coeff_monomial(var ** (2 * k - 1))
-        (ck,) = sp.solve(lowest, c)
-        y = y + sp.simplify(ck) * var ** (2 * k)
-    return sp.expand(y)
-
-
-def _cleared(g, y_sym, slope_sym):
-    """residual(y) = y'' * den - num for the equation y'' = num/den (polynomial in y, y')."""
     num, den = sp.fraction(sp.together(g))
+    num_terms = sp.Poly(num, y_sym, slope_sym, var).terms()
+    den_terms = sp.Poly(den, y_sym, slope_sym, var).terms()
 
-    def residual(y, var):
-        yv = sp.diff(y, var)
-        return sp.diff(y, var, 2) * den.subs({y_sym: y, slope_sym: yv}) - num.subs({y_sym: y, slope_sym: yv})
+    def evaluate(terms, y, y1, n):
+        """sum coeff y**a y1**b var**m over the polynomial's terms, through order n."""
+        total = [sp.Integer(0)] * (n + 1)
+        for (a, b, m), coeff in terms:
+            if m <= n:
+                term = [sp.Integer(0)] * m + [coeff]
+                for _ in range(a):
+                    term = _times(term, y, n)
+                for _ in range(b):
+                    term = _times(term, y1, n)
+                total = [t + u for t, u in zip(total, term + [0] * (n + 1))]
+        return total
 
-    return residual
+    def lowest(coeffs, n):
+        """The coefficient of var**n in the residual of y = sum coeffs[m] var**m."""
+        y = (coeffs + [sp.Integer(0)] * (n + 3))[:n + 3]          # y'' at order n needs y at n + 2
+        y1 = _derivative(y)
+        return _times(_derivative(y1), evaluate(den_terms, y, y1, n), n)[n] - evaluate(num_terms, y, y1, n)[n]
+
+    coeffs = [sp.Integer(1)]
+    for k in range(1, terms + 1):
+        coeffs += [sp.Integer(0), sp.Integer(0)]
+        A = lowest(coeffs, 2 * k - 1)
+        coeffs[2 * k] = sp.Integer(1)
+        coeffs[2 * k] = -A / (lowest(coeffs, 2 * k - 1) - A)
+    return coeffs
+
+
+def _dissipation(weight, y, n, var):
+    """The integral from 0 of weight sqrt(1 + y'**2) d var, through order n + 1 (coefficient lists in)."""
+    integrand = _times(weight, _sqrt1p(_times(_derivative(y), _derivative(y), n), n), n)
+    return sum(c * var ** (m + 1) / (m + 1) for m, c in enumerate(integrand))
 
 
 @functools.lru_cache(maxsize=None)
@@ -382,11 +411,14 @@ def open_series(terms=SERIES_TERMS):
     the order w**(2 terms + 2) that the truncated r(w) supports.
     """
     q, g = depth_equation()
-    residual = _cleared(g, r_, q)
-    series = _solve_even_series(lambda y: residual(y, w), w, R_c, terms)
+    # Solved at R_c = 1, where every coefficient is a rational number, and scaled back:
+    # the equation is invariant under (r, w) -> lambda (r, w), and D scales as lambda**4.
+    unit = _solve_even_series(g, r_, q, w, terms)
     order = 2 * terms + 1
-    integrand = _truncate(sp.expand(series**2 * w) * _sqrt1p(sp.diff(series, w) ** 2, w, order), w, order)
-    return series, sp.expand(sp.integrate(integrand, (w, 0, w)))
+    unit_d = _dissipation([0] + _times(unit, unit, order - 1), unit, order, w)      # weight r**2 w
+    unit = sum(c * w**m for m, c in enumerate(unit))
+    scaled = {w: w / R_c}
+    return sp.expand(R_c * unit.subs(scaled)), sp.expand(R_c**4 * unit_d.subs(scaled))
 
 
 @functools.lru_cache(maxsize=None)
@@ -397,11 +429,13 @@ def closed_series(terms=SERIES_TERMS):
     The dissipation series is the integral of rho**2 u sqrt(1 + u_rho**2) from the apex.
     """
     u, q, g = closed_equation()
-    residual = _cleared(g, u, q)
-    series = _solve_even_series(lambda y: residual(y, rho), rho, u_0, terms)
+    # at u_0 = 1 and scaled back, as in open_series
+    unit = _solve_even_series(g, u, q, rho, terms)
     order = 2 * terms + 3
-    integrand = _truncate(sp.expand(rho**2 * series) * _sqrt1p(sp.diff(series, rho) ** 2, rho, order), rho, order)
-    return series, sp.expand(sp.integrate(integrand, (rho, 0, rho)))
+    unit_d = _dissipation([0, 0] + unit, unit, order, rho)                          # weight rho**2 u
+    unit = sum(c * rho**m for m, c in enumerate(unit))
+    scaled = {rho: rho / u_0}
+    return sp.expand(u_0 * unit.subs(scaled)), sp.expand(u_0**4 * unit_d.subs(scaled))
 
 
 @functools.lru_cache(maxsize=None)
