@@ -227,23 +227,36 @@ def _polygon_min(cell, h, r_end, r0):
     return res.fun, res.x
 
 
-def _phi(cell, h_w, n):
+def _phi(cell, h_w, n, r0=None):
     h = np.linspace(0.0, h_w, n + 1)
-    r0 = np.linspace(1.0, cell.inner_radius, n + 1)[1:-1]
+    r0 = np.linspace(1.0, cell.inner_radius, n + 1)[1:-1] if r0 is None else r0
     D, x = _polygon_min(cell, h, cell.inner_radius, r0)
     return D + cell.wall_cost(h_w), x
 
 
+def _total(cell, x, h_w, n):
+    """The polygon's D (+ slip) at interior radii x and contact height h_w, not minimised."""
+    r = np.concatenate([[1.0], x, [cell.inner_radius]])
+    return discrete_dissipation(r, cell.H, False, cell.surcharge, np.linspace(0.0, h_w, n + 1)) + cell.wall_cost(h_w)
+
+
 def _polygon_wall_bands(cell, n, grid=40):
-    """Stationary contact heights of Phi (its own scan of h_w, then brentq on a central difference):
-    [(h_w, Phi, 'min' or 'max')]."""
+    """Stationary contact heights of Phi (its own scan of h_w, then brentq): [(h_w, Phi, 'min' or 'max')].
+    dPhi/dh_w is the partial derivative of the polygon's D at its minimising radii (the envelope
+    theorem), a central difference at fixed radii; each minimisation starts from the last one's."""
     hs = np.linspace(0.02, 0.995, grid) * cell.H
-    step = 1e-5 * cell.H
-    dphi = lambda hw: (_phi(cell, hw + step, n)[0] - _phi(cell, hw - step, n)[0]) / (2 * step)
+    step = 1e-6 * cell.H
+    last = [None]
+
+    def dphi(hw):
+        _, x = _phi(cell, hw, n, last[0])
+        last[0] = x
+        return (_total(cell, x, hw + step, n) - _total(cell, x, hw - step, n)) / (2 * step)
     d = [dphi(hw) for hw in hs]
     out = []
     for a, b, da, db in zip(hs, hs[1:], d, d[1:]):
         if da * db < 0:
+            last[0] = None
             hw = brentq(dphi, a, b, xtol=1e-12)
             out.append((hw, _phi(cell, hw, n)[0], "min" if da < 0 else "max"))
     return out
@@ -253,11 +266,7 @@ def _negative_eigenvalues(cell, h_w, n):
     """Negative eigenvalues of the Hessian of D_n(r_1..r_{n-1}, h_w) (+ slip) at its stationary point."""
     _, x = _phi(cell, h_w, n)
     z0 = np.concatenate([x, [h_w]])
-
-    def total(z):
-        hw = z[-1]
-        r = np.concatenate([[1.0], z[:-1], [cell.inner_radius]])
-        return discrete_dissipation(r, cell.H, False, cell.surcharge, np.linspace(0.0, hw, n + 1)) + cell.wall_cost(hw)
+    total = lambda z: _total(cell, z[:-1], z[-1], n)
     e = 1e-4
     m = z0.size
     hess = np.empty((m, m))
@@ -287,8 +296,7 @@ def test_wall_band_stability_against_the_polygon_hessian():
         assert _negative_eigenvalues(cell, hw, n) == index
 
 
-@pytest.mark.parametrize("H, mu_w", [(0.45, 0.3), pytest.param(0.8, 0.6, marks=pytest.mark.slow),
-                                     pytest.param(0.3, 0.9, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("H, mu_w", [(0.45, 0.3), (0.8, 0.6), (0.3, 0.9)])
 def test_direct_minimisation_finds_the_same_global_minimum(H, mu_w):
     """Untold: the least of the polygon's open minimum (r >= R_i) and its wall minima is eulag's
     least-dissipation band, kind and D to the polygon's error (extrapolated in n)."""
