@@ -413,12 +413,12 @@ def _lower_piece(x, p, h1, r_a):
     return y[0] - (p + x), y[2]
 
 
-def deflected(x, p, layers, grid=24, tops=True):
+def deflected(x, p, layers, grid=24, tops=True, dps=LAYERED_DPS):
     """Reference deflected bands of a two-layer cell with a stronger top layer (mu_2 > 1):
     [(kind, R_c, h_top, D, r_a, r_b)] from the reference's own scans in r_a and in the top piece's
     R_c / h_top (``tops=False``: the lids only, r_b = 0).  The stretch along the interface costs
-    w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1)."""
-    with mp.workdps(LAYERED_DPS):
+    w_1 (r_a**3 - r_b**3)/3 (bottom layer mu = 1).  ``dps``: working digits."""
+    with mp.workdps(dps):
         return _deflected(x, p, layers, grid, tops)
 
 

@@ -20,9 +20,9 @@ def _match(bands, kind, R_c, h_top, deflected=False):
     return found[0]
 
 
-def _check_lids_against_reference(x, p, layers, tol=1e-10, grid=24):
+def _check_lids_against_reference(x, p, layers, tol=1e-10, grid=24, dps=reference.LAYERED_DPS):
     bands = eulag.extremals(x, surcharge=p, layers=layers)
-    rows = reference.deflected(x, p, layers, grid=grid, tops=False)
+    rows = reference.deflected(x, p, layers, grid=grid, tops=False, dps=dps)
     assert rows
     for kind, R_c, h_top, D, r_a, r_b in rows:
         b = _match(bands, kind, R_c, h_top, deflected=True)
@@ -69,7 +69,8 @@ def test_refracted_open_band_against_the_reference():
 def test_deflected_lid_against_the_reference():
     # under a load, so that the head on the interface (0.5) is not its height (0.2): the stretch
     # costs mu w_k (r_a**3 - r_b**3)/3 with the head w_k
-    (row,) = _check_lids_against_reference(0.4, 0.3, ((0.2, 1.5),), grid=5)
+    # (16 digits, six beyond the 1e-10 asked, halve the reference's time; the slow suite has 20)
+    (row,) = _check_lids_against_reference(0.4, 0.3, ((0.2, 1.5),), grid=5, dps=16)
     assert row[0] == "closed" and row[2] == 0.2
 
 
