@@ -22,7 +22,16 @@ refracted open band    R_c                         lands on (R_s, 0)
 refracted cupola       h_top                       lands on (R_s, 0)
 stretch, piece below   r_a (horizontal at h_k)     lands on (R_s, 0)
 stretch, piece above   R_c or h_top                meets h_k at mu_a cos(phi) = mu_b
+middle piece (k -> j)  r_a (horizontal at h_k)     meets h_j at mu_a cos(phi) = mu_b of j
 =====================  ==========================  ================================
+
+A middle piece joins a stretch along interface j to one along a higher
+interface k: it arrives tangentially at (r_a, h_k) from below and leaves h_j at
+j's critical angle, so it is the piece below stretch k stopped at j (its
+scan shots are the lower family's, which record their state at every
+interface they pass).  A chain is a lower piece, any number of middle pieces
+up through interfaces that can hold a stretch, and an upper piece or a lid;
+each stretch must be left inside where it was reached (r_b <= r_a).
 
 so a cell's candidates are the roots of four kinds of one-dimensional
 residual, and the last kind needs no shots of its own: a free-end shot
@@ -200,6 +209,12 @@ class _Scan:
             uppers = {j: b.interface_cos(j) for j in self.deflecting}
             for i, (key, p) in enumerate(owners):
                 self._put(out, key, p, res[i], slope[i])
+                if isinstance(key, tuple) and key[0] == "lower":
+                    # the same shot is a middle piece for every stretch below, met at its critical angle
+                    for j in self.below(key[1]):
+                        _, _, mu_b, mu_a = self.corners[j]
+                        c, dc = uppers[j][0][i], uppers[j][1][i]
+                        self._put(out, ("middle", key[1], j), p, c - mu_b / mu_a, dc)
                 if key in self.kinds:
                     for j in self.deflecting:
                         w_j, h_j, mu_b, mu_a = self.corners[j]
@@ -208,6 +223,10 @@ class _Scan:
                         c, dc = uppers[j][0][i], uppers[j][1][i]
                         self._put(out, ("upper-" + key, j), p, c - mu_b / mu_a, dc)
         return out
+
+    def below(self, k):
+        """The interfaces below interface k that can hold a stretch."""
+        return [j for j in self.deflecting if self.corners[j][0] > self.corners[k][0]]
 
     @staticmethod
     def _put(out, key, p, value, slope):
@@ -341,6 +360,8 @@ def layered_candidates(cell, rtol, kinds=None):
     families = {kind: Family(kind) for kind in kinds}
     for k in scan.deflecting:
         families[("lower", k)] = Family("lower", k)
+        for j in scan.below(k):
+            families[("middle", k, j)] = Family("middle", k)
         for kind in scan.kinds:
             families[("upper-" + kind, k)] = Family("upper-" + kind, k)
     # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
@@ -373,7 +394,11 @@ def layered_candidates(cell, rtol, kinds=None):
                    + (_uncertain(fam, breaks) if round_ < CERTIFY_ROUNDS else []))
             if pts:
                 # the upper pieces are free-end shots: their new points are shot as such
-                shoot_as = key[0][len("upper-"):] if isinstance(key, tuple) and key[0].startswith("upper-") else key
+                shoot_as = key
+                if isinstance(key, tuple) and key[0].startswith("upper-"):
+                    shoot_as = key[0][len("upper-"):]
+                elif isinstance(key, tuple) and key[0] == "middle":    # shot as the lower piece of its stretch
+                    shoot_as = ("lower", key[1])
                 requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
         if not requests:
             break
@@ -415,31 +440,49 @@ def layered_candidates(cell, rtol, kinds=None):
             count(shot.nfev)
             if shot.ended == "foot" and abs(shot.residual) < 1e-9:
                 refracted.append(shot)
-    deflected = []
-    for k in scan.deflecting:
-        w_k, h_k, mu_b, mu_a = scan.corners[k]
-        lowers = []
-        for r_a in found[("lower", k)]:
-            low = LowerShot(cell, w_k, mu_b, float(r_a), rtol)
-            count(low.nfev)
-            if low.ended == "foot" and abs(low.residual) < 1e-9:
-                lowers.append(low)
-        if not lowers:
+    # the pieces of deflected bands: below the first stretch, between two, above the last
+    lowers, middles, uppers = {}, {}, {}
+    for key in families:
+        if not (isinstance(key, tuple) and key[0] in ("lower", "middle")):
             continue
-        uppers = []
+        w_k, _, mu_b, _ = scan.corners[key[1]]
+        stop_at = scan.corners[key[2]][0] if key[0] == "middle" else None
+        for r_a in found[key]:
+            piece = LowerShot(cell, w_k, mu_b, float(r_a), rtol, stop_at=stop_at)
+            count(piece.nfev)
+            if piece.landed:
+                (lowers.setdefault(key[1], []) if key[0] == "lower" else middles.setdefault(key, [])).append(piece)
+    reached = set(lowers) | {key[1] for key in middles}  # the stretches some chain reaches
+    for k in scan.deflecting:
+        w_k, _, mu_b, mu_a = scan.corners[k]
+        uppers[k] = []
+        if k not in reached:
+            continue
         for kind in scan.kinds:
             for root in found[("upper-" + kind, k)]:
                 up = FreeEndShot(cell, kind, float(root), rtol, dense=False, stop_at=w_k)
                 count(up.nfev)
                 if up.ended == "interface" and abs(up.residual - mu_b / mu_a) < 1e-11:
-                    uppers.append(up)
-        for low in lowers:
-            for up in uppers + [None]:
-                deflected.append((low, up, w_k, h_k, mu_b, mu_a))
+                    uppers[k].append(up)
+    deflected = []                                      # (interfaces of the stretches, lower, middles, upper)
+
+    def chains(path, lower, pieces):
+        """Every chain that continues the stretches ``path`` (bottom first) upward."""
+        k = path[-1]
+        for up in uppers[k] + [None]:
+            deflected.append((path, lower, pieces, up))
+        for (top, j), found_middles in middles.items():
+            if j == k:                                  # (assemble keeps those that leave each stretch inside r_a)
+                for middle in found_middles:
+                    chains(path + [top], lower, pieces + [middle])
+    middles = {(key[1], key[2]): pieces for key, pieces in middles.items()}
+    for k, found_lowers in lowers.items():
+        for low in found_lowers:
+            chains([k], low, [])
     stats = SolverStats("reverse", scan.shots + accurate[0], scan.nfev + accurate[1], time.perf_counter() - t0)
     out = [shot.band(stats) for shot in refracted]
-    for low, up, w_k, h_k, mu_b, mu_a in deflected:
-        band = assemble(cell, w_k, h_k, mu_b, mu_a, low, up, rtol, stats)
+    for path, low, pieces, up in deflected:
+        band = assemble(cell, [scan.corners[k] for k in path], low, pieces, up, rtol, stats)
         if band is not None:
             out.append(band)
     if not out:
@@ -450,7 +493,7 @@ def layered_candidates(cell, rtol, kinds=None):
 
 def _quick(cell, key, scan, rtol, count):
     """F(p), F'(p) of the family ``key`` from one accurate shot (:func:`eulag.quickshot.land`)."""
-    name, k = key if isinstance(key, tuple) else (key, -1)
+    name, k = (key[0], key[1]) if isinstance(key, tuple) else (key, -1)
     top = cell.H + cell.surcharge
 
     def free_end(kind, p, stop_at=None):
@@ -475,6 +518,14 @@ def _quick(cell, key, scan, rtol, count):
             got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b)
             count(got.nfev)
             return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
+        if name == "middle":                           # stopped at the stretch below, at its critical angle
+            w_j, _, mu_bj, mu_aj = scan.corners[key[2]]
+            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b, stop_at=w_j)
+            count(got.nfev)
+            if got.ended != "stopped":
+                return None
+            c, slope = refraction.stop_cos_and_slope(got.y)
+            return float(c) - mu_bj / mu_aj, float(slope)
         got = free_end(name[len("upper-"):], p, stop_at=w_k)
         if isinstance(got, FreeEndShot):               # all on the series: it meets no interface
             return None

@@ -455,6 +455,82 @@ def layered_minimum(x, p, layers, grid=24):
     return min(found, key=lambda row: row[3])
 
 
+# ----------------------------------------------------------------- stretches along two interfaces
+#
+# A three-layer cell whose friction grows upward (1 < mu_2 < mu_3) can hold a stretch along each
+# interface: the lower piece (bottom layer, horizontal at (r_a1, h_1), to (R_s, 0)); the stretch
+# along h_1 from r_a1 in to r_b1; the middle piece in layer 2, which leaves h_1 at r_b1 at the
+# critical angle (mu_2 |sin a| = 1) and arrives horizontally at (r_a2, h_2); the stretch along h_2
+# from r_a2 in to r_b2; the top piece, which leaves h_2 at the critical angle (mu_3 |sin a| = mu_2)
+# for the surface or an apex, or none (a lid on h_2, r_b2 = 0).  The middle piece is shot as the
+# head u(rho) from its horizontal end, down and outward, until the head reaches h_1.
+
+def _middle_piece(x, p, h_lo, h_hi, r_a, rho_max=mp.mpf("1.2")):
+    """(r_b, v = du/drho, D / mu_2) where the head u(rho), horizontal at (r_a, h_hi), reaches h_lo.
+    Raises ValueError if it does not before rho_max (such a piece leaves no stretch inside R_s) or
+    turns vertical on the way."""
+    def f(rho, y):
+        u, v, _ = y
+        return [v, (1 + v**2) * (1 / u - 2 * v / rho), rho**2 * u * mp.sqrt(1 + v**2)]
+    r_a, target = mp.mpf(r_a), p + x - mp.mpf(h_lo)
+    sol = mp.odefun(f, r_a, [p + x - mp.mpf(h_hi), mp.mpf(0), mp.mpf(0)])
+    rhos = [r_a + (rho_max - r_a) * i / 40 for i in range(41)]
+    prev = rhos[0]
+    for rho in rhos[1:]:
+        y = sol(rho)
+        if y[1] > 1000:
+            raise ValueError("the middle piece turns vertical")
+        if y[0] >= target:
+            r_b = mp.findroot(lambda t: sol(t)[0] - target, (prev, rho), solver="anderson",
+                              tol=mp.mpf(10) ** (4 - 2 * mp.mp.dps))
+            y = sol(r_b)
+            return r_b, y[1], y[2]
+        prev = rho
+    raise ValueError("the middle piece does not reach the interface below")
+
+
+def two_stretch(x, p, layers, grid=24, tops=True, dps=LAYERED_DPS):
+    """Reference bands with a stretch along both interfaces of a three-layer cell whose friction
+    grows upward: [(kind, R_c, h_top, D, (r_a1, r_b1), (r_a2, r_b2))], from the reference's own
+    scans in r_a1 (lower piece), r_a2 (middle piece) and the top piece's R_c / h_top
+    (``tops=False``: the lids on h_2 only)."""
+    with mp.workdps(dps):
+        return _two_stretch(x, p, layers, grid, tops)
+
+
+def _two_stretch(x, p, layers, grid, tops):
+    (h1, mu2), (h2, mu3) = layers
+    x, p, h1, h2, mu2, mu3 = (mp.mpf(v) for v in (x, p, h1, h2, mu2, mu3))
+    if not 1 < mu2 < mu3:
+        raise ValueError("two stretches need a friction that grows upward at both interfaces")
+    w1, w2, d2 = p + x - h1, p + x - h2, x - h2
+    ras = [mp.mpf(i + 1) / (grid + 1) for i in range(grid)]
+    lowers = [(a, _lower_piece(x, p, h1, a)[1]) for a in _scan_roots(lambda a: _lower_piece(x, p, h1, a)[0], ras)]
+    # the middle piece leaves h_1 at mu_2 sin a = 1, sin a = 1/sqrt(1 + v**2)
+    middle = lambda a: _middle_piece(x, p, h1, h2, a)
+    middles = [(a,) + middle(a) for a in _scan_roots(lambda a: mu2 / mp.sqrt(1 + middle(a)[1] ** 2) - 1, ras)]
+    critical = lambda q: mu3 * q / mp.sqrt(1 + q**2) - mu2   # the top piece leaves h_2: mu_3 |sin a| = mu_2
+    cs = [mp.mpf("0.02") + mp.mpf("0.97") * i / (grid - 1) for i in range(grid)]
+    hs = [h2 + (x - h2) * (mp.mpf(i) + mp.mpf("0.5")) / grid for i in range(grid)]
+    uppers = [("closed", mp.mpf(0), h2, (mp.mpf(0), None, mp.mpf(0)))]       # the lid on h_2
+    if tops:
+        uppers += [("open", c, x, layered_open_shot(x, p, layers, c, stop=d2))
+                   for c in _scan_roots(lambda c: critical(layered_open_shot(x, p, layers, c, stop=d2)[1]), cs)]
+        uppers += [("closed", mp.mpf(0), h, layered_closed_shot(x, p, layers, h, stop=d2))
+                   for h in _scan_roots(lambda h: critical(layered_closed_shot(x, p, layers, h, stop=d2)[1]), hs)]
+    out = []
+    for r_a1, D_low in lowers:
+        for r_a2, r_b1, _, D_mid in middles:
+            if r_b1 > r_a1:
+                continue
+            for kind, R_c, h_top, (r_b2, _, D_up) in uppers:
+                if r_b2 <= r_a2:
+                    D = (D_low + w1 * (r_a1**3 - r_b1**3) / 3 + mu2 * D_mid
+                         + mu2 * w2 * (r_a2**3 - r_b2**3) / 3 + D_up)
+                    out.append((kind, R_c, h_top, D, (r_a1, r_b1), (r_a2, r_b2)))
+    return out
+
+
 # ----------------------------------------------------------------- Couette cell (inner cylinder)
 #
 # A band that ends on the still cylinder r = R_i at depth d_w below the surface leaves it at the

@@ -13,6 +13,11 @@ SLIPPERY_TOP = ((0.25, 0.5),)          # H = 0.5: an open band refracts, leaning
 ROUGH_TOP = ((0.25, 2.0),)             # H = 0.5: the least-dissipation band is a lid on the interface
 
 
+#: Loaded, three layers whose friction grows upward at both interfaces (1 < 1.1238 < 2.5551): a lid
+#: on the top interface reached through a stretch along the lower one (found by a random search).
+TWO_STRETCHES = ((0.0426, 1.1238), (0.1564, 2.5551))
+
+
 def _match(bands, kind, R_c, h_top, deflected=False):
     found = [b for b in bands if b.kind == kind and b.deflected == deflected
              and abs(b.R_c - float(R_c)) + abs(b.h_top - float(h_top)) < 1e-6]
@@ -305,14 +310,13 @@ def _segment_cost(cell, a, b):
 
 def _polygon_of_deflected_band(band, n):
     """Nodes of a polygon along a deflected band and the direction each may move in (None: held):
-    the foot and the arrival r_a are held (the stretch between r_b and r_a lies on the interface,
-    where the weight holds it at first order), r_b and every interface crossing move along the
-    interface, the other nodes along their normals, the free end along the surface (open) or the
-    axis (closed)."""
-    (g,) = band.segments
+    the foot and each stretch's arrival r_a are held (the stretch between r_b and r_a lies on its
+    interface, where the weight holds it at first order), each r_b and every interface crossing
+    move along the interface, the other nodes along their normals, the free end along the surface
+    (open) or the axis (closed).  Also the index of each stretch's arrival node."""
     r, h = band.point(np.linspace(0, 1, 20001))
-    on = np.nonzero(np.abs(h - g.height) < 1e-10)[0]
-    crossings = [c.height for c in band.crossings if abs(c.height - g.height) > 1e-12]
+    ons = [np.nonzero(np.abs(h - g.height) < 1e-10)[0] for g in band.segments]
+    crossings = [c.height for c in band.crossings if all(abs(c.height - g.height) > 1e-12 for g in band.segments)]
     length = np.sum(np.hypot(np.diff(r), np.diff(h)))
     along = np.array([1.0, 0.0])
 
@@ -337,29 +341,38 @@ def _polygon_of_deflected_band(band, n):
                             else normals[:, i])
         return nodes, dirs
 
-    nodes, dirs = piece(r[:on[0] + 1], h[:on[0] + 1], None, None)
-    nodes[-1] = np.array([g.r_from, g.height])
-    arrival = len(nodes) - 1
-    if on[-1] < len(r) - 1:
-        top = along if band.kind == "open" else np.array([0.0, 1.0])
-        up, up_dirs = piece(r[on[-1]:], h[on[-1]:], along, top)
+    nodes, dirs = piece(r[:ons[0][0] + 1], h[:ons[0][0] + 1], None, None)
+    arrivals = []
+    for q, g in enumerate(band.segments):
+        nodes[-1] = np.array([g.r_from, g.height])
+        arrivals.append(len(nodes) - 1)
+        start = ons[q][-1]
+        if q + 1 < len(band.segments):                     # a middle piece, up to the next stretch
+            end = ons[q + 1][0]
+            up, up_dirs = piece(r[start:end + 1], h[start:end + 1], along, None)
+        elif start < len(r) - 1:
+            top = along if band.kind == "open" else np.array([0.0, 1.0])
+            up, up_dirs = piece(r[start:], h[start:], along, top)
+        else:
+            break
         up[0] = np.array([g.r_to, g.height])
         nodes, dirs = nodes + up, dirs + up_dirs
-    return np.array(nodes), dirs, arrival
+    return np.array(nodes), dirs, arrivals
 
 
 def _held_stretch_hessian_eigenvalues(band, n=40, eps=1e-5):
     """The Hessian of the polygon's D in the moving nodes' displacements (tridiagonal: each
     segment couples its two nodes), by central differences of the segments that change."""
-    cell, (g,) = band.cell, band.segments
-    nodes, dirs, arrival = _polygon_of_deflected_band(band, n)
-    w_k = cell.H + cell.surcharge - g.height
-    lid = len(nodes) - 1 == arrival
+    cell = band.cell
+    nodes, dirs, arrivals = _polygon_of_deflected_band(band, n)
+    stretch = dict(zip(arrivals, band.segments))
+    lid = len(nodes) - 1 == arrivals[-1]
 
     def segment(X, k):
-        if k == arrival:                         # the stretch from r_a in to r_b (or the axis)
-            r_b = 0.0 if lid else X[k + 1][0]
-            return g.mu * w_k * (X[k][0] ** 3 - r_b ** 3) / 3
+        if k in stretch:                         # a stretch from r_a in to r_b (or the axis)
+            g = stretch[k]
+            r_b = 0.0 if (lid and k == arrivals[-1]) else X[k + 1][0]
+            return g.mu * (cell.H + cell.surcharge - g.height) * (X[k][0] ** 3 - r_b ** 3) / 3
         return _segment_cost(cell, X[k], X[k + 1])
     count = len(nodes) - 1 + (1 if lid else 0)
     free = [i for i, d in enumerate(dirs) if d is not None]
@@ -378,12 +391,13 @@ def _held_stretch_hessian_eigenvalues(band, n=40, eps=1e-5):
     return np.linalg.eigvalsh(hess)
 
 
-@pytest.mark.parametrize("x, p, layers", [
-    (0.5, 0.0, ((0.25, 2.0),)),                                  # a lid and a deflected open band
-    (0.4, 0.3, ((0.2, 1.5),)),                                   # under a load
-    (0.6, 0.2, ((0.15, 0.8), (0.3, 2.0), (0.45, 1.2))),          # three layers, loaded: a lid
+@pytest.mark.parametrize("x, p, layers, indices", [
+    (0.5, 0.0, ((0.25, 2.0),), [0, 1]),                                # a lid and a deflected open band
+    (0.4, 0.3, ((0.2, 1.5),), [0]),                                    # under a load
+    (0.6, 0.2, ((0.15, 0.8), (0.3, 2.0), (0.45, 1.2)), [0]),           # three layers, loaded: a lid
+    (0.307, 0.19, TWO_STRETCHES, [0, 0, 1, 1]),                        # a lid with two stretches
 ])
-def test_deflected_bands_morse_index_against_the_held_stretch_hessian(x, p, layers):
+def test_deflected_bands_morse_index_against_the_held_stretch_hessian(x, p, layers, indices):
     bands = [b for b in eulag.extremals(x, layers=layers, surcharge=p) if b.deflected]
     assert bands
     for band in bands:
@@ -391,7 +405,47 @@ def test_deflected_bands_morse_index_against_the_held_stretch_hessian(x, p, laye
         negative = int(np.sum(eig < 0))
         assert negative == band.morse_index and band.stable == (negative == 0), (band.kind, eig[:3])
         assert np.min(np.abs(eig)) > 1e-4                   # no eigenvalue near zero: the count is clear
-    assert sorted(b.morse_index for b in bands) == ([0, 1] if len(layers) == 1 and p == 0 else [0])
+    assert sorted(b.morse_index for b in bands) == indices
+    if layers == TWO_STRETCHES:
+        assert sorted(len(b.segments) for b in bands) == [1, 1, 1, 2]
+
+
+# ----------------------------------------------------------------- stretches along two interfaces
+
+def _check_two_stretches(x, p, layers, tops, grid, dps):
+    rows = reference.two_stretch(x, p, layers, grid=grid, tops=tops, dps=dps)
+    assert rows
+    found = [b for b in eulag.extremals(x, surcharge=p, layers=layers) if len(b.segments) == 2]
+    if not tops:
+        found = [b for b in found if b.kind == "closed" and b.segments[-1].r_to == 0.0]
+    assert len(found) == len(rows)
+    for kind, R_c, h_top, D, (r_a1, r_b1), (r_a2, r_b2) in rows:
+        b = _match(found, kind, R_c, h_top, deflected=True)
+        low, high = b.segments
+        assert (low.height, high.height) == (layers[0][0], layers[1][0])
+        for got, want in ((low.r_from, r_a1), (low.r_to, r_b1), (high.r_from, r_a2), (high.r_to, r_b2)):
+            assert abs(got - float(want)) < 1e-10
+        assert abs(b.dissipation / float(D) - 1) < 1e-10
+        # the band leaves the lower stretch at its critical angle: mu_2 |sin a| = mu_1
+        leave = next(c for c in b.crossings if c.height == low.height)
+        assert abs(leave.mu_above * abs(math.sin(leave.angle_above)) - leave.mu_below) < 1e-9
+    return found
+
+
+def test_a_lid_with_two_stretches_against_the_reference():
+    # the reference scans the lower piece, the middle piece (horizontal at h_2, meeting h_1 at the
+    # critical angle) and stops at the lids (16 digits; the slow test below has the top pieces too)
+    (band,) = _check_two_stretches(0.307, 0.19, TWO_STRETCHES, tops=False, grid=6, dps=16)
+    least = eulag.solve(0.307, surcharge=0.19, layers=TWO_STRETCHES)     # a lid on h_1, one stretch
+    assert band.morse_index == 1 and len(least.segments) == 1 and least.dissipation < band.dissipation
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("x, p, layers", [(0.307, 0.19, TWO_STRETCHES),
+                                          (0.3979, 0.0, ((0.1707, 1.879), (0.352, 3.6723)))])
+def test_two_stretch_bands_against_the_reference(x, p, layers):
+    found = _check_two_stretches(x, p, layers, tops=True, grid=16, dps=20)
+    assert all(b.morse_index >= 1 for b in found)          # saddles: never a local minimum here
 
 
 def test_the_upper_pieces_boundary_term_is_the_derivative_of_its_end_condition():
@@ -416,3 +470,36 @@ def test_the_upper_pieces_boundary_term_is_the_derivative_of_its_end_condition()
             G = math.cos(phi) - mu_b / mu_a
             dE = mu_a * (2 * r * w * eta * G + r * r * w * slope)
             assert abs(excess * eta + dE) < 1e-9 * max(1.0, abs(dE))
+
+
+def test_a_middle_piece_that_meets_the_lower_interface_outside_its_stretch_makes_no_band():
+    # here a middle piece exists (its critical-angle residual at h_1 changes sign between r_a2 = 0.12
+    # and 0.2), but it meets h_1 outside where the band arrives there from below (r_b1 > r_a1)
+    from eulag import refraction
+    from eulag.deflection import LowerShot
+    cell = Cell(0.6, layers=((0.05, 1.2), (0.35, 2.5)))
+    bands = eulag.extremals(cell)
+    assert not any(len(b.segments) > 1 for b in bands)
+    r_a1 = next(b for b in bands if b.deflected and b.segments[0].height == 0.05).segments[0].r_from
+    (w2, _, mu_b2, _), (w1, _, _, _) = refraction.interfaces(cell)
+    pieces = [LowerShot(cell, w2, mu_b2, r_a2, 1e-10, stop_at=w1) for r_a2 in (0.12, 0.2)]
+    assert all(m.ended == "stopped" for m in pieces) and pieces[0].residual * pieces[1].residual < 0
+    assert min(m.descent.y[0] for m in pieces) > r_a1 + 0.02
+
+
+def test_a_piece_that_leaves_an_interface_upward_returns_to_it_steeper():
+    # so a band never leaves a stretch into the stronger layer and comes back onto the same interface
+    # at the critical angle (Borzsonyi's leave-and-re-enter): scanned over the scale-free start
+    # x = r/w and the angle; as x grows the r**2 of the weight matters less and the return tends to
+    # the departure's angle
+    from eulag.deflection import bump_return
+    returned = 0
+    for x in np.geomspace(0.01, 100.0, 12):
+        for c in np.linspace(0.02, 0.998, 12):
+            back = bump_return(x, c)
+            if back is not None:
+                returned += 1
+                assert back < c
+    assert returned >= 30
+    gaps = [0.5 - bump_return(x, 0.5) for x in (10.0, 100.0, 1000.0)]
+    assert 0 < gaps[2] < gaps[1] < gaps[0] and gaps[2] < 2e-3
