@@ -411,7 +411,8 @@ def _interface_lines(b):
 
 def _line(b):
     if b.deflected:
-        state = ("deflected along an interface: " +
+        along = "an interface" if len(b.segments) == 1 else f"{len(b.segments)} interfaces"
+        state = (f"deflected along {along}: " +
                  ("a constrained minimum" if b.stable else f"a constrained saddle (index {b.morse_index})"))
     elif b.kind == "wall" and b.morse_index is None:
         state = "pinned where an interface meets the cylinder (constrained)"

@@ -367,3 +367,11 @@ def test_help_lists_what_figures_and_bench_write(capsys):
     for path in written.iterdir():
         stem, suffix = path.stem, path.suffix
         assert re.search(rf"\b{re.escape(stem)}(\.\w+/)?(\.png/)?\.?{suffix[1:]}\b", text) or path.name in text, path.name
+
+
+def test_solve_says_along_how_many_interfaces_a_band_runs():
+    out = run("solve", "--H", "0.307", "--surcharge", "0.19", "--layer", "0.0426:1.1238", "--layer", "0.1564:2.5551")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.count("deflected along 2 interfaces: a constrained saddle (index 1)") == 1
+    assert "deflected along an interface: a constrained minimum" in out.stdout
+    assert out.stdout.count("runs along h = 0.0426") == 1        # the least band: a lid on h_1 alone
