@@ -9,7 +9,13 @@ the candidate cache is cleared); the cost against the number of layers.  The lay
 (slower, a minute or more a cell) alone:
 
     python benchmarks/readme_numbers.py layered-transitions
+
+Bands along two interfaces, over random three-layer cells whose friction grows upward at both
+interfaces, and the strong-weak-strong cell of the README (a minute):
+
+    python benchmarks/readme_numbers.py multi-stretch
 """
+import math
 import statistics
 import time
 
@@ -140,10 +146,47 @@ def layered_transitions(only=None):
         sys.stdout.flush()
 
 
+def multi_stretch(n=300, seed=1):
+    """How often a band runs along two interfaces, whether it is ever a minimum or the least band."""
+    rng = np.random.default_rng(seed)
+    cells = with_two = bands = least = minima = 0
+    indices, t0 = {}, time.process_time()
+    for i in range(n):
+        H = round(rng.uniform(0.3, 1.5), 4)
+        h1 = round(rng.uniform(0.01, 0.5) * H, 4)
+        h2 = round(rng.uniform(h1 + 0.05 * H, 0.95 * H), 4)
+        m2 = round(rng.uniform(1.02, 2.0), 4)
+        m3 = round(m2 * rng.uniform(1.02, 3.0), 4)
+        p = 0.0 if i % 2 == 0 else round(rng.uniform(0.0, 0.5), 3)
+        found = eulag.extremals(H, surcharge=p, layers=((h1, m2), (h2, m3)))
+        cells += 1
+        two = [b for b in found if len(b.segments) == 2]
+        with_two += bool(two)
+        bands += len(two)
+        least += found[0] in two
+        minima += sum(b.morse_index == 0 for b in two)
+        for b in two:
+            indices[b.morse_index] = indices.get(b.morse_index, 0) + 1
+    print(f"{cells} random cells (H/R_s in [0.3, 1.5], 1 < mu2 < mu3, loads up to 0.5 in half): "
+          f"{with_two} have bands along both interfaces, {bands} bands in all, Morse indices "
+          f"{dict(sorted(indices.items()))}, {minima} of them minima, {least} the least band "
+          f"({time.process_time() - t0:.0f} s CPU)")
+    x, layers = 0.6, ((0.15, 0.6), (0.4, 1.2))
+    print(f"strong-weak-strong cell H/R_s = {x}, layers {layers}:")
+    for b in eulag.extremals(x, layers=layers):
+        path = ", ".join(f"crosses h = {c.height:g} at {math.degrees(c.angle_below):.2f} -> "
+                         f"{math.degrees(c.angle_above):.2f} deg" for c in b.crossings)
+        along = ", ".join(f"along h = {g.height:g} from r = {g.r_from:.4f} to {g.r_to:.4f}" for g in b.segments)
+        print(f"  {b.kind} D = {b.dissipation:.10f} index {b.morse_index}: {path}; {along}")
+
+
 if __name__ == "__main__":
     import sys
     if sys.argv[1:] == ["layered-transitions"]:
         layered_transitions()
+        sys.exit(0)
+    if sys.argv[1:] == ["multi-stretch"]:
+        multi_stretch()
         sys.exit(0)
     eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5)        # warm: imports and the cached family
     layered_speed()

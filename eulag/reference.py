@@ -602,14 +602,15 @@ def _pinned_shot(x, p, layers, rho, mu_w, k, c):
     return r, q, D + _wall_slip(x, p, layers, mp.mpf(rho), mp.mpf(mu_w), d_k)
 
 
-def pinned_extremals(x, p, layers, rho, mu_w, grid=10):
+def pinned_extremals(x, p, layers, rho, mu_w, grid=10, dps=LAYERED_DPS):
     """Reference wall bands pinned at an interface's corner with the cylinder [(h_k, c, D)].
 
     Re-derived: the reduced cost of the contact height has a kink at h_k; it is a minimum when
     below the corner mu_b c <= min(mu_w, mu_b) and above it the refracted tangent (Snell:
-    mu_b sqrt(1 - c**2) = mu_a sqrt(1 - c_a**2)) has mu_a c_a >= min(mu_w, mu_a)."""
+    mu_b sqrt(1 - c**2) = mu_a sqrt(1 - c_a**2)) has mu_a c_a >= min(mu_w, mu_a).
+    ``dps``: working digits."""
     out = []
-    with mp.workdps(LAYERED_DPS):
+    with mp.workdps(dps):
         x, mu_w = mp.mpf(x), mp.mpf(mu_w)
         mus = [mp.mpf(1)] + [mp.mpf(m) for _, m in layers]
         for k in range(len(layers)):

@@ -93,7 +93,8 @@ def test_layered_loaded_couette_pinned_band_against_reference(case):
     bands = eulag.extremals(x, surcharge=p, layers=layers, inner_radius=rho, wall_friction=mu_w)
     if case is LAYERED:        # (the other cell's wall bands are on the slow suite)
         _check_walls(bands, _reference_walls(x, p, layers, rho, mu_w, 8, 0))
-    ref = reference.pinned_extremals(x, p, layers, rho, mu_w, grid=6)
+    # (the quick cell at 16 digits, six beyond the 1e-10 asked; the slow one at 20)
+    ref = reference.pinned_extremals(x, p, layers, rho, mu_w, grid=6, dps=20 if case is LAYERED else 16)
     pinned = [b for b in bands if b.kind == "wall" and b.morse_index is None and not b.deflected]
     assert len(pinned) == len(ref) == 1
     (h_k, c, D), band = ref[0], pinned[0]
