@@ -15,27 +15,34 @@ spec.loader.exec_module(run_notebook)
 
 #: The derivation's sections come before this heading; the numbers after it run in the kernel test.
 NUMBERS_FROM = "## 10."
+#: Sections whose SymPy working takes most of the in-process run's time (the second variation, the
+#: perturbation series): the quick run leaves them to the kernel test below, on the slow suite.
+LEFT_TO_THE_KERNEL = ("## 7.", "## 8.")
 
 
-def _derivation_cells(nb):
+def _derivation_cells(nb, skip=()):
+    skipping = False
     for cell in nb.cells:
         if cell.cell_type == "markdown" and cell.source.startswith(NUMBERS_FROM):
             return
-        if cell.cell_type == "code":
+        if cell.cell_type == "markdown" and cell.source.startswith("## "):
+            skipping = cell.source.startswith(skip)
+        if cell.cell_type == "code" and not skipping:
             yield cell
 
 
 def test_notebook_derivation_cells_run_and_agree_with_the_library():
-    """Quick version of the kernel run below: the derivation's code cells (sections 1-9, each of
-    which asserts that eulag.derivation gives the notebook's own working) executed in this process,
-    in order, in one namespace; what each prints must be the committed stream output of that cell."""
+    """Quick version of the kernel run below: the derivation's code cells (sections 1-6 and 9, each
+    of which asserts that eulag.derivation gives the notebook's own working) executed in this
+    process, in order, in one namespace; what each prints must be the committed stream output of
+    that cell.  Sections 7 and 8 run in the kernel test only."""
     committed = nbformat.read(run_notebook.NOTEBOOK, as_version=4)
     namespace = {"__name__": "__notebook__"}
     import matplotlib
     matplotlib.use("Agg")
-    cells = list(_derivation_cells(committed))
-    assert 10 <= len(cells) < sum(c.cell_type == "code" for c in committed.cells)
-    assert sum("same(" in c.source or "assert" in c.source for c in cells) >= 8    # sections 1-8 check
+    cells = list(_derivation_cells(committed, skip=LEFT_TO_THE_KERNEL))
+    assert len(cells) == len(list(_derivation_cells(committed))) - 3
+    assert sum("same(" in c.source or "assert" in c.source for c in cells) >= 6    # sections 1-6 check
     for i, cell in enumerate(cells):
         source = "\n".join(line for line in cell.source.splitlines() if not line.lstrip().startswith("%"))
         printed = io.StringIO()
