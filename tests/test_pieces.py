@@ -117,16 +117,49 @@ def _same(a, b):
                                     for x, y in zip(a, b))
 
 
+def _denser(monkeypatch, factor):
+    grid, ends = candidates._param_grid, candidates._grid_ends
+    monkeypatch.setattr(candidates, "_param_grid",
+                        lambda kind, c, n, uniform=0: grid(kind, c, factor * n, factor * uniform))
+    monkeypatch.setattr(candidates, "_grid_ends", lambda lo, hi, n=44: ends(lo, hi, factor * n))
+
+
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.7, layers=((0.35, 1.2),))])
 def test_a_denser_scan_finds_nothing_more(cell, monkeypatch):
-    """Three times the scan points (and the slope bound's rounds) find the same bands (the slow
-    suite does ten times on 300 random cells)."""
+    """Three times the scan points find the same bands (the slow suite: ten times, 300 random cells)."""
     coarse = _bands(cell)
-    grid, ends = candidates._param_grid, candidates._grid_ends
-    monkeypatch.setattr(candidates, "_param_grid", lambda kind, c, n, uniform=0: grid(kind, c, 3 * n, 3 * uniform))
-    monkeypatch.setattr(candidates, "_grid_ends", lambda lo, hi, n=44: ends(lo, hi, 3 * n))
+    _denser(monkeypatch, 3)
     dense = _bands(cell)
     assert _same(coarse, dense), (coarse, dense)
+
+
+def _random_cells(n, seed):
+    """Cells of every layered kind: one to three layers (frictions 0.4-3 relative to the bottom's,
+    some growing upward at two interfaces), half under a load up to h0/R_s = 5, some with a cylinder."""
+    rng = np.random.default_rng(seed)
+    cells = []
+    for i in range(n):
+        H = float(np.round(rng.uniform(0.2, 2.0), 4))
+        k = 1 + i % 3
+        heights = np.sort(np.round(rng.uniform(0.05, 0.95, k) * H, 4))
+        if np.any(np.diff(heights) <= 0):
+            continue
+        mus = np.round(np.cumprod(rng.uniform(1.05, 2.0, k)) if i % 5 == 0 else rng.uniform(0.4, 3.0, k), 4)
+        p = float(np.round(rng.choice([0.0, rng.uniform(0.0, 5.0)]), 3))
+        wall = {} if i % 7 else {"inner_radius": 0.4, "wall_friction": 0.5}
+        cells.append(Cell(H, surcharge=p, layers=tuple(zip(heights.tolist(), mus.tolist())), **wall))
+    return cells
+
+
+@pytest.mark.slow
+def test_a_ten_times_denser_scan_finds_nothing_more_on_300_random_cells(monkeypatch):
+    cells = _random_cells(310, seed=16)[:300]
+    assert len(cells) == 300
+    coarse = [_bands(cell) for cell in cells]
+    _denser(monkeypatch, 10)
+    for cell, bands in zip(cells, coarse):
+        dense = _bands(cell)
+        assert _same(bands, dense), (cell, bands, dense)
 
 
 def test_the_search_finds_a_close_minimum_saddle_pair():
