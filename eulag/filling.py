@@ -98,7 +98,8 @@ def band_type(band):
     interface ('lid' when it runs to the axis), and how many interfaces it crosses."""
     crossed = sum(1 for c in band.crossings if not band.deflected or c.angle_below != -math.pi / 2)
     if band.deflected:
-        return ("deflected open" if band.kind == "open" else "lid") + f" on h={band.segments[0].height:.6g}"
+        along = " and ".join(f"h={g.height:.6g}" for g in band.segments)
+        return ("deflected open" if band.kind == "open" else "lid") + f" on {along}"
     return f"{band.kind}, crossing {crossed}"
 
 

@@ -438,6 +438,8 @@ def test_a_lid_with_two_stretches_against_the_reference():
     (band,) = _check_two_stretches(0.307, 0.19, TWO_STRETCHES, tops=False, grid=6, dps=16)
     least = eulag.solve(0.307, surcharge=0.19, layers=TWO_STRETCHES)     # a lid on h_1, one stretch
     assert band.morse_index == 1 and len(least.segments) == 1 and least.dissipation < band.dissipation
+    from eulag.filling import band_type
+    assert (band_type(band), band_type(least)) == ("lid on h=0.0426 and h=0.1564", "lid on h=0.0426")
 
 
 @pytest.mark.slow
