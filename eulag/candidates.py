@@ -316,9 +316,11 @@ def _polish(quick, a, b, fa, fb):
     """The root of F bracketed by the scan in [a, b]: Newton with accurate shots (``quick(p)`` ->
     (F, F'), or None where the shot does not land), from the secant.  The scan's signs carry its
     own error, so a root within that error of a scan point may lie just outside the bracket:
-    Newton may leave it by its width; where it fails, bisection on accurate values decides."""
+    Newton may leave it by its width or by the parameter change that the scan's error in F
+    (:data:`eulag.batch.SCAN_ACCURACY`) makes at the accurate slope, at most 1e-3 (a dense scan's
+    bracket is narrower than that error); where it fails, bisection on accurate values decides."""
     t = a - fa * (b - a) / (fb - fa)
-    lo, hi = a - (b - a), b + (b - a)
+    lo = hi = None
     for _ in range(12):
         got = quick(t)
         if got is None:
@@ -326,6 +328,11 @@ def _polish(quick, a, b, fa, fb):
         f, d = got
         if f == 0.0:
             return t
+        if lo is None:
+            margin = b - a
+            if d:
+                margin = max(margin, min(batch.SCAN_ACCURACY / abs(d), 1e-3 * max(1.0, abs(t))))
+            lo, hi = a - margin, b + margin
         new = t - f / d if d else math.nan
         if not lo < new < hi:
             break

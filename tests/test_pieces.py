@@ -194,3 +194,20 @@ def test_stats_count_every_shot_of_a_layered_solve():
     assert stats.nfev > sum(f for _, f in counted)
     assert stats.seconds > 0 and not stats.cached
     assert all(b.stats == stats for b in bands)  # every candidate carries the cost of the search
+
+
+def test_polish_finds_a_root_that_the_scans_error_put_outside_its_bracket():
+    # a ten-times-denser scan of a three-layer Couette cell bracketed the upper piece of a deflected
+    # band in a 5e-7-wide interval 7e-7 short of its root (the scan's signs carry its error, ~1e-6
+    # here): Newton must be allowed that far out, not just the bracket's width
+    calls = []
+
+    def quick(p):
+        calls.append(p)
+        return -0.78 * (p - 0.41238307833646737), -0.78
+    root = candidates._polish(quick, 0.4123817976328455, 0.4123823396631998, 2.986450006736696e-07,
+                              -1.1930957544148413e-07)
+    assert root == pytest.approx(0.41238307833646737, abs=1e-15) and len(calls) <= 4
+    # but Newton does not wander off to a root far outside the scan's error
+    far = lambda p: (p - 0.45, 1.0)
+    assert candidates._polish(far, 0.41, 0.4100001, 1e-8, -1e-8) is None
