@@ -62,9 +62,10 @@ def _crossing_function(kind, k):
     return lambda t: sol(t)[0] - k * mp.exp(t)
 
 
-def _roots(g, grid):
-    """Every sign change of g on the grid, refined by mpmath's bracketing solver."""
-    values = [g(t) for t in grid]
+def _roots(g, grid, values=None):
+    """Every sign change of g on the grid (its ``values`` there, if known), refined by mpmath's
+    bracketing solver."""
+    values = [g(t) for t in grid] if values is None else values
     out = []
     for a, b, fa, fb in zip(grid, grid[1:], values, values[1:]):
         if fa == 0:
@@ -89,6 +90,17 @@ def extremals(kind, k, span=4):
     return list(_extremals(kind, k, span, mp.mp.dps))
 
 
+#: The scan's step in the log-length t.  The scale-free shot does not depend on H/R_s, so the scan
+#: points lie on one lattice t = i * SCAN_STEP for every cell, and the shot is read there once.
+SCAN_STEP = 100
+
+
+@functools.lru_cache(maxsize=None)
+def _radius_on_lattice(kind, i, dps):
+    """The shot's first component (r, or the head u) at t = i / SCAN_STEP."""
+    return _solution(kind)(mp.mpf(i) / SCAN_STEP)[0]
+
+
 @functools.lru_cache(maxsize=None)
 def _extremals(kind, k, span, dps):
     """:func:`extremals`, kept per process (the bench and the tests ask for the same cells); the
@@ -98,9 +110,14 @@ def _extremals(kind, k, span, dps):
         lo = mp.log(k) - 1
     else:                    # ... and at radius rho >= 1/k (the head u >= u_0 = 1)
         lo = mp.log(min(mp.mpf("0.5"), 1 / (2 * k)))
-    hi = lo + span
-    grid = [lo + (hi - lo) * i / 400 for i in range(401)]
-    return tuple(_band_at(kind, k, t) for t in _roots(_crossing_function(kind, k), grid))
+    first = int(mp.floor(lo * SCAN_STEP))
+    lattice = range(first, first + span * SCAN_STEP + 1)
+    grid = [mp.mpf(i) / SCAN_STEP for i in lattice]
+    if kind == "open":
+        values = [mp.exp(t) - k * _radius_on_lattice(kind, i, dps) for i, t in zip(lattice, grid)]
+    else:
+        values = [_radius_on_lattice(kind, i, dps) - k * mp.exp(t) for i, t in zip(lattice, grid)]
+    return tuple(_band_at(kind, k, t) for t in _roots(_crossing_function(kind, k), grid, values))
 
 
 def minimum(k):
