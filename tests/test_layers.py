@@ -360,21 +360,38 @@ def _polygon_of_deflected_band(band, n):
     return np.array(nodes), dirs, arrivals
 
 
-def _held_stretch_hessian_eigenvalues(band, n=40, eps=1e-5):
-    """The Hessian of the polygon's D in the moving nodes' displacements (tridiagonal: each
-    segment couples its two nodes), by central differences of the segments that change."""
+def _polygon_costs(band, n):
+    """The polygon of a deflected band (:func:`_polygon_of_deflected_band`) and the cost of its
+    k-th segment as a function of the nodes: a stretch from r_a in to r_b (or the axis) costs
+    mu w (r_a**3 - r_b**3)/3 with the friction of the cell below it and the head there, any other
+    segment the weight integrated along it (no code of eulag's but the cell's mu(h))."""
     cell = band.cell
     nodes, dirs, arrivals = _polygon_of_deflected_band(band, n)
-    stretch = dict(zip(arrivals, band.segments))
+    stretch = {k: g.height for k, g in zip(arrivals, band.segments)}
     lid = len(nodes) - 1 == arrivals[-1]
 
     def segment(X, k):
-        if k in stretch:                         # a stretch from r_a in to r_b (or the axis)
-            g = stretch[k]
+        if k in stretch:
+            h = stretch[k]
             r_b = 0.0 if (lid and k == arrivals[-1]) else X[k + 1][0]
-            return g.mu * (cell.H + cell.surcharge - g.height) * (X[k][0] ** 3 - r_b ** 3) / 3
+            return cell.mu(h - 1e-9) * (cell.H + cell.surcharge - h) * (X[k][0] ** 3 - r_b ** 3) / 3
         return _segment_cost(cell, X[k], X[k + 1])
-    count = len(nodes) - 1 + (1 if lid else 0)
+    return nodes, dirs, segment, len(nodes) - 1 + (1 if lid else 0)
+
+
+def _polygon_dissipation(band):
+    """The polygon's D at n = 40 and 80, extrapolated (its error is O(1/n**2))."""
+    D = []
+    for n in (40, 80):
+        nodes, _, segment, count = _polygon_costs(band, n)
+        D.append(sum(segment(nodes, k) for k in range(count)))
+    return (4 * D[1] - D[0]) / 3
+
+
+def _held_stretch_hessian_eigenvalues(band, n=40, eps=1e-5):
+    """The Hessian of the polygon's D in the moving nodes' displacements (tridiagonal: each
+    segment couples its two nodes), by central differences of the segments that change."""
+    nodes, dirs, segment, count = _polygon_costs(band, n)
     free = [i for i, d in enumerate(dirs) if d is not None]
     hess = np.zeros((len(free), len(free)))
     for a, i in enumerate(free):
@@ -405,6 +422,8 @@ def test_deflected_bands_morse_index_against_the_held_stretch_hessian(x, p, laye
         negative = int(np.sum(eig < 0))
         assert negative == band.morse_index and band.stable == (negative == 0), (band.kind, eig[:3])
         assert np.min(np.abs(eig)) > 1e-4                   # no eigenvalue near zero: the count is clear
+        # and its D is the polygon's, the stretches costed with the cell's friction and head
+        assert abs(_polygon_dissipation(band) / band.dissipation - 1) < 1e-5
     assert sorted(b.morse_index for b in bands) == indices
     if layers == TWO_STRETCHES:
         assert sorted(len(b.segments) for b in bands) == [1, 1, 1, 2]
@@ -412,12 +431,10 @@ def test_deflected_bands_morse_index_against_the_held_stretch_hessian(x, p, laye
 
 # ----------------------------------------------------------------- stretches along two interfaces
 
-def _check_two_stretches(x, p, layers, tops, grid, dps):
-    rows = reference.two_stretch(x, p, layers, grid=grid, tops=tops, dps=dps)
+def _check_two_stretches(x, p, layers, grid, dps):
+    rows = reference.two_stretch(x, p, layers, grid=grid, dps=dps)
     assert rows
     found = [b for b in eulag.extremals(x, surcharge=p, layers=layers) if len(b.segments) == 2]
-    if not tops:
-        found = [b for b in found if b.kind == "closed" and b.segments[-1].r_to == 0.0]
     assert len(found) == len(rows)
     for kind, R_c, h_top, D, (r_a1, r_b1), (r_a2, r_b2) in rows:
         b = _match(found, kind, R_c, h_top, deflected=True)
@@ -432,11 +449,15 @@ def _check_two_stretches(x, p, layers, tops, grid, dps):
     return found
 
 
-def test_a_lid_with_two_stretches_against_the_reference():
-    # the reference scans the lower piece, the middle piece (horizontal at h_2, meeting h_1 at the
-    # critical angle) and stops at the lids (16 digits; the slow test below has the top pieces too)
-    (band,) = _check_two_stretches(0.307, 0.19, TWO_STRETCHES, tops=False, grid=6, dps=16)
-    least = eulag.solve(0.307, surcharge=0.19, layers=TWO_STRETCHES)     # a lid on h_1, one stretch
+def test_a_lid_with_two_stretches_is_a_saddle_above_the_one_stretch_lid():
+    bands = eulag.extremals(0.307, surcharge=0.19, layers=TWO_STRETCHES)
+    (band,) = [b for b in bands if len(b.segments) == 2]
+    low, high = band.segments
+    assert band.kind == "closed" and (low.height, high.height) == (0.0426, 0.1564) and high.r_to == 0.0
+    assert 0 < high.r_from < low.r_to < low.r_from < 1                 # each stretch left inside its arrival
+    leave = next(c for c in band.crossings if c.height == low.height)   # at the critical angle of h_1
+    assert abs(leave.mu_above * abs(math.sin(leave.angle_above)) - leave.mu_below) < 1e-9
+    least = bands[0]                                                    # the lid on h_1 alone
     assert band.morse_index == 1 and len(least.segments) == 1 and least.dissipation < band.dissipation
     from eulag.filling import band_type
     assert (band_type(band), band_type(least)) == ("lid on h=0.0426 and h=0.1564", "lid on h=0.0426")
@@ -446,7 +467,8 @@ def test_a_lid_with_two_stretches_against_the_reference():
 @pytest.mark.parametrize("x, p, layers", [(0.307, 0.19, TWO_STRETCHES),
                                           (0.3979, 0.0, ((0.1707, 1.879), (0.352, 3.6723)))])
 def test_two_stretch_bands_against_the_reference(x, p, layers):
-    found = _check_two_stretches(x, p, layers, tops=True, grid=16, dps=20)
+    # (the default run checks these bands' D against the polygon's, and their indices against its Hessian)
+    found = _check_two_stretches(x, p, layers, grid=16, dps=20)
     assert all(b.morse_index >= 1 for b in found)          # saddles: never a local minimum here
 
 
