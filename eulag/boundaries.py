@@ -135,7 +135,9 @@ def locate(cell_at, A, B, xtol=XTOL):
                 except (KeyError, ValueError):
                     pass
     # the least band's D is continuous across the boundary: what is left of its jump is the accuracy
-    # (from the nearest cells with a band found, where the search fails next to a junction)
+    # (from the nearest cells with a band found, where the search fails next to a junction); what lies
+    # beyond is what the bisection found there, not what a cell further out has
+    beyond, t = label(hi), 0.5 * (lo + hi)
     step = hi - lo
     while at(hi)[2] is None and hi < 1.0:
         step *= 4
@@ -144,10 +146,10 @@ def locate(cell_at, A, B, xtol=XTOL):
     while at(lo)[2] is None and lo > 0.0:
         step *= 4
         lo = max(0.0, lo - step)
-    (_, _, least_lo), (_, C, least_hi) = at(lo), at(hi)
+    (_, _, least_lo), (_, _, least_hi) = at(lo), at(hi)
     if least_hi is None or least_lo is None:
         raise SolveError(f"no band found on the grid line beyond t = {lo:.12g}")
-    return 0.5 * (lo + hi), "existence limit", abs(least_hi.dissipation - least_lo.dissipation), C
+    return t, "existence limit", abs(least_hi.dissipation - least_lo.dissipation), beyond
 
 
 def map_boundaries(xs, ys, labels, cell_of, log_x=False, log_y=False, progress=None):
