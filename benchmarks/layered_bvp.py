@@ -1,6 +1,6 @@
 """eulag.solve against a careful solve_bvp user on two-layer cells, side by side in one run:
 
-    python benchmarks/layered_bvp.py
+    python benchmarks/layered_bvp.py     (the last run: benchmarks/layered_bvp_result.txt)
 
 The baseline (a strong version of the peer, tuned here, not in `eulag bench`): the refracted open
 band as two segments stacked on one mesh tau in [0, 1] -- the top layer as r(d) over depths
