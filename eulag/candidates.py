@@ -448,7 +448,7 @@ def layered_candidates(cell, rtol, kinds=None):
             if shot.ended == "foot" and abs(shot.residual) < 1e-9:
                 refracted.append(shot)
     # the pieces of deflected bands: below the first stretch, between two, above the last
-    lowers, middles, uppers = {}, {}, {}
+    lowers, middles, uppers = {}, {}, {}             # by interface k; middles by (k above, j below)
     for key in families:
         if not (isinstance(key, tuple) and key[0] in ("lower", "middle")):
             continue
@@ -458,8 +458,8 @@ def layered_candidates(cell, rtol, kinds=None):
             piece = LowerShot(cell, w_k, mu_b, float(r_a), rtol, stop_at=stop_at)
             count(piece.nfev)
             if piece.landed:
-                (lowers.setdefault(key[1], []) if key[0] == "lower" else middles.setdefault(key, [])).append(piece)
-    reached = set(lowers) | {key[1] for key in middles}  # the stretches some chain reaches
+                (lowers.setdefault(key[1], []) if key[0] == "lower" else middles.setdefault(key[1:], [])).append(piece)
+    reached = set(lowers) | {k for k, _ in middles}      # the stretches some chain reaches
     for k in scan.deflecting:
         w_k, _, mu_b, mu_a = scan.corners[k]
         uppers[k] = []
@@ -482,7 +482,6 @@ def layered_candidates(cell, rtol, kinds=None):
             if j == k:                                  # (assemble keeps those that leave each stretch inside r_a)
                 for middle in found_middles:
                     chains(path + [top], lower, pieces + [middle])
-    middles = {(key[1], key[2]): pieces for key, pieces in middles.items()}
     for k, found_lowers in lowers.items():
         for low in found_lowers:
             chains([k], low, [])
