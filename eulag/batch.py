@@ -228,6 +228,10 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
                 sel = kinds == 3
                 if sel.any():
                     nfev += cross(ah[sel], ye[:, sel])
+                    # the next step starts from the state below the interface: its first stage anew
+                    go = ah[sel][ended[ah[sel]] == RUNNING]
+                    f[:, go] = _rhs_scaled(y[:, go])
+                    nfev += go.size
         ended[ended == RUNNING] = LOST
     dissipation = mu * y[3] + corners
     return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,
