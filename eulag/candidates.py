@@ -263,9 +263,9 @@ def family_starts(cell, kind, params, corners):
         a, b = shot.s[i - 1], shot.s[i]
         t = a + (b - a) * (target[idx] - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
         for _ in range(3):                                 # Newton on the dense output, w monotone
-            yy = shot.sol(t)
+            yy = shot.states_on_steps(i, t)
             t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
-        yy = shot.sol(t)
+        yy = shot.states_on_steps(i, t)
         for j, n in enumerate(idx):
             L = lam[n]
             starts.append((float(params[n]), [L * yy[0, j], w_first[n], yy[2, j], L**4 * yy[3, j],

@@ -245,6 +245,22 @@ class ScaleFreeShot:
             t = new
         return t
 
+    def states_on_steps(self, i, t):
+        """The dense output at arc lengths ``t`` (m,), each t[j] on the step that ends at node i[j]:
+        scipy's DOP853 interpolants evaluated all at once (calling ``sol`` costs a Python call per step)."""
+        if not hasattr(self, "_stacked"):
+            parts = self.sol.interpolants
+            self._stacked = (np.array([p.t_old for p in parts]), np.array([p.h for p in parts]),
+                             np.stack([p.F for p in parts]), np.stack([p.y_old for p in parts]))
+        t_old, h, F, y_old = self._stacked
+        seg = np.asarray(i) - 1
+        x = ((np.asarray(t) - t_old[seg]) / h[seg])[:, None]
+        y = np.zeros((x.shape[0], y_old.shape[1]))
+        for n, q in enumerate(reversed(range(F.shape[1]))):     # as Dop853DenseOutput, vectorised over steps
+            y += F[seg, q]
+            y *= x if n % 2 == 0 else 1 - x
+        return (y + y_old[seg]).T
+
     def morse_index(self, s):
         """Folds strictly between the singular end and arc length s."""
         return int(np.count_nonzero(self.folds < s))
@@ -449,21 +465,18 @@ class FreeEndShot:
         """The Band (valid only when ended == 'foot' with residual ~ 0)."""
         cell, kind = self.cell, self.kind
         top_h = cell.H + cell.surcharge
-        pieces = []
-        if self.descent is not None:
-            if not self.dense:                            # shot again, densely, when first drawn
-                again = dataclasses.replace(self, dense=True)
-                return dataclasses.replace(again.band(stats), _curve=_LazyCurve(lambda: again.band(stats)._curve))
-            pieces = refraction.stage_pieces(self.descent, top_h)
-        pieces += list(self.pieces_top)
+        if self.descent is not None and not self.dense:   # shot again, densely, when first drawn
+            curve = _LazyCurve(lambda: dataclasses.replace(self, dense=True).band(stats)._curve)
+        else:
+            pieces = refraction.stage_pieces(self.descent, top_h) if self.descent is not None else []
+            curve = PiecewiseCurve(pieces + list(self.pieces_top))
         if kind == "open":
             R_c, h_top, deficit = self.param, cell.H, 1.0 - self.param
         elif kind == "wall":
             R_c, h_top, deficit = cell.inner_radius, self.param, 1.0 - cell.inner_radius
         else:
             R_c, h_top, deficit = 0.0, self.param, 1.0
-        band = make_band(cell, kind, R_c, h_top, self.dissipation, deficit, self.morse_index,
-                         PiecewiseCurve(pieces), stats)
+        band = make_band(cell, kind, R_c, h_top, self.dissipation, deficit, self.morse_index, curve, stats)
         if kind == "wall":
             angle = (contact_angle(cell, self.param) if self.contact_phi is None
                      else refraction.angle_from_vertical(self.contact_phi))
