@@ -42,6 +42,28 @@ def arc_rhs_variational_many(y):
     return numpy.array([t0, -t1, -t0*t2 - t1*t3, t4*w, -dphi*t1, -dphi*t0, dphi*(-t0*t3 + t1*t2) + 2*dr*t1/t4 + dw*t0/w**2])
 
 
+def arc_rhs_variational_into(y, out):
+    """The same as arc_rhs_variational, written into the array ``out`` (7,) (the compiled scan's)."""
+    r = y[0]
+    w = y[1]
+    phi = y[2]
+    dr = y[4]
+    dw = y[5]
+    dphi = y[6]
+    t0 = math.cos(phi)
+    t1 = math.sin(phi)
+    t2 = 1/w
+    t3 = 2/r
+    t4 = r**2
+    out[0] = t0
+    out[1] = -t1
+    out[2] = -t0*t2 - t1*t3
+    out[3] = t4*w
+    out[4] = -dphi*t1
+    out[5] = -dphi*t0
+    out[6] = dphi*(-t0*t3 + t1*t2) + 2*dr*t1/t4 + dw*t0/w**2
+
+
 def depth_graph_variational(w, y):
     """d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field."""
     r, q, D, eta, eta_q = y

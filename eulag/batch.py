@@ -24,7 +24,7 @@ import dataclasses
 
 import numpy as np
 
-from . import _rhs
+from . import _rhs, compiled
 from .refraction import foot_slope, interfaces, jump, stop_cos_and_slope, surface_head, wall_radius
 
 #: Dormand-Prince 5(4): nodes, stages, 5th-order weights, error weights (with the FSAL stage).
@@ -132,6 +132,13 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     critical_at = -np.ones(m, dtype=int)
     above = np.full((len(corners_list), 7, m), np.nan)
     surface_w, inner = surface_head(cell), wall_radius(cell)
+    if compiled.ENABLED:                                # the same algorithm, compiled
+        flags = np.zeros(m, dtype=bool) if start_on_interface is None else np.asarray(start_on_interface, dtype=bool)
+        ended, y, dissipation, above, critical_at, _, nfev, steps = compiled.descend(
+            y, mu_start * np.ones(m), rtol, to_radius, flags, w_iface, mu_b_iface, mu_a_iface, bottom,
+            surface_w, inner, MAX_STEPS)
+        return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,
+                     nfev=int(nfev), steps=int(steps))
     length = 500.0                                      # in sigma: a shot astray is cut off
     atol = rtol * 1e-3
     s = np.zeros(m)

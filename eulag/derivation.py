@@ -690,13 +690,21 @@ def _emit_horner(name, coeffs, xname):
     return f"{name} = {body}"
 
 
-def _emit_system(name, args, state, exprs, doc, numpy_arrays=False):
+def _emit_system(name, args, state, exprs, doc, numpy_arrays=False, into=False):
     """Source lines of a function returning ``exprs`` (common subexpressions shared): plain math, or
-    with ``numpy_arrays`` numpy functions on arrays, returning one stacked array."""
+    with ``numpy_arrays`` numpy functions on arrays, returning one stacked array, or with ``into``
+    writing them into ``out``."""
     subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
     code = (lambda e: pycode(e).replace("math.", "numpy.")) if numpy_arrays else pycode
-    out = ["", "", f"def {name}({args}):", f'    """{doc}"""', f"    {state} = y"]
+    out = ["", "", f"def {name}({args}):", f'    """{doc}"""']
+    if into:                                   # no tuple unpacking of an array, no list: compilable
+        used = {str(v) for e in exprs for v in e.free_symbols}
+        out += [f"    {v} = y[{i}]" for i, v in enumerate(state.split(", ")) if v in used]
+    else:
+        out += [f"    {state} = y"]
     out += [f"    {sym} = {code(ex)}" for sym, ex in subs]
+    if into:
+        return out + [f"    out[{i}] = {code(e)}" for i, e in enumerate(reduced)]
     if numpy_arrays:
         return out + ["    return numpy.array([" + ", ".join(code(e) for e in reduced) + "])"]
     return out + ["    return [" + ", ".join(code(e) for e in reduced) + "]"]
@@ -740,6 +748,11 @@ def generated_source(terms=SERIES_TERMS):
     lines += _emit_system("arc_rhs_variational_many", "y", "r, w, phi, D, dr, dw, dphi", exprs + variations,
                           "The same as arc_rhs_variational for many shots at once: y is a (7, m) array of states.",
                           numpy_arrays=True)
+
+    # The same writing into an array, scalar arithmetic only: what a compiler (numba) can take.
+    lines += _emit_system("arc_rhs_variational_into", "y, out", "r, w, phi, D, dr, dw, dphi", exprs + variations,
+                          "The same as arc_rhs_variational, written into the array ``out`` (7,) (the compiled scan's).",
+                          into=True)
 
     # The band as a graph r(w) with its Jacobi field: the loaded cell's fast path (regular surface).
     q, g = depth_equation()

@@ -1,4 +1,5 @@
-"""One accurate shot through the layers, for Newton's iterations: scipy's Fortran DOP853.
+"""One accurate shot through the layers, for Newton's iterations: scipy's Fortran DOP853 (or the
+compiled shot of :mod:`eulag.compiled` where numba is installed).
 
 :func:`eulag.refraction.descend` integrates with ``solve_ivp``, whose Python
 stepping costs about 2 ms a shot; Newton needs only where a shot lands and
@@ -17,7 +18,7 @@ import warnings
 import numpy as np
 from scipy.integrate import ode
 
-from . import _rhs, refraction
+from . import _rhs, compiled, refraction
 from .refraction import interfaces, surface_head, wall_radius
 
 _FOOT, _AXIS, _SURFACE, _INTERFACE = range(4)
@@ -98,8 +99,16 @@ def _stage(y0, rtol, targets, nfev):
 
 def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
     """Shoot the state ``y0`` (7 components) down through the layers of the unit ``cell``, refracting by
-    Snell's law with the Jacobi field's saltation (:func:`eulag.refraction._jump`)."""
+    Snell's law with the Jacobi field's saltation (:func:`eulag.refraction._jump`).  Where numba is
+    installed the compiled shot (:class:`eulag.compiled.Shot`) takes it."""
     bottom = cell.H + cell.surcharge
+    if compiled.ENABLED:
+        shot = compiled.Shot(interfaces(cell), bottom, surface_head(cell), wall_radius(cell), y0, mu_start, rtol,
+                             to_radius=to_radius, stop_at=stop_at)
+        y = list(shot.y)
+        if shot.ended in ("foot", "axis", "surface", "stopped"):
+            y[3] = shot.dissipation
+        return Landing(shot.ended, y, shot.nfev)
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     surface_w = surface_head(cell)
     foot = (_FOOT, 0, 1.0, 1) if to_radius else (_FOOT, 1, bottom, 1)

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import _rhs
+from . import _rhs, compiled
 from .model import Crossing
 
 #: Shots stop when r falls to this (the axis): no band of a layered cell ends there on the way down.
@@ -154,8 +154,11 @@ class Descent:
     crossings: list = dataclasses.field(default_factory=list)
     stages: list = dataclasses.field(default_factory=list)
     critical_at: float = math.nan
+    sign_changes: int = None      # counted by the compiled shot (which keeps no signs)
 
     def morse_sign_changes(self):
+        if self.sign_changes is not None:
+            return self.sign_changes
         s = np.concatenate(self.signs) if self.signs else np.zeros(0)
         s = s[s != 0]
         return int(np.count_nonzero(s[1:] != s[:-1]))
@@ -171,6 +174,8 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     bottom = top
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
+    if compiled.ENABLED and not dense:
+        return _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius)
     out = Descent()
     # D = sum over layers of mu (D_end - D_start) = mu_last D_end + sum over corners of
     # (mu_above - mu_below) D_corner: exactly D_end for a shot that meets no interface
@@ -223,6 +228,29 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
         corners += (mu_above - mu_below) * y_ev[3]
         y, s, mu = jumped, s_ev, mu_below
         below = below[1:]
+
+
+def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
+    """:func:`descend` without dense output by the compiled shot (:class:`eulag.compiled.Shot`): the
+    same end, D, crossings and Morse count; no stages (no profile) and no arc length."""
+    corners = interfaces(cell)
+    shot = compiled.Shot(corners, cell.H + cell.surcharge, surface_head(cell), wall_radius(cell), y0, mu, rtol,
+                         to_radius=to_radius, stop_at=stop_at)
+    out = Descent(ended=shot.ended, y=list(shot.y), s_end=math.nan, dissipation=shot.dissipation, nfev=shot.nfev,
+                  sign_changes=shot.sign_changes)
+    for k in range(len(corners)):
+        met = np.isfinite(shot.above[k, 0])
+        if not met or k == shot.critical_at or shot.ended == "stopped" and abs(corners[k][0] - stop_at) <= 1e-14 * max(1.0, corners[k][0]):
+            continue
+        w_k, h_k, mu_below, mu_above = corners[k]
+        y_above = list(shot.above[k])
+        jumped = _jump(y_above, mu_below, mu_above)
+        out.crossings.append(Crossing(height=h_k, radius=float(y_above[0]), angle_below=angle_from_vertical(float(jumped[2])),
+                                      angle_above=angle_from_vertical(float(y_above[2])),
+                                      mu_below=mu_below, mu_above=mu_above))
+    if shot.ended == "critical":
+        out.critical_at = corners[shot.critical_at][1]
+    return out
 
 
 def stage_pieces(descent, top):
