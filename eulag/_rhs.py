@@ -77,6 +77,26 @@ def depth_graph_variational(w, y):
     return [q, -t0*t1*t4, math.sqrt(t3)*t5*w, eta_q, eta*(t1*t2*t3/t5 - t4*t6) + eta_q*(-2*t1*t2*t6 - t4)]
 
 
+def depth_graph_variational_into(w, y, out):
+    """The same as depth_graph_variational, written into ``out`` (5,) (compiled)."""
+    r = y[0]
+    q = y[1]
+    eta = y[3]
+    eta_q = y[4]
+    t0 = 1/r
+    t1 = q*r - 2*w
+    t2 = 1/w
+    t3 = q**2 + 1
+    t4 = t2*t3
+    t5 = r**2
+    t6 = q*t0
+    out[0] = q
+    out[1] = -t0*t1*t4
+    out[2] = math.sqrt(t3)*t5*w
+    out[3] = eta_q
+    out[4] = eta*(t1*t2*t3/t5 - t4*t6) + eta_q*(-2*t1*t2*t6 - t4)
+
+
 def cupola_graph_variational(rho, y):
     """d/drho of (u, q = du/drho, D, eta, eta_rho): the cupola as a graph u(rho), u the head, and its Jacobi field."""
     u, q, D, eta, eta_q = y
@@ -88,6 +108,26 @@ def cupola_graph_variational(rho, y):
     t5 = t3*t4
     t6 = t0*t1
     return [q, -t0*t2*t5, rho**2*math.sqrt(t4)*u, eta_q, eta*(t2*t3*t4/u**2 - t5*t6) + eta_q*(-t2*t3*t6 - 2*t5)]
+
+
+def cupola_graph_variational_into(rho, y, out):
+    """The same as cupola_graph_variational, written into ``out`` (5,) (compiled)."""
+    u = y[0]
+    q = y[1]
+    eta = y[3]
+    eta_q = y[4]
+    t0 = 1/u
+    t1 = 2*q
+    t2 = -rho + t1*u
+    t3 = 1/rho
+    t4 = q**2 + 1
+    t5 = t3*t4
+    t6 = t0*t1
+    out[0] = q
+    out[1] = -t0*t2*t5
+    out[2] = rho**2*math.sqrt(t4)*u
+    out[3] = eta_q
+    out[4] = eta*(t2*t3*t4/u**2 - t5*t6) + eta_q*(-t2*t3*t6 - 2*t5)
 
 
 def segment_weight(a, b, c, dh):

@@ -286,13 +286,97 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
     return ended, y_out, dissipation, above, critical_at, changes, nfev, steps_max
 
 
+def _graph_rhs(which, x, y, out):
+    """The graph forms' right-hand sides: 0 the band r(w), 1 the cupola u(rho)."""
+    if which == 0:
+        _depth_into(x, y, out)
+    else:
+        _cupola_into(x, y, out)
+
+
+def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
+    """Dormand-Prince 5(4) from a to b on a graph form (no events): (end state, sign changes of the
+    Jacobi field y[3] at the steps, nfev, reached b)."""
+    n = y0.size
+    y, f, tmp, y_new, f_new = y0.copy(), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    K = np.empty((7, n))
+    atol = rtol * 1e-3
+    x, h = a, 0.01 * (b - a)
+    _graph_rhs(which, x, y, f)
+    nfev = 1
+    last_sign, changes = (1 if y[3] > 0 else (-1 if y[3] < 0 else 0)), 0
+    for _ in range(max_steps):
+        if (b - x) * (b - a) <= 0:
+            return y, changes, nfev, True
+        if (x + h - b) * (b - a) > 0:
+            h = b - x
+        for i in range(n):
+            K[0, i] = f[i]
+        for st in range(1, 6):
+            for i in range(n):
+                acc = 0.0
+                for q in range(st):
+                    acc += A[st, q] * K[q, i]
+                tmp[i] = y[i] + h * acc
+            _graph_rhs(which, x + _C[st] * h, tmp, f_new)
+            for i in range(n):
+                K[st, i] = f_new[i]
+        for i in range(n):
+            acc = 0.0
+            for q in range(6):
+                acc += B[q] * K[q, i]
+            y_new[i] = y[i] + h * acc
+        _graph_rhs(which, x + h, y_new, f_new)
+        nfev += 6
+        for i in range(n):
+            K[6, i] = f_new[i]
+        total = 0.0
+        for i in range(n):
+            acc = 0.0
+            for q in range(7):
+                acc += E[q] * K[q, i]
+            scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+            total += (h * acc / scale) ** 2
+        norm = math.sqrt(total / n)
+        if not math.isfinite(norm):
+            norm = math.inf
+        factor = 5.0 if norm == 0 else min(max(0.9 * norm ** -0.2, 0.2), 5.0)
+        if norm > 1.0:
+            h *= min(factor, 0.5)
+            if abs(h) < 1e-14 * max(1.0, abs(x)):
+                return y, changes, nfev, False
+            continue
+        x += h
+        for i in range(n):
+            y[i], f[i] = y_new[i], f_new[i]
+        sign = 1 if y[3] > 0 else (-1 if y[3] < 0 else 0)
+        if sign != 0:
+            if last_sign != 0 and sign != last_sign:
+                changes += 1
+            last_sign = sign
+        h *= factor
+    return y, changes, nfev, False
+
+
 _rhs_into = _rhs.arc_rhs_variational_into
+_depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 if AVAILABLE:                          # compiled where first called (cached on disk by numba)
     _jit = numba.njit(cache=True, error_model="numpy")   # IEEE division, as numpy
     _rhs_into, _rhs_scaled, _clip01, _event_fraction = (
         _jit(_rhs_into), _jit(_rhs_scaled), _jit(_clip01), _jit(_event_fraction))
     _rk_step, _normal_sign = _jit(_rk_step), _jit(_normal_sign)
     _descend_compiled = _jit(_descend)
+    _depth_into, _cupola_into = _jit(_depth_into), _jit(_cupola_into)
+    _graph_rhs, _graph_compiled = _jit(_graph_rhs), _jit(_graph_integrate)
+
+
+def graph_integrate(which, y0, a, b, rtol):
+    """The compiled graph shot ('depth': the band r(w); 'cupola': u(rho)) from a to b: (end state,
+    Jacobi-field sign changes, nfev), or None where it failed (the step shrank to nothing)."""
+    y, changes, nfev, ok = _graph_compiled(0 if which == "depth" else 1, np.array(y0, dtype=float), float(a),
+                                           float(b), float(rtol), MAX_STEPS_ACCURATE, _A, _B, _E)
+    return (y, int(changes), int(nfev)) if ok else None
 
 
 def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,

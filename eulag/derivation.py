@@ -762,6 +762,8 @@ def generated_source(terms=SERIES_TERMS):
              sp.diff(g, rr) * eta + sp.diff(g, qq) * etaq]
     lines += _emit_system("depth_graph_variational", "w, y", "r, q, D, eta, eta_q", graph,
                           "d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field.")
+    lines += _emit_system("depth_graph_variational_into", "w, y, out", "r, q, D, eta, eta_q", graph,
+                          "The same as depth_graph_variational, written into ``out`` (5,) (compiled).", into=True)
 
     # The cupola as a graph u(rho) (u the head) with its Jacobi field: the loaded cupola's fast path.
     u, qc, gc = closed_equation()
@@ -772,6 +774,8 @@ def generated_source(terms=SERIES_TERMS):
     lines += _emit_system("cupola_graph_variational", "rho, y", "u, q, D, eta, eta_q", cupola,
                           "d/drho of (u, q = du/drho, D, eta, eta_rho): the cupola as a graph u(rho), u the "
                           "head, and its Jacobi field.")
+    lines += _emit_system("cupola_graph_variational_into", "rho, y, out", "u, q, D, eta, eta_q", cupola,
+                          "The same as cupola_graph_variational, written into ``out`` (5,) (compiled).", into=True)
 
     # Exact weight of a straight segment (direct minimisation), vectorised.
     args, (F, Fa, Fb) = segment_weight()

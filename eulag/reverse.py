@@ -40,10 +40,13 @@ class ReverseShooting:
         if cell.has_friction_layers or cell.has_wall:
             # No fold structure to start Newton from: every candidate of the kind, least D first
             # (deflected bands included; the least of them all is the global minimum).
+            hits = layered_candidates.cache_info().hits
             found = layered_candidates(cell, max(rtol, self.loaded_rtol))
             # constrained minimisers (deflected, or pinned at a corner of the cylinder) have no index
             bands = [b for b in found.bands if b.kind == kind and b.morse_index in (0, None)]
-            stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0)
+            # the other kind's minimum of the same solve reads the same search: cached, not counted twice
+            stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0,
+                                        cached=layered_candidates.cache_info().hits > hits)
             if not bands:
                 return MethodResult(Status.NO_BRANCH, message=f"no stable or deflected {kind} band "
                                     f"({found.stats.shots} shots)", stats=stats)
@@ -66,8 +69,8 @@ class ReverseShooting:
             guess = plain.bands[0].h_top
         found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess) if self.graph_fast_path else None
         if found is not None:
-            param, D, nfev = found
-            stats = SolverStats(self.name + " (graph)", 0, nfev, time.perf_counter() - t0)
+            param, D, nfev, shots = found
+            stats = SolverStats(self.name + " (graph)", shots, nfev, time.perf_counter() - t0)
             exact = lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve
             R_c, h_top = (param, cell.H) if kind == "open" else (0.0, param)
             return _success([make_band(cell, kind, R_c, h_top, D, 1.0 - R_c, 0, _LazyCurve(exact), stats)],

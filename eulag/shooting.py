@@ -39,7 +39,7 @@ import warnings
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import _rhs, refraction
+from . import _rhs, compiled, refraction
 from .refraction import TINY_LOAD, foot_slope, stop_cos_and_slope
 from .model import Band, MethodResult, SolveError, Status
 
@@ -51,6 +51,8 @@ SERIES_HANDOVER = {"open": 0.3, "closed": 0.5}
 #: below 1e-9 R_s are not resolved; their H/R_s differs from 1/sqrt(2) by < 1e-17.
 FAR_RADIUS = 1e9
 DEFAULT_RTOL = 1e-13
+#: The compiled graph shot's tolerance, as a multiple of the one asked for (see _graph_integrate).
+GRAPH_RTOL_COMPILED = 0.01
 KINDS = ("open", "closed")
 #: The kinds of a Couette cell: no axis to close on, so the closed kind ends on the cylinder.
 WALL_KINDS = ("open", "wall")
@@ -544,6 +546,10 @@ class _RootFinder:
         # no dense output: a band's profile is shot again, densely, when first drawn
         shot = FreeEndShot(self.cell, self.kind, float(param), self.scan_rtol if loose else self.rtol,
                            dense=False)
+        return self.count(shot)
+
+    def count(self, shot):
+        """Count a shot made for this search (in the band's stats)."""
         self.shots += 1
         self.nfev += shot.nfev
         return shot
@@ -639,17 +645,20 @@ def branch_grid(kind, n=60):
     return np.append(np.geomspace(60.0, 1e-9, n - 1), 0.0)
 
 
-def branch_shot(p, kind, param, rtol, loose=False):
+def branch_shot(p, kind, param, rtol, loose=False, count=None):
     """The band of the family at load p = h0/R_s with free-end parameter ``param``, stopped at r = R_s.
 
     ``param`` is R_c (open) or the apex depth below the surface (closed; 0 at
     the junction, where the apex touches the surface).  The cell it belongs to
     has H/R_s = ``shot.foot_head - p``; ``shot.slope`` is d(H/R_s)/d(param)
-    (0 at a fold), ``shot.morse_index`` its stability.
+    (0 at a fold), ``shot.morse_index`` its stability; ``count(shot)``, if given, counts it.
+    No dense output: a band's profile is shot again, densely, when first drawn.
     """
     aux = _aux_cell(p)
     value = param if kind == "open" else BRANCH_H - param
-    shot = FreeEndShot(aux, kind, float(value), 1e-7 if loose else rtol, to_radius=True)
+    shot = FreeEndShot(aux, kind, float(value), 1e-7 if loose else rtol, to_radius=True, dense=False)
+    if count is not None:
+        count(shot)
     if kind == "closed":
         shot.slope = -shot.slope if math.isfinite(shot.slope) else shot.slope   # d/d(depth) = -d/d(h_top)
     shot.branch_param = float(param)
@@ -669,9 +678,9 @@ def _aux_cell(p):
     return Cell(BRANCH_H, surcharge=p)
 
 
-def fold_on_branch(p, kind, a, b, rtol):
+def fold_on_branch(p, kind, a, b, rtol, count=None):
     """The free-end parameter in [a, b] where H/R_s is stationary along the branch at load p (a fold)."""
-    return brentq(lambda q: branch_shot(p, kind, q, rtol).slope, a, b, xtol=1e-15, rtol=1e-15)
+    return brentq(lambda q: branch_shot(p, kind, q, rtol, count=count).slope, a, b, xtol=1e-15, rtol=1e-15)
 
 
 def first_fold(p, kind, rtol):
@@ -696,8 +705,7 @@ def stable_branch_root(cell, kind, finder):
     target = lambda shot: shot.foot_head - p - x
     prev = None
     for param in branch_grid(kind):
-        shot = branch_shot(p, kind, param, rtol, loose=True)
-        finder.shots += 1
+        shot = branch_shot(p, kind, param, rtol, loose=True, count=finder.count)
         if shot.ended != "foot":
             continue
         if prev is not None:
@@ -705,8 +713,8 @@ def stable_branch_root(cell, kind, finder):
                 a, b = prev.branch_param, param
                 break
             if prev.slope * shot.slope <= 0:        # a fold inside: is the cell below it?
-                fold = fold_on_branch(p, kind, prev.branch_param, param, rtol)
-                at_fold = branch_shot(p, kind, fold, rtol)
+                fold = fold_on_branch(p, kind, prev.branch_param, param, rtol, finder.count)
+                at_fold = branch_shot(p, kind, fold, rtol, count=finder.count)
                 if target(prev) * target(at_fold) > 0:
                     return None
                 a, b = prev.branch_param, fold
@@ -714,7 +722,7 @@ def stable_branch_root(cell, kind, finder):
         prev = shot
     else:
         return None
-    root = brentq(lambda q: target(branch_shot(p, kind, q, rtol)), a, b, xtol=1e-15, rtol=1e-15)
+    root = brentq(lambda q: target(branch_shot(p, kind, q, rtol, count=finder.count)), a, b, xtol=1e-15, rtol=1e-15)
     param = root if kind == "open" else cell.H - root               # the apex depth -> h_top
     return finder.shoot(param)
 
@@ -735,7 +743,15 @@ def _graph_integrate(rhs, y0, a, b, rtol):
     """Fortran DOP853 (scipy.integrate.ode) from a to b: the end state, Jacobi-field sign changes, nfev.
 
     No events and no dense output: the fast path for bands that stay graphs.  None on failure.
+    Where numba is installed the compiled Dormand-Prince 5(4) takes it, at GRAPH_RTOL_COMPILED times
+    ``rtol`` (a lower order than DOP853's needs a tighter tolerance for the same accuracy).
     """
+    if compiled.ENABLED:
+        which = "depth" if rhs is _rhs.depth_graph_variational else "cupola"
+        out = compiled.graph_integrate(which, y0, a, b, rtol * GRAPH_RTOL_COMPILED)
+        if out is None or not np.all(np.isfinite(out[0])) or abs(out[0][1]) > 1e3:
+            return None
+        return out
     from scipy.integrate import ode
     field, counter = [], [0]
 
@@ -789,12 +805,14 @@ def graph_shot(cell, kind, param, rtol):
 
 
 def fast_minimum(cell, kind, rtol, guess):
-    """Newton on the free-end parameter with graph shots (loose, then at ``rtol``): (param, D, nfev) or None."""
-    c, nfev = guess, 0
+    """Newton on the free-end parameter with graph shots (loose, then at ``rtol``): (param, D, nfev, shots)
+    or None."""
+    c, nfev, shots = guess, 0, 0
     upper = 1.0 if kind == "open" else cell.H
     for tol, stop, iterations in ((1e-7, 1e-6, 12), (rtol, 1e-13, 4)):
         for _ in range(iterations):
             shot = graph_shot(cell, kind, c, tol)
+            shots += 1
             if shot is None or not shot[1]:
                 return None
             residual, slope, D, index, n = shot
@@ -809,7 +827,7 @@ def fast_minimum(cell, kind, rtol, guess):
             return None
     if index != 0:
         return None
-    return c, D, nfev
+    return c, D, nfev, shots
 
 
 def small_height_deficit(x, p):

@@ -9,6 +9,8 @@ cost); the driver scales the bands back and turns a failed status into a
 """
 from __future__ import annotations
 
+import dataclasses
+import time
 from typing import Protocol, runtime_checkable
 
 from . import family, forward, reverse, shooting
@@ -160,12 +162,23 @@ def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_frictio
     >>> eulag.solve(0.3, surcharge=0.5).R_c < band.R_c
     True
     """
+    t0 = time.perf_counter()
     cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol)
     results = [(kind, solver.minimum(unit, kind, rtol)) for kind in possible_minima(unit)]
     minima = [r.bands[0] for _, r in results if r.success and r.bands]
     if not minima:
         _raise(solver, cell, rtol, results)
-    return _scaled([min(minima, key=lambda b: b.dissipation)], cell)[0]
+    best = min(minima, key=lambda b: b.dissipation)
+    return _scaled([dataclasses.replace(best, stats=_whole_solve(best.stats, [r for _, r in results], t0))], cell)[0]
+
+
+def _whole_solve(stats, results, t0):
+    """The stats of a solve: every kind's shots and evaluations (a search that one kind read from
+    another's, cached, counted once) and the seconds of the whole solve; ``stats`` the winner's."""
+    counted = [r.stats for r in results if r.stats is not None and not r.stats.cached]
+    return dataclasses.replace(stats, shots=sum(s.shots for s in counted), nfev=sum(s.nfev for s in counted),
+                               seconds=time.perf_counter() - t0,
+                               cached=all(r.stats is None or r.stats.cached for r in results))
 
 
 #: The plain cell's folds (R_s = 1), found by eulag.branches.transition and checked against

@@ -155,3 +155,28 @@ def test_a_cells_bands_are_the_same_both_ways(cell, numpy_paths):
             assert abs(getattr(a, name) - getattr(b, name)) < 1e-11, (name, a, b)
     if cell.layers[-1][1] > 2:                  # bands along interfaces (two stretches in the loaded cell)
         assert sum(b.deflected for b in fast.bands) >= 2
+
+
+@pytest.mark.parametrize("kind,cells", [("open", [(0.3, 0.5), (0.4, 2.0), (0.25, 0.05)]),
+                                         ("closed", [(0.3, 0.5), (0.6, 1.0), (0.7, 0.2)])])
+def test_the_compiled_graph_shot_finds_the_loaded_minimum_that_dop853_does(kind, cells, numpy_paths):
+    """The loaded cell's fast path (Newton on graph shots): the compiled Dormand-Prince 5(4) at a
+    hundredth of the tolerance gives the band of the Fortran DOP853 at 1e-13, to 1e-12, and so
+    does each shot's Jacobi-field zero count (its stability)."""
+    for x, p in cells:
+        cell = Cell(x, 1.0, p)
+        guess = 1.0 - shooting.small_height_deficit(x, p) if kind == "open" else 0.3 * x
+        numpy_paths(False)
+        ref = shooting.fast_minimum(cell, kind, 1e-13, guess)
+        numpy_paths(True)
+        got = shooting.fast_minimum(cell, kind, 1e-10 if kind == "open" else 1e-12, guess)
+        assert ref is not None and got is not None
+        assert abs(got[0] - ref[0]) < 1e-12 and abs(got[1] - ref[1]) < 1e-12 * max(1.0, ref[1])
+        for c in np.linspace(0.5 * ref[0], min(0.999 * (1.0 if kind == "open" else x), 1.5 * ref[0]), 7):
+            numpy_paths(False)
+            a = shooting.graph_shot(cell, kind, c, 1e-12)
+            numpy_paths(True)
+            b = shooting.graph_shot(cell, kind, c, 1e-12)
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert a[3] == b[3] and abs(a[0] - b[0]) < 1e-11 and abs(a[1] - b[1]) < 1e-9 * max(1.0, abs(a[1]))

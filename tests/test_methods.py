@@ -155,7 +155,7 @@ def test_the_loaded_fast_path_never_returns_a_saddle():
     minimum, saddle = opens[0], opens[1]
     assert (minimum.morse_index, saddle.morse_index) == (0, 1)
     assert fast_minimum(cell, "open", 1e-10, saddle.R_c) is None
-    c, D, _ = fast_minimum(cell, "open", 1e-10, minimum.R_c)
+    c, D, _, _ = fast_minimum(cell, "open", 1e-10, minimum.R_c)
     assert abs(c - minimum.R_c) < 1e-9 and abs(D - minimum.dissipation) < 1e-9
 
 

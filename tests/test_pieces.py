@@ -196,6 +196,25 @@ def test_stats_count_every_shot_of_a_layered_solve():
     assert all(b.stats == stats for b in bands)  # every candidate carries the cost of the search
 
 
+def test_a_solves_stats_count_the_search_of_every_kind_once():
+    """eulag.solve computes the stable band of each kind: its stats count both searches (a loaded
+    cell: two), or the one search that both kinds read (a layered cell), and the seconds of both."""
+    from eulag.reverse import ReverseShooting
+    from eulag.solvers import possible_minima
+    cell = Cell(0.6, 1.0, 1.0)                       # loaded: the cupola is least, the open band walked for
+    method = ReverseShooting()
+    parts = [method.minimum(cell, kind, 1e-12).stats for kind in possible_minima(cell)]
+    assert len(parts) == 2 and all(p.shots > 0 for p in parts)
+    band = eulag.solve(0.6, surcharge=1.0)
+    assert band.kind == "closed"
+    assert (band.stats.shots, band.stats.nfev) == (sum(p.shots for p in parts), sum(p.nfev for p in parts))
+    reverse.layered_candidates.cache_clear()
+    band = eulag.solve(LOADED_THREE.H, surcharge=LOADED_THREE.surcharge, layers=LOADED_THREE.layers)
+    search = reverse.layered_candidates(LOADED_THREE, 1e-12).stats
+    assert (band.stats.shots, band.stats.nfev) == (search.shots, search.nfev) and not band.stats.cached
+    assert band.stats.seconds >= search.seconds
+
+
 def test_polish_finds_a_root_that_the_scans_error_put_outside_its_bracket():
     # a ten-times-denser scan of a three-layer Couette cell bracketed the upper piece of a deflected
     # band in a 5e-7-wide interval 7e-7 short of its root (the scan's signs carry its error, ~1e-6
