@@ -33,7 +33,8 @@ def test_quick_bench_writes_every_output(tmp_path):
     assert "eulag default: family (cached shots)" in summary and "ratio" in summary
     assert (tmp_path / "stability_map_loaded.png").stat().st_size > 1000
     assert (tmp_path / "stability_map_layered.png").stat().st_size > 1000
-    assert "layered H/Rs=0.5, mu2=0.5 (open)" in summary and "Layered stability map" in summary
+    assert "Layered stability map" in summary and "Targets (issue 16):" in summary
+    assert "two-layer against solve_bvp" in summary and "layer map 10 x 10 (100 cells) on 2 workers" in summary
     layered = list(csv.reader(line for line in open(tmp_path / "stability_map_layered.csv")
                               if not line.startswith("#")))
     assert layered[1][0] == "reverse (layered)" and all(cell == "converged" for cell in layered[1][1:])
