@@ -335,8 +335,10 @@ def build_parser():
     p = sub.add_parser("bench", help="work-precision chart, stability map and sweep timing", description=(
         "Time every method against the mpmath reference on the same problems (plain, loaded and "
         "two-layer cells), map where each fails over 1e-3 <= H/Rs <= 100 and across the transition, "
-        "under a load and in two-layer cells, time warm eulag.solve against a tuned solve_bvp, and "
-        "time a 1000-point sweep against a solve_bvp loop. Writes work_precision.png/.svg, "
+        "under a load and in two-layer cells, time warm eulag.solve against a tuned solve_bvp, "
+        "time a 1000-point sweep against a solve_bvp loop, time each scene (two-layer, three-layer "
+        "and loaded cells) against a careful solve_bvp user of its least band's kind and a 100 x 100 "
+        "layer map on 2 workers, and judge issue 16's targets. Writes work_precision.png/.svg, "
         "stability_map.png/.svg, stability_map_loaded.png/.svg, stability_map_layered.png/.svg, "
         "runs.csv, stability_map.csv, stability_map_loaded.csv, stability_map_layered.csv and "
         "summary.txt."))
@@ -859,7 +861,7 @@ def run_layer_map(args):
 
 def run_bench(args):
     out = output_dir(args.out, "out")
-    _progress(f"bench{' --quick' if args.quick else ''}: {'about three' if args.quick else 'about eight'} minutes, "
+    _progress(f"bench{' --quick' if args.quick else ''}: {'about six' if args.quick else 'about twenty'} minutes, "
               "progress below")
     from . import bench
     bench.run(out, quick=args.quick)

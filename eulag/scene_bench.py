@@ -19,7 +19,7 @@ from . import baselines, branches, reference, reverse, solvers
 from .model import Cell
 
 #: Two-layer cells (H/R_s, h0/R_s, layers): the bench's layered stability map (interface at H/2,
-#: contrasts 1/2 and 2) and the refracted cells of benchmarks/layered_bvp.py, loads among them.
+#: contrasts 1/2 and 2), six refracted cells (two of them loaded) and a deflecting one.
 TWO_LAYER = tuple((x, 0.0, ((x / 2, m),)) for m in (0.5, 2.0) for x in (0.3, 0.5, 0.7, 0.9)) + (
     (0.4, 0.0, ((0.13, 0.7),)), (0.6, 0.0, ((0.21, 0.8),)), (0.45, 0.3, ((0.2, 0.6),)),
     (0.3, 0.0, ((0.17, 1.4),)), (0.35, 0.5, ((0.1, 1.3),)), (0.43, 0.0, ((0.17, 2.3),)))
