@@ -13,7 +13,6 @@ nearer the mpmath reference of that cell (eulag.reference, its own scans).
 """
 import argparse
 import json
-import math
 import pathlib
 import subprocess
 import sys

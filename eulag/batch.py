@@ -138,7 +138,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
             y, mu_start * np.ones(m), rtol, to_radius, flags, w_iface, mu_b_iface, mu_a_iface, bottom,
             surface_w, inner, MAX_STEPS)
         return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,
-                     nfev=int(nfev), steps=int(steps))
+                     nfev=int(nfev.sum()), steps=int(steps))
     length = 500.0                                      # in sigma: a shot astray is cut off
     atol = rtol * 1e-3
     s = np.zeros(m)

@@ -104,7 +104,7 @@ def _normal_sign(y):
 def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
              surface_w, inner, max_steps, exact, stop_k, A, B, E):
     """The shots of eulag.batch.descend_many, one after another: (ended, y, dissipation, above,
-    critical_at, sign_changes, nfev, steps).  ``exact``: land on every event by stepping to it (a
+    critical_at, sign_changes, nfev of each shot, steps).  ``exact``: land on every event by stepping to it (a
     step of the integrator, not the interpolant: the accuracy of the step); ``stop_k``: the
     interface where a shot stops (ended STOPPED) before refracting, or -1."""
     n_if = w_iface.size - 1
@@ -117,7 +117,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
     dissipation = np.zeros(m)
     atol = rtol * 1e-3
     length = 500.0
-    nfev, steps_max = m, 0
+    nfev, steps_max = np.ones(m, dtype=np.int64), 0     # each shot's first evaluation
     y, f, ye, fe, tmp = np.empty(7), np.empty(7), np.empty(7), np.empty(7), np.empty(7)
     y_new, f_new, fa, fb = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
     K, K2 = np.empty((7, 7)), np.empty((7, 7))
@@ -148,7 +148,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                     break
                 steps += 1
                 _rk_step(y, f, h, K, tmp, y_new, f_new, A, B)
-                nfev += 6
+                nfev[j] += 6
                 total = 0.0
                 for i in range(7):
                     acc = 0.0
@@ -196,7 +196,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                     c, target = comps[first], targets[first]
                     for _ in range(8):
                         _rk_step(y, f, best * h_old, K2, tmp, ye, fe, A, B)
-                        nfev += 6
+                        nfev[j] += 6
                         g = ye[c] - target
                         if fe[c] == 0.0 or abs(g) <= 4e-16 * max(1.0, abs(target)):
                             break
@@ -251,7 +251,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                     if not math.isfinite(tmp[i]):
                         critical = True
                 if not first_pass:
-                    nfev += 3
+                    nfev[j] += 3
                 if critical:
                     code = _CRITICAL
                     critical_at[j] = k
@@ -271,7 +271,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                     if not first_pass:
                         # the next step starts from the state below the interface: its first stage anew
                         _rhs_scaled(y, f)
-                        nfev += 1
+                        nfev[j] += 1
             if first_pass:
                 first_pass = False
                 _rhs_scaled(y, f)
@@ -400,19 +400,27 @@ class Shot:
     each interface met (NaN elsewhere), ``critical_at`` (interface index or -1), ``sign_changes`` of
     the Jacobi field's normal part along the shot, ``nfev``."""
 
-    def __init__(self, corners, bottom, surface_w, inner, y0, mu_start, rtol, to_radius=False, stop_at=None):
-        w_iface = np.array([c[0] for c in corners] + [np.inf])
-        stop_k = -1
-        if stop_at is not None:
-            hits = [k for k, c in enumerate(corners) if abs(c[0] - stop_at) <= 1e-14 * max(1.0, c[0])]
-            stop_k = hits[0] if hits else -1
-        ended, y, diss, above, critical_at, changes, nfev, _ = descend(
-            np.asarray(y0, dtype=float).reshape(7, 1), np.array([mu_start]), rtol, to_radius, np.zeros(1, dtype=bool),
-            w_iface, np.array([c[2] for c in corners] + [1.0]), np.array([c[3] for c in corners] + [1.0]),
-            bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k)
-        self.ended = ENDED[int(ended[0])]
-        self.y, self.dissipation, self.above = y[:, 0], float(diss[0]), above[:, :, 0]
-        self.critical_at, self.sign_changes, self.nfev = int(critical_at[0]), int(changes[0]), int(nfev)
+    def __init__(self, ended, y, dissipation, above, critical_at, sign_changes, nfev):
+        self.ended, self.y, self.dissipation, self.above = ended, y, dissipation, above
+        self.critical_at, self.sign_changes, self.nfev = critical_at, sign_changes, nfev
+
+
+def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=False, stop_at=None):
+    """Accurate compiled shots from the columns of ``y0s`` (7, m) (or one state), in one call: a
+    list of :class:`Shot`, each what it would be alone (the shots do not interact)."""
+    w_iface = np.array([c[0] for c in corners] + [np.inf])
+    stop_k = -1
+    if stop_at is not None:
+        hits = [k for k, c in enumerate(corners) if abs(c[0] - stop_at) <= 1e-14 * max(1.0, c[0])]
+        stop_k = hits[0] if hits else -1
+    y0s = np.asarray(y0s, dtype=float).reshape(7, -1)
+    m = y0s.shape[1]
+    ended, y, diss, above, critical_at, changes, nfev, _ = descend(
+        y0s, np.asarray(mu_starts, dtype=float) * np.ones(m), rtol, to_radius, np.zeros(m, dtype=bool),
+        w_iface, np.array([c[2] for c in corners] + [1.0]), np.array([c[3] for c in corners] + [1.0]),
+        bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k)
+    return [Shot(ENDED[int(ended[j])], y[:, j], float(diss[j]), above[:, :, j], int(critical_at[j]), int(changes[j]),
+                 int(nfev[j])) for j in range(m)]
 
 
 #: Steps of one accurate shot at most (at rtol 1e-13 a band takes a few hundred).

@@ -103,8 +103,8 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
     installed the compiled shot (:class:`eulag.compiled.Shot`) takes it."""
     bottom = cell.H + cell.surcharge
     if compiled.ENABLED:
-        shot = compiled.Shot(interfaces(cell), bottom, surface_head(cell), wall_radius(cell), y0, mu_start, rtol,
-                             to_radius=to_radius, stop_at=stop_at)
+        shot, = compiled.shots(interfaces(cell), bottom, surface_head(cell), wall_radius(cell), y0, mu_start, rtol,
+                               to_radius=to_radius, stop_at=stop_at)
         y = list(shot.y)
         if shot.ended in ("foot", "axis", "surface", "stopped"):
             y[3] = shot.dissipation

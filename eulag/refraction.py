@@ -234,8 +234,8 @@ def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
     """:func:`descend` without dense output by the compiled shot (:class:`eulag.compiled.Shot`): the
     same end, D, crossings and Morse count; no stages (no profile) and no arc length."""
     corners = interfaces(cell)
-    shot = compiled.Shot(corners, cell.H + cell.surcharge, surface_head(cell), wall_radius(cell), y0, mu, rtol,
-                         to_radius=to_radius, stop_at=stop_at)
+    shot, = compiled.shots(corners, cell.H + cell.surcharge, surface_head(cell), wall_radius(cell), y0, mu, rtol,
+                           to_radius=to_radius, stop_at=stop_at)
     out = Descent(ended=shot.ended, y=list(shot.y), s_end=math.nan, dissipation=shot.dissipation, nfev=shot.nfev,
                   sign_changes=shot.sign_changes)
     for k in range(len(corners)):

@@ -30,6 +30,7 @@ extremal it can resolve.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import math
@@ -554,6 +555,11 @@ class _RootFinder:
         self.nfev += shot.nfev
         return shot
 
+    def count_many(self, shots, nfev):
+        """Count ``shots`` shots made together, with their ``nfev`` evaluations."""
+        self.shots += shots
+        self.nfev += nfev
+
     def newton(self, guess, iterations=8):
         """Plain Newton from a guess (shots without dense output); the converged shot, or None."""
         t = guess
@@ -686,15 +692,45 @@ def fold_on_branch(p, kind, a, b, rtol, count=None):
 def first_fold(p, kind, rtol):
     """Parameter of the first fold met from the minimum's end of the branch at load p, or None."""
     prev = None
-    for param in branch_grid(kind):
-        shot = branch_shot(p, kind, param, rtol, loose=True)
-        if shot.ended != "foot":
+    for shot in branch_walk(p, kind):
+        param = shot.branch_param
+        if not shot.landed:
             prev = None
             continue
         if prev is not None and prev.slope * shot.slope < 0:
             return fold_on_branch(p, kind, prev.branch_param, param, rtol)
         prev = shot
     return None
+
+
+#: A loose shot of a branch walk: its parameter, whether it reached r = R_s, the head there, d(H/R_s)/d(param).
+BranchSample = collections.namedtuple("BranchSample", "branch_param landed foot_head slope")
+
+
+def branch_walk(p, kind, count=None):
+    """The loose shots of :func:`branch_grid` at load p, as BranchSamples in the grid's order.
+
+    Where compiled (numba installed) the open branch under a load, whose shots all start at the
+    regular surface (R_c, h0) with r' = 0, is shot in one call, each shot what it would be alone;
+    ``count(shots, nfev)`` counts them."""
+    grid = branch_grid(kind)
+    if compiled.ENABLED and kind == "open" and p > TINY_LOAD:
+        aux = _aux_cell(p)
+        y0 = np.zeros((7, grid.size))
+        y0[0], y0[1], y0[2], y0[4] = grid, p, -math.pi / 2, 1.0     # as FreeEndShot's regular open start
+        found = compiled.shots(refraction.interfaces(aux), aux.H + p, refraction.surface_head(aux),
+                               refraction.wall_radius(aux), y0, 1.0, 1e-7, to_radius=True)
+        if count is not None:
+            count(len(found), sum(f.nfev for f in found))
+        return [BranchSample(float(q), f.ended == "foot", float(f.y[1]), float(foot_slope(f.y, True)))
+                for q, f in zip(grid, found)]
+    out = []
+    for q in grid:
+        shot = branch_shot(p, kind, q, 1e-7, loose=True)
+        if count is not None:
+            count(1, shot.nfev)
+        out.append(BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope))
+    return out
 
 
 def stable_branch_root(cell, kind, finder):
@@ -704,9 +740,9 @@ def stable_branch_root(cell, kind, finder):
     rtol = finder.rtol
     target = lambda shot: shot.foot_head - p - x
     prev = None
-    for param in branch_grid(kind):
-        shot = branch_shot(p, kind, param, rtol, loose=True, count=finder.count)
-        if shot.ended != "foot":
+    for shot in branch_walk(p, kind, lambda n, nfev: finder.count_many(n, nfev)):
+        param = shot.branch_param
+        if not shot.landed:
             continue
         if prev is not None:
             if target(prev) * target(shot) <= 0 and prev.slope * shot.slope > 0:

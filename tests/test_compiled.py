@@ -180,3 +180,16 @@ def test_the_compiled_graph_shot_finds_the_loaded_minimum_that_dop853_does(kind,
             assert (a is None) == (b is None)
             if a is not None:
                 assert a[3] == b[3] and abs(a[0] - b[0]) < 1e-11 and abs(a[1] - b[1]) < 1e-9 * max(1.0, abs(a[1]))
+
+
+@pytest.mark.parametrize("p", [0.2, 1.0, 3.0])
+def test_the_open_branch_walk_in_one_call_is_the_walk_shot_by_shot(p):
+    """Under a load the stability walk of the open branch shoots its grid in one compiled call:
+    every sample (landed, head at R_s, slope) is the single shot's, so the walk decides the same."""
+    together = shooting.branch_walk(p, "open")
+    one_by_one = []
+    for q in shooting.branch_grid("open"):
+        shot = shooting.branch_shot(p, "open", q, 1e-7, loose=True)
+        one_by_one.append(shooting.BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope))
+    assert together == one_by_one
+    assert sum(s.landed for s in together) > 40 and any(s.slope > 0 for s in together if s.landed)
