@@ -398,14 +398,13 @@ class FreeEndShot:
             if below and u0 * (1 + _rhs.closed_series(x0)[0]) >= below[0]:
                 # the series must end above the first interface below the apex
                 gap = 0.5 * (below[0] / u0 - 1.0)
-                x0 = brentq(lambda x: _rhs.closed_series(x)[0] - gap, 0.0, x0, xtol=1e-300, rtol=1e-15)
+                x0 = _series_reaching(gap, x0)
             st = regular_start("closed", x0)
             if self.to_radius and x0 * u0 >= 1.0:          # r = R_s on the series
                 return self._series_only(1.0 / u0)
             if not self.to_radius and not below and u0 * st[1] >= bottom:   # the foot lies on the series
                 # the floor is where (u - u_0)/u_0 = h_top/u_0 (no cancellation in bottom/u_0 - 1)
-                g = lambda x: _rhs.closed_series(x)[0] - param / u0
-                return self._series_only(brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15))
+                return self._series_only(_series_reaching(param / u0, x0))
             # d/d(h_top) = -d/d(u0); the family is the dilation of the scale-free cupola
             y0 = [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]
             self.pieces_top = ((x0 * u0, _series_piece("closed", x0, 0.0, u0, top)),)
@@ -516,6 +515,22 @@ def corner_angles(cell, h_k, mu_below, mu_above):
     if not c2 < c1:
         return None
     return -math.asin(c1), -math.asin(c2)
+
+
+def _series_reaching(gap, x_max):
+    """The x in (0, x_max] where the apex series' (u - u_0)/u_0 reaches ``gap``: Newton from its
+    leading order x**2/6 (delta is increasing there, and du/drho its derivative), brentq where
+    Newton does not settle inside the range."""
+    x = min(math.sqrt(6.0 * gap), x_max)
+    for _ in range(8):
+        delta, slope, _ = _rhs.closed_series(x)
+        new = x - (delta - gap) / slope if slope > 0 else math.nan
+        if not 0.0 < new <= x_max:
+            break
+        if abs(new - x) <= 4e-16 * new:
+            return new
+        x = new
+    return brentq(lambda x: _rhs.closed_series(x)[0] - gap, 0.0, x_max, xtol=1e-300, rtol=1e-15)
 
 
 def free_end_index(cell, kind, param, rtol=1e-11):

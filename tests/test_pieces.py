@@ -230,3 +230,17 @@ def test_polish_finds_a_root_that_the_scans_error_put_outside_its_bracket():
     # but Newton does not wander off to a root far outside the scan's error
     far = lambda p: (p - 0.45, 1.0)
     assert candidates._polish(far, 0.41, 0.4100001, 1e-8, -1e-8) is None
+
+
+def test_the_apex_series_is_handed_over_where_it_reaches_the_gap_asked_for():
+    """A cupola's series must end above the first interface below its apex (or at the floor): the
+    x where (u - u_0)/u_0 reaches a gap, by Newton, is brentq's root of the same series to 4e-16,
+    over gaps from 1e-12 to the series' end, and Newton's start beyond the range falls back."""
+    from eulag import _rhs
+    x_max = shooting.SERIES_HANDOVER["closed"]
+    for gap in np.geomspace(1e-12, 0.999 * _rhs.closed_series(x_max)[0], 60):
+        x = shooting._series_reaching(gap, x_max)
+        assert 0 < x <= x_max
+        root = shooting.brentq(lambda t: _rhs.closed_series(t)[0] - gap, 0.0, x_max, xtol=1e-300, rtol=1e-15)
+        assert abs(x - root) <= 4e-16 * root
+        assert abs(_rhs.closed_series(x)[0] - gap) <= 1e-15 * gap
