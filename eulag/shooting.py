@@ -722,30 +722,36 @@ def first_fold(p, kind, rtol):
 BranchSample = collections.namedtuple("BranchSample", "branch_param landed foot_head slope")
 
 
-def branch_walk(p, kind, count=None):
-    """The loose shots of :func:`branch_grid` at load p, as BranchSamples in the grid's order.
+def branch_walk(p, kind, count=None, chunk=15):
+    """The loose shots of :func:`branch_grid` at load p, as BranchSamples in the grid's order (a
+    generator: a walk that stops early shoots no more).
 
     Where compiled (numba installed) the open branch under a load, whose shots all start at the
-    regular surface (R_c, h0) with r' = 0, is shot in one call, each shot what it would be alone;
-    ``count(shots, nfev)`` counts them."""
+    regular surface (R_c, h0) with r' = 0, is shot ``chunk`` at a time in one call each, every
+    shot what it would be alone; ``count(shots, nfev)`` counts them."""
     grid = branch_grid(kind)
     if compiled.ENABLED and kind == "open" and p > TINY_LOAD:
         aux = _aux_cell(p)
-        y0 = np.zeros((7, grid.size))
-        y0[0], y0[1], y0[2], y0[4] = grid, p, -math.pi / 2, 1.0     # as FreeEndShot's regular open start
-        found = compiled.shots(refraction.interfaces(aux), aux.H + p, refraction.surface_head(aux),
-                               refraction.wall_radius(aux), y0, 1.0, 1e-7, to_radius=True)
-        if count is not None:
-            count(len(found), sum(f.nfev for f in found))
-        return [BranchSample(float(q), f.ended == "foot", float(f.y[1]), float(foot_slope(f.y, True)))
-                for q, f in zip(grid, found)]
-    out = []
+        for i in range(0, grid.size, chunk):
+            part = grid[i:i + chunk]
+            y0 = np.zeros((7, part.size))
+            y0[0], y0[1], y0[2], y0[4] = part, p, -math.pi / 2, 1.0     # as FreeEndShot's regular open start
+            found = compiled.shots(refraction.interfaces(aux), aux.H + p, refraction.surface_head(aux),
+                                   refraction.wall_radius(aux), y0, 1.0, 1e-7, to_radius=True)
+            if count is not None:
+                count(len(found), sum(f.nfev for f in found))
+            yield from (BranchSample(float(q), f.ended == "foot", float(f.y[1]), float(foot_slope(f.y, True)))
+                        for q, f in zip(part, found))
+        return
     for q in grid:
         shot = branch_shot(p, kind, q, 1e-7, loose=True)
         if count is not None:
             count(1, shot.nfev)
-        out.append(BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope))
-    return out
+        yield BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope)
+
+
+#: Within this of a fold's H/R_s (loose shots reach about 1e-6) the fold is located on accurate shots.
+FOLD_MARGIN = 1e-4
 
 
 def stable_branch_root(cell, kind, finder):
@@ -764,8 +770,14 @@ def stable_branch_root(cell, kind, finder):
                 a, b = prev.branch_param, param
                 break
             if prev.slope * shot.slope <= 0:        # a fold inside: is the cell below it?
-                fold = fold_on_branch(p, kind, prev.branch_param, param, rtol, finder.count)
-                at_fold = branch_shot(p, kind, fold, rtol, count=finder.count)
+                # located on loose shots first: H/R_s is stationary there, so the loose fold's H/R_s is
+                # as good as its shots, and it decides unless the cell lies within FOLD_MARGIN of it
+                fold = brentq(lambda q: branch_shot(p, kind, q, rtol, loose=True, count=finder.count).slope,
+                              prev.branch_param, param, xtol=1e-10, rtol=1e-10)
+                at_fold = branch_shot(p, kind, fold, rtol, loose=True, count=finder.count)
+                if abs(target(at_fold)) <= FOLD_MARGIN:
+                    fold = fold_on_branch(p, kind, prev.branch_param, param, rtol, finder.count)
+                    at_fold = branch_shot(p, kind, fold, rtol, count=finder.count)
                 if target(prev) * target(at_fold) > 0:
                     return None
                 a, b = prev.branch_param, fold

@@ -186,7 +186,7 @@ def test_the_compiled_graph_shot_finds_the_loaded_minimum_that_dop853_does(kind,
 def test_the_open_branch_walk_in_one_call_is_the_walk_shot_by_shot(p):
     """Under a load the stability walk of the open branch shoots its grid in one compiled call:
     every sample (landed, head at R_s, slope) is the single shot's, so the walk decides the same."""
-    together = shooting.branch_walk(p, "open")
+    together = list(shooting.branch_walk(p, "open"))
     one_by_one = []
     for q in shooting.branch_grid("open"):
         shot = shooting.branch_shot(p, "open", q, 1e-7, loose=True)

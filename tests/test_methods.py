@@ -181,3 +181,23 @@ def test_collocation_refuses_a_cupola_whose_apex_lies_above_the_loaded_surface()
     assert not result.success and "apex above the surface" in result.message
     bands = Collocation().extremals(cell, 1e-8).bands
     assert [b.kind for b in bands] == ["open"] and all(b.h_top <= cell.H for b in bands)
+
+
+@pytest.mark.parametrize("p", [0.3, 2.0])
+def test_the_loaded_open_minimum_exists_exactly_up_to_the_fold(p):
+    """Under a load the stable open band is found by walking its branch to the first fold; the fold
+    is located on loose shots and decides where the cell lies farther than FOLD_MARGIN from it,
+    on accurate ones where nearer.  Both sides of the fold, near and far, against the fold located
+    on accurate shots (shooting.first_fold, itself checked against mpmath in test_transition)."""
+    from eulag import shooting
+    from eulag.model import Cell
+    from eulag.reverse import ReverseShooting
+    c = shooting.first_fold(p, "open", 1e-12)
+    H2 = shooting.branch_shot(p, "open", c, 1e-12).foot_head - p
+    method = ReverseShooting()
+    method.graph_fast_path = False                   # the walk itself, not Newton on the graph
+    for dx, exists in ((-0.05, True), (-1e-10, True), (1e-10, False), (0.05, False)):
+        got = method.minimum(Cell(H2 + dx, 1.0, p), "open", 1e-12)
+        assert got.success == exists, (p, dx, got.describe())
+        if exists:
+            assert got.bands[0].morse_index == 0
