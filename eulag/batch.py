@@ -93,11 +93,7 @@ def _event_fraction(g0, g1, d0, d1, h):
     with np.errstate(all="ignore"):
         theta = np.clip(g0 / (g0 - g1), 0.0, 1.0)
         for _ in range(6):
-            t2 = theta * theta
-            value = ((2 * t2 * theta - 3 * t2 + 1) * g0 + (t2 * theta - 2 * t2 + theta) * h * d0
-                     + (-2 * t2 * theta + 3 * t2) * g1 + (t2 * theta - t2) * h * d1)
-            slope = ((6 * t2 - 6 * theta) * g0 + (3 * t2 - 4 * theta + 1) * h * d0
-                     + (-6 * t2 + 6 * theta) * g1 + (3 * t2 - 2 * theta) * h * d1)
+            value, slope = compiled.hermite_crossing(theta, g0, g1, d0, d1, h)
             step = np.where(slope != 0, value / slope, 0.0)
             theta = np.clip(theta - step, 0.0, 1.0)
     return np.where(np.isfinite(theta), theta, 1.0)

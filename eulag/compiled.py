@@ -57,15 +57,23 @@ def _clip01(x):
     return x
 
 
+def hermite_crossing(theta, g0, g1, d0, d1, h):
+    """(value, d/dtheta) at fraction theta of a step of the cubic Hermite interpolant of a scalar
+    (g: its values at both ends, d: its derivatives): plain arithmetic, for arrays (eulag.batch)
+    and, compiled, for one shot."""
+    t2 = theta * theta
+    value = ((2 * t2 * theta - 3 * t2 + 1) * g0 + (t2 * theta - 2 * t2 + theta) * h * d0
+             + (-2 * t2 * theta + 3 * t2) * g1 + (t2 * theta - t2) * h * d1)
+    slope = ((6 * t2 - 6 * theta) * g0 + (3 * t2 - 4 * theta + 1) * h * d0
+             + (-6 * t2 + 6 * theta) * g1 + (3 * t2 - 2 * theta) * h * d1)
+    return value, slope
+
+
 def _event_fraction(g0, g1, d0, d1, h):
     """As eulag.batch._event_fraction, for one shot."""
     theta = _clip01(g0 / (g0 - g1)) if g0 != g1 else math.nan
     for _ in range(6):
-        t2 = theta * theta
-        value = ((2 * t2 * theta - 3 * t2 + 1) * g0 + (t2 * theta - 2 * t2 + theta) * h * d0
-                 + (-2 * t2 * theta + 3 * t2) * g1 + (t2 * theta - t2) * h * d1)
-        slope = ((6 * t2 - 6 * theta) * g0 + (3 * t2 - 4 * theta + 1) * h * d0
-                 + (-6 * t2 + 6 * theta) * g1 + (3 * t2 - 2 * theta) * h * d1)
+        value, slope = _hermite_crossing(theta, g0, g1, d0, d1, h)
         step = value / slope if slope != 0 else 0.0
         theta = _clip01(theta - step)
     return theta if math.isfinite(theta) else 1.0
@@ -359,13 +367,14 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
 
 
 _rhs_into = _rhs.arc_rhs_variational_into
+_hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 if AVAILABLE:                          # compiled where first called (cached on disk by numba)
     _jit = numba.njit(cache=True, error_model="numpy")   # IEEE division, as numpy
     _rhs_into, _rhs_scaled, _clip01, _event_fraction = (
         _jit(_rhs_into), _jit(_rhs_scaled), _jit(_clip01), _jit(_event_fraction))
-    _rk_step, _normal_sign = _jit(_rk_step), _jit(_normal_sign)
+    _rk_step, _normal_sign, _hermite_crossing = _jit(_rk_step), _jit(_normal_sign), _jit(hermite_crossing)
     _descend_compiled = _jit(_descend)
     _depth_into, _cupola_into = _jit(_depth_into), _jit(_cupola_into)
     _graph_rhs, _graph_compiled = _jit(_graph_rhs), _jit(_graph_integrate)
