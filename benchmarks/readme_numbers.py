@@ -14,6 +14,10 @@ Bands along two interfaces, over random three-layer cells whose friction grows u
 interfaces, and the strong-weak-strong cell of the README (a minute):
 
     python benchmarks/readme_numbers.py multi-stretch
+
+The solve timings alone (layered, many layers, Couette):
+
+    python benchmarks/readme_numbers.py speed
 """
 import math
 import statistics
@@ -121,7 +125,7 @@ def many_layers():
         reverse.layered_candidates.cache_clear()
         t0 = time.perf_counter()
         eulag.solve(0.8, layers=layers)
-        out.append(f"{n} layers {time.perf_counter() - t0:.1f} s")
+        out.append(f"{n} layers {1e3 * (time.perf_counter() - t0):.0f} ms")
     print("cost against the number of layers (H/R_s = 0.8, random frictions 0.7-1.4): " + ", ".join(out))
 
 
@@ -189,6 +193,11 @@ if __name__ == "__main__":
         multi_stretch()
         sys.exit(0)
     eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5)        # warm: imports and the cached family
+    if sys.argv[1:] == ["speed"]:                                 # the timings alone
+        layered_speed()
+        many_layers()
+        speed()
+        sys.exit(0)
     layered_speed()
     many_layers()
     transitions()
