@@ -239,9 +239,9 @@ def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
     out = Descent(ended=shot.ended, y=list(shot.y), s_end=math.nan, dissipation=shot.dissipation, nfev=shot.nfev,
                   sign_changes=shot.sign_changes)
     for k in range(len(corners)):
-        met = np.isfinite(shot.above[k, 0])
-        if not met or k == shot.critical_at or shot.ended == "stopped" and abs(corners[k][0] - stop_at) <= 1e-14 * max(1.0, corners[k][0]):
-            continue
+        stopped_here = shot.ended == "stopped" and abs(corners[k][0] - stop_at) <= 1e-14 * max(1.0, corners[k][0])
+        if not np.isfinite(shot.above[k, 0]) or k == shot.critical_at or stopped_here:
+            continue                                 # not reached, or met but not crossed
         w_k, h_k, mu_below, mu_above = corners[k]
         y_above = list(shot.above[k])
         jumped = _jump(y_above, mu_below, mu_above)
