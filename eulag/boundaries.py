@@ -165,7 +165,9 @@ def map_boundaries(xs, ys, labels, cell_of, log_x=False, log_y=False, progress=N
             if j + 1 < len(ys) and labels[i][j] != labels[i][j + 1]:
                 lines.append(((xs[i], ys[j]), (xs[i], ys[j + 1]), labels[i][j], labels[i][j + 1]))
     for n, ((x0, y0), (x1, y1), A, B) in enumerate(lines):
-        mix = lambda a, b, t, log: math.exp((1 - t) * math.log(a) + t * math.log(b)) if log else (1 - t) * a + t * b
+        # a grid line of fixed x (or y) keeps it exactly: no round trip through the logarithm
+        mix = lambda a, b, t, log: a if a == b else (
+            math.exp((1 - t) * math.log(a) + t * math.log(b)) if log else (1 - t) * a + t * b)
         along = lambda t: (mix(x0, x1, t, log_x), mix(y0, y1, t, log_y))
         t, what, gap, beyond = locate(lambda t: cell_of(*along(t)), A, B)
         x, y = along(t)

@@ -140,6 +140,21 @@ def test_a_layer_map_boundary_is_root_found_on_its_grid_line():
     assert [len(c) for c in chains] == [2, 1]
 
 
+def test_a_boundary_on_a_line_of_fixed_contrast_keeps_that_contrast_exactly(monkeypatch):
+    # along log x, exp(0.59 log 0.25 + 0.41 log 0.25) is 0.24999999999999994: a boundary found on the grid line of
+    # contrast 0.25 must lie on it, so that its cells are that column's and a point is known by it
+    import numpy as np
+    from eulag import boundaries
+    monkeypatch.setattr(boundaries, "locate", lambda f, A, B: (0.41, "equal dissipation", 0.0, B))
+    xs, ys = list(np.geomspace(0.25, 4.0, 3)), [0.1, 0.5]
+    labels = [["a", "b"], ["a", "a"], ["b", "b"]]          # labels[i][j] at (xs[i], ys[j])
+    points = boundaries.map_boundaries(xs, ys, labels, cell_of=lambda x, y: None, log_x=True)
+    on_columns = [p for p in points if p.y not in ys]
+    on_rows = [p for p in points if p.y in ys]
+    assert len(on_columns) == 1 and on_columns[0].x == xs[0] and 0.1 < on_columns[0].y < 0.5
+    assert len(on_rows) == 3 and all(p.x not in xs for p in on_rows)
+
+
 @pytest.mark.slow
 def test_layer_map_boundaries_against_direct_minimisation():
     # H/R_s = 0.8, 7 contrasts x 5 heights: every boundary point root-found, and on either side of it
