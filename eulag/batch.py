@@ -27,13 +27,9 @@ import numpy as np
 from . import _rhs, compiled
 from .refraction import foot_slope, interfaces, jump, stop_cos_and_slope, surface_head, wall_radius
 
-#: Dormand-Prince 5(4): nodes, stages, 5th-order weights, error weights (with the FSAL stage).
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
-_A = [np.array(a) for a in ([], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
-                            [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
-                            [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656])]
-_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
-_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+#: Dormand-Prince 5(4) (eulag.compiled's tableau): stage j's weights, 5th-order and error weights.
+_A = [compiled.DP_A[j, :j] for j in range(6)]
+_B, _E = compiled.DP_B, compiled.DP_E
 
 #: How a shot ended (codes of :attr:`Batch.ended`).
 RUNNING, FOOT, AXIS, SURFACE, CRITICAL, LOST = range(6)

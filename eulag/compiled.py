@@ -1,14 +1,18 @@
-"""The batched scan compiled by numba, when it is installed (``pip install ".[fast]"``).
+"""The shots compiled by numba, when it is installed (``pip install ".[fast]"``).
 
 :func:`eulag.batch.descend_many` integrates a scan's shots as the columns of
 numpy arrays; a step then costs about a hundred small array operations, whatever
-the number of shots, and scipy-free Python overhead dominates a layered solve
-(the profile in the README).  This module runs the same algorithm shot by shot
-in compiled code: the same Dormand-Prince 5(4) tableau and step control, the
-same events on the step's cubic Hermite interpolant, the same refraction with
-the Jacobi field's saltation, on the generated right-hand side
-(:func:`eulag._rhs.arc_rhs_variational_into`).  Its results equal the numpy
-path's to rounding (tested both ways); without numba the numpy path runs.
+the number of shots, and the accurate shots of scipy call back into Python for
+every right-hand side: Python overhead dominated a layered solve (the profile in
+the README).  This module runs the same algorithms shot by shot in compiled
+code, on the generated right-hand sides (:func:`eulag._rhs.arc_rhs_variational_into`
+and the graph forms' ``_into``): the scan (the same Dormand-Prince 5(4) tableau
+and step control, the same events on the step's cubic Hermite interpolant, the
+same refraction with the Jacobi field's saltation: equal to the numpy scan to
+rounding), the accurate shots (:func:`shots`: the same, stepping onto each event
+instead of interpolating it), and the graph shots of a loaded cell
+(:func:`graph_integrate`).  Tested both ways; without numba the numpy and scipy
+paths run.
 """
 from __future__ import annotations
 
@@ -33,11 +37,14 @@ ENABLED = AVAILABLE and os.environ.get("EULAG_COMPILED", "1") != "0"
 # the codes of eulag.batch.ENDED (kept equal by a test)
 _RUNNING, _FOOT, _AXIS, _SURFACE, _CRITICAL, _LOST, _STOPPED = range(7)
 
-_A = np.array([[0, 0, 0, 0, 0], [1 / 5, 0, 0, 0, 0], [3 / 40, 9 / 40, 0, 0, 0],
-               [44 / 45, -56 / 15, 32 / 9, 0, 0], [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
-               [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
-_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
-_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+#: Dormand-Prince 5(4) (the tableau of scipy's RK45), shared with eulag.batch: nodes, stages (row j:
+#: the weights of stages 0 .. j-1), 5th-order weights, error weights (with the FSAL stage).
+DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+DP_A = np.array([[0, 0, 0, 0, 0], [1 / 5, 0, 0, 0, 0], [3 / 40, 9 / 40, 0, 0, 0],
+                 [44 / 45, -56 / 15, 32 / 9, 0, 0], [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+                 [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
 
 
 def _rhs_scaled(y, out):
@@ -326,7 +333,7 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
                 for q in range(st):
                     acc += A[st, q] * K[q, i]
                 tmp[i] = y[i] + h * acc
-            _graph_rhs(which, x + _C[st] * h, tmp, f_new)
+            _graph_rhs(which, x + DP_C[st] * h, tmp, f_new)
             for i in range(n):
                 K[st, i] = f_new[i]
         for i in range(n):
@@ -369,7 +376,6 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
 _rhs_into = _rhs.arc_rhs_variational_into
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 if AVAILABLE:                          # compiled where first called (cached on disk by numba)
     _jit = numba.njit(cache=True, error_model="numpy")   # IEEE division, as numpy
     _rhs_into, _rhs_scaled, _clip01, _event_fraction = (
@@ -384,7 +390,7 @@ def graph_integrate(which, y0, a, b, rtol):
     """The compiled graph shot ('depth': the band r(w); 'cupola': u(rho)) from a to b: (end state,
     Jacobi-field sign changes, nfev), or None where it failed (the step shrank to nothing)."""
     y, changes, nfev, ok = _graph_compiled(0 if which == "depth" else 1, np.array(y0, dtype=float), float(a),
-                                           float(b), float(rtol), MAX_STEPS_ACCURATE, _A, _B, _E)
+                                           float(b), float(rtol), MAX_STEPS_ACCURATE, DP_A, DP_B, DP_E)
     return (y, int(changes), int(nfev)) if ok else None
 
 
@@ -396,7 +402,7 @@ def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_i
                              float(rtol), bool(to_radius), np.ascontiguousarray(start_on, dtype=np.bool_),
                              np.asarray(w_iface, dtype=float), np.asarray(mu_b_iface, dtype=float),
                              np.asarray(mu_a_iface, dtype=float), float(bottom), float(surface_w), float(inner),
-                             int(max_steps), bool(exact), int(stop_k), _A, _B, _E)
+                             int(max_steps), bool(exact), int(stop_k), DP_A, DP_B, DP_E)
 
 
 #: How a shot ended, by code (the codes of eulag.batch.ENDED, and 'stopped').

@@ -761,7 +761,7 @@ def stable_branch_root(cell, kind, finder):
     rtol = finder.rtol
     target = lambda shot: shot.foot_head - p - x
     prev = None
-    for shot in branch_walk(p, kind, lambda n, nfev: finder.count_many(n, nfev)):
+    for shot in branch_walk(p, kind, finder.count_many):
         param = shot.branch_param
         if not shot.landed:
             continue
