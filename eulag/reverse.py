@@ -6,7 +6,7 @@ import functools
 import time
 
 
-from . import candidates
+from . import candidates, open_fold
 from .family import FamilyMethod
 from .model import MethodResult, SolverStats, Status
 from .shooting import (DEFAULT_RTOL, KINDS, FreeEndShot, ScaleFreeShot, _LazyCurve, _RootFinder, _plain_cell,
@@ -34,6 +34,8 @@ class ReverseShooting:
     # the graph shots' tolerances: 9.5e-13 in R_c at H/Rs = 0.3, h0/Rs = 0.5; D of a cupola can be ~30
     graph_rtol = {"open": 1e-10, "closed": 1e-12}
     graph_fast_path = True
+    #: Decide open cells clearly past their load's open fold on the process's fold table (open_fold).
+    use_fold_table = True
 
     def minimum(self, cell, kind, rtol):
         t0 = time.perf_counter()
@@ -54,6 +56,13 @@ class ReverseShooting:
         if cell.is_plain:
             return self._plain_minimum(cell, kind, rtol, t0)
         finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
+        # past the open fold no open band is stable: the fold table says so at once where this
+        # process has its nodes, and after a failed Newton otherwise (computing them then)
+        knew = kind == "open" and self.use_fold_table and open_fold.knows(cell.surcharge)
+        if knew:
+            past = self._past_open_fold(cell, finder, t0)
+            if past is not None:
+                return past
         if kind == "open":       # the minimum is the root next to R_c = R_s
             guess = 1.0 - min(0.9, small_height_deficit(cell.H, cell.surcharge))
         else:
@@ -67,14 +76,20 @@ class ReverseShooting:
                     "no stable cupola with its apex below the loaded surface"), stats=SolverStats(
                         self.name, 0, 0, time.perf_counter() - t0))
             guess = plain.bands[0].h_top
-        found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess) if self.graph_fast_path else None
+        found = None
+        if self.graph_fast_path:
+            found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess, finder.count_many)
         if found is not None:
-            param, D, nfev, shots = found
-            stats = SolverStats(self.name + " (graph)", shots, nfev, time.perf_counter() - t0)
+            param, D, _, _ = found
+            stats = SolverStats(self.name + " (graph)", finder.shots, finder.nfev, time.perf_counter() - t0)
             exact = lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve
             R_c, h_top = (param, cell.H) if kind == "open" else (0.0, param)
             return _success([make_band(cell, kind, R_c, h_top, D, 1.0 - R_c, 0, _LazyCurve(exact), stats)],
                             stats)
+        if kind == "open" and self.use_fold_table and not knew:
+            past = self._past_open_fold(cell, finder, t0)
+            if past is not None:
+                return past
         root = finder.newton(guess)
         if root is None or root.morse_index != 0:
             root = stable_branch_root(cell, kind, finder)
@@ -83,6 +98,20 @@ class ReverseShooting:
             return MethodResult(Status.NO_BRANCH, message=f"no stable {kind} band ({finder.shots} shots)",
                                 stats=stats)
         return _success([root.band(stats)], stats)
+
+    def _past_open_fold(self, cell, finder, t0):
+        """NO_BRANCH if the fold table shows the cell past its load's open fold, else None; the
+        shots of the nodes computed for it now are this solve's."""
+        past, height, shots, nfev = open_fold.past_open_fold(cell)
+        finder.count_many(shots, nfev)
+        if not past:
+            return None
+        # decided on nodes this process had computed before: a stored answer, cached
+        stats = SolverStats(self.name + " (fold table)", finder.shots, finder.nfev, time.perf_counter() - t0,
+                            cached=finder.shots == 0)
+        return MethodResult(Status.NO_BRANCH, stats=stats, message=(
+            f"no stable open band: H/Rs = {cell.H:.9g} lies past the open branch's first fold, "
+            f"H/Rs = {height:.9g} at h0/Rs = {cell.surcharge:.9g} ({finder.shots} shots)"))
 
     def _plain_minimum(self, cell, kind, rtol, t0):
         k = cell.H

@@ -1,7 +1,9 @@
 """Each scene's solve against its baseline, and the layer map in parallel: part of ``eulag bench``.
 
-For every cell: ``eulag.solve`` (warm: one solve first in the process; each timed solve fresh,
-the layered candidates' cache cleared, so no cell is answered from a cache) and the careful
+For every cell: ``eulag.solve`` (warm: one solve first in the process, and under a load the open
+fold table built, as the plain cell's family is; each timed solve fresh, the layered candidates'
+cache cleared, so no cell is answered from a cache; a cupola-least loaded cell is also timed once
+in a process without its load's fold nodes) and the careful
 solve_bvp user of :mod:`eulag.baselines` for the kind of the cell's least band (the strongest
 peer: it knows the kind, and of a cupola the layer of its apex), each the best of ``repeats``
 runs, side by side; the errors against
@@ -15,7 +17,7 @@ import time
 
 import numpy as np
 
-from . import baselines, branches, reference, reverse, solvers
+from . import baselines, branches, open_fold, reference, reverse, solvers
 from .model import Cell
 
 #: Two-layer cells (H/R_s, h0/R_s, layers): the bench's layered stability map (interface at H/2,
@@ -104,13 +106,23 @@ def layered_rows(cells, repeats, log=print):
 
 
 def loaded_rows(cells, repeats, log=print):
-    """(label, kind, eulag s, eulag error, baseline s, baseline error, ratio) per loaded cell."""
-    rows = []
+    """(label, kind, eulag s, eulag error, baseline s, baseline error, ratio) per loaded cell, and the
+    fold table's cost: (seconds, shots) of building all its nodes, and per cupola-least cell the
+    seconds of its solve in a process that has none of its load's nodes yet."""
+    rows, cold = [], []
     solvers.solve(0.3, surcharge=0.5)
+    open_fold.forget()
+    t0 = time.perf_counter()
+    shots, _ = open_fold.build_all()                 # the warm process's table, as the plain cell's family
+    table = (time.perf_counter() - t0, shots)
     for x, p in cells:
         cell = Cell(x, surcharge=p)
-        te, band = _best(lambda: solvers.solve(cell), repeats)
         kind, q_ref, D_ref = reference.loaded_minimum(x, p)
+        if kind == "closed":
+            open_fold.forget()
+            cold.append(_best(lambda: solvers.solve(cell), 1)[0])
+            open_fold.build_all()
+        te, band = _best(lambda: solvers.solve(cell), repeats)
         if kind != band.kind:
             raise SystemExit(f"loaded cell {x, p}: eulag's least band is {band.kind}, the reference's {kind}")
         q = band.R_c if kind == "open" else band.h_top
@@ -120,7 +132,7 @@ def loaded_rows(cells, repeats, log=print):
         err_b = math.nan if got is None else max(abs(got[0] - float(q_ref)), abs(got[1] - float(D_ref)))
         rows.append((f"H/Rs={x:g} h0/Rs={p:g}", kind, te, err_e, tb, err_b, tb / te))
         log(f"  loaded {x, p}: eulag {te * 1e3:.2f} ms, baseline {tb * 1e3:.2f} ms")
-    return rows
+    return rows, (table[0], table[1], cold)
 
 
 def layer_map_seconds(n_mu, n_height, workers, H=0.5):
@@ -135,8 +147,9 @@ def _verdict(ok):
     return "met" if ok else "NOT met"
 
 
-def report(two, three, loaded, map_run):
-    """The summary's lines: the tables and each target with its verdict."""
+def report(two, three, loaded, map_run, fold=None):
+    """The summary's lines: the tables and each target with its verdict (``fold``: the fold table's
+    cost from :func:`loaded_rows`)."""
     lines = ["Scenes: eulag.solve (warm, fresh cells) against a careful solve_bvp user of the least band's kind",
              "(eulag.baselines: segments per layer, interior conditions, S term, analytic Jacobians, several",
              "guesses, least D kept; tol 1e-9 layered, 1e-8 loaded), best of repeats; errors against mpmath.",
@@ -161,6 +174,12 @@ def report(two, three, loaded, map_run):
               f"  loaded against the log-head (open) and rho-graph (cupola) solve_bvp: median {np.median(rl):.1f}x, "
               f"least {rl.min():.1f}x, eulag's largest error {el:.1e} (target >= {TARGET_LOADED_RATIO:g}x at "
               f"<= {TARGET_LOADED_ERROR:g}): {_verdict(rl.min() >= TARGET_LOADED_RATIO and el <= TARGET_LOADED_ERROR)}"]
+    if fold is not None:
+        seconds, shots, cold = fold
+        lines.append(f"  (loaded: the open fold table's {open_fold.TABLE_LOADS.size} nodes built in the warm-up, "
+                     f"{seconds:.2f} s, {shots} shots; a cupola-least cell at a load with no node yet, "
+                     + (f"{min(cold) * 1e3:.1f}-{max(cold) * 1e3:.1f} ms" if cold else "none timed")
+                     + f", {open_fold.STENCIL} nodes computed)")
     if map_run is not None:
         seconds, n, shape, workers = map_run
         lines.append(f"  layer map {shape[0]} x {shape[1]} ({n} cells) on {workers} workers: {seconds:.1f} s "
@@ -181,8 +200,8 @@ def run(quick=False, log=print):
     log(f"three-layer cells ({len(three)})")
     three_rows = layered_rows(three, repeats, log)
     log(f"loaded cells ({len(loaded)})")
-    loaded_rows_ = loaded_rows(loaded, repeats, log)
+    loaded_rows_, fold = loaded_rows(loaded, repeats, log)
     shape = (10, 10) if quick else (100, 100)
     log(f"layer map {shape[0]} x {shape[1]} on 2 workers")
     seconds, n = layer_map_seconds(*shape, workers=2)
-    return report(two_rows, three_rows, loaded_rows_, (seconds, n, shape, 2))
+    return report(two_rows, three_rows, loaded_rows_, (seconds, n, shape, 2), fold)

@@ -867,15 +867,18 @@ def graph_shot(cell, kind, param, rtol):
     return y[0] - bottom, -y[3], y[2], index, nfev
 
 
-def fast_minimum(cell, kind, rtol, guess):
+def fast_minimum(cell, kind, rtol, guess, count=None):
     """Newton on the free-end parameter with graph shots (loose, then at ``rtol``): (param, D, nfev, shots)
-    or None."""
+    or None; ``count(1, nfev)``, if given, counts each shot, a failed Newton's too (a shot that
+    fails to stay a graph with 0 evaluations: it reports none)."""
     c, nfev, shots = guess, 0, 0
     upper = 1.0 if kind == "open" else cell.H
     for tol, stop, iterations in ((1e-7, 1e-6, 12), (rtol, 1e-13, 4)):
         for _ in range(iterations):
             shot = graph_shot(cell, kind, c, tol)
             shots += 1
+            if count is not None:
+                count(1, 0 if shot is None else shot[4])
             if shot is None or not shot[1]:
                 return None
             residual, slope, D, index, n = shot

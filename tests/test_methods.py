@@ -196,6 +196,7 @@ def test_the_loaded_open_minimum_exists_exactly_up_to_the_fold(p):
     H2 = shooting.branch_shot(p, "open", c, 1e-12).foot_head - p
     method = ReverseShooting()
     method.graph_fast_path = False                   # the walk itself, not Newton on the graph
+    method.use_fold_table = False                    # nor the fold table (tests/test_open_fold.py)
     for dx, exists in ((-0.05, True), (-1e-10, True), (1e-10, False), (0.05, False)):
         got = method.minimum(Cell(H2 + dx, 1.0, p), "open", 1e-12)
         assert got.success == exists, (p, dx, got.describe())

@@ -201,10 +201,13 @@ def test_a_solves_stats_count_the_search_of_every_kind_once():
     cell: two), or the one search that both kinds read (a layered cell), and the seconds of both."""
     from eulag.reverse import ReverseShooting
     from eulag.solvers import possible_minima
-    cell = Cell(0.6, 1.0, 1.0)                       # loaded: the cupola is least, the open band walked for
+    from eulag import open_fold
+    cell = Cell(0.6, 1.0, 1.0)        # loaded: the cupola is least, the open fold's table nodes computed
     method = ReverseShooting()
+    open_fold.forget()
     parts = [method.minimum(cell, kind, 1e-12).stats for kind in possible_minima(cell)]
     assert len(parts) == 2 and all(p.shots > 0 for p in parts)
+    open_fold.forget()
     band = eulag.solve(0.6, surcharge=1.0)
     assert band.kind == "closed"
     assert (band.stats.shots, band.stats.nfev) == (sum(p.shots for p in parts), sum(p.nfev for p in parts))
