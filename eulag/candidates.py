@@ -85,7 +85,7 @@ from . import _rhs, batch, quickshot, refraction
 from .deflection import LowerShot, assemble
 from .model import MethodResult, SolverStats, Status
 from .shooting import (SERIES_HANDOVER, FreeEndShot, _param_grid, cell_kinds, corner_angles, regular_start,
-                       scale_free_shot)
+                       scale_free_shot, start_states)
 
 #: The scan's tolerance: it needs signs and slopes (the roots are polished at the solve's rtol).
 SCAN_RTOL = 1e-6
@@ -155,12 +155,14 @@ class _Scan:
             starts, rest = family_starts(self.cell, kind, np.asarray(params, dtype=float), self.corners)
         else:
             rest = params
-        for p in rest:
-            shot = FreeEndShot(self.cell, kind, float(p), SCAN_RTOL, dense=False, integrate=False)
-            if shot.y0 is None:
-                direct.append(shot)
-            else:
-                starts.append((float(p), shot.y0, False))
+        for p, y0 in start_states(self.cell, kind, rest):
+            if y0 is None:
+                shot = FreeEndShot(self.cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
+                y0 = shot.y0
+                if y0 is None:
+                    direct.append(shot)
+                    continue
+            starts.append((p, y0, False))
         return starts, direct
 
     def run(self, requests):

@@ -488,6 +488,32 @@ class FreeEndShot:
         return dataclasses.replace(band, crossings=self.crossings) if self.crossings else band
 
 
+def start_states(cell, kind, params):
+    """The start states ``FreeEndShot(cell, kind, p, integrate=False).y0`` of a scan's free ends,
+    without a shot object each, where the end needs no case of its own: a loaded surface's regular
+    open end, and a cupola whose series hands over at :data:`SERIES_HANDOVER` above any interface
+    and above the floor.  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
+    h0, top = cell.surcharge, cell.H + cell.surcharge
+    if kind == "open" and h0 > TINY_LOAD:
+        return [(float(p), [float(p), h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]) for p in params]
+    if kind != "closed":
+        return [(float(p), None) for p in params]
+    st = regular_start("closed", SERIES_HANDOVER["closed"])
+    grow = 1 + _rhs.closed_series(SERIES_HANDOVER["closed"])[0]
+    heads = [iface[0] for iface in refraction.interfaces(cell)]
+    out = []
+    for p in params:
+        p = float(p)
+        u0 = top - p
+        below = next((w for w in heads if w > u0), None)
+        if not (u0 >= h0 and u0 > 0 and p > 0) or (below is not None and u0 * grow >= below) or (
+                below is None and u0 * st[1] >= top):
+            out.append((p, None))            # the junction, astray, a shortened series, all series
+        else:
+            out.append((p, [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]))
+    return out
+
+
 def contact_cos(cell, h_w):
     """The vertical component of a wall band's tangent at a contact at height h_w: mu_wall/mu
     (:func:`eulag.derivation.wall_contact_condition`), 1 where the wall is as rough as the layer."""

@@ -107,6 +107,28 @@ def test_free_end_piece_off_the_cached_family():
             assert abs(n_fam - n_ref) < 1e-6 * max(1.0, abs(n_ref))
 
 
+@pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.35, 1.0, 0.5, ((0.1, 1.3),)),
+                                  Cell(0.45, 1.0, 0.41, ((0.09, 1.7), (0.21, 0.8), (0.33, 1.25)))])
+def test_the_scans_start_states_are_the_free_end_shots(cell):
+    """shooting.start_states sets a scan's free ends without a shot object each: where it sets one
+    it is FreeEndShot's, bit for bit, over every free end a scan can ask for (junction, interfaces,
+    floor and surface included); it leaves the rest to FreeEndShot."""
+    top = cell.H + cell.surcharge
+    heads = [c[0] for c in refraction.interfaces(cell)]
+    near = [top - w + d for w in heads + [top, cell.surcharge] for d in (-1e-9, 0.0, 1e-9, -0.01, 0.01)]
+    for kind, params in (("open", np.linspace(0.01, 0.999, 60)),
+                         ("closed", np.concatenate([np.linspace(-0.01, cell.H + 0.01, 80), near]))):
+        got = shooting.start_states(cell, kind, params)
+        assert [p for p, _ in got] == [float(p) for p in params]
+        set_here = 0
+        for p, y0 in got:
+            if y0 is not None:
+                ref = shooting.FreeEndShot(cell, kind, p, 1e-6, dense=False, integrate=False).y0
+                assert ref is not None and list(y0) == list(ref), (kind, p)
+                set_here += 1
+        assert set_here > len(params) / 2 or (kind == "open" and cell.surcharge == 0)
+
+
 def _bands(cell):
     reverse.layered_candidates.cache_clear()
     return [(b.kind, b.deflected, b.morse_index, b.R_c, b.h_top, b.dissipation) for b in eulag.extremals(cell)]
