@@ -64,3 +64,22 @@ def test_loads_outside_the_table_are_left_to_the_walk():
     assert open_fold.fold_height(p) is None
     got = ReverseShooting().minimum(Cell(0.75, surcharge=p), "open", 1e-12)
     assert not got.success and not got.stats.method.endswith("(fold table)")
+
+
+def test_on_200_random_loaded_cells_near_the_fold_the_table_answers_as_the_walk():
+    """Loads log-uniform over the table's range, H/R_s within 0.05 of the fold on either side: the
+    open minimum with the table is the walk's (no band past the fold, the same band before it)."""
+    rng = np.random.default_rng(17)
+    walk = ReverseShooting()
+    walk.use_fold_table = False
+    by_table = 0
+    for _ in range(200):
+        p = float(10 ** rng.uniform(np.log10(open_fold.TABLE_LOADS[0]), np.log10(open_fold.TABLE_LOADS[-1])))
+        cell = Cell(open_fold.fold_height(p)[0] + rng.uniform(-0.05, 0.05), surcharge=p)
+        got, ref = ReverseShooting().minimum(cell, "open", 1e-12), walk.minimum(cell, "open", 1e-12)
+        assert got.success == ref.success, (cell, got.describe(), ref.describe())
+        if got.success:
+            a, b = got.bands[0], ref.bands[0]
+            assert abs(a.R_c - b.R_c) < 1e-12 and abs(a.dissipation - b.dissipation) < 1e-12
+        by_table += got.stats.method.endswith("(fold table)")
+    assert by_table > 50
