@@ -30,6 +30,7 @@ extremal it can resolve.
 """
 from __future__ import annotations
 
+import bisect
 import collections
 import dataclasses
 import functools
@@ -230,7 +231,7 @@ class ScaleFreeShot:
         sa = math.copysign(1.0, ga)
         t = 0.5 * (a + b)
         for _ in range(60):
-            r, w, phi, _ = self.sol(t)
+            r, w, phi, _ = self.state_at(t)
             g = w / r - k
             if g == 0.0:
                 return t
@@ -247,6 +248,25 @@ class ScaleFreeShot:
                 return new
             t = new
         return t
+
+    def state_at(self, t):
+        """``sol(t)`` at one arc length, as floats, to the last bit: the same DOP853 interpolant
+        (the step scipy would pick) in float arithmetic, without scipy's Python layers around it
+        (a crossing's Newton and a band's end evaluate it a few times each)."""
+        if not hasattr(self, "_nodes"):
+            self._nodes, self._steps = self.sol.ts.tolist(), {}
+        seg = min(max(bisect.bisect_left(self._nodes, t) - 1, 0), len(self._nodes) - 2)
+        step = self._steps.get(seg)
+        if step is None:
+            p = self.sol.interpolants[seg]
+            step = self._steps[seg] = (float(p.t_old), float(p.h), p.F[::-1].tolist(), p.y_old.tolist())
+        t_old, h, coefficients, y_old = step
+        x = (t - t_old) / h
+        y0 = y1 = y2 = y3 = 0.0
+        for n, (f0, f1, f2, f3) in enumerate(coefficients):     # as Dop853DenseOutput, one point
+            m = x if n % 2 == 0 else 1 - x
+            y0, y1, y2, y3 = (y0 + f0) * m, (y1 + f1) * m, (y2 + f2) * m, (y3 + f3) * m
+        return y0 + y_old[0], y1 + y_old[1], y2 + y_old[2], y3 + y_old[3]
 
     def states_on_steps(self, i, t):
         """The dense output at arc lengths ``t`` (m,), each t[j] on the step that ends at node i[j]:
@@ -289,7 +309,7 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
         pieces = [(1.0, _series_piece(kind, x, 0.0, lam, k))]
         index = 0
     else:
-        r_u, w_u, _, diss = shot.sol(s)
+        r_u, w_u, _, diss = shot.state_at(s)
         delta = r_u - 1.0 if kind == "open" else w_u - 1.0
         lam = 1.0 / r_u
         ode = lambda tau, s=s: (lambda y: (lam * y[0], k - lam * y[1]))(shot.sol(s * (1.0 - np.asarray(tau))))

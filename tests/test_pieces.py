@@ -86,6 +86,16 @@ def test_the_cached_family_descends_monotonically(kind):
     assert np.all(np.sin(shot.sol(s)[2]) < 0)          # dw/ds = -sin(phi) > 0 between the nodes too
 
 
+@pytest.mark.parametrize("kind", ["open", "closed"])
+def test_the_cached_familys_point_evaluation_is_its_dense_output_to_the_last_bit(kind):
+    """ScaleFreeShot.state_at (a crossing's Newton, a band's end) is sol(t), bit for bit, at the
+    step nodes, between them and at random arc lengths."""
+    shot = shooting.scale_free_shot(kind)
+    s = np.concatenate([shot.s, 0.5 * (shot.s[1:] + shot.s[:-1]),
+                        np.random.default_rng(3).uniform(shot.s[0], shot.s[-1], 400)])
+    assert all(list(shot.state_at(float(t))) == list(shot.sol(float(t))) for t in s)
+
+
 def test_free_end_piece_off_the_cached_family():
     """Without a load the free-end piece is the cached scale-free band: its state on the first
     interface is the free-end shot's there (r, phi, D), and its variation the dilation."""
