@@ -25,7 +25,7 @@ import numpy as np
 
 from .model import SURCHARGE_MAX, SolveError
 from .refraction import TINY_LOAD
-from .shooting import branch_shot, branch_walk, brentq
+from .shooting import branch_shot, first_fold
 
 #: Loads at which the fold is computed, from above the series' load to the largest accepted:
 #: 5 a decade up to 1e-3 (where H2 is nearly linear in p), 15 a decade above, where it bends.
@@ -38,22 +38,13 @@ TABLE_MARGIN = 1e-4
 def loose_fold(p, count=None):
     """(R_c, H/R_s) at the first fold of the open branch at load p, on loose shots (rtol 1e-7); None if
     the walk meets no fold.  ``count(shots, nfev)`` counts the shots."""
-    def shot(q):
-        s = branch_shot(p, "open", q, 1e-7, loose=True)
-        if count is not None:
-            count(1, s.nfev)
-        return s
-    prev = None
-    for sample in branch_walk(p, "open", count):
-        if not sample.landed:
-            prev = None
-            continue
-        if prev is not None and prev.slope * sample.slope <= 0:
-            # H/R_s is stationary at the fold, so loose shots give its height to their own accuracy
-            c = brentq(lambda q: shot(q).slope, prev.branch_param, sample.branch_param, xtol=1e-10, rtol=1e-10)
-            return c, shot(c).foot_head - p
-        prev = sample
-    return None
+    c = first_fold(p, "open", 1e-7, loose=True, count=count)
+    if c is None:
+        return None
+    shot = branch_shot(p, "open", c, 1e-7, loose=True)
+    if count is not None:
+        count(1, shot.nfev)
+    return c, shot.foot_head - p
 
 
 #: The nodes computed so far in this process: index -> (H2, shots, nfev spent on it).

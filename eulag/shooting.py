@@ -395,7 +395,7 @@ class FreeEndShot:
             self.pieces_top = ()
         elif kind == "open":
             if h0 > TINY_LOAD:                             # regular end: r = R_c, r'(H) = 0
-                y0 = [param, h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]
+                y0 = surface_start(param, h0)
                 self.pieces_top = ()
             else:                                          # singular end: the regular series
                 x0 = SERIES_HANDOVER["open"]
@@ -426,7 +426,7 @@ class FreeEndShot:
                 # the floor is where (u - u_0)/u_0 = h_top/u_0 (no cancellation in bottom/u_0 - 1)
                 return self._series_only(_series_reaching(param / u0, x0))
             # d/d(h_top) = -d/d(u0); the family is the dilation of the scale-free cupola
-            y0 = [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]
+            y0 = apex_start(u0, st)
             self.pieces_top = ((x0 * u0, _series_piece("closed", x0, 0.0, u0, top)),)
         self.y0 = y0
         if self.integrate:
@@ -508,6 +508,18 @@ class FreeEndShot:
         return dataclasses.replace(band, crossings=self.crossings) if self.crossings else band
 
 
+def surface_start(R_c, h0):
+    """The regular open end on a loaded surface: (R_c, w = h0), vertical (r' = 0, phi = -pi/2), D = 0,
+    with the family's Jacobi field d/dR_c = (1, 0, 0) and its normal part 0."""
+    return [R_c, h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]
+
+
+def apex_start(u0, st):
+    """A cupola's start on the apex series at head u0, ``st`` = regular_start('closed', x0): the
+    dilation of the scale-free cupola, and d/dh_top = -d/du0 its Jacobi field."""
+    return [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]
+
+
 def start_states(cell, kind, params):
     """The start states ``FreeEndShot(cell, kind, p, integrate=False).y0`` of a scan's free ends,
     without a shot object each, where the end needs no case of its own: a loaded surface's regular
@@ -515,22 +527,21 @@ def start_states(cell, kind, params):
     and above the floor.  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
-        return [(float(p), [float(p), h0, -math.pi / 2, 0.0, 1.0, 0.0, 0.0]) for p in params]
+        return [(float(p), surface_start(float(p), h0)) for p in params]
     if kind != "closed":
         return [(float(p), None) for p in params]
     st = regular_start("closed", SERIES_HANDOVER["closed"])
-    grow = 1 + _rhs.closed_series(SERIES_HANDOVER["closed"])[0]
     heads = [iface[0] for iface in refraction.interfaces(cell)]
     out = []
     for p in params:
         p = float(p)
         u0 = top - p
         below = next((w for w in heads if w > u0), None)
-        if not (u0 >= h0 and u0 > 0 and p > 0) or (below is not None and u0 * grow >= below) or (
+        if not (u0 >= h0 and u0 > 0 and p > 0) or (below is not None and u0 * st[1] >= below) or (
                 below is None and u0 * st[1] >= top):
             out.append((p, None))            # the junction, astray, a shortened series, all series
         else:
-            out.append((p, [u0 * st[0], u0 * st[1], st[2], u0**4 * st[3], -st[0], -st[1], 0.0]))
+            out.append((p, apex_start(u0, st)))
     return out
 
 
@@ -745,21 +756,27 @@ def _aux_cell(p):
     return Cell(BRANCH_H, surcharge=p)
 
 
-def fold_on_branch(p, kind, a, b, rtol, count=None):
-    """The free-end parameter in [a, b] where H/R_s is stationary along the branch at load p (a fold)."""
-    return brentq(lambda q: branch_shot(p, kind, q, rtol, count=count).slope, a, b, xtol=1e-15, rtol=1e-15)
+def fold_on_branch(p, kind, a, b, rtol, count=None, loose=False):
+    """The free-end parameter in [a, b] where H/R_s is stationary along the branch at load p (a fold);
+    with ``loose``, on loose shots to 1e-10: H/R_s is stationary there, so the loose fold's H/R_s is
+    as good as its shots.  ``count(shot)``, if given, counts each shot."""
+    xtol = 1e-10 if loose else 1e-15
+    return brentq(lambda q: branch_shot(p, kind, q, rtol, loose=loose, count=count).slope, a, b, xtol=xtol,
+                  rtol=xtol)
 
 
-def first_fold(p, kind, rtol):
-    """Parameter of the first fold met from the minimum's end of the branch at load p, or None."""
+def first_fold(p, kind, rtol, loose=False, count=None):
+    """Parameter of the first fold met from the minimum's end of the branch at load p, or None; located
+    as :func:`fold_on_branch` does (``loose`` too); ``count(shots, nfev)``, if given, counts every shot."""
+    each = None if count is None else (lambda shot: count(1, shot.nfev))
     prev = None
-    for shot in branch_walk(p, kind):
+    for shot in branch_walk(p, kind, count):
         param = shot.branch_param
         if not shot.landed:
             prev = None
             continue
         if prev is not None and prev.slope * shot.slope < 0:
-            return fold_on_branch(p, kind, prev.branch_param, param, rtol)
+            return fold_on_branch(p, kind, prev.branch_param, param, rtol, each, loose)
         prev = shot
     return None
 
@@ -780,8 +797,7 @@ def branch_walk(p, kind, count=None, chunk=15):
         aux = _aux_cell(p)
         for i in range(0, grid.size, chunk):
             part = grid[i:i + chunk]
-            y0 = np.zeros((7, part.size))
-            y0[0], y0[1], y0[2], y0[4] = part, p, -math.pi / 2, 1.0     # as FreeEndShot's regular open start
+            y0 = np.array([surface_start(q, p) for q in part]).T
             found = compiled.shots(refraction.interfaces(aux), aux.H + p, refraction.surface_head(aux),
                                    refraction.wall_radius(aux), y0, 1.0, 1e-7, to_radius=True)
             if count is not None:
@@ -816,10 +832,8 @@ def stable_branch_root(cell, kind, finder):
                 a, b = prev.branch_param, param
                 break
             if prev.slope * shot.slope <= 0:        # a fold inside: is the cell below it?
-                # located on loose shots first: H/R_s is stationary there, so the loose fold's H/R_s is
-                # as good as its shots, and it decides unless the cell lies within FOLD_MARGIN of it
-                fold = brentq(lambda q: branch_shot(p, kind, q, rtol, loose=True, count=finder.count).slope,
-                              prev.branch_param, param, xtol=1e-10, rtol=1e-10)
+                # located on loose shots first; it decides unless the cell lies within FOLD_MARGIN of it
+                fold = fold_on_branch(p, kind, prev.branch_param, param, rtol, finder.count, loose=True)
                 at_fold = branch_shot(p, kind, fold, rtol, loose=True, count=finder.count)
                 if abs(target(at_fold)) <= FOLD_MARGIN:
                     fold = fold_on_branch(p, kind, prev.branch_param, param, rtol, finder.count)
