@@ -14,9 +14,11 @@ figures / cli / bench.
 """
 import importlib
 
-from .model import RATIO_MAX, RATIO_MIN, Band, Cell, MethodResult, SolveError, SolverStats, Status
+from .model import (RATIO_MAX, RATIO_MIN, Band, Cell, IncompleteSearchWarning, MethodResult, SolveError, SolverStats,
+                    Status)
 
 __all__ = ["solve", "extremals", "transition", "Cell", "Band", "Transition", "SolverStats", "SolveError",
+           "IncompleteSearchWarning",
            "MethodResult", "Status", "METHODS", "RATIO_MIN", "RATIO_MAX"]
 __version__ = "0.2.0"
 

@@ -15,9 +15,10 @@ import math
 import pathlib
 import sys
 import time
+import warnings
 
 from . import __version__, parallel
-from .model import RATIO_MAX, RATIO_MIN, Cell, SolveError
+from .model import RATIO_MAX, RATIO_MIN, Cell, IncompleteSearchWarning, SolveError
 
 METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA", "forward-Radau", "bvp",
                 "direct-gradient", "direct-random")
@@ -63,16 +64,25 @@ def _reject_repeated(argv):
         seen.add(flag)
 
 
-def _distinct_outputs(**paths):
-    """No two outputs may go to the same file (the second would overwrite the first)."""
+def _distinct_outputs(derived=(), **paths):
+    """No two outputs may go to the same file (the second would overwrite the first), counting the
+    files a command derives from a flag's: ``derived`` holds (what, path) pairs, e.g.
+    ("--plot's -profiles figure", path)."""
     seen = {}
-    for name, path in paths.items():
+    named = [(f"--{name}", path) for name, path in paths.items()] + list(derived)
+    for what, path in named:
         if path is None:
             continue
         key = pathlib.Path(path).resolve()
         if key in seen:
-            raise ValueError(f"--{seen[key]} and --{name} name the same file {path}")
-        seen[key] = name
+            raise ValueError(f"{seen[key]} and {what} name the same file {path}")
+        seen[key] = what
+
+
+def _profiles_path(plot):
+    """The second figure `phase --plot FILE` writes (Fig. 4): FILE with '-profiles' added to its stem."""
+    p = pathlib.Path(plot)
+    return p.with_name(p.stem + "-profiles" + p.suffix)
 
 
 def _number(text):
@@ -366,8 +376,15 @@ def run_solve(args):
     from . import solvers
     if args.method and args.method.startswith(("forward", "direct")):
         _progress(f"{args.method} scans or descends: a few seconds or more")
-    bands = solvers.extremals(cell, method=args.method, rtol=args.rtol)
+    with warnings.catch_warnings():             # said once below, in the CLI's own words
+        warnings.simplefilter("ignore", IncompleteSearchWarning)
+        bands = solvers.extremals(cell, method=args.method, rtol=args.rtol)
     best = bands[0]
+    missed = best.stats.not_searched if best.stats is not None else ""
+    if missed:
+        print(f"eulag: warning: method {args.method} did not search {missed}; the band below is the least "
+              "of those it found, not necessarily the least-dissipation band (the default method searches "
+              "every kind)", file=sys.stderr)
     if args.json:
         json.dump({"best": _details(best), "extremals": [_details(b) for b in bands]},
                   sys.stdout, indent=2)
@@ -379,7 +396,7 @@ def run_solve(args):
             layers += f", inner cylinder R_i = {best.cell.inner_radius:.12g} with mu_w = {best.cell.wall_friction:.12g}"
         print(f"H = {best.H:.12g}, Rs = {best.Rs:.12g}{load}{layers} (H/Rs = {best.ratio:.12g}), "
               f"method {best.stats.method}")
-        print(f"least dissipation: {_line(best)}")
+        print(f"{'least of the bands found' if missed else 'least dissipation'}: {_line(best)}")
         for line in _interface_lines(best):
             print(f"    {line}")
         if len(bands) > 1:
@@ -491,7 +508,9 @@ def run_phase(args):
     from .model import check_Rs, check_surcharge
     check_surcharge(args.surcharge, check_Rs(args.Rs))
     inner, mu_w = _wall(args, args.Rs)
-    _distinct_outputs(csv=args.csv, plot=args.plot)
+    profiles = (_profiles_path(args.plot) if args.plot and str(args.plot).strip() and not args.surcharge
+                and not inner and not args.layer else None)
+    _distinct_outputs(csv=args.csv, plot=args.plot, derived=[("--plot's -profiles figure", profiles)])
     output_file(args.csv, "csv")
     if args.layer:
         return _layered_phase(args, inner)
@@ -504,7 +523,7 @@ def run_phase(args):
         return 0 if _write_record(args, tr) else _print_wall_transition(tr)
     plot_path = _plot_path(args.plot)
     if plot_path and not args.surcharge:
-        output_file(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix), "plot")
+        output_file(_profiles_path(plot_path), "plot")
     if args.surcharge:
         _progress(f"tracing the branches under the load (about {LOADED_PHASE_SECONDS + (LOADED_PLOT_SECONDS if plot_path else 0)} s)")
     elif plot_path:
@@ -611,7 +630,7 @@ def _phase_plots(tr, plot_path):
         from .figures import plot_phase, plot_profiles_and_limits
         plot_phase(tr, plot_path)
         if not tr.surcharge:        # Fig. 4 is the plain cell's; under a load FILE alone shows its branches
-            plot_profiles_and_limits(plot_path.with_name(plot_path.stem + "-profiles" + plot_path.suffix))
+            plot_profiles_and_limits(_profiles_path(plot_path))
     return 0
 
 
@@ -847,7 +866,8 @@ def run_layer_map(args):
         _print_json(header, table)
     else:
         cells = [r[1:8] for r in table if r[0] == "cell"] if points is not None else table
-        print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(*header[1:8] if points else header))
+        print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(
+            *header[1:8] if points is not None else header))
         for m, f, what, kind, R_c, h_top, D in cells:
             print(f"{m:10.6g} {f:15.6g} {what:>27s} {kind:>6s} {R_c:16.12g} {h_top:16.12g} {D:16.12g}")
         for q in points or ():

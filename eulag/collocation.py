@@ -52,6 +52,10 @@ class Collocation:
             return MethodResult(Status.NO_BRANCH, message=f"the {kind} guess led to a saddle", stats=stats)
         return _success([band], stats)
 
+    def not_searched(self, cell):
+        """Its list holds the band each of its two guesses converged to."""
+        return "any extremal but the ones its open and closed guesses converged to (the list only)"
+
     def extremals(self, cell, rtol):
         if cell.has_wall:
             return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")

@@ -95,6 +95,10 @@ class _Direct:
     TRUST = 10.0
     self_check = True     # the work-precision chart turns it off to time the bare minimiser
 
+    def not_searched(self, cell):
+        """A descent ends in the local minimum its start leads to."""
+        return "any band but the local minimum its descent reached"
+
     def extremals(self, cell, rtol, n=None, start=None):
         if cell.has_wall:
             return _unsupported(self.name, cell, "bands ending on an inner cylinder are found by 'reverse'")

@@ -174,6 +174,12 @@ class ForwardShooting:
                 out.append((a, b, fa, fb))
         return out
 
+    def not_searched(self, cell):
+        """Forward shots refract at every interface; a band held along one they cannot reach."""
+        if any(mu_a > mu_b for _, _, mu_b, mu_a in refraction.interfaces(cell)):
+            return "bands deflected along an interface (lids and stretches on a weak layer under a stronger one)"
+        return ""
+
     def minimum(self, cell, kind, rtol):
         """The least-dissipation stable band of ``kind`` this scan finds."""
         if cell.has_wall:

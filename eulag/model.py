@@ -45,6 +45,11 @@ CORNER_RATIO = 1 / math.sqrt(2)
 PROFILE_POINTS = 241
 
 
+class IncompleteSearchWarning(UserWarning):
+    """A method that cannot see every kind of band in the cell answered: its least band is the
+    least of those it found (``SolverStats.not_searched`` says what it left out)."""
+
+
 class SolveError(RuntimeError):
     """A solve did not converge; the message says what was tried."""
 
@@ -313,6 +318,9 @@ class SolverStats:
     seconds: float
     cached: bool = False   # True when a stored scale-free trajectory was reused
     error_estimate: Optional[float] = None   # methods that estimate their own error say it here
+    #: What the method did not search in this cell ("" when it searched every kind of band): a
+    #: band it returns is then the least of those it found, a local minimum, not the least one.
+    not_searched: str = ""
 
 
 class Status(enum.Enum):

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from typing import Protocol, runtime_checkable
 
 from . import family, forward, reverse, shooting
-from .model import Cell, MethodResult, SolveError, as_cell, check_rtol
+from .model import Cell, IncompleteSearchWarning, MethodResult, SolveError, as_cell, check_rtol
 
 
 @runtime_checkable
@@ -28,6 +29,25 @@ class Method(Protocol):
 
     def extremals(self, cell: Cell, rtol: float) -> MethodResult:
         """Every extremal the method can find, least dissipation first."""
+
+
+def not_searched(solver, cell):
+    """What ``solver`` cannot see in ``cell`` ("" when it searches every kind of band): a method
+    may say so by a ``not_searched(cell)`` of its own; the complete ones have none."""
+    own = getattr(solver, "not_searched", None)
+    return own(cell) if own is not None else ""
+
+
+def _mark_incomplete(bands, solver, cell):
+    """The bands with ``stats.not_searched`` set, and a warning, where the method is not complete."""
+    missed = not_searched(solver, cell)
+    if not missed:
+        return bands
+    warnings.warn(f"{solver.name} did not search {missed}: its least band is a local answer, not "
+                  "necessarily the least-dissipation band (the default method searches every kind)",
+                  IncompleteSearchWarning, stacklevel=3)
+    return [dataclasses.replace(b, stats=dataclasses.replace(b.stats, not_searched=missed))
+            if b.stats is not None else b for b in bands]
 
 
 def _forward(ivp_method):
@@ -140,7 +160,8 @@ def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_fri
     result = solver.extremals(unit, rtol)
     if not result.success or not result.bands:
         _raise(solver, cell, rtol, [("extremals", result)])
-    return _scaled(sorted(result.bands, key=lambda b: b.dissipation), cell)
+    bands = _mark_incomplete(sorted(result.bands, key=lambda b: b.dissipation), solver, unit)
+    return _scaled(bands, cell)
 
 
 def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, method=None,
@@ -169,7 +190,8 @@ def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_frictio
     if not minima:
         _raise(solver, cell, rtol, results)
     best = min(minima, key=lambda b: b.dissipation)
-    return _scaled([dataclasses.replace(best, stats=_whole_solve(best.stats, [r for _, r in results], t0))], cell)[0]
+    best = dataclasses.replace(best, stats=_whole_solve(best.stats, [r for _, r in results], t0))
+    return _scaled(_mark_incomplete([best], solver, unit), cell)[0]
 
 
 def _whole_solve(stats, results, t0):

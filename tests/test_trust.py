@@ -1,0 +1,69 @@
+"""No band called least that is not, and no output that lies (issue 29).
+
+Each test fails on the code it was written against: a method that cannot see a lid labelled its
+refracted band the least; a derived output path was not checked against the others; a CSV header
+named a column its rows lacked.
+"""
+import csv
+import io
+import warnings
+
+import pytest
+
+import eulag
+from test_cli import run
+
+LID_CELL = dict(H=0.5, layers=((0.25, 2.0),))
+
+
+def test_forward_does_not_call_its_refracted_band_the_least_where_a_lid_is():
+    """The least band of this cell is the lid (D = 0.1387888731, found by the complete default
+    method); forward shooting cannot see it, so its answer must not be labelled the least."""
+    least = eulag.solve(LID_CELL["H"], layers=LID_CELL["layers"])
+    assert least.deflected and least.stats.not_searched == ""
+    out = run("solve", "--H", "0.5", "--layer", "0.25:2", "--method", "forward")
+    assert out.returncode == 0
+    assert "least dissipation:" not in out.stdout
+    assert "least of the bands found:" in out.stdout
+    assert "did not search bands deflected along an interface" in out.stderr
+    first = out.stdout.splitlines()[1]
+    assert "D = 0.139043667" in first and least.dissipation < 0.13904
+
+
+def test_direct_gradient_says_its_band_is_local():
+    with pytest.warns(eulag.IncompleteSearchWarning, match="local minimum"):
+        band = eulag.solve(LID_CELL["H"], layers=LID_CELL["layers"], method="direct-gradient")
+    assert band.stats.not_searched and not band.deflected
+    out = run("solve", "--H", "0.5", "--layer", "0.25:2", "--method", "direct-gradient")
+    assert out.returncode == 0 and "least dissipation:" not in out.stdout
+    assert "local minimum" in out.stderr
+
+
+def test_complete_methods_warn_of_nothing():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", eulag.IncompleteSearchWarning)
+        assert eulag.solve(0.3).stats.not_searched == ""
+        assert all(b.stats.not_searched == "" for b in eulag.extremals(**LID_CELL))
+
+
+def test_phase_checks_the_derived_profiles_path_against_the_csv(tmp_path):
+    plot, clash = tmp_path / "p.png", tmp_path / "p-profiles.png"
+    clash.write_text("keep me")
+    out = run("phase", "--plot", str(plot), "--csv", str(clash))
+    assert out.returncode == 2 and "-profiles" in out.stderr
+    assert clash.read_text() == "keep me" and not plot.exists()
+
+
+def test_layer_map_boundaries_table_has_one_column_per_header_name(tmp_path):
+    path = tmp_path / "map.csv"
+    out = run("layer-map", "--H", "0.8", "--num-mu", "1", "--num-height", "1", "--boundaries",
+              "--csv", str(path))
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.reader(io.StringIO(path.read_text())))
+    assert all(len(r) == len(rows[0]) for r in rows)
+    screen = [line.split() for line in out.stdout.splitlines()]
+    assert screen[0][:2] == ["mu_ratio", "height_fraction"]
+    # the one cell's row: mu_ratio 0.25 then height_fraction 0.1 under their own names
+    assert screen[1][:2] == ["0.25", "0.1"]
+    table = dict(zip(rows[0], rows[1]))
+    assert table["row"] == "cell" and float(table["mu_ratio"]) == 0.25 and float(table["height_fraction"]) == 0.1
