@@ -9,7 +9,7 @@ cells (loads up to 5), two-layer cells of either contrast (refracted and deflect
 three-layer cells, some loaded.  Bands are matched by kind, deflection and the nearest free-end
 parameter; the report gives every band found by one and not the other, the largest differences
 of R_c, h_top and D and of the Morse index, and, where the two differ by more than 1e-12, which is
-nearer the mpmath reference of that cell (eulag.reference, its own scans).
+nearer the mpmath reference of that cell (eulag.tools.reference, its own scans).
 """
 import argparse
 import json
@@ -124,7 +124,7 @@ def compare(cells, old, new):
 
 def _nearer_the_reference(far):
     """For each band whose two values differ by more than 1e-12: which is nearer mpmath's."""
-    from eulag import reference
+    from eulag.tools import reference
     lines, seen = [], set()
     for cell, band, match, name, d in sorted(far, key=lambda t: -t[4])[:12]:
         x, p, layers = cell

@@ -26,7 +26,9 @@ import time
 import numpy as np
 
 import eulag
-from eulag import couette, reference, reverse
+from eulag.methods import reverse
+from eulag.scenes import couette
+from eulag.tools import reference
 
 RHO = 65 / 85
 
@@ -48,7 +50,7 @@ def transitions():
 
 
 def experiment_comparison():
-    from eulag import experiment
+    from eulag.scenes import experiment
     print("the cylinder leaves R_c unchanged up to H*; there the disk geometry's R_c against the fit:")
     for m in (0.3, 0.6, 1.0):
         tr = couette.wall_transition(1.0, RHO, m)

@@ -7,25 +7,49 @@ Public API::
     band  = eulag.solve(eulag.Cell(H, Rs, surcharge))                      # the same from a Cell
     tr    = eulag.transition(Rs=1.0, surcharge=0.0)                        # H1, H_star, H2
 
-Pipeline: model -> derivation (sympy) -> _rhs (generated) -> pieces and shots
-(refraction, batch, quickshot, shooting, deflection) -> candidates -> methods
-(family, reverse, forward, collocation, direct) -> solvers -> branches ->
-figures / cli / bench.
+The pipeline, one subpackage a stage (lower stages never import higher ones):
+
+1. :mod:`eulag.model`: the cell and the band (the problem as data, the input checks);
+2. :mod:`eulag.equations`: the symbolic derivation (SymPy) and the right-hand sides generated from it;
+3. :mod:`eulag.shots`: pieces and their shots (free ends, refraction, the scale-free family, loaded
+   branches, graph shots, the compiled kernels) and the root finding beside them;
+4. :mod:`eulag.search`: candidates assembled from pieces (refracted, deflected, wall bands);
+5. :mod:`eulag.methods`: the methods behind one protocol (family, reverse, forward, bvp, direct)
+   and the driver (:func:`solve`, :func:`extremals`);
+6. :mod:`eulag.scenes`: studies of many cells (branches and transitions, filling, Couette,
+   boundaries, the experimental fit);
+7. :mod:`eulag.tools`: figures, the CLI, the bench, the baselines and the mpmath reference.
+
+``eulag.branches``, ``eulag.couette`` and ``eulag.experiment`` are the scene modules under their
+short public names.
 """
 import importlib
 
-from .model import (RATIO_MAX, RATIO_MIN, Band, Cell, IncompleteSearchWarning, MethodResult, SolveError, SolverStats,
-                    Status)
+from eulag.model import (
+    RATIO_MAX,
+    RATIO_MIN,
+    Band,
+    Cell,
+    IncompleteSearchWarning,
+    MethodResult,
+    SolveError,
+    SolverStats,
+    Status,
+)
 
 __all__ = ["solve", "extremals", "transition", "Cell", "Band", "Transition", "SolverStats", "SolveError",
            "IncompleteSearchWarning",
            "MethodResult", "Status", "METHODS", "RATIO_MIN", "RATIO_MAX"]
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 # The solvers are imported on first use (PEP 562): scipy.integrate alone costs most of a second,
 # which a command that only checks its input or prints its help should not pay.
-_LAZY = {"solve": "solvers", "extremals": "solvers", "METHODS": "solvers",
-         "transition": "branches", "Transition": "branches"}
+_LAZY = {"solve": "methods.solvers", "extremals": "methods.solvers", "METHODS": "methods.solvers",
+         "transition": "scenes.branches", "Transition": "scenes.branches"}
+
+
+#: Scene modules importable under a short name (``import eulag.branches``): see their shims.
+_PUBLIC_MODULES = ("branches", "couette", "experiment")
 
 
 def __getattr__(name):
@@ -33,8 +57,10 @@ def __getattr__(name):
         value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
         globals()[name] = value
         return value
+    if name in _PUBLIC_MODULES:
+        return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | set(_PUBLIC_MODULES))

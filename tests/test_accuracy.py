@@ -6,7 +6,7 @@ answer) and decides by itself which root is the least-dissipation band.
 import pytest
 
 import eulag
-from eulag import reference
+from eulag.tools import reference
 
 TOL = 1e-10
 # H/R_s points spread over both branches, the coexistence region and the ends of the range.
@@ -128,8 +128,8 @@ def test_loaded_open_fold_bounds_the_open_minima():
     # quick version of the slow reference check above: the stable open band exists just below
     # H2 and not just above it (found by walking the branch, independently of the fold search)
     tr = eulag.transition(surcharge=0.5)
+    from eulag.methods.reverse import ReverseShooting
     from eulag.model import Cell
-    from eulag.reverse import ReverseShooting
     m = ReverseShooting()
     m.graph_fast_path = False
     assert m.minimum(Cell(tr.H2 - 1e-6, surcharge=0.5), "open", 1e-12).success

@@ -5,8 +5,8 @@ import pytest
 import sympy as sp
 
 import eulag
-from eulag import derivation as d
-from eulag import shooting
+from eulag.equations import derivation as d
+from eulag.shots import scale_free
 
 x = sp.Symbol("x", positive=True)
 
@@ -67,7 +67,7 @@ def test_corner_cone_exact_values():
 def test_folds_and_extremals_spiral_at_the_predicted_rates(kind):
     cone = d.corner_cone()
     H_c, fold_ratio, radius_ratio = float(cone.ratio), float(cone.fold_ratio), float(cone.radius_ratio)
-    shot = shooting.scale_free_shot(kind)
+    shot = scale_free.scale_free_shot(kind)
     y = shot.sol(shot.folds)
     dist = y[1] / y[0] - H_c                      # H_k - H_c at the folds
     for k in range(3):

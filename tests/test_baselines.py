@@ -5,8 +5,8 @@ import math
 import pytest
 
 import eulag
-from eulag import baselines, scene_bench
 from eulag.model import Cell
+from eulag.tools import baselines, scene_bench
 
 
 def _least(cell, kind, deflected=False):

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from eulag import bench
+from eulag.tools import bench
 
 
 def test_bench_pieces_on_a_small_problem(tmp_path):
@@ -63,6 +63,7 @@ def test_stability_map_counts_a_right_kind_with_wrong_numbers_as_wrong(monkeypat
     assert bench.outcome(True, 1e-6, 1e-10, False) == "wrong, unreported"
     assert bench.outcome(False, 1e-12, 1e-10, True) == "wrong extremal"
     import dataclasses
+
     import eulag
     truth = eulag.extremals(0.72)
     monkeypatch.setattr(bench.reference, "minimum", lambda k: (truth[0].kind, truth[0].R_c, truth[0].h_top,

@@ -15,7 +15,8 @@ def run(*args):
     """The command in this process, its stdout and stderr captured: ``cli.main`` is the entry point."""
     import contextlib
     import io
-    from eulag import cli
+
+    from eulag.tools import cli
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
@@ -132,7 +133,7 @@ def test_version():
 
 def run_here(capsys, *args):
     """The command in this process: SymPy's derivations, cached, are not redone in a new one."""
-    from eulag import cli
+    from eulag.tools import cli
     try:
         code = cli.main(list(args))
     except SystemExit as exc:                  # argparse's --help
@@ -359,7 +360,8 @@ def test_bad_input_battery_over_every_command(tmp_path, monkeypatch):
 def test_help_lists_what_figures_and_bench_write(capsys):
     import pathlib
     import re
-    from eulag import figures
+
+    from eulag.tools import figures
     text = " ".join(run_here(capsys, "figures", "--help").stdout.split())
     assert all(name in text for name in figures.CAPTIONS) and f"{len(figures.CAPTIONS)} figures" in text
     text = " ".join(run_here(capsys, "bench", "--help").stdout.split())

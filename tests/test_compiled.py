@@ -5,8 +5,9 @@ Without numba these tests are skipped and the other tests run the numpy and scip
 import numpy as np
 import pytest
 
-from eulag import batch, candidates, compiled, quickshot, refraction, shooting
 from eulag.model import Cell
+from eulag.search import candidates
+from eulag.shots import batch, common, compiled, free_ends, graph_shots, loaded_branches, quickshot, refraction
 
 pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
 
@@ -79,13 +80,13 @@ def _accurate_starts():
     out = []
     for cell in (LOADED_THREE, PLAIN_THREE, COUETTE, Cell(3.1)):
         top = cell.H + cell.surcharge
-        kinds = [k for k in shooting.cell_kinds(cell)]
+        kinds = [k for k in common.cell_kinds(cell)]
         for kind in kinds:
             params = np.linspace(0.05, 0.97, 9) if kind == "open" else np.linspace(0.03, 0.93 * cell.H, 9)
             if cell.H > 3:
                 params = np.linspace(0.01, 0.2, 5) if kind == "open" else np.linspace(2.5, 3.05, 5)
             for p in params:
-                st = shooting.FreeEndShot(cell, kind, float(p), 1e-12, dense=False, integrate=False)
+                st = free_ends.FreeEndShot(cell, kind, float(p), 1e-12, dense=False, integrate=False)
                 if st.y0 is not None:
                     out.append((cell, st.y0, cell.mu(top - st.y0[1])))
     return out
@@ -124,7 +125,7 @@ def test_the_compiled_accurate_shot_stops_on_an_interface_as_dop853_does(numpy_p
     compared = 0
     for k in range(len(corners)):
         for p in np.linspace(0.3, 0.95, 6):
-            st = shooting.FreeEndShot(cell, "open", float(p), 1e-12, dense=False, integrate=False)
+            st = free_ends.FreeEndShot(cell, "open", float(p), 1e-12, dense=False, integrate=False)
             args = (cell, st.y0, 1e-12, cell.mu(top - st.y0[1]))
             numpy_paths(False)
             ref = quickshot.land(*args, stop_at=corners[k][0])
@@ -165,18 +166,18 @@ def test_the_compiled_graph_shot_finds_the_loaded_minimum_that_dop853_does(kind,
     does each shot's Jacobi-field zero count (its stability)."""
     for x, p in cells:
         cell = Cell(x, 1.0, p)
-        guess = 1.0 - shooting.small_height_deficit(x, p) if kind == "open" else 0.3 * x
+        guess = 1.0 - graph_shots.small_height_deficit(x, p) if kind == "open" else 0.3 * x
         numpy_paths(False)
-        ref = shooting.fast_minimum(cell, kind, 1e-13, guess)
+        ref = graph_shots.fast_minimum(cell, kind, 1e-13, guess)
         numpy_paths(True)
-        got = shooting.fast_minimum(cell, kind, 1e-10 if kind == "open" else 1e-12, guess)
+        got = graph_shots.fast_minimum(cell, kind, 1e-10 if kind == "open" else 1e-12, guess)
         assert ref is not None and got is not None
         assert abs(got[0] - ref[0]) < 1e-12 and abs(got[1] - ref[1]) < 1e-12 * max(1.0, ref[1])
         for c in np.linspace(0.5 * ref[0], min(0.999 * (1.0 if kind == "open" else x), 1.5 * ref[0]), 7):
             numpy_paths(False)
-            a = shooting.graph_shot(cell, kind, c, 1e-12)
+            a = graph_shots.graph_shot(cell, kind, c, 1e-12)
             numpy_paths(True)
-            b = shooting.graph_shot(cell, kind, c, 1e-12)
+            b = graph_shots.graph_shot(cell, kind, c, 1e-12)
             assert (a is None) == (b is None)
             if a is not None:
                 assert a[3] == b[3] and abs(a[0] - b[0]) < 1e-11 and abs(a[1] - b[1]) < 1e-9 * max(1.0, abs(a[1]))
@@ -186,10 +187,10 @@ def test_the_compiled_graph_shot_finds_the_loaded_minimum_that_dop853_does(kind,
 def test_the_open_branch_walk_in_one_call_is_the_walk_shot_by_shot(p):
     """Under a load the stability walk of the open branch shoots its grid in one compiled call:
     every sample (landed, head at R_s, slope) is the single shot's, so the walk decides the same."""
-    together = list(shooting.branch_walk(p, "open"))
+    together = list(loaded_branches.branch_walk(p, "open"))
     one_by_one = []
-    for q in shooting.branch_grid("open"):
-        shot = shooting.branch_shot(p, "open", q, 1e-7, loose=True)
-        one_by_one.append(shooting.BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope))
+    for q in loaded_branches.branch_grid("open"):
+        shot = loaded_branches.branch_shot(p, "open", q, 1e-7, loose=True)
+        one_by_one.append(loaded_branches.BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope))
     assert together == one_by_one
     assert sum(s.landed for s in together) > 40 and any(s.slope > 0 for s in together if s.landed)

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 import eulag
-from eulag import couette, reference
 from eulag.model import Cell
+from eulag.scenes import couette
+from eulag.tools import reference
 
 FENISTEIN = 65 / 85          # R_i/R_s of Fenistein & van Hecke's cell
 
@@ -205,14 +206,14 @@ def test_only_reverse_handles_the_cylinder():
 # ----------------------------------------------------------------- a second method: the polygon
 #
 # The band as a polygon through n + 1 nodes, with D of each straight segment integrated exactly
-# (eulag.direct.discrete_dissipation, the direct method's discretisation, no Euler-Lagrange
+# (eulag.methods.direct.discrete_dissipation, the direct method's discretisation, no Euler-Lagrange
 # equation).  A wall band is the polygon from (R_s, 0) to (R_i, h_w) at heights i h_w / n plus the
 # slip above h_w; an open band the polygon to the surface with r >= R_i.  Phi(h_w) = min over the
 # interior nodes + slip is a function of the contact height alone, scanned and root-found here.
 
 from scipy.optimize import brentq, minimize  # noqa: E402
 
-from eulag.direct import discrete_dissipation  # noqa: E402
+from eulag.methods.direct import discrete_dissipation
 
 
 def _polygon_min(cell, h, r_end, r0):

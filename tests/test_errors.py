@@ -4,8 +4,8 @@ import math
 import pytest
 
 import eulag
-import eulag.solvers
-from eulag.forward import ForwardShooting
+import eulag.methods.solvers
+from eulag.methods.forward import ForwardShooting
 
 
 @pytest.mark.parametrize("H, Rs, name", [
@@ -37,12 +37,12 @@ def test_failed_solve_raises_solve_error_saying_what_was_tried():
             return 1.0, None, "turn"        # every shot turns back: no bracket anywhere
     result = Blind().extremals(eulag.Cell(0.3), 1e-10)
     assert result.status is eulag.Status.NOT_CONVERGED and "angles scanned" in result.message
-    eulag.solvers.METHODS["blind"] = Blind
+    eulag.methods.solvers.METHODS["blind"] = Blind
     try:
         with pytest.raises(eulag.SolveError, match="forward shooting .*angles scanned"):
             eulag.solve(0.3, method="blind")
     finally:
-        del eulag.solvers.METHODS["blind"]
+        del eulag.methods.solvers.METHODS["blind"]
     assert issubclass(eulag.SolveError, RuntimeError)
 
 
@@ -131,7 +131,8 @@ def test_input_checks_that_a_mutation_audit_found_unguarded():
 def test_cli_checks_that_a_mutation_audit_found_unguarded(tmp_path):
     import contextlib
     import io
-    from eulag import cli
+
+    from eulag.tools import cli
 
     def run(*args):
         err = io.StringIO()

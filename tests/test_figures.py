@@ -5,13 +5,13 @@ import sys
 import numpy as np
 import pytest
 
-from eulag import experiment
+from eulag.scenes import experiment
 
 
 def test_each_new_figure_draws(tmp_path):
     # quick version of the slow end-to-end command below
     import eulag
-    from eulag import figures
+    from eulag.tools import figures
     rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2) for t in
             (eulag.transition(surcharge=p) for p in (0.0, 0.1, 1.0))]
     path = figures.plot_phase_diagram(rows, tmp_path / "pd.pdf")
@@ -24,7 +24,8 @@ def test_each_new_figure_draws(tmp_path):
 
 def test_layer_figures_draw(tmp_path):
     # quick versions of the refraction figure and the layer map (the command draws the full grids)
-    from eulag import branches, figures
+    from eulag.scenes import branches
+    from eulag.tools import figures
     path = figures.plot_refraction(tmp_path / "refraction.pdf", contrasts=(0.5, 2.0), heights=2)
     assert path.read_bytes()[:4] == b"%PDF"
     rows = branches.layer_map(0.8, [0.5, 2.0], [0.1, 0.5])
@@ -32,7 +33,7 @@ def test_layer_figures_draw(tmp_path):
                                     "closed in the bottom layer"]
     assert figures.plot_layer_map(rows, tmp_path / "map.png", 0.8).read_bytes()[:4] == b"\x89PNG"
     # with boundary points, and the phase diagram of a layered cell (points given, not root-found here)
-    from eulag.boundaries import BoundaryPoint
+    from eulag.scenes.boundaries import BoundaryPoint
     points = [BoundaryPoint(1.2, 0.3, ("refracted", "deflected"), "equal dissipation", 0.0),
               BoundaryPoint(1.3, 0.4, ("refracted", "deflected"), "equal dissipation", 0.0)]
     assert figures.plot_layer_map(rows, tmp_path / "map2.png", 0.8, points).read_bytes()[:4] == b"\x89PNG"
@@ -48,7 +49,8 @@ def test_layer_figures_draw(tmp_path):
 def test_couette_figure_data(tmp_path):
     """The Couette figure's data: the surface radius is the disk geometry's below H* and R_i above it;
     the diagram's rows are the transitions' (quick version of the full figure)."""
-    from eulag import couette, figures
+    from eulag.scenes import couette
+    from eulag.tools import figures
     rho = 65 / 85
     rows = experiment.couette_comparison([0.3, 0.5, 0.7], rho, (0.3, 1.0))
     (k1, fit1, disk1, a1, b1), (k2, _, disk2, a2, b2), (k3, _, _, a3, b3) = rows
@@ -69,7 +71,7 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
     out = subprocess.run([sys.executable, "-m", "eulag", "figures", "--out", str(tmp_path)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    from eulag import figures
+    from eulag.tools import figures
     assert len(figures.CAPTIONS) == 12
     for name in figures.CAPTIONS:
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
@@ -116,7 +118,8 @@ def test_loaded_branches_of_fig5_fold_where_the_transition_says(tmp_path):
     # index must change there.  p = 0.3 and the plot's own sampling: `phase --surcharge 0.3 --plot`
     # (test_cli) reads the same cached branches.
     import eulag
-    from eulag import branches, figures
+    from eulag.scenes import branches
+    from eulag.tools import figures
     p = 0.3
     tr = eulag.transition(surcharge=p)
     assert tr.H1_kind == "junction"
@@ -135,7 +138,7 @@ def test_junction_load_is_where_the_plain_closed_fold_apex_meets_the_surface():
     # A cupola sees only H + h0, so below p_J the closed fold is the plain cell's shifted by h0:
     # p_J = H1(0) - h_top(H1(0)), from the scale-free family, a method independent of the loaded shots.
     import eulag
-    from eulag import branches
+    from eulag.scenes import branches
     plain = eulag.transition()
     p_J, H_J = branches.junction_load()
     assert abs(p_J - (plain.H1 - plain.band_H1.h_top)) < 1e-10
@@ -146,7 +149,7 @@ def test_junction_load_is_where_the_plain_closed_fold_apex_meets_the_surface():
 
 
 def test_loaded_heights_data_jump_at_the_root_found_H_star():
-    from eulag import figures
+    from eulag.tools import figures
     grid = (0.3, 0.48, 0.51, 0.9)
     is_open, R_c, h_top, H_star = figures._least_dissipation_under_load(0.5, grid)
     assert 0.48 < H_star < 0.51 and list(is_open) == [True, True, False, False]
@@ -158,8 +161,9 @@ def test_deflection_figure_marks_the_critical_departure(tmp_path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     import eulag
-    from eulag import figures
+    from eulag.tools import figures
     bands = eulag.extremals(0.5, layers=((0.2, 2.0), (0.4, 0.7)))
     fig, ax = plt.subplots()
     for b in bands:
@@ -175,7 +179,7 @@ def test_fig5_branch_data_are_the_cells_bands():
     # Fig. 5's samples of the scale-free shots, in the cell's units: the stable parts fold at the
     # root-found H1 and H2, and at H/R_s = 0.71 they carry the solver's R_c and h_top.
     import eulag
-    from eulag import figures
+    from eulag.tools import figures
     tr = eulag.transition()
     bands = {b.kind: b for b in eulag.extremals(0.71) if b.stable}
     for kind, fold in (("open", tr.H2), ("closed", tr.H1)):

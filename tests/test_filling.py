@@ -1,11 +1,11 @@
-"""The transition as a layered cell is filled (eulag.filling): interfaces fixed, H rising."""
+"""The transition as a layered cell is filled (eulag.scenes.filling): interfaces fixed, H rising."""
 import json
 
 import pytest
 
 import eulag
-from eulag import filling
 from eulag.model import Cell
+from eulag.scenes import filling
 
 
 def _plain_limit_check(tr, plain, H1=True):
@@ -84,7 +84,7 @@ def test_layered_transition_rejects_bad_input():
 
 def _direct_type(x, layers):
     """The global minimum's type by direct minimisation of a discretised D, untold (both starts)."""
-    from eulag.direct import DirectGradient
+    from eulag.methods.direct import DirectGradient
     method = DirectGradient()
     method.self_check = False
     cell = Cell(x, layers=layers)
@@ -124,7 +124,7 @@ def test_each_change_of_the_band_against_direct_minimisation(h1, m):
 def test_a_layer_map_boundary_is_root_found_on_its_grid_line():
     # H/R_s = 0.8 with a slippery top (mu_2/mu_1 = 0.25): a cupola closed in the top layer at
     # h_1/H = 0.1, a refracted band at 0.2; the boundary between is an equal-dissipation point
-    from eulag import boundaries, branches
+    from eulag.scenes import boundaries, branches
     H, m = 0.8, 0.25
     cell_at = lambda t: Cell(H, layers=(((0.1 + 0.1 * t) * H, m),))
     t, what, gap, beyond = boundaries.locate(cell_at, "closed in the top layer", "refracted")
@@ -144,7 +144,8 @@ def test_a_boundary_on_a_line_of_fixed_contrast_keeps_that_contrast_exactly(monk
     # along log x, exp(0.59 log 0.25 + 0.41 log 0.25) is 0.24999999999999994: a boundary found on the grid line of
     # contrast 0.25 must lie on it, so that its cells are that column's and a point is known by it
     import numpy as np
-    from eulag import boundaries
+
+    from eulag.scenes import boundaries
     monkeypatch.setattr(boundaries, "locate", lambda f, A, B: (0.41, "equal dissipation", 0.0, B))
     xs, ys = list(np.geomspace(0.25, 4.0, 3)), [0.1, 0.5]
     labels = [["a", "b"], ["a", "a"], ["b", "b"]]          # labels[i][j] at (xs[i], ys[j])
@@ -160,12 +161,13 @@ def test_layer_map_boundaries_against_direct_minimisation():
     # H/R_s = 0.8, 7 contrasts x 5 heights: every boundary point root-found, and on either side of it
     # eulag says which behaviour dissipates least; direct minimisation (untold) finds nothing lower
     import numpy as np
-    from eulag import branches
+
+    from eulag.scenes import branches
     H = 0.8
     rows = branches.layer_map(H, np.geomspace(0.25, 4.0, 7), np.linspace(0.1, 0.9, 5))
     points = branches.layer_map_boundaries(H, rows)
     assert len(points) >= 8 and all(p.D_gap < 1e-10 for p in points)
-    from eulag.boundaries import _behaviours
+    from eulag.scenes.boundaries import _behaviours
     for p in points:
         for side, expected in ((-1, p.between[0]), (1, p.between[1])):
             vertical = p.x in {r[0] for r in rows}            # on a line of fixed contrast: along h_1/H
@@ -183,7 +185,7 @@ def test_layer_map_boundaries_against_direct_minimisation():
 
 
 def test_phase_map_of_a_layered_cell_labels_every_cell():
-    from eulag import boundaries, branches
+    from eulag.scenes import boundaries, branches
     rows = boundaries.phase_map(0.3, [0.6, 1.0], [0.5, 2.0])
     assert [(x, m) for x, m, _, _ in rows] == [(0.6, 0.5), (0.6, 2.0), (1.0, 0.5), (1.0, 2.0)]
     for x, m, what, band in rows:

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import eulag
-from eulag import reference
 from eulag.model import Cell
-from eulag.shooting import FreeEndShot
+from eulag.shots.free_ends import FreeEndShot
+from eulag.tools import reference
 
 SLIPPERY_TOP = ((0.25, 0.5),)          # H = 0.5: an open band refracts, leaning out more above
 ROUGH_TOP = ((0.25, 2.0),)             # H = 0.5: the least-dissipation band is a lid on the interface
@@ -145,7 +145,8 @@ def test_jacobi_field_jumps_by_the_linearised_corner_condition(layers, kind, par
 
 def _weight(H, layers):
     import sympy as sp
-    from eulag import derivation as d
+
+    from eulag.equations import derivation as d
     n = sp.lambdify((d.h, d.r_), d.weight(d.r_, d.h).subs({d.H: H, d.h0: 0, d.mu: 1}), "numpy")
     cell = Cell(H, layers=layers)
     return lambda h, r: np.vectorize(cell.mu)(h) * n(h, r)
@@ -174,7 +175,7 @@ def test_hessian_of_discretised_D_confirms_the_index_across_an_interface():
 
 
 def _direct_extrapolated(cell, start, ns=(100, 200)):
-    from eulag.direct import DirectGradient
+    from eulag.methods.direct import DirectGradient
     method = DirectGradient()
     method.self_check = False
     a, b = (method._minimise(cell, n, start) for n in ns)
@@ -246,7 +247,7 @@ def test_methods_that_cannot_carry_the_corner_fail_loudly():
 
 
 def test_forward_shooting_says_when_its_shots_pass_the_critical_angle():
-    from eulag.forward import ForwardShooting
+    from eulag.methods.forward import ForwardShooting
     method = ForwardShooting()
     cell = Cell(0.5, layers=((0.05, 0.05),))
     result = method.extremals(cell, 1e-10)
@@ -262,7 +263,7 @@ def test_forward_shooting_says_when_its_shots_pass_the_critical_angle():
 def test_layer_map_agrees_with_direct_minimisation(m, f, behaviour):
     # one cell of each kind of the layer map (H/Rs = 0.8): the lowest D that direct minimisation
     # reaches from either start, extrapolated in n, is the shooting's least-dissipation band
-    from eulag.branches import band_behaviour
+    from eulag.scenes.branches import band_behaviour
     cell = Cell(0.8, layers=((f * 0.8, m),))
     best = eulag.solve(cell)
     assert band_behaviour(best) == behaviour
@@ -459,7 +460,7 @@ def test_a_lid_with_two_stretches_is_a_saddle_above_the_one_stretch_lid():
     assert abs(leave.mu_above * abs(math.sin(leave.angle_above)) - leave.mu_below) < 1e-9
     least = bands[0]                                                    # the lid on h_1 alone
     assert band.morse_index == 1 and len(least.segments) == 1 and least.dissipation < band.dissipation
-    from eulag.filling import band_type
+    from eulag.scenes.filling import band_type
     assert (band_type(band), band_type(least)) == ("lid on h=0.0426 and h=0.1564", "lid on h=0.0426")
 
 
@@ -476,8 +477,9 @@ def test_the_upper_pieces_boundary_term_is_the_derivative_of_its_end_condition()
     # E = -L_p + S'(r) at the interface (the critical-angle condition, = mu_a r**2 w G with the landing
     # residual G = cos phi - mu_b/mu_a) changes along the free-end family by dE/dc = -(P eta' - sigma eta):
     # the boundary term of the second variation, which the index reads, against the slope of G.
-    from eulag import deflection, refraction
-    from eulag.shooting import FreeEndShot
+    from eulag.search import deflection
+    from eulag.shots import refraction
+    from eulag.shots.free_ends import FreeEndShot
     for x, p, layers in ((0.5, 0.0, ((0.25, 2.0),)), (0.4, 0.37, ((0.12, 0.9), (0.2, 1.6)))):
         cell = Cell(x, surcharge=p, layers=layers)
         h_k, mu_a = layers[-1]
@@ -499,8 +501,8 @@ def test_the_upper_pieces_boundary_term_is_the_derivative_of_its_end_condition()
 def test_a_middle_piece_that_meets_the_lower_interface_outside_its_stretch_makes_no_band():
     # here a middle piece exists (its critical-angle residual at h_1 changes sign between r_a2 = 0.12
     # and 0.2), but it meets h_1 outside where the band arrives there from below (r_b1 > r_a1)
-    from eulag import refraction
-    from eulag.deflection import LowerShot
+    from eulag.search.deflection import LowerShot
+    from eulag.shots import refraction
     cell = Cell(0.6, layers=((0.05, 1.2), (0.35, 2.5)))
     bands = eulag.extremals(cell)
     assert not any(len(b.segments) > 1 for b in bands)
@@ -516,7 +518,7 @@ def test_a_piece_that_leaves_an_interface_upward_returns_to_it_steeper():
     # at the critical angle (Borzsonyi's leave-and-re-enter): scanned over the scale-free start
     # x = r/w and the angle; as x grows the r**2 of the weight matters less and the return tends to
     # the departure's angle
-    from eulag.deflection import bump_return
+    from eulag.search.deflection import bump_return
     returned = 0
     for x in np.geomspace(0.01, 100.0, 12):
         for c in np.linspace(0.02, 0.998, 12):

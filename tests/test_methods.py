@@ -4,8 +4,8 @@ import math
 import pytest
 
 import eulag
-from eulag import solvers
-from eulag.collocation import Collocation
+from eulag.methods import solvers
+from eulag.methods.collocation import Collocation
 from eulag.model import Cell
 
 # (method, setting, tolerance it must meet) on the open band at 0.3 and the closed one at 1.2;
@@ -75,7 +75,7 @@ def test_forward_shooting_near_the_transition_returns_true_extremals_only():
 
 
 def test_every_registered_method_answers_the_protocol_with_a_status():
-    from eulag.cli import METHOD_NAMES
+    from eulag.tools.cli import METHOD_NAMES
     assert set(solvers.METHODS) == set(METHOD_NAMES)
     for name in solvers.METHODS:
         m = solvers.get_method(name)
@@ -106,12 +106,13 @@ def test_loaded_cell_methods_agree(x, p):
 
 
 def test_direct_segment_weight_is_the_exact_integral_of_the_weight():
-    # D of a polygon against quadrature of the weight from eulag.derivation along each segment.
+    # D of a polygon against quadrature of the weight from eulag.equations.derivation along each segment.
     import numpy as np
     import sympy as sp
     from scipy.integrate import quad
-    from eulag import derivation as d
-    from eulag.direct import discrete_dissipation
+
+    from eulag.equations import derivation as d
+    from eulag.methods.direct import discrete_dissipation
     H, h0 = 0.7, 0.3
     n_of = sp.lambdify((d.r_, d.h), d.weight(d.r_, d.h).subs({d.H: H, d.h0: h0, d.mu: 1}))
     rng = np.random.default_rng(1)
@@ -134,7 +135,7 @@ def test_direct_segment_weight_is_the_exact_integral_of_the_weight():
 @pytest.mark.parametrize("kind, x, p, param", [("open", 0.3, 0.5, 0.9), ("closed", 1.0, 0.5, 0.12)])
 def test_graph_fast_path_slope_is_the_jacobi_field_and_is_taken(kind, x, p, param):
     # d residual / d param from the variational equations against a central difference
-    from eulag.shooting import graph_shot
+    from eulag.shots.graph_shots import graph_shot
     cell = Cell(x, surcharge=p)
     residual, slope, D, index, nfev = graph_shot(cell, kind, param, 1e-12)
     e = 1e-6
@@ -149,7 +150,7 @@ def test_the_loaded_fast_path_never_returns_a_saddle():
     """Newton on the graph shots from a guess next to the open saddle converges to the saddle, which
     the fast path must refuse (the minimum comes from the branch walk instead)."""
     from eulag.model import Cell
-    from eulag.shooting import fast_minimum
+    from eulag.shots.graph_shots import fast_minimum
     cell = Cell(0.45, surcharge=1.0)                 # an open minimum, an open saddle and a cupola
     opens = sorted((b for b in eulag.extremals(cell) if b.kind == "open"), key=lambda b: b.morse_index)
     minimum, saddle = opens[0], opens[1]
@@ -163,7 +164,7 @@ def test_a_cupola_with_its_apex_on_the_loaded_surface_is_shot():
     """(H + h0) - H rounds below h0 for H = 0.7, h0 = 0.1: the apex at the surface (the junction of a
     loaded cell's branches) must still be shot, not taken for an apex above the surface."""
     from eulag.model import Cell
-    from eulag.shooting import FreeEndShot
+    from eulag.shots.free_ends import FreeEndShot
     assert (0.7 + 0.1) - 0.7 < 0.1
     shot = FreeEndShot(Cell(0.7, surcharge=0.1), "closed", 0.7, 1e-11)
     assert shot.ended == "foot"
@@ -174,7 +175,7 @@ def test_a_cupola_with_its_apex_on_the_loaded_surface_is_shot():
 def test_collocation_refuses_a_cupola_whose_apex_lies_above_the_loaded_surface():
     # H = 0.1 under h0 = 1: the cupola of the plain cell of height 1.1 has its apex near 1/(6.6) > H,
     # so solve_bvp's closed guess converges to a curve that is no band of this cell
-    from eulag.collocation import Collocation
+    from eulag.methods.collocation import Collocation
     from eulag.model import Cell
     cell = Cell(0.1, surcharge=1.0)
     result = Collocation().minimum(cell, "closed", 1e-8)
@@ -188,12 +189,12 @@ def test_the_loaded_open_minimum_exists_exactly_up_to_the_fold(p):
     """Under a load the stable open band is found by walking its branch to the first fold; the fold
     is located on loose shots and decides where the cell lies farther than FOLD_MARGIN from it,
     on accurate ones where nearer.  Both sides of the fold, near and far, against the fold located
-    on accurate shots (shooting.first_fold, itself checked against mpmath in test_transition)."""
-    from eulag import shooting
+    on accurate shots (loaded_branches.first_fold, itself checked against mpmath in test_transition)."""
+    from eulag.methods.reverse import ReverseShooting
     from eulag.model import Cell
-    from eulag.reverse import ReverseShooting
-    c = shooting.first_fold(p, "open", 1e-12)
-    H2 = shooting.branch_shot(p, "open", c, 1e-12).foot_head - p
+    from eulag.shots import loaded_branches
+    c = loaded_branches.first_fold(p, "open", 1e-12)
+    H2 = loaded_branches.branch_shot(p, "open", c, 1e-12).foot_head - p
     method = ReverseShooting()
     method.graph_fast_path = False                   # the walk itself, not Newton on the graph
     method.use_fold_table = False                    # nor the fold table (tests/test_open_fold.py)

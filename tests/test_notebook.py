@@ -33,7 +33,7 @@ def _derivation_cells(nb, skip=()):
 
 def test_notebook_derivation_cells_run_and_agree_with_the_library():
     """Quick version of the kernel run below: the derivation's code cells (sections 1-6 and 9, each
-    of which asserts that eulag.derivation gives the notebook's own working) executed in this
+    of which asserts that eulag.equations.derivation gives the notebook's own working) executed in this
     process, in order, in one namespace; what each prints must be the committed stream output of
     that cell.  Sections 7 and 8 run in the kernel test only."""
     committed = nbformat.read(run_notebook.NOTEBOOK, as_version=4)

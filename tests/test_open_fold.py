@@ -1,19 +1,20 @@
-"""The fold table of the loaded open branch (eulag.open_fold): where it decides, it decides as the
+"""The fold table of the loaded open branch (eulag.methods.open_fold): where it decides, it decides as the
 cell's own walk would, and it is the accurate fold between its nodes."""
 
 import numpy as np
 import pytest
 
 import eulag
-from eulag import open_fold, shooting
+from eulag.methods import open_fold
+from eulag.methods.reverse import ReverseShooting
 from eulag.model import Cell
-from eulag.reverse import ReverseShooting
+from eulag.shots import loaded_branches
 
 
 def accurate_fold(p):
-    """H2(p) on accurate shots (shooting.first_fold, checked against mpmath in test_transition)."""
-    c = shooting.first_fold(p, "open", 1e-12)
-    return shooting.branch_shot(p, "open", c, 1e-12).foot_head - p
+    """H2(p) on accurate shots (loaded_branches.first_fold, checked against mpmath in test_transition)."""
+    c = loaded_branches.first_fold(p, "open", 1e-12)
+    return loaded_branches.branch_shot(p, "open", c, 1e-12).foot_head - p
 
 
 def test_the_fold_table_is_the_accurate_fold_between_its_nodes():

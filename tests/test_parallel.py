@@ -5,7 +5,7 @@ import pickle
 import numpy as np
 import pytest
 
-from eulag import branches, couette, parallel
+from eulag.scenes import branches, couette, parallel
 
 
 def scalars(bands):

@@ -3,7 +3,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import eulag
 
@@ -78,7 +79,7 @@ def test_loaded_open_band_meets_the_surface_vertically():
 
 
 def test_shallow_loaded_cell_follows_the_perturbation_limit():
-    from eulag.shooting import small_height_deficit
+    from eulag.shots.graph_shots import small_height_deficit
     x, p = 0.01, 0.5
     b = eulag.solve(x, surcharge=p)
     assert abs(b.deficit / small_height_deficit(x, p) - 1) < 0.05

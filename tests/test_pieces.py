@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 import eulag
-from eulag import batch, candidates, quickshot, refraction, reverse, shooting
+from eulag.methods import reverse
 from eulag.model import Cell
+from eulag.search import candidates
+from eulag.shots import batch, common, free_ends, quickshot, refraction, scale_free
 
 #: Three layers under a load, heights and frictions with no simple ratios.
 LOADED_THREE = Cell(0.61, 1.0, 0.17, ((0.13, 0.7), (0.29, 1.9), (0.41, 0.8)))
@@ -16,7 +18,7 @@ PLAIN_THREE = Cell(0.57, 1.0, 0.0, ((0.11, 1.6), (0.23, 0.55), (0.37, 1.3)))
 
 
 def _starts(cell, kind, params):
-    shots = [shooting.FreeEndShot(cell, kind, float(p), 1e-6, dense=False, integrate=False) for p in params]
+    shots = [free_ends.FreeEndShot(cell, kind, float(p), 1e-6, dense=False, integrate=False) for p in params]
     keep = [s for s in shots if s.y0 is not None]
     y0 = np.array([s.y0 for s in keep]).T
     top = cell.H + cell.surcharge
@@ -33,11 +35,11 @@ def test_batched_scan_shots_agree_with_single_shots(kind):
     res, slope = b.foot_residual(), b.foot_slope()
     landed = 0
     for j, s in enumerate(keep):
-        single = shooting.FreeEndShot(cell, kind, s.param, 1e-12, dense=False)
+        single = free_ends.FreeEndShot(cell, kind, s.param, 1e-12, dense=False)
         assert batch.ENDED[int(b.ended[j])] == single.ended, s.param
         if single.ended == "foot":
             landed += 1
-            # the scan's stated accuracy (eulag.batch.SCAN_ACCURACY): it needs signs and slopes
+            # the scan's stated accuracy (eulag.shots.batch.SCAN_ACCURACY): it needs signs and slopes
             assert abs(res[j] - single.residual) < batch.SCAN_ACCURACY
             assert abs(slope[j] - single.slope) < 1e-2 * max(1.0, abs(single.slope))
             assert abs(b.dissipation[j] - single.dissipation) < batch.SCAN_ACCURACY
@@ -51,8 +53,8 @@ def test_quick_newton_shot_agrees_with_the_profile_shot():
     for cell, kind, params in ((LOADED_THREE, "open", (0.55, 0.7, 0.83, 0.95)), (LOADED_THREE, "closed", (0.2, 0.35, 0.5)),
                                (PLAIN_THREE, "open", (0.5, 0.71, 0.9))):
         for p in params:
-            single = shooting.FreeEndShot(cell, kind, p, 1e-12, dense=False)
-            start = shooting.FreeEndShot(cell, kind, p, 1e-12, dense=False, integrate=False)
+            single = free_ends.FreeEndShot(cell, kind, p, 1e-12, dense=False)
+            start = free_ends.FreeEndShot(cell, kind, p, 1e-12, dense=False, integrate=False)
             top = cell.H + cell.surcharge
             landing = quickshot.land(cell, start.y0, 1e-12, cell.mu(top - start.y0[1]))
             assert landing.ended == single.ended, (cell, kind, p)
@@ -70,8 +72,8 @@ def test_quick_shot_takes_close_interfaces_in_order():
     """Two interfaces closer than one step: each refracts in turn (a regression: the floor was
     once taken first when one step passed both)."""
     cell = Cell(0.0747, 1.0, 0.0, ((0.00974, 0.3756), (0.02202, 1.4174)))
-    single = shooting.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False)
-    start = shooting.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False, integrate=False)
+    single = free_ends.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False)
+    start = free_ends.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False, integrate=False)
     landing = quickshot.land(cell, start.y0, 1e-12, cell.mu(cell.H - start.y0[1]))
     assert abs(quickshot.foot_residual_and_slope(landing)[0] - single.residual) < 1e-11
 
@@ -80,7 +82,7 @@ def test_quick_shot_takes_close_interfaces_in_order():
 def test_the_cached_family_descends_monotonically(kind):
     """The head w grows along both cached scale-free shots (the band always descends), so the first
     interface below a free end is met once, where family_starts looks for it."""
-    shot = shooting.scale_free_shot(kind)
+    shot = scale_free.scale_free_shot(kind)
     assert np.all(np.diff(shot.y[1]) > 0)
     s = np.linspace(shot.s[0], shot.s[-1], 20001)
     assert np.all(np.sin(shot.sol(s)[2]) < 0)          # dw/ds = -sin(phi) > 0 between the nodes too
@@ -90,7 +92,7 @@ def test_the_cached_family_descends_monotonically(kind):
 def test_the_cached_familys_point_evaluation_is_its_dense_output_to_the_last_bit(kind):
     """ScaleFreeShot.state_at (a crossing's Newton, a band's end) is sol(t), bit for bit, at the
     step nodes, between them and at random arc lengths."""
-    shot = shooting.scale_free_shot(kind)
+    shot = scale_free.scale_free_shot(kind)
     s = np.concatenate([shot.s, 0.5 * (shot.s[1:] + shot.s[:-1]),
                         np.random.default_rng(3).uniform(shot.s[0], shot.s[-1], 400)])
     assert all(list(shot.state_at(float(t))) == list(shot.sol(float(t))) for t in s)
@@ -106,7 +108,7 @@ def test_free_end_piece_off_the_cached_family():
         assert not rest
         for p, y, on in starts:
             assert on
-            stop = shooting.FreeEndShot(cell, kind, p, 1e-12, dense=False, stop_at=y[1])
+            stop = free_ends.FreeEndShot(cell, kind, p, 1e-12, dense=False, stop_at=y[1])
             ref = stop.descent.y
             for i in (0, 2):
                 assert abs(y[i] - ref[i]) < 1e-9
@@ -120,7 +122,7 @@ def test_free_end_piece_off_the_cached_family():
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.35, 1.0, 0.5, ((0.1, 1.3),)),
                                   Cell(0.45, 1.0, 0.41, ((0.09, 1.7), (0.21, 0.8), (0.33, 1.25)))])
 def test_the_scans_start_states_are_the_free_end_shots(cell):
-    """shooting.start_states sets a scan's free ends without a shot object each: where it sets one
+    """free_ends.start_states sets a scan's free ends without a shot object each: where it sets one
     it is FreeEndShot's, bit for bit, over every free end a scan can ask for (junction, interfaces,
     floor and surface included); it leaves the rest to FreeEndShot."""
     top = cell.H + cell.surcharge
@@ -128,12 +130,12 @@ def test_the_scans_start_states_are_the_free_end_shots(cell):
     near = [top - w + d for w in heads + [top, cell.surcharge] for d in (-1e-9, 0.0, 1e-9, -0.01, 0.01)]
     for kind, params in (("open", np.linspace(0.01, 0.999, 60)),
                          ("closed", np.concatenate([np.linspace(-0.01, cell.H + 0.01, 80), near]))):
-        got = shooting.start_states(cell, kind, params)
+        got = free_ends.start_states(cell, kind, params)
         assert [p for p, _ in got] == [float(p) for p in params]
         set_here = 0
         for p, y0 in got:
             if y0 is not None:
-                ref = shooting.FreeEndShot(cell, kind, p, 1e-6, dense=False, integrate=False).y0
+                ref = free_ends.FreeEndShot(cell, kind, p, 1e-6, dense=False, integrate=False).y0
                 assert ref is not None and list(y0) == list(ref), (kind, p)
                 set_here += 1
         assert set_here > len(params) / 2 or (kind == "open" and cell.surcharge == 0)
@@ -200,7 +202,7 @@ def test_the_search_finds_a_close_minimum_saddle_pair():
     bands = [b for b in eulag.extremals(0.7, layers=((0.35, 1.2),)) if b.kind == "open" and not b.deflected]
     assert sorted(b.morse_index for b in bands) == [0, 1]
     for b in bands:
-        shot = shooting.FreeEndShot(b.cell, "open", b.R_c, 1e-12, dense=False)
+        shot = free_ends.FreeEndShot(b.cell, "open", b.R_c, 1e-12, dense=False)
         assert abs(shot.residual) < 1e-10
 
 
@@ -231,9 +233,9 @@ def test_stats_count_every_shot_of_a_layered_solve():
 def test_a_solves_stats_count_the_search_of_every_kind_once():
     """eulag.solve computes the stable band of each kind: its stats count both searches (a loaded
     cell: two), or the one search that both kinds read (a layered cell), and the seconds of both."""
-    from eulag.reverse import ReverseShooting
-    from eulag.solvers import possible_minima
-    from eulag import open_fold
+    from eulag.methods import open_fold
+    from eulag.methods.reverse import ReverseShooting
+    from eulag.methods.solvers import possible_minima
     cell = Cell(0.6, 1.0, 1.0)        # loaded: the cupola is least, the open fold's table nodes computed
     method = ReverseShooting()
     open_fold.forget()
@@ -271,11 +273,11 @@ def test_the_apex_series_is_handed_over_where_it_reaches_the_gap_asked_for():
     """A cupola's series must end above the first interface below its apex (or at the floor): the
     x where (u - u_0)/u_0 reaches a gap, by Newton, is brentq's root of the same series to 4e-16,
     over gaps from 1e-12 to the series' end, and Newton's start beyond the range falls back."""
-    from eulag import _rhs
-    x_max = shooting.SERIES_HANDOVER["closed"]
+    from eulag.equations import _rhs
+    x_max = free_ends.SERIES_HANDOVER["closed"]
     for gap in np.geomspace(1e-12, 0.999 * _rhs.closed_series(x_max)[0], 60):
-        x = shooting._series_reaching(gap, x_max)
+        x = free_ends._series_reaching(gap, x_max)
         assert 0 < x <= x_max
-        root = shooting.brentq(lambda t: _rhs.closed_series(t)[0] - gap, 0.0, x_max, xtol=1e-300, rtol=1e-15)
+        root = common.brentq(lambda t: _rhs.closed_series(t)[0] - gap, 0.0, x_max, xtol=1e-300, rtol=1e-15)
         assert abs(x - root) <= 4e-16 * root
         assert abs(_rhs.closed_series(x)[0] - gap) <= 1e-15 * gap

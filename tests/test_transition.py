@@ -6,9 +6,9 @@ import pytest
 from scipy.optimize import approx_fprime
 
 import eulag
-from eulag import branches
-from eulag import reference
-from eulag.shooting import fold_function
+from eulag.scenes import branches
+from eulag.shots.scale_free import fold_function
+from eulag.tools import reference
 
 TOL = 1e-10
 
@@ -20,7 +20,7 @@ def tr():
 
 def test_pruning_bounds_bracket_the_folds(tr):
     # eulag.solve skips a kind whose minimum cannot exist; its bounds must contain the computed folds.
-    from eulag import solvers
+    from eulag.methods import solvers
     assert solvers.PLAIN_H1 <= tr.H1 < solvers.PLAIN_H1 + 1e-9
     assert solvers.PLAIN_H2 - 1e-9 < tr.H2 <= solvers.PLAIN_H2
 
@@ -70,9 +70,10 @@ def test_stability_changes_at_each_fold():
 
 
 def _weight_from_derivation(H, h0=0.0):
-    """n(r, h) of the one weight stated in eulag.derivation, as a numpy function (no second copy)."""
+    """n(r, h) of the one weight stated in eulag.equations.derivation, as a numpy function (no second copy)."""
     import sympy as sp
-    from eulag import derivation as d
+
+    from eulag.equations import derivation as d
     n = d.weight(d.r_, d.h).subs({d.H: H, d.h0: h0, d.mu: 1})
     return sp.lambdify((d.h, d.r_), n, "numpy")
 
@@ -130,7 +131,7 @@ def test_hessian_confirms_stability_under_a_load(x, p):
 def test_jacobi_field_gives_the_folds_index_in_the_plain_cell():
     # The general count (zeros of the Jacobi field of the free-end family, from the variational
     # equations) against the scale-free one (folds of w/r); both must give today's indices.
-    from eulag.shooting import free_end_index
+    from eulag.shots.free_ends import free_end_index
     for k in (0.70, 0.71, 0.72, 0.74):
         for b in eulag.extremals(k):
             param = b.R_c if b.kind == "open" else b.h_top
@@ -193,7 +194,7 @@ def test_minima_just_inside_the_folds_are_found(method, tr):
     assert len(just_inside) == 1
     closed = [b for b in eulag.extremals(tr.H1 + 1e-9, method=method) if b.kind == "closed"]
     assert [b.stable for b in closed] == [True, False]
-    from eulag.reverse import ReverseShooting
+    from eulag.methods.reverse import ReverseShooting
     from eulag.model import Cell
     assert ReverseShooting().minimum(Cell(tr.H2 - 1e-9), "open", 1e-13).success
     assert ReverseShooting().minimum(Cell(tr.H1 + 1e-9), "closed", 1e-13).success

@@ -9,9 +9,9 @@ import io
 import warnings
 
 import pytest
+from test_cli import run
 
 import eulag
-from test_cli import run
 
 LID_CELL = dict(H=0.5, layers=((0.25, 2.0),))
 

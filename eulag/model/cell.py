@@ -1,0 +1,306 @@
+"""The cell: what a split-bottom cell is, and how every input is checked.
+
+A split-bottom cell is filled to height H over a disk of radius R_s, perhaps
+under a surcharge P0 = rho g h0 on its surface and with horizontal layers of
+different friction.  A narrow shear band r(h) from (R_s, 0) makes stationary
+
+    D[r] = integral mu(h) r**2 sqrt(1 + r'**2) (H + h0 - h) dh
+
+(Coulomb friction under hydrostatic pressure; :mod:`eulag.equations.derivation` holds
+the equations).  D scales as lambda**4 when every length scales by lambda, so
+a band depends only on the cell's lengths in units of R_s: solvers work on
+:meth:`Cell.unit` (R_s = 1) and :meth:`Band.scaled` restores units.
+
+A split-bottom *Couette* cell adds a still inner cylinder r = R_i < R_s with
+wall friction mu_w: a band may end on it at a contact height h_w, above which
+the grains slip along the cylinder at the cost
+
+    D_wall = R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) (H + h0 - h) dh
+
+(where mu_w exceeds the layer's mu the grains shear beside the wall instead).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from typing import Optional
+
+#: H/R_s range over which eulag's answers are tested against the reference.
+RATIO_MIN, RATIO_MAX = 1e-3, 100.0
+#: Largest surcharge h0/R_s accepted (the tests cover 0 <= h0/R_s <= 2).
+SURCHARGE_MAX = 10.0
+#: Most layers a cell may have (a solve's cost grows about linearly with them: 6 s at 50 on this machine).
+LAYERS_MAX = 100
+#: R_s range for which D ~ R_s**4 stays a normal float.
+RS_MIN, RS_MAX = 1e-75, 1e75
+
+#: The corner cone r = sqrt(2) (H - h): the band that ends exactly at (0, H).
+CORNER_RATIO = 1 / math.sqrt(2)
+
+#: Samples in Band.h / Band.r.
+PROFILE_POINTS = 241
+
+
+class IncompleteSearchWarning(UserWarning):
+    """A method that cannot see every kind of band in the cell answered: its least band is the
+    least of those it found (``SolverStats.not_searched`` says what it left out)."""
+
+
+class SolveError(RuntimeError):
+    """A solve did not converge; the message says what was tried."""
+
+
+def check_positive(name, value):
+    """Return value as a finite positive float, or raise ValueError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, not {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, not {value!r}")
+    if value <= 0:
+        raise ValueError(f"{name} must be positive, not {value!r}")
+    return value
+
+
+def check_Rs(Rs):
+    """A slip radius for which D ~ Rs**4 is representable."""
+    Rs = check_positive("Rs", Rs)
+    if not RS_MIN <= Rs <= RS_MAX:
+        raise ValueError(f"Rs must lie in [{RS_MIN:.12g}, {RS_MAX:.12g}] so that D ~ Rs**4 is a "
+                         f"representable number, not {Rs!r}")
+    return Rs
+
+
+def check_surcharge(surcharge, Rs=1.0):
+    """h0 = P0/(rho g) >= 0, finite, and h0/Rs <= SURCHARGE_MAX."""
+    if isinstance(surcharge, bool) or not isinstance(surcharge, numbers.Real):
+        raise ValueError(f"surcharge must be a real number, not {surcharge!r}")
+    h0 = float(surcharge)
+    if not math.isfinite(h0) or h0 < 0:
+        raise ValueError(f"surcharge must be a finite length >= 0, not {surcharge!r}")
+    if h0 / Rs > SURCHARGE_MAX:
+        raise ValueError(f"surcharge/Rs = {h0 / Rs:.12g} is outside the supported range "
+                         f"[0, {SURCHARGE_MAX:.12g}]")
+    return h0
+
+
+def check_wall(inner_radius, wall_friction, Rs):
+    """R_i in [0, R_s) and, with R_i > 0, a finite wall friction mu_w > 0 (given only with R_i)."""
+    if isinstance(inner_radius, bool) or not isinstance(inner_radius, numbers.Real):
+        raise ValueError(f"inner_radius must be a real number, not {inner_radius!r}")
+    R_i = float(inner_radius)
+    if not math.isfinite(R_i) or R_i < 0:
+        raise ValueError(f"inner_radius must be a finite length >= 0, not {inner_radius!r}")
+    if R_i >= Rs:
+        raise ValueError(f"inner_radius must be smaller than Rs = {Rs:.12g}, not {inner_radius!r}")
+    if R_i == 0.0:
+        if wall_friction is not None:
+            raise ValueError(f"wall_friction = {wall_friction!r} was given without an inner_radius "
+                             "(there is no wall)")
+        return 0.0, None
+    if wall_friction is None:
+        raise ValueError("wall_friction is required with an inner_radius (mu_w relative to the "
+                         "bottom layer's friction 1)")
+    mu_w = check_positive("wall_friction", wall_friction)
+    return R_i, mu_w
+
+
+def check_layers(layers, H):
+    """A tuple of (height, mu) pairs, heights strictly increasing inside (0, H), mu finite > 0."""
+    try:
+        pairs = tuple(tuple(layer) for layer in layers)
+    except TypeError:
+        raise ValueError(f"layers must be a sequence of (height, mu) pairs, not {layers!r}") from None
+    if len(pairs) > LAYERS_MAX:
+        raise ValueError(f"layers: at most {LAYERS_MAX} layers are supported, not {len(pairs)}")
+    out, last = [], 0.0
+    for i, pair in enumerate(pairs):
+        if len(pair) != 2:
+            raise ValueError(f"layers[{i}] must be a (height, mu) pair, not {pair!r}")
+        height, friction = pair
+        for what, v in (("height", height), ("mu", friction)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)):
+                raise ValueError(f"layers[{i}]: {what} must be a finite real number, not {v!r}")
+        height, friction = float(height), float(friction)
+        if not last < height < H:
+            raise ValueError(f"layers[{i}]: heights must increase strictly inside (0, H={H:.12g}); "
+                             f"got {height:.12g} after {last:.12g}")
+        if friction <= 0:
+            raise ValueError(f"layers[{i}]: mu must be > 0, not {friction:.12g}")
+        out.append((height, friction))
+        last = height
+    return tuple(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """A split-bottom cell: the problem that every method solves.
+
+    Parameters
+    ----------
+    H : float
+        Filling height; 1e-3 <= H/Rs <= 100.
+    Rs : float
+        Radius of the resting disk.
+    surcharge : float
+        h0 = P0/(rho g), the surcharge pressure as a head of grains, >= 0.
+    layers : tuple of (height, mu)
+        From ``height`` upward the friction coefficient is ``mu``, relative to
+        the bottom layer's 1.  Heights strictly increasing inside (0, H).
+    inner_radius : float
+        R_i of a still inner cylinder (a split-bottom Couette cell), 0 <= R_i < Rs;
+        0 (the default) is the disk geometry.
+    wall_friction : float
+        mu_w, the friction of the grains on the cylinder relative to the bottom
+        layer's 1; required with ``inner_radius`` > 0, and only then.
+
+    All input checks live here: bad input raises ValueError naming the
+    argument.  The cell knows its symmetry (:attr:`scale_free`): D scales as
+    lambda**4 under a common dilation of every length, so bands depend only on
+    :meth:`unit`; the plain cell then depends on H/Rs alone.
+    """
+    H: float
+    Rs: float = 1.0
+    surcharge: float = 0.0
+    layers: tuple = ()
+    inner_radius: float = 0.0
+    wall_friction: Optional[float] = None
+
+    def __post_init__(self):
+        H = check_positive("H", self.H)
+        Rs = check_Rs(self.Rs)
+        ratio = H / Rs
+        if not RATIO_MIN <= ratio <= RATIO_MAX:
+            raise ValueError(
+                f"H/Rs = {ratio:.12g} is outside the supported range "
+                f"[{RATIO_MIN:.12g}, {RATIO_MAX:.12g}] (H={H:.12g}, Rs={Rs:.12g})")
+        object.__setattr__(self, "H", H)
+        object.__setattr__(self, "Rs", Rs)
+        object.__setattr__(self, "surcharge", check_surcharge(self.surcharge, Rs))
+        object.__setattr__(self, "layers", check_layers(self.layers, H))
+        R_i, mu_w = check_wall(self.inner_radius, self.wall_friction, Rs)
+        object.__setattr__(self, "inner_radius", R_i)
+        object.__setattr__(self, "wall_friction", mu_w)
+
+    @property
+    def ratio(self):
+        """H/R_s."""
+        return self.H / self.Rs
+
+    @classmethod
+    def _beyond_range(cls, H):
+        """A plain unit cell past RATIO_MAX, for internal use only (the cached family reaches it)."""
+        cell = object.__new__(cls)
+        for name, value in (("H", float(H)), ("Rs", 1.0), ("surcharge", 0.0), ("layers", ()),
+                            ("inner_radius", 0.0), ("wall_friction", None)):
+            object.__setattr__(cell, name, value)
+        return cell
+
+    @property
+    def load(self):
+        """h0/R_s, the dimensionless surcharge p."""
+        return self.surcharge / self.Rs
+
+    @property
+    def is_plain(self):
+        """No surcharge, no layers and no inner cylinder: the paper's cell."""
+        return self.surcharge == 0.0 and not self.has_friction_layers and not self.has_wall
+
+    @property
+    def has_wall(self):
+        """A still inner cylinder (a split-bottom Couette cell)."""
+        return self.inner_radius > 0.0
+
+    def without_wall(self):
+        """The same cell without its inner cylinder (the disk geometry)."""
+        return dataclasses.replace(self, inner_radius=0.0, wall_friction=None)
+
+    def wall_mu(self, h):
+        """The friction that slip along the cylinder pays at height h: mu_w, or the layer's mu where
+        that is smaller (the grains then shear beside the wall instead)."""
+        return min(self.wall_friction, self.mu(h))
+
+    def wall_cost(self, h_w):
+        """R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) (H + h0 - h) dh: the slip above a contact at h_w."""
+        edges = [h_w] + [h for h, _ in self.layers if h_w < h < self.H] + [self.H]
+        total = 0.0
+        for a, b in zip(edges, edges[1:]):
+            # integral of (H + h0 - h) over [a, b], in heads (no cancellation near the surface)
+            wa, wb = self.head(a), self.head(b)
+            total += self.wall_mu(0.5 * (a + b)) * 0.5 * (wa - wb) * (wa + wb)
+        return self.inner_radius ** 2 * total
+
+    @property
+    def has_friction_layers(self):
+        """Any layer whose friction differs from the bottom layer's."""
+        return any(mu != 1.0 for _, mu in self.layers)
+
+    @property
+    def scale_free(self):
+        """The dimensionless parameters that fix every band (the cell's symmetry)."""
+        if self.is_plain:
+            return ("H/Rs",)
+        names = ["H/Rs"] + (["h0/Rs"] if self.surcharge else [])
+        names += [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))]
+        return tuple(names + (["Ri/Rs, mu_w"] if self.has_wall else []))
+
+    def unit(self):
+        """The same cell with R_s = 1 (where solvers work)."""
+        if self.Rs == 1.0:
+            return self
+        return self.scaled(1.0)
+
+    def scaled(self, Rs):
+        """The same cell with slip radius Rs (every length times Rs/self.Rs)."""
+        f = Rs / self.Rs
+        return Cell(self.H * f, Rs, self.surcharge * f, tuple((h * f, m) for h, m in self.layers),
+                    self.inner_radius * f, self.wall_friction)
+
+    def head(self, h):
+        """Pressure head H + h0 - h (the variable w of the equations)."""
+        return self.H + self.surcharge - h
+
+    def mu(self, h):
+        """Friction coefficient at height h (bottom layer 1)."""
+        value = 1.0
+        for height, friction in self.layers:
+            if h >= height:
+                value = friction
+        return value
+
+    def describe(self):
+        parts = [f"H = {self.H:.12g}", f"Rs = {self.Rs:.12g}"]
+        if self.surcharge:
+            parts.append(f"surcharge h0 = {self.surcharge:.12g}")
+        for height, friction in self.layers:
+            parts.append(f"layer mu = {friction:.12g} from h = {height:.12g}")
+        if self.has_wall:
+            parts.append(f"inner cylinder Ri = {self.inner_radius:.12g} with wall friction {self.wall_friction:.12g}")
+        return ", ".join(parts)
+
+
+def as_cell(H, Rs=1.0, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None):
+    """A Cell from either a Cell or its parameters."""
+    if isinstance(H, Cell):
+        if (Rs, surcharge, layers, inner_radius, wall_friction) != (1.0, 0.0, (), 0.0, None):
+            raise ValueError("pass either a Cell or its parameters, not both")
+        return H
+    return Cell(H, Rs, surcharge, layers, inner_radius, wall_friction)
+
+
+def check_cell(H, Rs):
+    """Validate a plain cell and return (H, Rs, H/Rs)."""
+    cell = Cell(H, Rs)
+    return cell.H, cell.Rs, cell.ratio
+
+
+def check_rtol(rtol, default):
+    """None means the method's default; otherwise 1e-13 <= rtol <= 1e-2 (scipy's integrators
+    warn below about 100 machine epsilons)."""
+    if rtol is None:
+        return default
+    rtol = check_positive("rtol", rtol)
+    if not 1e-13 <= rtol <= 1e-2:
+        raise ValueError(f"rtol must lie in [1e-13, 1e-2], not {rtol!r}")
+    return rtol

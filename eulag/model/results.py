@@ -1,0 +1,231 @@
+"""What a solve returns: a band (:class:`Band`, with its crossings and segments), the
+method's status (:class:`Status`, :class:`MethodResult`) and what it cost (:class:`SolverStats`).
+
+Lengths are in the units of the cell's R_s; angles in radians (the CLI prints degrees).
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from typing import Callable, Optional
+
+import numpy as np
+
+from eulag.model.cell import PROFILE_POINTS, Cell, check_Rs
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverStats:
+    """What a solve cost: the method, shots (IVP integrations), RHS evaluations, wall time."""
+    method: str
+    shots: int
+    nfev: int
+    seconds: float
+    cached: bool = False   # True when a stored scale-free trajectory was reused
+    error_estimate: Optional[float] = None   # methods that estimate their own error say it here
+    #: What the method did not search in this cell ("" when it searched every kind of band): a
+    #: band it returns is then the least of those it found, a local minimum, not the least one.
+    not_searched: str = ""
+
+
+class Status(enum.Enum):
+    """How a method call ended; each member carries its message."""
+    SUCCESS = "converged"
+    NO_BRANCH = "no band of this kind exists in this cell"
+    NOT_CONVERGED = "did not converge"
+    UNSUPPORTED = "this method does not handle this cell"
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodResult:
+    """What a method returns: a status, the bands it found (least dissipation first), what it did."""
+    status: Status
+    bands: tuple = ()
+    message: str = ""
+    stats: Optional[SolverStats] = None
+
+    @property
+    def success(self):
+        return self.status is Status.SUCCESS
+
+    def describe(self):
+        return f"{self.status.value}" + (f": {self.message}" if self.message else "")
+
+
+@dataclasses.dataclass(frozen=True)
+class Crossing:
+    """Where a band crosses an interface: height, radius, and its angle from the vertical just
+    below and just above (radians, negative when the band leans inward), with the two frictions.
+    Snell's law: mu_below sin(angle_below) = mu_above sin(angle_above)."""
+    height: float
+    radius: float
+    angle_below: float
+    angle_above: float
+    mu_below: float
+    mu_above: float
+
+    @property
+    def snell_residual(self):
+        """mu_below sin(a_below) - mu_above sin(a_above) (zero on a refracted band)."""
+        return self.mu_below * math.sin(self.angle_below) - self.mu_above * math.sin(self.angle_above)
+
+    def scaled(self, f):
+        return dataclasses.replace(self, height=self.height * f, radius=self.radius * f)
+
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    """A stretch of band that runs along an interface (a deflected band): at ``height``, from radius
+    ``r_from`` inward to ``r_to`` (0 when it runs to the axis), on the side of friction ``mu``."""
+    height: float
+    r_from: float
+    r_to: float
+    mu: float
+
+    def scaled(self, f):
+        return dataclasses.replace(self, height=self.height * f, r_from=self.r_from * f, r_to=self.r_to * f)
+
+
+@dataclasses.dataclass(frozen=True)
+class Band:
+    """One extremal band of the cell (H, Rs).
+
+    ``kind`` is ``'open'`` (reaches the surface at radius R_c; h_top == H),
+    ``'closed'`` (a cupola on the axis at height h_top < H; R_c == 0) or, in a
+    Couette cell, ``'wall'`` (ends on the inner cylinder at the contact height
+    h_top, with the contact angle ``contact_angle`` from the vertical; above it
+    the grains slip along the cylinder, so the surface flow is localised at
+    R_c == R_i; ``dissipation`` includes that slip).
+    ``deficit`` is 1 - R_c/R_s, computed without cancellation (1 for closed).
+    ``morse_index`` counts the independent directions in which D decreases
+    (0 for a local minimum); ``stable`` is ``morse_index == 0``.
+    ``h`` and ``r`` sample the band from the bottom (R_s, 0) to its top end;
+    :meth:`point` and :meth:`radius` evaluate it anywhere.  ``cell`` is the
+    :class:`Cell` it belongs to.  In a layered cell ``crossings`` lists the
+    interfaces the band crosses (:class:`Crossing`) and ``segments`` the
+    stretches it runs along one (:class:`Segment`); a band with segments is
+    ``deflected``: a constrained band (it runs along an interface, held by it), whose
+    ``morse_index`` counts the negative directions of its second variation on the critical
+    cone (the stretch held, its ends moving; :mod:`eulag.search.deflection`).
+    """
+    kind: str
+    H: float
+    Rs: float
+    R_c: float
+    h_top: float
+    dissipation: float
+    deficit: float
+    stable: Optional[bool]
+    morse_index: Optional[int]
+    stats: SolverStats = dataclasses.field(repr=False)
+    # curve(t) -> (r, h) at curve parameter t in [0, 1] from the bottom, at R_s = 1.
+    _curve: Callable = dataclasses.field(repr=False, compare=False)
+    cell: Optional[Cell] = dataclasses.field(default=None, repr=False)
+    #: Interfaces crossed, from the bottom up (layered cells).
+    crossings: tuple = ()
+    #: Stretches along an interface: a deflected band, constrained by the interface, not an extremal.
+    segments: tuple = ()
+    #: A wall band's angle from the vertical where it meets the cylinder (radians, negative: the
+    #: band leans inward); cos(angle) = mu_w/mu there.  None for other kinds.
+    contact_angle: Optional[float] = None
+    # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
+    _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def _profile(self):
+        if not self._samples:
+            r, h = self._curve(np.linspace(0.0, 1.0, PROFILE_POINTS))
+            r, h = r * self.Rs, h * self.Rs
+            r[0], h[0] = self.Rs, 0.0
+            r[-1], h[-1] = {"open": (self.R_c, self.H), "wall": (self.R_c, self.h_top)}.get(
+                self.kind, (0.0, self.h_top))
+            self._samples.update(h=h, r=r)
+        return self._samples
+
+    @property
+    def h(self):
+        """Heights of PROFILE_POINTS samples from the bottom (0) to the top end."""
+        return self._profile()["h"]
+
+    @property
+    def r(self):
+        """Radii at :attr:`h`, from R_s to R_c (open), 0 (closed) or R_i (wall)."""
+        return self._profile()["r"]
+
+    @property
+    def ratio(self):
+        """H/R_s."""
+        return self.H / self.Rs
+
+    def point(self, t):
+        """(r, h) at arc-length fraction t (0 = bottom, 1 = top end), dense output."""
+        t = np.asarray(t, dtype=float)
+        if np.any((t < 0) | (t > 1)) or not np.all(np.isfinite(t)):
+            raise ValueError("t must lie in [0, 1]")
+        rr, hh = self._curve(t)
+        return rr * self.Rs, hh * self.Rs
+
+    def radius(self, h):
+        """r at height h (0 <= h <= h_top), dense output on every layer; the band is a graph r(h)
+        (on a segment along an interface, the radius where the band arrives from below)."""
+        h = np.asarray(h, dtype=float)
+        if np.any((h < 0) | (h > self.h_top * (1 + 1e-14))) or not np.all(np.isfinite(h)):
+            raise ValueError(f"h must lie in [0, h_top={self.h_top:.12g}]")
+        # a deflected band is flat along its segment: r(h) there is where it arrives from below
+        if np.any(np.diff(self.h) < 0 if self.segments else np.diff(self.h) <= 0):
+            raise ValueError("this band is not a graph r(h); use Band.point")
+        from scipy.optimize import brentq
+        flat = {g.height / self.Rs: g.r_from for g in self.segments}
+        # Bracket on the samples, then solve h(t) = target on the dense curve.
+        grid = np.linspace(0.0, 1.0, self.h.size)
+        out = []
+        for target in np.atleast_1d(h) / self.Rs:
+            if target in flat:          # the band arrives tangentially: no root finding there
+                out.append(flat[target] * self.Rs)
+                continue
+            i = int(np.clip(np.searchsorted(self.h / self.Rs, target), 1, grid.size - 1))
+            f = lambda t: self._curve(t)[1] - target
+            a, b = grid[i - 1], grid[i]
+            fa, fb = f(a), f(b)
+            if fa * fb >= 0:        # at an end point (up to rounding)
+                t = a if abs(fa) <= abs(fb) else b
+            else:
+                t = brentq(f, a, b, xtol=1e-15, rtol=1e-15)
+            out.append(self._curve(t)[0] * self.Rs)
+        out = np.array(out)
+        return out.reshape(h.shape) if h.ndim else float(out[0])
+
+    @property
+    def deflected(self):
+        """True for a band that runs along an interface."""
+        return bool(self.segments)
+
+    @property
+    def surcharge(self):
+        """h0 of the band's cell."""
+        return self.cell.surcharge if self.cell is not None else 0.0
+
+    def scaled(self, Rs):
+        """The same band in a cell of slip radius Rs (lengths * Rs, D * Rs**4)."""
+        Rs = check_Rs(Rs)
+        f = Rs / self.Rs
+        cell = self.cell.scaled(Rs) if self.cell is not None else None
+        return dataclasses.replace(
+            self, H=self.H * f, Rs=Rs, R_c=self.R_c * f, h_top=self.h_top * f,
+            dissipation=self.dissipation * f**4, cell=cell,
+            crossings=tuple(c.scaled(f) for c in self.crossings),
+            segments=tuple(g.scaled(f) for g in self.segments))
+
+    def summary(self):
+        """A dict of the scalar fields (for JSON and CSV)."""
+        return {
+            "kind": self.kind, "H": self.H, "Rs": self.Rs, "H_over_Rs": self.ratio,
+            "surcharge": self.surcharge,
+            "R_c": self.R_c, "h_top": self.h_top, "dissipation": self.dissipation,
+            "deficit": self.deficit, "stable": self.stable, "morse_index": self.morse_index,
+            "crossings": len(self.crossings), "deflected": self.deflected,
+            "inner_radius": self.cell.inner_radius if self.cell is not None else 0.0,
+            "contact_angle": self.contact_angle,
+            "method": self.stats.method, "shots": self.stats.shots,
+            "nfev": self.stats.nfev, "seconds": self.stats.seconds,
+        }

@@ -1,0 +1,9 @@
+"""Stage 4, the search: candidate bands assembled from pieces.
+
+- :mod:`~eulag.search.candidates`: every candidate of a layered or Couette cell (refracted bands
+  from scans of each free-end family, lids and stretches along interfaces, wall bands);
+- :mod:`~eulag.search.deflection`: bands that run along an interface (stretches), their junctions
+  and their second variation on the critical cone.
+
+Imports: the shots and below.
+"""

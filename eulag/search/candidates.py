@@ -1,0 +1,548 @@
+"""A layered cell's candidates, assembled from pieces.
+
+A band is a chain of pieces joined at junctions.  In a layered cell the
+pieces and their junction conditions are:
+
+* the **free-end piece**, which holds the band's free end (the surface at
+  R_c, or an apex on the axis at h_top) and solves the Euler-Lagrange
+  equation inside one layer;
+* **bulk pieces**, one in each layer below, joined by **Snell's law**
+  mu_below sin a_below = mu_above sin a_above at every interface crossed;
+* a **stretch** along an interface h_k on its weaker side (only a weak layer
+  under a stronger one holds one), joined to the piece below by tangential
+  arrival and to the piece above by departure at the critical angle, or
+  running on to the axis (a lid).
+
+Every chain is fixed by one parameter and one landing condition:
+
+=====================  ==========================  ================================
+family                 parameter                   condition
+=====================  ==========================  ================================
+refracted open band    R_c                         lands on (R_s, 0)
+refracted cupola       h_top                       lands on (R_s, 0)
+stretch, piece below   r_a (horizontal at h_k)     lands on (R_s, 0)
+stretch, piece above   R_c or h_top                meets h_k at mu_a cos(phi) = mu_b
+middle piece (k -> j)  r_a (horizontal at h_k)     meets h_j at mu_a cos(phi) = mu_b of j
+=====================  ==========================  ================================
+
+A middle piece joins a stretch along interface j to one along a higher
+interface k: it arrives tangentially at (r_a, h_k) from below and leaves h_j at
+j's critical angle, so it is the piece below stretch k stopped at j (its
+scan shots are the lower family's, which record their state at every
+interface they pass).  A chain is a lower piece, any number of middle pieces
+up through interfaces that can hold a stretch, and an upper piece or a lid;
+each stretch must be left inside where it was reached (r_b <= r_a).
+
+so a cell's candidates are the roots of four kinds of one-dimensional
+residual, and the last kind needs no shots of its own: a free-end shot
+records its state at every interface it crosses.  All of a cell's scan
+shots are integrated together (:func:`eulag.shots.batch.descend_many`), the roots
+bracketed and polished by Newton with accurate single shots
+(:func:`eulag.shots.quickshot.land`), and each band shot once more by the shots
+that make its profile (:class:`eulag.shots.free_ends.FreeEndShot` and the lower
+piece of :mod:`eulag.search.deflection`).
+
+**Why the scan misses no root.**  Each residual F is smooth wherever its
+shots land, and the scan knows F and its derivative F' (the Jacobi field at
+the landing) at every point.  An interval between two scan points with no
+sign change of F is accepted only if F cannot reach zero inside it when
+|F''| is at most twice the largest divided difference of F' over the
+interval and its neighbours; otherwise it is bisected, up to
+:data:`CERTIFY_ROUNDS` times.  Where a range of landed shots ends (a
+critical angle, a shot that turns back), the last interval is cut into
+:data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so
+that a root between the last landed scan point and the edge is bracketed.
+A new kind of boundary is a new family here: its pieces, its start and its
+landing condition.  The inner cylinder of a Couette cell is one:
+
+=====================  ==========================  ================================
+wall band              h_w (contact on r = R_i)    lands on (R_s, 0)
+=====================  ==========================  ================================
+
+it starts on the cylinder at the junction angle (the tangent's vertical
+component mu_wall/mu, :func:`eulag.equations.derivation.wall_contact_condition`),
+its Jacobi field the contact moving up the wall.  Where an interface meets
+the cylinder the slip cost has a kink, and a band may be pinned there
+(``('corner', k)``: parameter the angle at the corner, within the range that
+makes the kink a minimum in the contact height, :func:`~eulag.shots.free_ends.corner_angles`;
+condition: lands on (R_s, 0)).  The wall family replaces the cupola
+(there is no axis to close on), its residual is smooth while the contact
+stays in one layer, and with a stretch the lid runs to the cylinder instead
+of the axis and the upper piece may be a wall band.  Why a band never leaves
+the cylinder again above its contact: a piece from (R_i, h) to the surface
+costs at least integral mu R_i**2 w dh (r >= R_i, ds >= dh), no less than
+the slip it replaces.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from eulag.equations import _rhs
+from eulag.model import MethodResult, SolverStats, Status
+from eulag.search.deflection import LowerShot, assemble
+from eulag.shots import batch, quickshot, refraction
+from eulag.shots.common import cell_kinds
+from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, regular_start, start_states
+from eulag.shots.root_finding import _param_grid
+from eulag.shots.scale_free import scale_free_shot
+
+#: The scan's tolerance: it needs signs and slopes (the roots are polished at the solve's rtol).
+SCAN_RTOL = 1e-6
+#: Rounds of points towards each edge of a landed range, and points in each round.
+EDGE_ROUNDS, EDGE_POINTS = 3, 9
+#: Rounds of bisection of intervals that the slope bound cannot clear.
+CERTIFY_ROUNDS = 3
+
+
+def _grid_ends(lo, hi, n=44):
+    """Clustered (logistically) to both ends of (lo, hi), with as many more evenly spaced."""
+    z = np.linspace(-12.0, 12.0, n // 2)
+    frac = np.union1d(1.0 / (1.0 + np.exp(-z)), np.linspace(0.0, 1.0, n - n // 2 + 2)[1:-1])
+    return lo + (hi - lo) * frac
+
+
+@dataclasses.dataclass
+class Family:
+    """One family of chains: its name, its parameter range, and its scan points so far."""
+    name: str                  # 'open', 'closed', 'lower' (a stretch's piece below) or 'upper-open'/'upper-closed'
+    interface: int = -1        # index of the interface (w increasing) for 'lower' and 'upper-*'
+    params: np.ndarray = None
+    value: np.ndarray = None   # the residual F (NaN where the shot did not land)
+    slope: np.ndarray = None   # dF/dparam
+
+    def add(self, params, value, slope):
+        if self.params is None:
+            self.params, self.value, self.slope = params, value, slope
+        else:
+            self.params = np.concatenate([self.params, params])
+            self.value = np.concatenate([self.value, value])
+            self.slope = np.concatenate([self.slope, slope])
+        order = np.argsort(self.params, kind="stable")
+        self.params, self.value, self.slope = self.params[order], self.value[order], self.slope[order]
+
+    @property
+    def landed(self):
+        return np.isfinite(self.value)
+
+
+class _Scan:
+    """The cell's scan: every family's shots, batched, and what they cost."""
+
+    def __init__(self, cell):
+        self.cell = cell
+        self.corners = refraction.interfaces(cell)
+        self.deflecting = [k for k, (_, _, mu_b, mu_a) in enumerate(self.corners) if mu_a > mu_b]
+        self.kinds = cell_kinds(cell)
+        # the interfaces where a wall band can be pinned: their range of angles at the cylinder
+        self.pinning = {}
+        if cell.has_wall:
+            for k, (_, h_k, mu_b, mu_a) in enumerate(self.corners):
+                angles = corner_angles(cell, h_k, mu_b, mu_a)
+                if angles is not None:
+                    self.pinning[k] = angles
+        self.shots = self.nfev = 0
+
+    def free_end_starts(self, kind, params):
+        """Start states for the batch: (param, state, on an interface?); shots that need no
+        integration (all on the series, or astray from the start) are answered directly.
+
+        Without a load the free-end piece is a piece of the plain cell's cached scale-free family
+        (the head alone enters the equation), so it is read off that shot down to the first
+        interface below the free end, and only the pieces below are integrated."""
+        starts, direct, rest = [], [], []
+        if self.cell.surcharge == 0.0 and self.corners and kind != "wall":
+            starts, rest = family_starts(self.cell, kind, np.asarray(params, dtype=float), self.corners)
+        else:
+            rest = params
+        for p, y0 in start_states(self.cell, kind, rest):
+            if y0 is None:
+                shot = FreeEndShot(self.cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
+                y0 = shot.y0
+                if y0 is None:
+                    direct.append(shot)
+                    continue
+            starts.append((p, y0, False))
+        return starts, direct
+
+    def run(self, requests):
+        """Shoot the requested scan points: {family name or (name, k): params}; returns the new
+        (family key -> (params, value, slope)) for every family, upper pieces included."""
+        cell, top = self.cell, self.cell.H + self.cell.surcharge
+        columns, owners, mus, flags, out = [], [], [], [], {}
+        for key, params in requests.items():
+            name, k = key if isinstance(key, tuple) else (key, -1)
+            if name in self.kinds:
+                starts, direct = self.free_end_starts(name, params)
+                for p, y0, on in starts:
+                    columns.append(y0)
+                    owners.append((name, p))
+                    # on an interface the shot starts in the layer above it
+                    mus.append(next(c[3] for c in self.corners if c[0] == y0[1]) if on else cell.mu(top - y0[1]))
+                    flags.append(on)
+                for shot in direct:
+                    self.shots += 1
+                    landed = shot.ended == "foot"
+                    self._put(out, name, shot.param, shot.residual if landed else math.nan,
+                              shot.slope if landed else math.nan)
+                    for j in self.deflecting:          # a series-only band meets no interface
+                        if name == "open" or shot.param > self.corners[j][1]:
+                            self._put(out, ("upper-" + name, j), shot.param, math.nan, math.nan)
+            elif name == "corner":                     # a wall band pinned at interface k
+                w_k, _, mu_b, _ = self.corners[k]
+                for p in params:
+                    columns.append([cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0])
+                    owners.append((key, float(p)))
+                    mus.append(mu_b)
+                    flags.append(False)
+            else:                                      # the piece below a stretch along interface k
+                w_k, _, mu_b, _ = self.corners[k]
+                for p in params:
+                    columns.append([float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0])
+                    owners.append((key, float(p)))
+                    mus.append(mu_b)
+                    flags.append(False)
+        if columns:
+            b = batch.descend_many(cell, np.array(columns).T, np.array(mus), SCAN_RTOL,
+                                   start_on_interface=np.array(flags))
+            self.shots += len(columns)
+            self.nfev += b.nfev
+            res, slope = b.foot_residual(), b.foot_slope()
+            uppers = {j: b.interface_cos(j) for j in self.deflecting}
+            for i, (key, p) in enumerate(owners):
+                self._put(out, key, p, res[i], slope[i])
+                if isinstance(key, tuple) and key[0] == "lower":
+                    # the same shot is a middle piece for every stretch below, met at its critical angle
+                    for j in self.below(key[1]):
+                        _, _, mu_b, mu_a = self.corners[j]
+                        c, dc = uppers[j][0][i], uppers[j][1][i]
+                        self._put(out, ("middle", key[1], j), p, c - mu_b / mu_a, dc)
+                if key in self.kinds:
+                    for j in self.deflecting:
+                        w_j, h_j, mu_b, mu_a = self.corners[j]
+                        if key != "open" and p <= h_j:
+                            continue                   # the apex (or contact) lies below the interface
+                        c, dc = uppers[j][0][i], uppers[j][1][i]
+                        self._put(out, ("upper-" + key, j), p, c - mu_b / mu_a, dc)
+        return out
+
+    def below(self, k):
+        """The interfaces below interface k that can hold a stretch."""
+        return [j for j in self.deflecting if self.corners[j][0] > self.corners[k][0]]
+
+    @staticmethod
+    def _put(out, key, p, value, slope):
+        out.setdefault(key, []).append((p, value, slope))
+
+
+def family_starts(cell, kind, params, corners):
+    """Free-end pieces of an unloaded layered cell read off the cached scale-free shot: the state on
+    the first interface below the free end (from above), with the family's Jacobi field, the
+    dilation (dr, dw, dphi) = (r, w, 0) / lambda (negated for cupolas, whose parameter
+    h_top = H - lambda falls as the scale lambda grows).  Returns ([(param, state, True)], params left to
+    integrate from the free end: a cupola with no interface below its apex or whose apex lies
+    just above one, on the series)."""
+    shot = scale_free_shot(kind)
+    w_nodes = shot.y[1]                                    # increasing along the shot (tested)
+    x0 = SERIES_HANDOVER[kind]
+    w_ifaces = np.array([c[0] for c in corners])
+    sign = 1.0 if kind == "open" else -1.0                 # the parameter is R_c = lambda, or h_top = H - lambda
+    if kind == "open":
+        lam = params
+        w_first = np.full(params.size, w_ifaces[0])
+    else:
+        lam = cell.H - params                              # the head at the apex, u_0
+        k = np.searchsorted(w_ifaces, lam * (1 + 1e-12), side="right")
+        w_first = np.where(k < w_ifaces.size, w_ifaces[np.minimum(k, w_ifaces.size - 1)], np.nan)
+    with np.errstate(all="ignore"):
+        target = w_first / lam                             # the interface in the scale-free band
+    on_series = target <= (x0 if kind == "open" else 1.0 + _rhs.closed_series(x0)[0])
+    use = np.isfinite(target) & (lam > 0) & (target > 0) & (target < w_nodes[-1]) & ~(on_series & (kind == "closed"))
+    starts, rest = [], list(params[~use])
+    idx = np.nonzero(use & ~on_series)[0]
+    if idx.size:
+        i = np.clip(np.searchsorted(w_nodes, target[idx]), 1, w_nodes.size - 1)
+        a, b = shot.s[i - 1], shot.s[i]
+        t = a + (b - a) * (target[idx] - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
+        for _ in range(3):                                 # Newton on the dense output, w monotone
+            yy = shot.states_on_steps(i, t)
+            t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
+        yy = shot.states_on_steps(i, t)
+        for j, n in enumerate(idx):
+            L = lam[n]
+            starts.append((float(params[n]), [L * yy[0, j], w_first[n], yy[2, j], L**4 * yy[3, j],
+                                              sign * yy[0, j], sign * target[n], 0.0], True))
+    for n in np.nonzero(use & on_series)[0]:               # open bands reaching the interface on the series
+        L = lam[n]
+        st = regular_start("open", target[n])
+        starts.append((float(params[n]), [L * st[0], w_first[n], st[2], L**4 * st[3], st[0], target[n], 0.0], True))
+    return starts, rest
+
+
+def _uncertain(fam, breaks=()):
+    """Midpoints of the intervals between landed neighbours without a sign change that the slope
+    bound cannot clear (see the module's docstring), and of those where F' is not finite."""
+    p, F, d = fam.params, fam.value, fam.slope
+    if p.size < 2:
+        return []
+    with np.errstate(all="ignore"):
+        width = np.diff(p)
+        dd = np.abs(np.diff(d)) / width
+        dd_pad = np.concatenate([[np.nan], dd, [np.nan]])
+        K = 2.0 * np.fmax.reduce(np.vstack([dd_pad[:-2], dd_pad[1:-1], dd_pad[2:]]), axis=0)
+        same = np.isfinite(F[:-1]) & np.isfinite(F[1:]) & (F[:-1] * F[1:] > 0)
+        same &= width > 1e-12 * np.maximum(1.0, np.abs(p[:-1]))
+        for b in breaks:                                  # F has a kink there: no slope bound across it
+            same &= ~((p[:-1] < b) & (p[1:] > b))
+        sign = np.sign(F[:-1])
+        x = np.linspace(0.0, 1.0, 17)[:, None] * width
+        lower_a = sign * F[:-1] + sign * d[:-1] * x - 0.5 * K * x * x
+        lower_b = sign * F[1:] - sign * d[1:] * (width - x) - 0.5 * K * (width - x) ** 2
+        bound = np.min(np.maximum(lower_a, lower_b), axis=0)
+        unclear = same & ~(bound > 0)                     # NaN slopes or K: not cleared either
+    return list(0.5 * (p[:-1] + p[1:])[unclear])
+
+
+def _edges(fam):
+    """Interior points of each interval where a landed shot neighbours one that went astray."""
+    ok = fam.landed
+    pts = []
+    for i in np.nonzero(ok[:-1] != ok[1:])[0]:
+        a, b = fam.params[i], fam.params[i + 1]
+        if b - a > 1e-13 * max(1.0, abs(a)):
+            pts += list(a + (b - a) * np.arange(1, EDGE_POINTS + 1) / (EDGE_POINTS + 1))
+    return pts
+
+
+def _polish(quick, a, b, fa, fb):
+    """The root of F bracketed by the scan in [a, b]: Newton with accurate shots (``quick(p)`` ->
+    (F, F'), or None where the shot does not land), from the secant.  The scan's signs carry its
+    own error, so a root within that error of a scan point may lie just outside the bracket:
+    Newton may leave it by its width or by the parameter change that the scan's error in F
+    (:data:`eulag.shots.batch.SCAN_ACCURACY`) makes at the accurate slope, at most 1e-3 (a dense scan's
+    bracket is narrower than that error); where it fails, bisection on accurate values decides."""
+    t = a - fa * (b - a) / (fb - fa)
+    lo = hi = None
+    for _ in range(12):
+        got = quick(t)
+        if got is None:
+            break
+        f, d = got
+        if f == 0.0:
+            return t
+        if lo is None:
+            margin = b - a
+            if d:
+                margin = max(margin, min(batch.SCAN_ACCURACY / abs(d), 1e-3 * max(1.0, abs(t))))
+            lo, hi = a - margin, b + margin
+        new = t - f / d if d else math.nan
+        if not lo < new < hi:
+            break
+        if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+            return new
+        t = new
+    ends = [quick(a), quick(b)]
+    if any(e is None for e in ends) or ends[0][0] * ends[1][0] > 0:
+        return None
+    fa = ends[0][0]
+    for _ in range(200):
+        t = 0.5 * (a + b)
+        got = quick(t)
+        if got is None:
+            return None
+        if (got[0] > 0) == (fa > 0):
+            a, fa = t, got[0]
+        else:
+            b = t
+        if b - a <= 1e-14 * max(1.0, abs(t)):
+            return t
+    return t
+
+
+def layered_candidates(cell, rtol, kinds=None):
+    """Every extremal of a layered (or Couette) unit cell, refracted at each interface, and every band
+    deflected along an interface, least D first, as a MethodResult whose stats count every shot.
+    ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`)."""
+    t0 = time.perf_counter()
+    scan = _Scan(cell)
+    kinds = scan.kinds if kinds is None else tuple(kinds)
+    families = {kind: Family(kind) for kind in kinds}
+    for k in scan.deflecting:
+        families[("lower", k)] = Family("lower", k)
+        for j in scan.below(k):
+            families[("middle", k, j)] = Family("middle", k)
+        for kind in scan.kinds:
+            families[("upper-" + kind, k)] = Family("upper-" + kind, k)
+    # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
+    # layer's span of heights is scanned on its own, clustered to both of its ends.
+    heights = [0.0] + sorted(c[1] for c in scan.corners) + [cell.H]
+    tops = _param_grid("closed", cell, 24, 30)
+    for lo, hi in zip(heights, heights[1:]):
+        tops = np.union1d(tops, _grid_ends(lo, hi, 24))
+    inner = cell.inner_radius                  # open bands and stretches reach no further in
+    radii = inner + (1.0 - inner) * np.union1d(_param_grid("open", cell, 24, 30), _grid_ends(0.0, 1.0))
+    requests = {kind: (radii if kind == "open" else tops) for kind in kinds}
+    for k in scan.deflecting:
+        requests[("lower", k)] = inner + (1.0 - inner) * _grid_ends(0.0, 1.0)
+    if "wall" in kinds:
+        for k, (lo, hi) in scan.pinning.items():
+            families[("corner", k)] = Family("corner", k)
+            requests[("corner", k)] = _grid_ends(lo, hi, 24)
+    for round_ in range(1 + max(EDGE_ROUNDS, CERTIFY_ROUNDS)):
+        for key, rows in scan.run(requests).items():
+            arr = np.array(rows, dtype=float)
+            families[key].add(arr[:, 0], arr[:, 1], arr[:, 2])
+        if round_ == max(EDGE_ROUNDS, CERTIFY_ROUNDS):
+            break
+        # new points: towards edges, and where the slope bound cannot rule a root out
+        requests = {}
+        for key, fam in families.items():
+            tops_family = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
+            breaks = heights[1:-1] if tops_family else ()
+            pts = ((_edges(fam) if round_ < EDGE_ROUNDS else [])
+                   + (_uncertain(fam, breaks) if round_ < CERTIFY_ROUNDS else []))
+            if pts:
+                # the upper pieces are free-end shots: their new points are shot as such
+                shoot_as = key
+                if isinstance(key, tuple) and key[0].startswith("upper-"):
+                    shoot_as = key[0][len("upper-"):]
+                elif isinstance(key, tuple) and key[0] == "middle":    # shot as the lower piece of its stretch
+                    shoot_as = ("lower", key[1])
+                requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
+        if not requests:
+            break
+    accurate = [0, 0]                                   # shots, nfev
+
+    def count(n):
+        accurate[0] += 1
+        accurate[1] += n
+
+    # polish every bracket of every family, then make its band with the profile's own shots
+    found = {}
+    for key, fam in families.items():
+        p, F = fam.params, fam.value
+        ok = fam.landed
+        roots = []
+        for i in range(p.size - 1):
+            if not (ok[i] and ok[i + 1]):
+                continue
+            if F[i] == 0.0:
+                roots.append(p[i])
+            elif F[i] * F[i + 1] < 0:
+                root = _polish(_quick(cell, key, scan, rtol, count), p[i], p[i + 1], F[i], F[i + 1])
+                if root is not None:
+                    roots.append(root)
+        # two brackets astride one root (a scan point within the scan's error of it) give it twice
+        roots = sorted(roots)
+        found[key] = [r for i, r in enumerate(roots) if i == 0 or r - roots[i - 1] > 1e-10 * max(1.0, abs(r))]
+    refracted = []
+    for kind in kinds:
+        for root in found[kind]:
+            shot = FreeEndShot(cell, kind, float(root), rtol, dense=False)
+            count(shot.nfev)
+            if shot.ended == "foot" and abs(shot.residual) < 1e-9:
+                refracted.append(shot)
+    for key in (key for key in families if isinstance(key, tuple) and key[0] == "corner"):
+        w_k, h_k, mu_b, _ = scan.corners[key[1]]
+        for root in found[key]:
+            shot = FreeEndShot(cell, "wall", h_k, rtol, dense=False, contact_phi=float(root), mu_start=mu_b)
+            count(shot.nfev)
+            if shot.ended == "foot" and abs(shot.residual) < 1e-9:
+                refracted.append(shot)
+    # the pieces of deflected bands: below the first stretch, between two, above the last
+    lowers, middles, uppers = {}, {}, {}             # by interface k; middles by (k above, j below)
+    for key in families:
+        if not (isinstance(key, tuple) and key[0] in ("lower", "middle")):
+            continue
+        w_k, _, mu_b, _ = scan.corners[key[1]]
+        stop_at = scan.corners[key[2]][0] if key[0] == "middle" else None
+        for r_a in found[key]:
+            piece = LowerShot(cell, w_k, mu_b, float(r_a), rtol, stop_at=stop_at)
+            count(piece.nfev)
+            if piece.landed:
+                (lowers.setdefault(key[1], []) if key[0] == "lower" else middles.setdefault(key[1:], [])).append(piece)
+    reached = set(lowers) | {k for k, _ in middles}      # the stretches some chain reaches
+    for k in scan.deflecting:
+        w_k, _, mu_b, mu_a = scan.corners[k]
+        uppers[k] = []
+        if k not in reached:
+            continue
+        for kind in scan.kinds:
+            for root in found[("upper-" + kind, k)]:
+                up = FreeEndShot(cell, kind, float(root), rtol, dense=False, stop_at=w_k)
+                count(up.nfev)
+                if up.ended == "interface" and abs(up.residual - mu_b / mu_a) < 1e-11:
+                    uppers[k].append(up)
+    deflected = []                                      # (interfaces of the stretches, lower, middles, upper)
+
+    def chains(path, lower, pieces):
+        """Every chain that continues the stretches ``path`` (bottom first) upward."""
+        k = path[-1]
+        for up in uppers[k] + [None]:
+            deflected.append((path, lower, pieces, up))
+        for (top, j), found_middles in middles.items():
+            if j == k:                                  # (assemble keeps those that leave each stretch inside r_a)
+                for middle in found_middles:
+                    chains(path + [top], lower, pieces + [middle])
+    for k, found_lowers in lowers.items():
+        for low in found_lowers:
+            chains([k], low, [])
+    stats = SolverStats("reverse", scan.shots + accurate[0], scan.nfev + accurate[1], time.perf_counter() - t0)
+    out = [shot.band(stats) for shot in refracted]
+    for path, low, pieces, up in deflected:
+        band = assemble(cell, [scan.corners[k] for k in path], low, pieces, up, rtol, stats)
+        if band is not None:
+            out.append(band)
+    if not out:
+        return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
+                            f"({stats.shots} shots)", stats=stats)
+    return MethodResult(Status.SUCCESS, tuple(sorted(out, key=lambda b: b.dissipation)), "", stats)
+
+
+def _quick(cell, key, scan, rtol, count):
+    """F(p), F'(p) of the family ``key`` from one accurate shot (:func:`eulag.shots.quickshot.land`)."""
+    name, k = (key[0], key[1]) if isinstance(key, tuple) else (key, -1)
+    top = cell.H + cell.surcharge
+
+    def free_end(kind, p, stop_at=None):
+        shot = FreeEndShot(cell, kind, float(p), rtol, dense=False, integrate=False)
+        if shot.y0 is None:
+            return shot
+        return quickshot.land(cell, shot.y0, rtol, cell.mu(top - shot.y0[1]), stop_at=stop_at)
+
+    def quick(p):
+        if name in scan.kinds:
+            got = free_end(name, p)
+            if isinstance(got, FreeEndShot):           # all on the series: no integration
+                return (got.residual, got.slope) if got.ended == "foot" else None
+            count(got.nfev)
+            return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
+        w_k, _, mu_b, mu_a = scan.corners[k]
+        if name == "corner":
+            got = quickshot.land(cell, [cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0], rtol, mu_b)
+            count(got.nfev)
+            return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
+        if name == "lower":
+            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b)
+            count(got.nfev)
+            return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
+        if name == "middle":                           # stopped at the stretch below, at its critical angle
+            w_j, _, mu_bj, mu_aj = scan.corners[key[2]]
+            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b, stop_at=w_j)
+            count(got.nfev)
+            if got.ended != "stopped":
+                return None
+            c, slope = refraction.stop_cos_and_slope(got.y)
+            return float(c) - mu_bj / mu_aj, float(slope)
+        got = free_end(name[len("upper-"):], p, stop_at=w_k)
+        if isinstance(got, FreeEndShot):               # all on the series: it meets no interface
+            return None
+        count(got.nfev)
+        if got.ended != "stopped":
+            return None
+        c, slope = refraction.stop_cos_and_slope(got.y)
+        return float(c) - mu_b / mu_a, float(slope)
+    return quick

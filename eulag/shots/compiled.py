@@ -1,0 +1,489 @@
+"""The shots compiled by numba (a runtime dependency; imported only when a kernel is first needed).
+
+:func:`eulag.shots.batch.descend_many` integrates a scan's shots as the columns of
+numpy arrays; a step then costs about a hundred small array operations, whatever
+the number of shots, and the accurate shots of scipy call back into Python for
+every right-hand side: Python overhead dominated a layered solve (the profile in
+the README).  This module runs the same algorithms shot by shot in compiled
+code, on the generated right-hand sides (:func:`eulag.equations._rhs.arc_rhs_variational_into`
+and the graph forms' ``_into``): the scan (the same Dormand-Prince 5(4) tableau
+and step control, the same events on the step's cubic Hermite interpolant, the
+same refraction with the Jacobi field's saltation: equal to the numpy scan to
+rounding), the accurate shots (:func:`shots`: the same, stepping onto each event
+instead of interpolating it), and the graph shots of a loaded cell
+(:func:`graph_integrate`).  Tested both ways; without numba (or with ``EULAG_COMPILED=0``)
+the numpy and scipy paths run.
+"""
+from __future__ import annotations
+
+import glob
+import importlib.util
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from eulag.equations import _rhs
+
+#: numba is installed (found without importing it: the import costs about 0.4 s, which a command
+#: that needs no kernel, a plain solve among them, should not pay).
+AVAILABLE = importlib.util.find_spec("numba") is not None
+#: The compiled paths run: numba is installed and ``EULAG_COMPILED=0`` is not set (False: the numpy
+#: and scipy paths, the same results to rounding; the tests switch it).
+ENABLED = AVAILABLE and os.environ.get("EULAG_COMPILED", "1") != "0"
+_told = False
+
+
+def enabled():
+    """Whether a compiled kernel runs (:data:`ENABLED`).  Where numba would run but is not
+    installed (a platform without its wheels), the first call says once on stderr that the numpy
+    path runs instead: the same bands, slower."""
+    global _told
+    if not ENABLED and not AVAILABLE and not _told and os.environ.get("EULAG_COMPILED", "1") != "0":
+        _told = True
+        print("eulag: numba is not installed here, so the numpy path runs (the same bands, slower)",
+              file=sys.stderr, flush=True)
+    return ENABLED
+
+# the codes of eulag.shots.batch.ENDED (kept equal by a test)
+_RUNNING, _FOOT, _AXIS, _SURFACE, _CRITICAL, _LOST, _STOPPED = range(7)
+
+#: Dormand-Prince 5(4) (the tableau of scipy's RK45), shared with eulag.shots.batch: nodes, stages (row j:
+#: the weights of stages 0 .. j-1), 5th-order weights, error weights (with the FSAL stage).
+DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+DP_A = np.array([[0, 0, 0, 0, 0], [1 / 5, 0, 0, 0, 0], [3 / 40, 9 / 40, 0, 0, 0],
+                 [44 / 45, -56 / 15, 32 / 9, 0, 0], [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+                 [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+
+
+def _rhs_scaled(y, out):
+    """d/dsigma of the state (ds = g dsigma, g = r w / (r + w)), as eulag.shots.batch._rhs_scaled."""
+    _rhs_into(y, out)
+    g = y[0] * y[1] / (y[0] + y[1])
+    for i in range(7):
+        out[i] *= g
+
+
+def _clip01(x):
+    """x clipped to [0, 1], NaN kept (as numpy.clip)."""
+    if x < 0.0:
+        return 0.0
+    if x > 1.0:
+        return 1.0
+    return x
+
+
+def hermite_crossing(theta, g0, g1, d0, d1, h):
+    """(value, d/dtheta) at fraction theta of a step of the cubic Hermite interpolant of a scalar
+    (g: its values at both ends, d: its derivatives): plain arithmetic, for arrays (eulag.shots.batch)
+    and, compiled, for one shot."""
+    t2 = theta * theta
+    value = ((2 * t2 * theta - 3 * t2 + 1) * g0 + (t2 * theta - 2 * t2 + theta) * h * d0
+             + (-2 * t2 * theta + 3 * t2) * g1 + (t2 * theta - t2) * h * d1)
+    slope = ((6 * t2 - 6 * theta) * g0 + (3 * t2 - 4 * theta + 1) * h * d0
+             + (-6 * t2 + 6 * theta) * g1 + (3 * t2 - 2 * theta) * h * d1)
+    return value, slope
+
+
+def _event_fraction(g0, g1, d0, d1, h):
+    """As eulag.shots.batch._event_fraction, for one shot."""
+    theta = _clip01(g0 / (g0 - g1)) if g0 != g1 else math.nan
+    for _ in range(6):
+        value, slope = _hermite_crossing(theta, g0, g1, d0, d1, h)
+        step = value / slope if slope != 0 else 0.0
+        theta = _clip01(theta - step)
+    return theta if math.isfinite(theta) else 1.0
+
+
+def _rk_step(y, f, h, K, tmp, y_new, f_new, A, B):
+    """One Dormand-Prince 5(4) step of size h from (y, f): y_new, f_new, and the stages in K."""
+    for i in range(7):
+        K[0, i] = f[i]
+    for st in range(1, 6):
+        for i in range(7):
+            acc = 0.0
+            for q in range(st):
+                acc += A[st, q] * K[q, i]
+            tmp[i] = y[i] + h * acc
+        _rhs_scaled(tmp, f_new)
+        for i in range(7):
+            K[st, i] = f_new[i]
+    for i in range(7):
+        acc = 0.0
+        for q in range(6):
+            if B[q] != 0.0:
+                acc += B[q] * K[q, i]
+        y_new[i] = y[i] + h * acc
+    _rhs_scaled(y_new, f_new)
+    for i in range(7):
+        K[6, i] = f_new[i]
+
+
+def _normal_sign(y):
+    """The sign of the Jacobi field's normal part dr sin(phi) + dw cos(phi) (its zeros: the Morse index)."""
+    v = y[4] * math.sin(y[2]) + y[5] * math.cos(y[2])
+    return 1 if v > 0 else (-1 if v < 0 else 0)
+
+
+def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
+             surface_w, inner, max_steps, exact, stop_k, A, B, E):
+    """The shots of eulag.shots.batch.descend_many, one after another: (ended, y, dissipation, above,
+    critical_at, sign_changes, nfev of each shot, steps).  ``exact``: land on every event by stepping to it (a
+    step of the integrator, not the interpolant: the accuracy of the step); ``stop_k``: the
+    interface where a shot stops (ended STOPPED) before refracting, or -1."""
+    n_if = w_iface.size - 1
+    m = y0.shape[1]
+    y_out = y0.copy()
+    ended = np.zeros(m, dtype=np.int64)
+    critical_at = -np.ones(m, dtype=np.int64)
+    changes = np.zeros(m, dtype=np.int64)
+    above = np.full((n_if, 7, m), np.nan)
+    dissipation = np.zeros(m)
+    atol = rtol * 1e-3
+    length = 500.0
+    nfev, steps_max = np.ones(m, dtype=np.int64), 0     # each shot's first evaluation
+    y, f, ye, fe, tmp = np.empty(7), np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    y_new, f_new, fa, fb = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    K, K2 = np.empty((7, 7)), np.empty((7, 7))
+    targets, comps, dirs = np.empty(4), np.array([1, 0, 1, 1]), np.array([1.0, -1.0, -1.0, 1.0])
+    if to_radius:
+        comps[0] = 0
+    for j in range(m):
+        for i in range(7):
+            y[i] = y0[i, j]
+        nxt = np.searchsorted(w_iface[:-1], y[1] * (1 + 1e-15), side="right")
+        mu, corners, code, s = mu_start[j], 0.0, _RUNNING, 0.0
+        last_sign, n_changes = _normal_sign(y), 0
+        start_cross = False
+        if start_on[j]:
+            k_on = np.searchsorted(w_iface[:-1], y[1], side="left")
+            if k_on < n_if:
+                nxt = k_on
+                start_cross = True
+                for i in range(7):
+                    ye[i] = y[i]
+        steps = 0
+        h = 0.1
+        first_pass = True
+        while True:
+            crossing = start_cross if first_pass else False
+            if not first_pass:
+                if code != _RUNNING or steps >= max_steps:
+                    break
+                steps += 1
+                _rk_step(y, f, h, K, tmp, y_new, f_new, A, B)
+                nfev[j] += 6
+                total = 0.0
+                for i in range(7):
+                    acc = 0.0
+                    for q in range(7):
+                        if E[q] != 0.0:
+                            acc += E[q] * K[q, i]
+                    scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+                    total += (h * acc / scale) ** 2
+                norm = math.sqrt(total / 7)
+                if not math.isfinite(norm):
+                    norm = math.inf
+                ok = norm <= 1.0
+                factor = 5.0 if norm == 0 else min(max(0.9 * norm ** -0.2, 0.2), 5.0)
+                h_old = h
+                h = h_old * factor if ok else h_old * min(factor, 0.5)
+                if not ok:
+                    if h_old < 1e-12:
+                        code = _LOST
+                    continue
+                # events: the first one met in the step ends it
+                targets[0] = 1.0 if to_radius else bottom
+                targets[1], targets[2], targets[3] = inner, surface_w, w_iface[nxt]
+                first, best = -1, math.inf
+                for e in range(4):
+                    c = comps[e]
+                    g0, g1 = y[c] - targets[e], y_new[c] - targets[e]
+                    if g0 * dirs[e] < 0 and g1 * dirs[e] >= 0:
+                        th = _event_fraction(g0, g1, f[c], f_new[c], h_old)
+                        if th < best:
+                            first, best = e, th
+                if first < 0:
+                    for i in range(7):
+                        y[i], f[i] = y_new[i], f_new[i]
+                    s += h_old
+                    if s > length:
+                        code = _LOST
+                    sign = _normal_sign(y)
+                    if sign != 0:
+                        if last_sign != 0 and sign != last_sign:
+                            n_changes += 1
+                        last_sign = sign
+                    continue
+                if exact:
+                    # step to the event: Newton on the step's length, the event component's rate known
+                    c, target = comps[first], targets[first]
+                    for _ in range(8):
+                        _rk_step(y, f, best * h_old, K2, tmp, ye, fe, A, B)
+                        nfev[j] += 6
+                        g = ye[c] - target
+                        if fe[c] == 0.0 or abs(g) <= 4e-16 * max(1.0, abs(target)):
+                            break
+                        best = _clip01(best - g / (h_old * fe[c]))
+                else:
+                    t2, t3 = best * best, best * best * best
+                    for i in range(7):
+                        ye[i] = ((2 * t3 - 3 * t2 + 1) * y[i] + (t3 - 2 * t2 + best) * h_old * f[i]
+                                 + (-2 * t3 + 3 * t2) * y_new[i] + (t3 - t2) * h_old * f_new[i])
+                s += best * h_old
+                sign = _normal_sign(ye)
+                if sign != 0:
+                    if last_sign != 0 and sign != last_sign:
+                        n_changes += 1
+                    last_sign = sign
+                if first < 3:
+                    if first == 0:
+                        ye[0 if to_radius else 1] = 1.0 if to_radius else bottom
+                    for i in range(7):
+                        y[i] = ye[i]
+                    code = (_FOOT, _AXIS, _SURFACE)[first]
+                    continue
+                crossing = True
+            if crossing:
+                # on the next interface: record, stop, or refract (Snell's law, the Jacobi field's saltation)
+                k = nxt
+                ye[1] = w_iface[k]
+                for i in range(7):
+                    above[k, i, j] = ye[i]
+                if k == stop_k:
+                    code = _STOPPED
+                    for i in range(7):
+                        y[i] = ye[i]
+                    continue
+                mu_b, mu_a = mu_b_iface[k], mu_a_iface[k]
+                cos_b = mu_a * math.cos(ye[2]) / mu_b
+                critical = abs(cos_b) > 1.0
+                phi_b = -math.acos(min(max(cos_b, -1.0), 1.0))
+                sp_a, sp_b = math.sin(ye[2]), math.sin(phi_b)
+                ds = ye[5] / sp_a
+                _rhs_into(ye, fa)
+                for i in range(7):
+                    tmp[i] = ye[i]
+                tmp[2] = phi_b
+                _rhs_into(tmp, fb)
+                dr_int = ye[4] + fa[0] * ds
+                dphi_b = (mu_a * sp_a / (mu_b * sp_b)) * (ye[6] + fa[2] * ds)
+                tmp[4] = dr_int - fb[0] * ds
+                tmp[5] = -fb[1] * ds
+                tmp[6] = dphi_b - fb[2] * ds
+                for i in range(7):
+                    if not math.isfinite(tmp[i]):
+                        critical = True
+                if not first_pass:
+                    nfev[j] += 3
+                if critical:
+                    code = _CRITICAL
+                    critical_at[j] = k
+                    for i in range(7):
+                        y[i] = ye[i]
+                else:
+                    corners += (mu_a - mu_b) * ye[3]
+                    for i in range(7):
+                        y[i] = tmp[i]
+                    mu = mu_b
+                    nxt += 1
+                    sign = _normal_sign(y)
+                    if sign != 0:
+                        if last_sign != 0 and sign != last_sign:
+                            n_changes += 1
+                        last_sign = sign
+                    if not first_pass:
+                        # the next step starts from the state below the interface: its first stage anew
+                        _rhs_scaled(y, f)
+                        nfev[j] += 1
+            if first_pass:
+                first_pass = False
+                _rhs_scaled(y, f)
+        if code == _RUNNING:
+            code = _LOST
+        ended[j] = code
+        changes[j] = n_changes
+        steps_max = max(steps_max, steps)
+        for i in range(7):
+            y_out[i, j] = y[i]
+        dissipation[j] = mu * y[3] + corners
+    return ended, y_out, dissipation, above, critical_at, changes, nfev, steps_max
+
+
+def _graph_rhs(which, x, y, out):
+    """The graph forms' right-hand sides: 0 the band r(w), 1 the cupola u(rho)."""
+    if which == 0:
+        _depth_into(x, y, out)
+    else:
+        _cupola_into(x, y, out)
+
+
+def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
+    """Dormand-Prince 5(4) from a to b on a graph form (no events): (end state, sign changes of the
+    Jacobi field y[3] at the steps, nfev, reached b)."""
+    n = y0.size
+    y, f, tmp, y_new, f_new = y0.copy(), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    K = np.empty((7, n))
+    atol = rtol * 1e-3
+    x, h = a, 0.01 * (b - a)
+    _graph_rhs(which, x, y, f)
+    nfev = 1
+    last_sign, changes = (1 if y[3] > 0 else (-1 if y[3] < 0 else 0)), 0
+    for _ in range(max_steps):
+        if (b - x) * (b - a) <= 0:
+            return y, changes, nfev, True
+        if (x + h - b) * (b - a) > 0:
+            h = b - x
+        for i in range(n):
+            K[0, i] = f[i]
+        for st in range(1, 6):
+            for i in range(n):
+                acc = 0.0
+                for q in range(st):
+                    acc += A[st, q] * K[q, i]
+                tmp[i] = y[i] + h * acc
+            _graph_rhs(which, x + DP_C[st] * h, tmp, f_new)
+            for i in range(n):
+                K[st, i] = f_new[i]
+        for i in range(n):
+            acc = 0.0
+            for q in range(6):
+                acc += B[q] * K[q, i]
+            y_new[i] = y[i] + h * acc
+        _graph_rhs(which, x + h, y_new, f_new)
+        nfev += 6
+        for i in range(n):
+            K[6, i] = f_new[i]
+        total = 0.0
+        for i in range(n):
+            acc = 0.0
+            for q in range(7):
+                acc += E[q] * K[q, i]
+            scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+            total += (h * acc / scale) ** 2
+        norm = math.sqrt(total / n)
+        if not math.isfinite(norm):
+            norm = math.inf
+        factor = 5.0 if norm == 0 else min(max(0.9 * norm ** -0.2, 0.2), 5.0)
+        if norm > 1.0:
+            h *= min(factor, 0.5)
+            if abs(h) < 1e-14 * max(1.0, abs(x)):
+                return y, changes, nfev, False
+            continue
+        x += h
+        for i in range(n):
+            y[i], f[i] = y_new[i], f_new[i]
+        sign = 1 if y[3] > 0 else (-1 if y[3] < 0 else 0)
+        if sign != 0:
+            if last_sign != 0 and sign != last_sign:
+                changes += 1
+            last_sign = sign
+        h *= factor
+    return y, changes, nfev, False
+
+
+_rhs_into = _rhs.arc_rhs_variational_into
+_hermite_crossing = hermite_crossing
+_depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
+_descend_compiled = _graph_compiled = None
+
+#: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
+#: measured by `eulag warm` with an empty cache; said on stderr before a compilation starts.
+COMPILE_SECONDS = 9
+
+
+def _cached():
+    """Whether numba's on-disk cache holds both kernels for this source and this Python (numba
+    keys its index by the source file's stamp; an index older than the source is stale)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    tag = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    source_time = os.path.getmtime(os.path.abspath(__file__))
+    for name in ("_descend", "_graph_integrate"):
+        index = glob.glob(os.path.join(here, "__pycache__", f"compiled.{name}-*.{tag}.nbi"))
+        if not index or max(os.path.getmtime(f) for f in index) < source_time:
+            return False
+    return True
+
+
+def load():
+    """Import numba and bind the kernels (compiling them where numba's cache has none): done on
+    the first call that needs a kernel, never at import.  Returns the seconds it took."""
+    global _descend_compiled, _graph_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
+    global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs
+    if _descend_compiled is not None:
+        return 0.0
+    t0 = time.perf_counter()
+    if not _cached():
+        print(f"eulag: compiling the numba kernels once (about {COMPILE_SECONDS} s; cached on disk for later "
+              "runs; `eulag warm` does it ahead)", file=sys.stderr, flush=True)
+    import numba
+    jit = numba.njit(cache=True, error_model="numpy")   # IEEE division, as numpy
+    # the callees first: numba resolves a kernel's globals when it compiles it
+    _rhs_into, _rhs_scaled, _clip01, _event_fraction = (
+        jit(_rhs_into), jit(_rhs_scaled), jit(_clip01), jit(_event_fraction))
+    _rk_step, _normal_sign, _hermite_crossing = jit(_rk_step), jit(_normal_sign), jit(hermite_crossing)
+    _depth_into, _cupola_into, _graph_rhs = jit(_depth_into), jit(_cupola_into), jit(_graph_rhs)
+    _descend_compiled, _graph_compiled = jit(_descend), jit(_graph_integrate)
+    return time.perf_counter() - t0
+
+
+def graph_integrate(which, y0, a, b, rtol):
+    """The compiled graph shot ('depth': the band r(w); 'cupola': u(rho)) from a to b: (end state,
+    Jacobi-field sign changes, nfev), or None where it failed (the step shrank to nothing)."""
+    load()
+    y, changes, nfev, ok = _graph_compiled(0 if which == "depth" else 1, np.array(y0, dtype=float), float(a),
+                                           float(b), float(rtol), MAX_STEPS_ACCURATE, DP_A, DP_B, DP_E)
+    return (y, int(changes), int(nfev)) if ok else None
+
+
+def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
+            surface_w, inner, max_steps, exact=False, stop_k=-1):
+    """The compiled shots (see :func:`eulag.shots.batch.descend_many` for the arguments, :func:`_descend`
+    for ``exact`` and ``stop_k``)."""
+    load()
+    return _descend_compiled(np.ascontiguousarray(y0, dtype=float), np.ascontiguousarray(mu_start, dtype=float),
+                             float(rtol), bool(to_radius), np.ascontiguousarray(start_on, dtype=np.bool_),
+                             np.asarray(w_iface, dtype=float), np.asarray(mu_b_iface, dtype=float),
+                             np.asarray(mu_a_iface, dtype=float), float(bottom), float(surface_w), float(inner),
+                             int(max_steps), bool(exact), int(stop_k), DP_A, DP_B, DP_E)
+
+
+#: How a shot ended, by code (the codes of eulag.shots.batch.ENDED, and 'stopped').
+ENDED = {_FOOT: "foot", _AXIS: "axis", _SURFACE: "surface", _CRITICAL: "critical", _LOST: "lost", _STOPPED: "stopped"}
+
+
+class Shot:
+    """One accurate compiled shot: ``ended`` (see :data:`ENDED`), the end state ``y`` (7,),
+    ``dissipation`` (mu-weighted, from the start), ``above`` (n_interfaces, 7): the state just above
+    each interface met (NaN elsewhere), ``critical_at`` (interface index or -1), ``sign_changes`` of
+    the Jacobi field's normal part along the shot, ``nfev``."""
+
+    def __init__(self, ended, y, dissipation, above, critical_at, sign_changes, nfev):
+        self.ended, self.y, self.dissipation, self.above = ended, y, dissipation, above
+        self.critical_at, self.sign_changes, self.nfev = critical_at, sign_changes, nfev
+
+
+def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=False, stop_at=None):
+    """Accurate compiled shots from the columns of ``y0s`` (7, m) (or one state), in one call: a
+    list of :class:`Shot`, each what it would be alone (the shots do not interact)."""
+    w_iface = np.array([c[0] for c in corners] + [np.inf])
+    stop_k = -1
+    if stop_at is not None:
+        hits = [k for k, c in enumerate(corners) if abs(c[0] - stop_at) <= 1e-14 * max(1.0, c[0])]
+        stop_k = hits[0] if hits else -1
+    y0s = np.asarray(y0s, dtype=float).reshape(7, -1)
+    m = y0s.shape[1]
+    ended, y, diss, above, critical_at, changes, nfev, _ = descend(
+        y0s, np.asarray(mu_starts, dtype=float) * np.ones(m), rtol, to_radius, np.zeros(m, dtype=bool),
+        w_iface, np.array([c[2] for c in corners] + [1.0]), np.array([c[3] for c in corners] + [1.0]),
+        bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k)
+    return [Shot(ENDED[int(ended[j])], y[:, j], float(diss[j]), above[:, :, j], int(critical_at[j]), int(changes[j]),
+                 int(nfev[j])) for j in range(m)]
+
+
+#: Steps of one accurate shot at most (at rtol 1e-13 a band takes a few hundred).
+MAX_STEPS_ACCURATE = 20000

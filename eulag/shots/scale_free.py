@@ -1,0 +1,213 @@
+"""The plain cell's scale-free shots: one trajectory per kind gives every cell.
+
+In the plain cell D scales as lambda**4 under a dilation, so one shot from the surface (open) or
+the axis (closed) in scaled variables carries the whole family of bands; a cell's bands are the
+points where the family's trajectory meets r = R_s (:func:`family_bands`).  The shot is cached
+per process (:func:`scale_free_shot`), which makes the plain cell's fast path.
+"""
+from __future__ import annotations
+
+import bisect
+import functools
+import math
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from eulag.equations import _rhs
+from eulag.model import SolveError
+from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, brentq, make_band
+from eulag.shots.free_ends import SERIES_HANDOVER, _series_piece, regular_start, series_point
+
+#: Scale-free shots stop when r reaches this: bands with R_c (or apex depth)
+#: below 1e-9 R_s are not resolved; their H/R_s differs from 1/sqrt(2) by < 1e-17.
+FAR_RADIUS = 1e9
+
+
+def fold_function(y):
+    """r**2 d(w/r)/ds along a scale-free shot: its zeros are the folds of H/R_s.
+
+    It is also the normal component of the dilation about the corner (0, H),
+    the Jacobi field of the plain cell's family at fixed H; its zeros inside
+    a band count the band's Morse index.
+    """
+    r, w, phi = y[0], y[1], y[2]
+    return -r * np.sin(phi) - w * np.cos(phi)
+
+
+# ----------------------------------------------------------------- scale-free shots (plain cell)
+
+class ScaleFreeShot:
+    """The plain cell's regular band of one kind, from its singular end out to r = FAR_RADIUS.
+
+    Attributes: ``kind``, ``sol`` (dense output of (r, w, phi, D) in arc
+    length s from the series hand-over), ``s`` and ``y`` (the step nodes),
+    ``folds`` (arc lengths where H/R_s = w/r is stationary), ``nfev``.
+    """
+
+    def __init__(self, kind, rtol=DEFAULT_RTOL, events=(), stop_at_fold=False):
+        self.kind = kind
+        self.rtol = rtol
+        far = lambda s, y: y[0] - FAR_RADIUS
+        far.terminal = True
+        fold = lambda s, y: fold_function(y)
+        fold.terminal = stop_at_fold     # the branch of minima ends at its first fold
+        sol = solve_ivp(_rhs.arc_rhs, (0.0, 10 * FAR_RADIUS), regular_start(kind, SERIES_HANDOVER[kind]),
+                        method="DOP853", rtol=rtol, atol=rtol * 1e-3, dense_output=True,
+                        events=[far, fold, *events])
+        if sol.status != 1:
+            raise SolveError(f"scale-free {kind} shot (DOP853, rtol={rtol:g}) did not reach "
+                             f"r = {FAR_RADIUS:g}: {sol.message}")
+        self.sol = sol.sol
+        self.s, self.y = sol.t, sol.y
+        self.folds = sol.t_events[1]
+        self.event_times = sol.t_events[2:]
+        self.nfev = sol.nfev
+
+    @staticmethod
+    def series_crossing(kind, k):
+        """Series parameter x of a crossing w = k r inside the series segment, or None."""
+        x0 = SERIES_HANDOVER[kind]
+        if kind == "open":
+            g = lambda x: x - k * series_point("open", x)[0]
+            if g(x0) <= 0:
+                return None
+            return brentq(g, 0.0, x0, xtol=1e-300, rtol=1e-15)
+        g = lambda x: series_point("closed", x)[1] - k * x
+        if g(x0) >= 0:
+            return None
+        # g > 0 at x = 1/(2k), half the leading-order root 1/k.
+        return brentq(g, min(x0, 0.5 / k), x0, xtol=1e-300, rtol=1e-15)
+
+    def crossings(self, k):
+        """Arc lengths s where the shot meets w = k r, sorted."""
+        return sorted(self.crossings_many(np.array([float(k)]))[1].tolist())
+
+    def crossings_many(self, ks):
+        """Every crossing for every k in ``ks`` at once: (index into ks, arc length s).
+
+        H/R_s = w/r is monotone between folds, so with the folds added to the
+        step nodes each crossing shows as one sign change of w/r - k (found for
+        all k at once), refined by Newton on the dense output (its tangent gives
+        d(w/r)/ds), safeguarded by the bracket.
+        """
+        ks = np.asarray(ks, dtype=float)
+        if not hasattr(self, "_breaks"):
+            s = np.union1d(self.s, self.folds)
+            y = self.sol(s)
+            self._breaks = (s, y[1] / y[0])
+        s, ratio = self._breaks
+        g = ratio[None, :] - ks[:, None]
+        ki, si = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
+        t = np.array([self._refine(ks[n], s[i], s[i + 1], g[n, i]) for i, n in zip(si, ki)])
+        exact = np.nonzero(g == 0.0)
+        ki = np.concatenate([ki, exact[0]])
+        t = np.concatenate([t, s[exact[1]]])
+        return ki, t
+
+    def _refine(self, k, a, b, ga):
+        """Root of w/r - k on [a, b] (one sign change): Newton with bisection as the safeguard."""
+        sa = math.copysign(1.0, ga)
+        t = 0.5 * (a + b)
+        for _ in range(60):
+            r, w, phi, _ = self.state_at(t)
+            g = w / r - k
+            if g == 0.0:
+                return t
+            if math.copysign(1.0, g) == sa:
+                a = t
+            else:
+                b = t
+            dg = (-math.sin(phi) * r - w * math.cos(phi)) / (r * r)
+            step = g / dg if dg != 0.0 else math.inf
+            new = t - step
+            if not a < new < b:
+                new = 0.5 * (a + b)
+            if abs(new - t) <= 4e-16 * max(1.0, abs(t)) or b - a <= 4e-16 * max(1.0, abs(t)):
+                return new
+            t = new
+        return t
+
+    def state_at(self, t):
+        """``sol(t)`` at one arc length, as floats, to the last bit: the same DOP853 interpolant
+        (the step scipy would pick) in float arithmetic, without scipy's Python layers around it
+        (a crossing's Newton and a band's end evaluate it a few times each)."""
+        if not hasattr(self, "_nodes"):
+            self._nodes, self._steps = self.sol.ts.tolist(), {}
+        seg = min(max(bisect.bisect_left(self._nodes, t) - 1, 0), len(self._nodes) - 2)
+        step = self._steps.get(seg)
+        if step is None:
+            p = self.sol.interpolants[seg]
+            step = self._steps[seg] = (float(p.t_old), float(p.h), p.F[::-1].tolist(), p.y_old.tolist())
+        t_old, h, coefficients, y_old = step
+        x = (t - t_old) / h
+        y0 = y1 = y2 = y3 = 0.0
+        for n, (f0, f1, f2, f3) in enumerate(coefficients):     # as Dop853DenseOutput, one point
+            m = x if n % 2 == 0 else 1 - x
+            y0, y1, y2, y3 = (y0 + f0) * m, (y1 + f1) * m, (y2 + f2) * m, (y3 + f3) * m
+        return y0 + y_old[0], y1 + y_old[1], y2 + y_old[2], y3 + y_old[3]
+
+    def states_on_steps(self, i, t):
+        """The dense output at arc lengths ``t`` (m,), each t[j] on the step that ends at node i[j]:
+        scipy's DOP853 interpolants evaluated all at once (calling ``sol`` costs a Python call per step)."""
+        if not hasattr(self, "_stacked"):
+            parts = self.sol.interpolants
+            self._stacked = (np.array([p.t_old for p in parts]), np.array([p.h for p in parts]),
+                             np.stack([p.F for p in parts]), np.stack([p.y_old for p in parts]))
+        t_old, h, F, y_old = self._stacked
+        seg = np.asarray(i) - 1
+        x = ((np.asarray(t) - t_old[seg]) / h[seg])[:, None]
+        y = np.zeros((x.shape[0], y_old.shape[1]))
+        for n, q in enumerate(reversed(range(F.shape[1]))):     # as Dop853DenseOutput, vectorised over steps
+            y += F[seg, q]
+            y *= x if n % 2 == 0 else 1 - x
+        return (y + y_old[seg]).T
+
+    def morse_index(self, s):
+        """Folds strictly between the singular end and arc length s."""
+        return int(np.count_nonzero(self.folds < s))
+
+
+@functools.lru_cache(maxsize=8)
+def scale_free_shot(kind, rtol=DEFAULT_RTOL):
+    """The cached scale-free regular band of ``kind`` ('open' or 'closed')."""
+    t0 = time.perf_counter()
+    shot = ScaleFreeShot(kind, rtol)
+    shot.seconds = time.perf_counter() - t0
+    return shot
+
+
+def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
+    """The band of the plain cell through the scale-free shot at arc length s (or series x)."""
+    k = cell.H
+    if x is not None:                      # crossing inside the series segment
+        r_u, w_u = (float(v) for v in series_point(kind, x))
+        series = _rhs.open_series if kind == "open" else _rhs.closed_series
+        delta, _, diss = series(x)
+        lam = 1.0 / r_u
+        pieces = [(1.0, _series_piece(kind, x, 0.0, lam, k))]
+        index = 0
+    else:
+        r_u, w_u, _, diss = shot.state_at(s)
+        delta = r_u - 1.0 if kind == "open" else w_u - 1.0
+        lam = 1.0 / r_u
+        ode = lambda tau, s=s: (lambda y: (lam * y[0], k - lam * y[1]))(shot.sol(s * (1.0 - np.asarray(tau))))
+        pieces = [(s, ode), (SERIES_HANDOVER[kind], _series_piece(kind, SERIES_HANDOVER[kind], 0.0, lam, k))]
+        index = shot.morse_index(s)
+    if kind == "open":
+        R_c, h_top, deficit = lam, k, delta / (1.0 + delta)
+    else:
+        R_c, h_top, deficit = 0.0, delta * lam, 1.0
+    return make_band(cell, kind, R_c, h_top, diss * lam**4, deficit, index, PiecewiseCurve(pieces), stats)
+
+
+def family_bands(cell, kind, shot, stats):
+    """Every band of ``kind`` in the plain cell on the scale-free shot."""
+    k = cell.H
+    bands = []
+    x = ScaleFreeShot.series_crossing(kind, k)
+    if x is not None:
+        bands.append(band_on_shot(kind, shot, cell, x=x, stats=stats))
+    bands += [band_on_shot(kind, shot, cell, s=s, stats=stats) for s in shot.crossings(k)]
+    return bands
