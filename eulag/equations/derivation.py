@@ -4,7 +4,7 @@ Everything numeric in eulag is derived here from one expression, the
 weight of the sliding model (friction coefficient times lever arm squared
 times pressure),
 
-    n(r, h) = mu * r**2 * (H + h0 - h),        L(h, r, r') = n sqrt(1 + r'**2),
+    n(r, h) = mu * r^2 * (H + h0 - h),        L(h, r, r') = n sqrt(1 + r'^2),
 
 with h0 = P0/(rho g) the surcharge (0 for the plain cell) and mu the friction
 coefficient of the layer (1 in the bottom layer, constant inside a layer).
@@ -95,7 +95,7 @@ def plain(expr):
 
 
 def lagrangian():
-    """L(h, r, r') = mu r**2 sqrt(1 + r'**2) (H + h0 - h), the band as a graph r(h)."""
+    """``L(h, r, r') = mu r**2 sqrt(1 + r'**2) (H + h0 - h)``, the band as a graph r(h)."""
     return weight(r(h), h) * sp.sqrt(1 + r(h).diff(h) ** 2)
 
 
@@ -226,7 +226,7 @@ def wall_contact_condition():
     R_i), so the endpoint formula gives dD/dh_w = (L - r' dL/dr') - mu_w R_i**2 (H + h0 - h_w);
     setting it to zero, the weight mu R_i**2 w cancels and leaves
 
-        1/sqrt(1 + r'**2) = mu_w/mu:
+        ``1/sqrt(1 + r'**2) = mu_w/mu``:
 
     the tangent's vertical component at the contact is mu_w/mu (cos a = mu_w/mu, a the angle
     from the vertical), so a frictionless wall is met horizontally and mu_w = mu tangentially;
@@ -257,7 +257,7 @@ def wall_contact_condition():
 def jacobi_equation():
     """The accessory (Jacobi) equation of the second variation along an extremal r(h).
 
-    delta**2 D = integral (P eta'**2 + Q eta**2) dh with P = L_pp and
+    ``delta**2 D = integral (P eta'**2 + Q eta**2) dh`` with P = L_pp and
     Q = L_rr - d/dh L_rp; its Euler-Lagrange equation (P eta')' - Q eta = 0 is
     returned solved for eta'' (r'' eliminated with the Euler-Lagrange
     equation) as a function of (w, r, p, eta, eta_h = eta').  A band's Morse
@@ -487,11 +487,11 @@ def segment_weight():
 
 
 def large_load_limit():
-    """p = h0/R_s -> infinity: the weight tends to h0 mu r**2 (uniform pressure).
+    """p = h0/R_s -> infinity: the weight tends to ``h0 mu r**2`` (uniform pressure).
 
     Returns (limit of weight / h0, the Euler-Lagrange r'' of that weight); the
     surface condition stays r'(H) = 0.  The band then no longer feels gravity:
-    it minimises the r**2-weighted length, r'' = 2 (1 + r'**2) / r.
+    it minimises the ``r**2``-weighted length, ``r'' = 2 (1 + r'**2) / r``.
     """
     limit_weight = sp.limit(weight(r_, h) / h0, h0, sp.oo)
     rhs = sp.limit(euler_lagrange_rhs().subs(w, H + h0 - h), h0, sp.oo)

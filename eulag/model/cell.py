@@ -4,7 +4,7 @@ A split-bottom cell is filled to height H over a disk of radius R_s, perhaps
 under a surcharge P0 = rho g h0 on its surface and with horizontal layers of
 different friction.  A narrow shear band r(h) from (R_s, 0) makes stationary
 
-    D[r] = integral mu(h) r**2 sqrt(1 + r'**2) (H + h0 - h) dh
+    D[r] = integral mu(h) r^2 sqrt(1 + r'^2) (H + h0 - h) dh
 
 (Coulomb friction under hydrostatic pressure; :mod:`eulag.equations.derivation` holds
 the equations).  D scales as lambda**4 when every length scales by lambda, so
@@ -155,9 +155,11 @@ class Cell:
         mu_w, the friction of the grains on the cylinder relative to the bottom
         layer's 1; required with ``inner_radius`` > 0, and only then.
 
+    Notes
+    -----
     All input checks live here: bad input raises ValueError naming the
     argument.  The cell knows its symmetry (:attr:`scale_free`): D scales as
-    lambda**4 under a common dilation of every length, so bands depend only on
+    ``lambda**4`` under a common dilation of every length, so bands depend only on
     :meth:`unit`; the plain cell then depends on H/Rs alone.
     """
     H: float

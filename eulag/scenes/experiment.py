@@ -54,7 +54,7 @@ def comparison_table(ratios=np.round(np.arange(0.1, 0.71, 0.05), 2)):
 
 
 def surface_bulk_residual(H, fractions=(0.2, 0.4, 0.6, 0.8), Rs=1.0, method="bvp"):
-    """max |R_c(R_s, H) - R_c(r(h), H - h)| over heights h = fraction * H (model bands).
+    """max ``|R_c(R_s, H) - R_c(r(h), H - h)|`` over heights h = fraction * H (model bands).
 
     The upper cells are solved by a second method (collocation by default),
     so the check does not reuse the scale-free shot that made the band.

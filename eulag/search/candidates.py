@@ -46,7 +46,7 @@ piece of :mod:`eulag.search.deflection`).
 shots land, and the scan knows F and its derivative F' (the Jacobi field at
 the landing) at every point.  An interval between two scan points with no
 sign change of F is accepted only if F cannot reach zero inside it when
-|F''| is at most twice the largest divided difference of F' over the
+``|F''|`` is at most twice the largest divided difference of F' over the
 interval and its neighbours; otherwise it is bisected, up to
 :data:`CERTIFY_ROUNDS` times.  Where a range of landed shots ends (a
 critical angle, a shot that turns back), the last interval is cut into

@@ -10,7 +10,7 @@ dh/ds = sin(phi) < 0, so sin a = -cos(phi) and Snell's law reads
 
     mu_below cos(phi_below) = mu_above cos(phi_above).
 
-When |mu_above cos(phi_above)| > mu_below no band continues below: the shot
+When ``|mu_above cos(phi_above)| > mu_below`` no band continues below: the shot
 ends as 'critical'.
 
 The Jacobi field (dr, dw, dphi) carried by the variational equations jumps

@@ -19,8 +19,10 @@ The cell through the point (radius, depth) has H/R_s = depth/radius; a band
 at H/R_s = k is a root of depth - k radius.
 
 Loaded open band (surcharge head p = h0/R_s), as r(d) of the depth d below
-the surface, head w = p + d, a regular end r(0) = R_c, r_d(0) = 0:
+the surface, head w = p + d, a regular end r(0) = R_c, r_d(0) = 0::
+
     r_dd = (1 + r_d**2) (2/r - r_d/w),   D_d = r**2 w sqrt(1 + r_d**2)
+
 Loaded cupola: the plain cupola of height H + h0 (the head is all that
 enters the equation), provided its apex lies below the surface.
 
