@@ -67,3 +67,16 @@ def test_layer_map_boundaries_table_has_one_column_per_header_name(tmp_path):
     assert screen[1][:2] == ["0.25", "0.1"]
     table = dict(zip(rows[0], rows[1]))
     assert table["row"] == "cell" and float(table["mu_ratio"]) == 0.25 and float(table["height_fraction"]) == 0.1
+
+
+def test_json_names_the_unit_of_every_angle():
+    """Angles go out in radians with the unit in the key; the screen prints the same in degrees."""
+    import json
+    import math
+    out = run("solve", "--H", "0.5", "--layer", "0.25:0.5", "--json")
+    crossing = json.loads(out.stdout)["best"]["crossings"][0]
+    assert "angle_below" not in crossing and {"angle_below_rad", "angle_above_rad"} <= set(crossing)
+    screen = run("solve", "--H", "0.5", "--layer", "0.25:0.5").stdout
+    degrees = float(screen.split("angle from the vertical ")[1].split(" deg below")[0])
+    assert math.isclose(math.degrees(crossing["angle_below_rad"]), degrees, abs_tol=1e-6)
+    assert "contact_angle_rad" in json.loads(out.stdout)["best"]

@@ -48,7 +48,7 @@ def loose_fold(p, count=None):
 
 
 #: The nodes computed so far in this process: index -> (H2, shots, nfev spent on it).
-_NODES = {}
+_NODES: dict[int, tuple[float, int, int]] = {}
 
 
 def _node(i):

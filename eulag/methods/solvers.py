@@ -12,11 +12,15 @@ from __future__ import annotations
 import dataclasses
 import time
 import warnings
-from typing import Protocol, runtime_checkable
+from typing import Optional, Protocol, Sequence, Tuple, Union, runtime_checkable
 
 from eulag.methods import family, forward, reverse
-from eulag.model import Cell, IncompleteSearchWarning, MethodResult, SolveError, as_cell, check_rtol
+from eulag.model import Band, Cell, IncompleteSearchWarning, MethodResult, SolveError, as_cell, check_rtol
 from eulag.shots import common
+
+
+#: Friction layers: (height, mu) pairs, heights increasing (lengths in the units of R_s).
+Layers = Sequence[Tuple[float, float]]
 
 
 @runtime_checkable
@@ -110,8 +114,9 @@ def _raise(solver, cell, rtol, results):
     raise SolveError(f"{solver.name} (rtol={rtol:g}) in the cell {cell.describe()}: {said}")
 
 
-def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, method=None,
-              rtol=None):
+def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
+              inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
+              rtol: Optional[float] = None) -> list[Band]:
     """Every extremal band of the cell, sorted by dissipation.
 
     Parameters
@@ -165,8 +170,9 @@ def extremals(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_fri
     return _scaled(bands, cell)
 
 
-def solve(H, Rs=1.0, *, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, method=None,
-          rtol=None):
+def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
+          inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
+          rtol: Optional[float] = None) -> Band:
     """The band of least dissipation in the cell.
 
     It is a local minimum, so only the stable band of each kind is computed

@@ -217,7 +217,8 @@ class Band:
             segments=tuple(g.scaled(f) for g in self.segments))
 
     def summary(self):
-        """A dict of the scalar fields (for JSON and CSV)."""
+        """A dict of the scalar fields (for JSON and CSV): lengths in the units of R_s, D in R_s**4,
+        the contact angle in radians (``contact_angle_rad``), ``seconds`` of wall time."""
         return {
             "kind": self.kind, "H": self.H, "Rs": self.Rs, "H_over_Rs": self.ratio,
             "surcharge": self.surcharge,
@@ -225,7 +226,7 @@ class Band:
             "deficit": self.deficit, "stable": self.stable, "morse_index": self.morse_index,
             "crossings": len(self.crossings), "deflected": self.deflected,
             "inner_radius": self.cell.inner_radius if self.cell is not None else 0.0,
-            "contact_angle": self.contact_angle,
-            "method": self.stats.method, "shots": self.stats.shots,
+            "contact_angle_rad": self.contact_angle,
+            "method": self.stats.method, "not_searched": self.stats.not_searched, "shots": self.stats.shots,
             "nfev": self.stats.nfev, "seconds": self.stats.seconds,
         }

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import Any, Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -67,8 +68,10 @@ def _fold_band(kind, rtol):
     return dataclasses.replace(band, morse_index=0, stable=True)
 
 
-def transition(Rs=1.0, surcharge=0.0, rtol=None, *, inner_radius=0.0, wall_friction=None, layers=(),
-               H_range=None, num=40, progress=None):
+def transition(Rs: float = 1.0, surcharge: float = 0.0, rtol: Optional[float] = None, *, inner_radius: float = 0.0,
+               wall_friction: Optional[float] = None, layers: Sequence[Tuple[float, float]] = (),
+               H_range: Optional[Tuple[float, float]] = None, num: int = 40,
+               progress: Optional[Callable[[int, int], None]] = None) -> Any:
     """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
 
     The folds are the first stationary points of H/R_s = w/r along the

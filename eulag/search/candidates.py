@@ -78,6 +78,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from typing import Optional
 
 import numpy as np
 
@@ -110,9 +111,9 @@ class Family:
     """One family of chains: its name, its parameter range, and its scan points so far."""
     name: str                  # 'open', 'closed', 'lower' (a stretch's piece below) or 'upper-open'/'upper-closed'
     interface: int = -1        # index of the interface (w increasing) for 'lower' and 'upper-*'
-    params: np.ndarray = None
-    value: np.ndarray = None   # the residual F (NaN where the shot did not land)
-    slope: np.ndarray = None   # dF/dparam
+    params: Optional[np.ndarray] = None
+    value: Optional[np.ndarray] = None   # the residual F (NaN where the shot did not land)
+    slope: Optional[np.ndarray] = None   # dF/dparam
 
     def add(self, params, value, slope):
         if self.params is None:

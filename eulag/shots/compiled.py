@@ -393,7 +393,12 @@ _descend_compiled = _graph_compiled = None
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
 #: measured by `eulag warm` with an empty cache; said on stderr before a compilation starts.
-COMPILE_SECONDS = 9
+COMPILE_SECONDS = 8
+
+
+def cache_folder():
+    """Where numba keeps this module's compiled kernels."""
+    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
 
 
 def _cached():

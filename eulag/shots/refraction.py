@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Optional
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -155,7 +156,7 @@ class Descent:
     crossings: list = dataclasses.field(default_factory=list)
     stages: list = dataclasses.field(default_factory=list)
     critical_at: float = math.nan
-    sign_changes: int = None      # counted by the compiled shot (which keeps no signs)
+    sign_changes: Optional[int] = None      # counted by the compiled shot (which keeps no signs)
 
     def morse_sign_changes(self):
         if self.sign_changes is not None:

@@ -27,13 +27,6 @@ METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA",
 NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer",
                    "--inner-radius", "--wall-friction", "--workers", "--num-mu", "--num-height", "--scan")
 SWEEP_MAX = 100000
-#: Seconds per load of a phase diagram and per value of a Couette diagram on this machine (measured),
-#: for the progress estimates.
-PHASE_SECONDS, WALL_SECONDS = 1.0, 1.0
-#: Seconds of one loaded transition and of drawing its branches (measured, for the estimate).
-LOADED_PHASE_SECONDS, LOADED_PLOT_SECONDS = 1, 5
-#: Seconds of a layered transition with 40 scan cells and its changes located (measured).
-LAYERED_PHASE_SECONDS = 30
 
 
 class UsageError(Exception):
@@ -107,6 +100,27 @@ def _layer(text):
 
 def _progress(message):
     print(f"eulag: {message}", file=sys.stderr, flush=True)
+
+
+#: Set by --quiet: no progress bars.
+QUIET = False
+
+
+@contextlib.contextmanager
+def progress_bar(what, total, unit):
+    """A tqdm bar on stderr (rate and time left), updated by the callback ``progress(i, n)`` it
+    yields; silent when stderr is not a terminal or with --quiet."""
+    from tqdm import tqdm
+    bar = tqdm(total=total, desc=f"eulag: {what}", unit=unit, file=sys.stderr, leave=False,
+               disable=True if QUIET else None, dynamic_ncols=True)
+
+    def progress(i, n):
+        bar.total = n
+        bar.update(i - bar.n)
+    try:
+        yield progress
+    finally:
+        bar.close()
 
 
 def output_file(path, name):
@@ -357,6 +371,12 @@ def build_parser():
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)
 
+    p = sub.add_parser("warm", help="compile numba's kernels now (once per install; about 8 s)", description=(
+        "Compile the numba kernels of layered, loaded and Couette cells into numba's on-disk cache, "
+        "so that no later call pays the compilation (a first call that needs a kernel would "
+        "otherwise compile it, saying so on stderr).  Prints the seconds it took."))
+    p.set_defaults(run=run_warm)
+
     p = sub.add_parser("figures", help="recompute the paper's figures", description=(
         "Recompute the paper's Figs. 2-5 (fig2, fig3, fig4, fig5) and limits (the asymptotic "
         "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection, "
@@ -365,6 +385,9 @@ def build_parser():
         "PNG and PDF, with captions in index.md."))
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
     p.set_defaults(run=run_figures)
+    for name in ("phase", "phase-diagram", "sweep", "layer-map", "bench", "figures"):
+        sub.choices[name].add_argument("--quiet", action="store_true",
+                                       help="no progress bar on stderr (there is none when stderr is not a terminal)")
     return parser
 
 
@@ -374,9 +397,12 @@ def run_solve(args):
     plot_path = _plot_path(args.plot)
     # the cell checks its input before the solvers (and scipy) are imported
     cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer), *_wall(args, _positive_Rs(args.Rs)))
+    _single_call_path(cell)
     from eulag.methods import solvers
     if args.method and args.method.startswith(("forward", "direct")):
-        _progress(f"{args.method} scans or descends: a few seconds or more")
+        _progress(f"{args.method} " + ("integrates implicitly, step by step in Python: a minute or more"
+                                       if args.method == "forward-Radau" else
+                                       "scans or descends: seconds"))
     with warnings.catch_warnings():             # said once below, in the CLI's own words
         warnings.simplefilter("ignore", IncompleteSearchWarning)
         bands = solvers.extremals(cell, method=args.method, rtol=args.rtol)
@@ -412,9 +438,25 @@ def run_solve(args):
     return 0
 
 
+def _single_call_path(cell):
+    """One cell in a fresh process: the numpy path where loading numba would not repay itself.
+
+    Measured side by side in fresh processes with numba's cache warm (benchmarks/cold_calls.py):
+    loading numba and its cached kernels costs about 0.5 s, more than a two-layer or Couette
+    solve spends in its shots on the numpy path, while a loaded cell's branch walk repays it.
+    ``EULAG_COMPILED`` set explicitly (0 or 1) overrides the choice.
+    """
+    import os
+    from eulag.shots import compiled
+    if "EULAG_COMPILED" not in os.environ and not cell.surcharge:
+        compiled.ENABLED = False
+
+
 def _details(b):
     out = b.summary()
-    out["crossings"] = [dataclasses.asdict(c) for c in b.crossings]
+    # angles in radians, said in their keys (the screen prints degrees)
+    out["crossings"] = [{(f"{k}_rad" if k.startswith("angle") else k): v for k, v in dataclasses.asdict(c).items()}
+                        for c in b.crossings]
     out["segments"] = [dataclasses.asdict(g) for g in b.segments]
     return out
 
@@ -449,7 +491,7 @@ def _positive_Rs(Rs):
 
 
 def run_derive(args):
-    _progress("deriving with SymPy (about 10 s)")
+    _progress("deriving with SymPy")
     import sympy as sp
 
     from eulag.equations import derivation as d
@@ -527,9 +569,9 @@ def run_phase(args):
     if plot_path and not args.surcharge:
         output_file(_profiles_path(plot_path), "plot")
     if args.surcharge:
-        _progress(f"tracing the branches under the load (about {LOADED_PHASE_SECONDS + (LOADED_PLOT_SECONDS if plot_path else 0)} s)")
+        _progress("tracing the branches under the load")
     elif plot_path:
-        _progress("drawing Figs. 4 and 5 (about 5 s)")
+        _progress("drawing Figs. 4 and 5")
     tr = branches.transition(args.Rs, surcharge=args.surcharge)
     if _write_record(args, tr):
         return _phase_plots(tr, plot_path)
@@ -583,9 +625,9 @@ def _layered_phase(args, inner):
         raise ValueError("--plot draws the plain or loaded cell's branches; with --layer use --csv or --json")
     Cell(max(h for h, _ in args.layer) * 1.001, args.Rs, args.surcharge, tuple(args.layer))   # checks, first
     num, H_range = _layered_scan(args)
-    _progress(f"{num} layered cells and the changes between them, about "
-              f"{max(1, round(LAYERED_PHASE_SECONDS * (num + 20) / 60))} s")
-    tr = branches.transition(args.Rs, args.surcharge, layers=tuple(args.layer), num=num, H_range=H_range)
+    with progress_bar("layered transition", num, "cell") as progress:
+        tr = branches.transition(args.Rs, args.surcharge, layers=tuple(args.layer), num=num, H_range=H_range,
+                                 progress=progress)
     header = ["H", "what", "band_before", "band_after", "D_before", "D_after"]
     rows = [[e.H, e.what, e.type_before, e.type_after, _dissipation(e.before), _dissipation(e.after)]
             for e in tr.events]
@@ -679,11 +721,9 @@ def run_phase_diagram(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     loads = np.linspace(0.0, args.max_load, args.num)
-    _progress(f"{args.num} loads, about {max(1, round(PHASE_SECONDS * args.num / args.workers))} s")
-    with _pool(args) as executor:
+    with _pool(args) as executor, progress_bar("phase diagram", args.num, "load") as progress:
         rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
-                for t in branches.phase_diagram(loads, progress=lambda i, n: _progress(f"{i}/{n} loads")
-                                                if i % 5 == 0 and i < n else None, executor=executor)]
+                for t in branches.phase_diagram(loads, progress=progress, executor=executor)]
     header = ["h0_over_Rs", "H1", "H1_kind", "H_star", "H2"]
     _write_csv(csv_path, header, rows)
     if args.json:
@@ -711,13 +751,10 @@ def _layered_diagram(args):
     csv_path = output_file(args.csv, "csv")
     args.Rs = 1.0
     num, H_range = _layered_scan(args)
-    _progress(f"{args.num} layered transitions, about "
-              f"{max(1, round(LAYERED_PHASE_SECONDS * (num + 20) / 60 * args.num / args.workers))} s")
     loads = np.linspace(0.0, args.max_load, args.num)
-    with _pool(args) as executor:
+    with _pool(args) as executor, progress_bar("layered transitions", args.num, "load") as progress:
         per_load = branches.layered_phase_diagram(loads, tuple(args.layer), H_range=H_range, num=num,
-                                                  executor=executor,
-                                                  progress=lambda i, n: _progress(f"{i}/{n} loads") if i < n else None)
+                                                  executor=executor, progress=progress)
     rows = [list(r) for changes in per_load for r in changes]
     header = ["h0_over_Rs", "H", "what", "band_before", "band_after", "D_before", "D_after"]
     _write_csv(csv_path, header, rows)
@@ -754,12 +791,9 @@ def _wall_diagram(args):
     plot_path = _plot_path(args.plot)
     values = (np.linspace(0.0, args.max_load, args.num) if args.vary == "load"
               else couette.diagram_values(args.vary, args.num))
-    _progress(f"{args.num} Couette cells, about {max(1, round(WALL_SECONDS * args.num / args.workers))} s")
-    with _pool(args) as executor:
+    with _pool(args) as executor, progress_bar("Couette diagram", args.num, "cell") as progress:
         diagram = couette.wall_diagram(args.vary, values, inner_radius=args.inner_radius,
-                                       wall_friction=args.wall_friction, executor=executor,
-                                       progress=lambda i, n: _progress(f"{i}/{n} values") if i % 5 == 0 and i < n
-                                       else None)
+                                       wall_friction=args.wall_friction, executor=executor, progress=progress)
     name = {"load": "h0_over_Rs"}.get(args.vary, args.vary.replace("-", "_"))
     header = [name] + list(couette.DIAGRAM_COLUMNS)
     rows = [(float(v),) + couette.diagram_row(t) for v, t in zip(values, diagram)]
@@ -798,24 +832,20 @@ def run_sweep(args):
     plot_path = _plot_path(args.plot)
     space = np.geomspace if args.log else np.linspace
     ratios = space(args.start, args.stop, args.num)
-    result, t0 = [], time.perf_counter()
+    result = []
     if load or inner or layers:
         import functools
         what = "Couette" if inner else "layered" if layers else "loaded"
-        _progress(f"{args.num} {what} cells, about {max(1, round(0.1 * args.num / args.workers))} s")
-        progress = lambda i, n: (_progress(f"sweep {i}/{n} values")
-                                 if time.perf_counter() - t0 > 2 and i % 10 == 0 and i < n else None)
-        with _pool(args) as executor:
+        with _pool(args) as executor, progress_bar(f"sweep of {what} cells", args.num, "cell") as progress:
             work = functools.partial(branches.extremals_at, surcharge=load, inner_radius=inner, wall_friction=mu_w,
                                      layers=layers, portable=executor is not None)
             result = parallel.map_in_order(work, [float(k) for k in ratios], executor, progress)
     else:
         chunks = np.array_split(ratios, max(1, args.num // 2000))
-        with _pool(args) as executor:
-            for i, chunk in enumerate(chunks):
+        with _pool(args) as executor, progress_bar("sweep", len(ratios), "cell") as progress:
+            for chunk in chunks:
                 result += branches.sweep(chunk, executor=executor)
-                if time.perf_counter() - t0 > 2 and i + 1 < len(chunks):
-                    _progress(f"sweep {len(result)}/{len(ratios)} values")
+                progress(len(result), len(ratios))
     header = ["H_over_Rs", "kind", "R_c", "h_top", "dissipation", "stable", "morse_index"]
     rows = [[k, b.kind, b.R_c, b.h_top, b.dissipation, b.stable, b.morse_index]
             for k, bands in zip(ratios, result) for b in bands]
@@ -847,15 +877,7 @@ def run_layer_map(args):
     contrasts = np.geomspace(0.25, 4.0, args.num_mu)
     fractions = np.linspace(0.1, 0.9, args.num_height)
     n = contrasts.size * fractions.size
-    _progress(f"{n} two-layer cells on {args.workers} worker{'s' if args.workers > 1 else ''}, about "
-              f"{max(1, round(0.15 * n / args.workers))} s")
-    t0 = time.perf_counter()
-    step = max(1, n // 10)
-
-    def progress(i, total):
-        if i % step == 0 and i < total and time.perf_counter() - t0 > 2:
-            _progress(f"{i}/{total} cells")
-    with _pool(args) as executor:
+    with _pool(args) as executor, progress_bar("layer map", n, "cell") as progress:
         rows = branches.layer_map(args.H, contrasts, fractions, args.Rs, progress=progress, executor=executor,
                                   surcharge=args.surcharge)
     header = ["mu_ratio", "height_fraction", "behaviour", "kind", "R_c", "h_top", "dissipation"]
@@ -888,18 +910,33 @@ def run_layer_map(args):
 
 def run_bench(args):
     out = output_dir(args.out, "out")
-    _progress(f"bench{' --quick' if args.quick else ''}: {'about six' if args.quick else 'about twenty'} minutes, "
+    _progress(f"bench{' --quick' if args.quick else ''}: many minutes (every method timed at many tolerances), "
               "progress below")
     from eulag.tools import bench
     bench.run(out, quick=args.quick)
     return 0
 
 
+def run_warm(args):
+    from eulag.shots import compiled
+    if not compiled.AVAILABLE:
+        raise ValueError("numba is not installed here: the numpy path runs, and there is nothing to compile")
+    t0 = time.perf_counter()
+    compiled.ENABLED = True
+    compiled.load()
+    import eulag
+    eulag.solve(0.5, layers=((0.25, 2.0),))          # the scan and accurate shots
+    eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell
+    print(f"numba kernels ready in {time.perf_counter() - t0:.1f} s (cached in {compiled.cache_folder()})")
+    return 0
+
+
 def run_figures(args):
     out = output_dir(args.out, "out")
-    _progress("figures: about ten minutes (the maps' boundaries are root-found)")
     from eulag.tools.figures import write_all
-    for path in write_all(out):
+    with progress_bar("figures", 12, "figure") as progress:
+        paths = write_all(out, progress=progress)
+    for path in paths:
         print(path)
     return 0
 
@@ -928,6 +965,8 @@ def main(argv=None):
         argv = _join_negative_numbers(argv)
         _reject_repeated(argv)
         args = parser.parse_args(argv)
+        global QUIET
+        QUIET = getattr(args, "quiet", False)
         return args.run(args)
     except UsageError as exc:
         print(f"eulag: error: {exc}", file=sys.stderr)
