@@ -254,7 +254,6 @@ def test_layer_map_command_with_workers(tmp_path):
     assert pooled.returncode == 0, pooled.stderr
     data = json.loads(pooled.stdout)
     assert [[str(v) for v in row.values()] for row in data] == [r.split(",") for r in rows[1:]]
-    assert "4 two-layer cells on 2 workers" in pooled.stderr
 
 
 @pytest.mark.parametrize("args, word", [

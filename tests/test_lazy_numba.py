@@ -26,3 +26,24 @@ def test_plain_paths_never_import_numba_and_a_layered_solve_does():
     first, second = out.stdout.strip().splitlines()
     assert first == "[0, 0, 2, 0, 0] False"
     assert second == "True"
+
+
+def _own_process_imports_numba(*argv):
+    code = ("import sys; sys.argv = ['eulag', *sys.argv[1:]]; from eulag.tools.cli import main; main(); "
+            "print('numba' in sys.modules, file=sys.stderr)")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "EULAG_COMPILED"}
+    out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, check=True, env=env)
+    return out.stderr.strip().splitlines()[-1] == "True", out.stdout
+
+
+def test_a_single_layered_cell_on_the_command_line_takes_the_numpy_path_and_a_loaded_one_numba():
+    """Measured (benchmarks/cold_calls.py): numba's load does not repay itself in one two-layer or
+    Couette solve, but does in a loaded one; the bands are those of the API either way."""
+    import eulag
+
+    def least_D(out):
+        return float(out.split("least dissipation:")[1].split("D = ")[1].split()[0])
+    used, out = _own_process_imports_numba("solve", "--H", "0.5", "--layer", "0.25:2")
+    assert not used and abs(least_D(out) - eulag.solve(0.5, layers=((0.25, 2.0),)).dissipation) < 1e-11
+    used, out = _own_process_imports_numba("solve", "--H", "0.5", "--surcharge", "0.1")
+    assert used and abs(least_D(out) - eulag.solve(0.5, surcharge=0.1).dissipation) < 1e-11

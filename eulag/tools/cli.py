@@ -448,7 +448,7 @@ def _single_call_path(cell):
     """
     import os
     from eulag.shots import compiled
-    if "EULAG_COMPILED" not in os.environ and not cell.surcharge:
+    if OWN_PROCESS and "EULAG_COMPILED" not in os.environ and not cell.surcharge:
         compiled.ENABLED = False
 
 
@@ -958,8 +958,15 @@ def _join_negative_numbers(argv):
     return out
 
 
+#: The command runs as its own process (the console script or `python -m eulag`, not a call of
+#: main() with arguments from a program): a single-cell solve may then pick the numpy path.
+OWN_PROCESS = False
+
+
 def main(argv=None):
+    global OWN_PROCESS
     parser = build_parser()
+    OWN_PROCESS = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         argv = _join_negative_numbers(argv)
