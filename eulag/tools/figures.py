@@ -321,7 +321,7 @@ def plot_fig3(path, ratios=(0.15, 0.25, 0.35, 0.45, 0.55)):
 
 
 def plot_limits(path, small_orders=5, large_orders=3):
-    """The asymptotics against the solver: (a) small H, (b) large H, (c) the spiral into the corner cone.
+    r"""The asymptotics against the solver: (a) small H, (b) large H, (c) the spiral into the corner cone.
 
     \(a) ``|1 - R_c/R_s - partial sum through x**(2n)|`` against x = H/R_s with the predicted ``x**(2n + 2)``;
     (b) the same for h_top/R_s and its series in 1/x (predicted ``x**-(2n + 1)``); (c) ``|H_k - H_c|`` of
