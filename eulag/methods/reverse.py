@@ -134,25 +134,20 @@ class ReverseShooting:
         return _success([band_on_shot(kind, shot, cell, s=found[0], stats=stats)], stats)
 
     def extremals(self, cell, rtol):
-        if cell.has_friction_layers or cell.has_wall:
+        if not cell.is_plain:
+            # A loaded cell is a layered cell with no interface: the same certified scan of both
+            # free-end families (the per-shot scan below lost the open pair within 3e-3 below the
+            # fold H2, and cost 2-3 times as much).
             return layered_candidates(cell, max(rtol, self.loaded_rtol))
         t0 = time.perf_counter()
         bands, shots, nfev = [], 0, 0
         for kind in KINDS:
+            # The plain cell: crossings from the step nodes plus folds, not solve_ivp events (two
+            # crossings astride a fold can fall inside one step with no sign change at its ends).
             t1 = time.perf_counter()
-            if cell.is_plain:
-                # Crossings from the step nodes plus folds, not solve_ivp events: two crossings
-                # astride a fold can fall inside one step with no sign change at its ends.
-                shot = ScaleFreeShot(kind, rtol)
-                shots, nfev = shots + 1, nfev + shot.nfev
-                bands += family_bands(cell, kind, shot,
-                                      SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t1))
-            else:
-                finder = _RootFinder(cell, kind, max(rtol, self.loaded_rtol))
-                roots = finder.scan()
-                shots, nfev = shots + finder.shots, nfev + finder.nfev
-                stats = SolverStats(self.name, finder.shots, finder.nfev, time.perf_counter() - t1)
-                bands += [root.band(stats) for root in roots if abs(root.residual) < 1e-9]
+            shot = ScaleFreeShot(kind, rtol)
+            shots, nfev = shots + 1, nfev + shot.nfev
+            bands += family_bands(cell, kind, shot, SolverStats(self.name, 1, shot.nfev, time.perf_counter() - t1))
         stats = SolverStats(self.name, shots, nfev, time.perf_counter() - t0)
         if not bands:
             return MethodResult(Status.NOT_CONVERGED, message="no extremal found", stats=stats)
