@@ -36,9 +36,9 @@ def _own_process_imports_numba(*argv):
     return out.stderr.strip().splitlines()[-1] == "True", out.stdout
 
 
-def test_a_single_layered_cell_on_the_command_line_takes_the_numpy_path_and_a_loaded_one_numba():
-    """Measured (benchmarks/cold_calls.py): numba's load does not repay itself in one two-layer or
-    Couette solve, but does in a loaded one; the bands are those of the API either way."""
+def test_a_single_cell_on_the_command_line_takes_the_numpy_path():
+    """Measured (benchmarks/cold_calls.py): numba's load does not repay itself in one loaded,
+    two-layer or Couette solve; the bands are those of the API (compiled) either way."""
     import eulag
 
     def least_D(out):
@@ -46,4 +46,4 @@ def test_a_single_layered_cell_on_the_command_line_takes_the_numpy_path_and_a_lo
     used, out = _own_process_imports_numba("solve", "--H", "0.5", "--layer", "0.25:2")
     assert not used and abs(least_D(out) - eulag.solve(0.5, layers=((0.25, 2.0),)).dissipation) < 1e-11
     used, out = _own_process_imports_numba("solve", "--H", "0.5", "--surcharge", "0.1")
-    assert used and abs(least_D(out) - eulag.solve(0.5, surcharge=0.1).dissipation) < 1e-11
+    assert not used and abs(least_D(out) - eulag.solve(0.5, surcharge=0.1).dissipation) < 1e-11

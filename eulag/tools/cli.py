@@ -368,6 +368,10 @@ def build_parser():
         "runs.csv, stability_map.csv, stability_map_loaded.csv, stability_map_layered.csv and "
         "summary.txt."))
     p.add_argument("--quick", action="store_true", help="fewer settings and points")
+    p.add_argument("--only", metavar="SECTIONS", default=None,
+                   help="comma-separated sections to run, of work-precision, maps, sweep, scenes (each scene "
+                        "against its careful solve_bvp baseline) and cold (single calls in fresh processes "
+                        "against a bare numpy + scipy.integrate import); default all")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)
 
@@ -439,16 +443,18 @@ def run_solve(args):
 
 
 def _single_call_path(cell):
-    """One cell in a fresh process: the numpy path where loading numba would not repay itself.
+    """One cell in a fresh process: the numpy path, since loading numba would not repay itself.
 
     Measured side by side in fresh processes with numba's cache warm (benchmarks/cold_calls.py):
-    loading numba and its cached kernels costs about 0.5 s, more than a two-layer or Couette
-    solve spends in its shots on the numpy path, while a loaded cell's branch walk repays it.
+    loading numba and its cached kernels costs about 0.5 s, more than a single plain, loaded,
+    two-layer or Couette solve spends in its shots on the numpy path (0.1-0.2 s).  The API, a
+    program calling main(), and the commands over many cells keep the compiled kernels;
     ``EULAG_COMPILED`` set explicitly (0 or 1) overrides the choice.
     """
     import os
+
     from eulag.shots import compiled
-    if OWN_PROCESS and "EULAG_COMPILED" not in os.environ and not cell.surcharge:
+    if OWN_PROCESS and "EULAG_COMPILED" not in os.environ:
         compiled.ENABLED = False
 
 
@@ -910,10 +916,14 @@ def run_layer_map(args):
 
 def run_bench(args):
     out = output_dir(args.out, "out")
-    _progress(f"bench{' --quick' if args.quick else ''}: many minutes (every method timed at many tolerances), "
-              "progress below")
     from eulag.tools import bench
-    bench.run(out, quick=args.quick)
+    only = bench.SECTIONS if args.only is None else tuple(x.strip() for x in args.only.split(",") if x.strip())
+    unknown = sorted(set(only) - set(bench.SECTIONS))
+    if unknown or not only:
+        raise ValueError(f"--only: unknown sections {', '.join(unknown) or '(none given)'} (choose from "
+                         f"{', '.join(bench.SECTIONS)})")
+    _progress(f"bench{' --quick' if args.quick else ''} ({', '.join(only)}): minutes, progress below")
+    bench.run(out, quick=args.quick, only=only)
     return 0
 
 
