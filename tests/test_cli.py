@@ -52,7 +52,7 @@ def test_solve_json_csv_plot(tmp_path):
     (["solve", "--H", "-1"], "H"), (["solve", "--H", "abc"], "--H"), (["solve", "--H", "nan"], "H"),
     (["solve", "--H", "1e6"], "H/Rs"), (["solve", "--H", "1", "--Rs", "0"], "Rs"),
     (["solve", "--H", "1", "--method", "foo"], "method"), (["solve", "--H", "1", "--rtol", "2"], "rtol"),
-    (["solve", "--H", "1", "--plot", "x.txt"], "plot"), (["solve"], "--H"), ([], "COMMAND"),
+    (["solve", "--H", "1", "--plot", "x.txt"], "plot"), (["solve"], "--H"), ([], "give a command"),
 ])
 def test_bad_input_is_one_line_and_status_2(args, word):
     out = run(*args)
@@ -311,7 +311,7 @@ def test_loaded_phase_draws_that_loads_branches(tmp_path):
 
 #: A bad-input battery over every command: (arguments, a word the one-line message must contain).
 BATTERY = [
-    ([], "COMMAND"), (["nonsense"], "invalid choice"),
+    ([], "give a command"), (["nonsense"], "unknown command"),
     (["solve"], "--H"), (["solve", "--H"], "--H"), (["solve", "--H", "abc"], "not a number"),
     (["solve", "--H", "0"], "H"), (["solve", "--H", "100.0001"], "100.0001"), (["solve", "--H", "nan"], "H"),
     (["solve", "--H", "0.3", "--Rs", "0"], "Rs"), (["solve", "--H", "0.3", "--Rs", "-1"], "Rs"),

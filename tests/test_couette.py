@@ -199,7 +199,7 @@ def test_scaled_couette_band():
 
 
 def test_only_reverse_handles_the_cylinder():
-    with pytest.raises(eulag.SolveError, match="inner cylinder"):
+    with pytest.raises(ValueError, match="method 'forward' does not handle .*inner cylinder"):
         eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5, method="forward")
 
 

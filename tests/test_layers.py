@@ -232,10 +232,10 @@ def test_no_band_runs_along_an_interface_under_a_weaker_layer():
     assert not any(b.deflected for b in eulag.extremals(0.5, layers=SLIPPERY_TOP))
 
 
-def test_methods_that_cannot_carry_the_corner_fail_loudly():
-    with pytest.raises(eulag.SolveError, match="one mesh cannot carry the corner"):
+def test_methods_that_cannot_carry_the_corner_refuse_the_cell_as_bad_input():
+    with pytest.raises(ValueError, match="method 'bvp' does not handle .* one mesh cannot carry the corner"):
         eulag.solve(0.5, layers=SLIPPERY_TOP, method="bvp")
-    with pytest.raises(eulag.SolveError, match="deflected along the interface"):
+    with pytest.raises(ValueError, match="method 'forward' does not handle .* deflected along the interface"):
         eulag.solve(0.5, layers=ROUGH_TOP, method="forward")
     # forward shooting refracts like reverse shooting where it can
     forward = eulag.solve(0.5, layers=SLIPPERY_TOP, method="forward")

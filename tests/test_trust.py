@@ -80,3 +80,47 @@ def test_json_names_the_unit_of_every_angle():
     degrees = float(screen.split("angle from the vertical ")[1].split(" deg below")[0])
     assert math.isclose(math.degrees(crossing["angle_below_rad"]), degrees, abs_tol=1e-6)
     assert "contact_angle_rad" in json.loads(out.stdout)["best"]
+
+
+def test_every_real_scalar_is_accepted_and_strings_and_sets_are_not():
+    import numpy as np
+    band = eulag.solve(0.3)
+    assert eulag.solve(np.array(0.3)) == band and eulag.solve(np.float64(0.3)) == band
+    assert band.radius(np.array(0.1)) == band.radius(0.1)
+    for call, name in [(lambda: eulag.solve("0.3"), "H"), (lambda: band.radius("0.1"), "h"),
+                       (lambda: band.point("0.5"), "t"), (lambda: eulag.solve(True), "H"),
+                       (lambda: eulag.solve(0.5, layers={(0.25, 2.0)}), "layers"),
+                       (lambda: eulag.solve(0.5, surcharge="0.1"), "surcharge")]:
+        with pytest.raises(ValueError, match=name):
+            call()
+
+
+def test_bands_compare_by_their_physics_not_their_timing():
+    a, b = eulag.solve(0.3), eulag.solve(0.3)       # two solves never take the same seconds
+    assert a == b and eulag.solve(0.31) != a
+
+
+def test_a_couette_transition_returns_plain_floats():
+    tr = eulag.transition(inner_radius=0.5, wall_friction=0.5)
+    for name in ("Rs", "inner_radius", "wall_friction", "surcharge", "H_touch", "H_open", "H_star"):
+        assert type(getattr(tr, name)) is float, name
+
+
+@pytest.mark.parametrize("args, words", [
+    (["solve", "--H", "0.5", "--layer", "0.25:2", "--method", "bvp"], "method 'bvp' does not handle"),
+    (["phase-diagram", "--vary", "inner-radius", "--wall-friction", "0.5", "--max-load", "3"], "--max-load"),
+    (["--H", "0.3"], "--H comes after a command; give a command first, one of solve"),
+    (["slove", "--H", "0.3"], "unknown command 'slove'"),
+    ([], "give a command first, one of solve, derive"),
+])
+def test_bad_input_and_ignored_flags_are_one_line_and_status_2(args, words):
+    out = run(*args)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert words in out.stderr and "Traceback" not in out.stderr
+
+
+def test_help_states_the_limits_of_numeric_flags():
+    assert "[1e-13, 1e-2]" in run("solve", "--help").stdout
+    text = " ".join(run("phase-diagram", "--help").stdout.split())
+    assert "1 to 400" in text and "0 to 10" in text and "0.05 to 0.95" in text
+    assert "1 to 100000" in " ".join(run("sweep", "--help").stdout.split())

@@ -1,5 +1,10 @@
 """Symbolic derivation: the single source of eulag's equations.
 
+(One module of about 850 lines, on purpose: every equation, condition, series and limit is
+derived from the one weight below in one SymPy namespace, so that the notebook, the generator
+of ``_rhs.py`` and the tests read the same symbols; split, the derivation would import itself in
+pieces.)
+
 Everything numeric in eulag is derived here from one expression, the
 weight of the sliding model (friction coefficient times lever arm squared
 times pressure),

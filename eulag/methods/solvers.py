@@ -15,7 +15,7 @@ import warnings
 from typing import Optional, Protocol, Sequence, Tuple, Union, runtime_checkable
 
 from eulag.methods import family, forward, reverse
-from eulag.model import Band, Cell, IncompleteSearchWarning, MethodResult, SolveError, as_cell, check_rtol
+from eulag.model import Band, Cell, IncompleteSearchWarning, MethodResult, SolveError, Status, as_cell, check_rtol
 from eulag.shots import common
 
 
@@ -110,6 +110,10 @@ def _scaled(bands, cell):
 
 
 def _raise(solver, cell, rtol, results):
+    if results and all(r.status is Status.UNSUPPORTED for _, r in results):
+        # a method that does not handle the cell is bad input, not a failed solve
+        raise ValueError(f"method {solver.name!r} does not handle the cell {cell.describe()}: "
+                         f"{results[0][1].message}")
     said = "; ".join(f"{what}: {r.describe()}" for what, r in results)
     raise SolveError(f"{solver.name} (rtol={rtol:g}) in the cell {cell.describe()}: {said}")
 

@@ -51,11 +51,20 @@ class SolveError(RuntimeError):
     """A solve did not converge; the message says what was tried."""
 
 
-def check_positive(name, value):
-    """Return value as a finite positive float, or raise ValueError naming the argument."""
+def real_number(name, value):
+    """``value`` as a float if it is one real scalar: a Python or numpy number or a 0-d numeric numpy
+    array; a ValueError naming ``name`` for a string, a bool, a container or anything else."""
+    if hasattr(value, "ndim") and hasattr(value, "dtype") and getattr(value, "ndim", None) == 0 \
+            and value.dtype.kind in "iuf":
+        value = value.item()                          # a 0-d array or a numpy scalar
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, not {value!r}")
-    value = float(value)
+    return float(value)
+
+
+def check_positive(name, value):
+    """Return value as a finite positive float, or raise ValueError naming the argument."""
+    value = real_number(name, value)
     if not math.isfinite(value):
         raise ValueError(f"{name} must be finite, not {value!r}")
     if value <= 0:
@@ -74,9 +83,7 @@ def check_Rs(Rs):
 
 def check_surcharge(surcharge, Rs=1.0):
     """h0 = P0/(rho g) >= 0, finite, and h0/Rs <= SURCHARGE_MAX."""
-    if isinstance(surcharge, bool) or not isinstance(surcharge, numbers.Real):
-        raise ValueError(f"surcharge must be a real number, not {surcharge!r}")
-    h0 = float(surcharge)
+    h0 = real_number("surcharge", surcharge)
     if not math.isfinite(h0) or h0 < 0:
         raise ValueError(f"surcharge must be a finite length >= 0, not {surcharge!r}")
     if h0 / Rs > SURCHARGE_MAX:
@@ -87,9 +94,7 @@ def check_surcharge(surcharge, Rs=1.0):
 
 def check_wall(inner_radius, wall_friction, Rs):
     """R_i in [0, R_s) and, with R_i > 0, a finite wall friction mu_w > 0 (given only with R_i)."""
-    if isinstance(inner_radius, bool) or not isinstance(inner_radius, numbers.Real):
-        raise ValueError(f"inner_radius must be a real number, not {inner_radius!r}")
-    R_i = float(inner_radius)
+    R_i = real_number("inner_radius", inner_radius)
     if not math.isfinite(R_i) or R_i < 0:
         raise ValueError(f"inner_radius must be a finite length >= 0, not {inner_radius!r}")
     if R_i >= Rs:
@@ -108,6 +113,8 @@ def check_wall(inner_radius, wall_friction, Rs):
 
 def check_layers(layers, H):
     """A tuple of (height, mu) pairs, heights strictly increasing inside (0, H), mu finite > 0."""
+    if isinstance(layers, (set, frozenset, dict, str, bytes)):
+        raise ValueError(f"layers must be an ordered sequence of (height, mu) pairs, not {layers!r}")
     try:
         pairs = tuple(tuple(layer) for layer in layers)
     except TypeError:
@@ -120,9 +127,13 @@ def check_layers(layers, H):
             raise ValueError(f"layers[{i}] must be a (height, mu) pair, not {pair!r}")
         height, friction = pair
         for what, v in (("height", height), ("mu", friction)):
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)):
+            try:
+                ok = math.isfinite(real_number(what, v))
+            except ValueError:
+                ok = False
+            if not ok:
                 raise ValueError(f"layers[{i}]: {what} must be a finite real number, not {v!r}")
-        height, friction = float(height), float(friction)
+        height, friction = real_number("height", height), real_number("mu", friction)
         if not last < height < H:
             raise ValueError(f"layers[{i}]: heights must increase strictly inside (0, H={H:.12g}); "
                              f"got {height:.12g} after {last:.12g}")
@@ -186,7 +197,7 @@ class Cell:
         object.__setattr__(self, "wall_friction", mu_w)
 
     @property
-    def ratio(self):
+    def ratio(self) -> float:
         """H/R_s."""
         return self.H / self.Rs
 
@@ -200,30 +211,32 @@ class Cell:
         return cell
 
     @property
-    def load(self):
+    def load(self) -> float:
         """h0/R_s, the dimensionless surcharge p."""
         return self.surcharge / self.Rs
 
     @property
-    def is_plain(self):
+    def is_plain(self) -> bool:
         """No surcharge, no layers and no inner cylinder: the paper's cell."""
         return self.surcharge == 0.0 and not self.has_friction_layers and not self.has_wall
 
     @property
-    def has_wall(self):
+    def has_wall(self) -> bool:
         """A still inner cylinder (a split-bottom Couette cell)."""
         return self.inner_radius > 0.0
 
-    def without_wall(self):
+    def without_wall(self) -> Cell:
         """The same cell without its inner cylinder (the disk geometry)."""
         return dataclasses.replace(self, inner_radius=0.0, wall_friction=None)
 
-    def wall_mu(self, h):
+    def wall_mu(self, h: float) -> float:
         """The friction that slip along the cylinder pays at height h: mu_w, or the layer's mu where
         that is smaller (the grains then shear beside the wall instead)."""
+        if self.wall_friction is None:
+            raise ValueError("wall_mu: this cell has no inner cylinder")
         return min(self.wall_friction, self.mu(h))
 
-    def wall_cost(self, h_w):
+    def wall_cost(self, h_w: float) -> float:
         """R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) (H + h0 - h) dh: the slip above a contact at h_w."""
         edges = [h_w] + [h for h, _ in self.layers if h_w < h < self.H] + [self.H]
         total = 0.0
@@ -234,7 +247,7 @@ class Cell:
         return self.inner_radius ** 2 * total
 
     @property
-    def has_friction_layers(self):
+    def has_friction_layers(self) -> bool:
         """Any layer whose friction differs from the bottom layer's."""
         return any(mu != 1.0 for _, mu in self.layers)
 
@@ -247,23 +260,23 @@ class Cell:
         names += [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))]
         return tuple(names + (["Ri/Rs, mu_w"] if self.has_wall else []))
 
-    def unit(self):
+    def unit(self) -> Cell:
         """The same cell with R_s = 1 (where solvers work)."""
         if self.Rs == 1.0:
             return self
         return self.scaled(1.0)
 
-    def scaled(self, Rs):
+    def scaled(self, Rs: float) -> Cell:
         """The same cell with slip radius Rs (every length times Rs/self.Rs)."""
         f = Rs / self.Rs
         return Cell(self.H * f, Rs, self.surcharge * f, tuple((h * f, m) for h, m in self.layers),
                     self.inner_radius * f, self.wall_friction)
 
-    def head(self, h):
+    def head(self, h: float) -> float:
         """Pressure head H + h0 - h (the variable w of the equations)."""
         return self.H + self.surcharge - h
 
-    def mu(self, h):
+    def mu(self, h: float) -> float:
         """Friction coefficient at height h (bottom layer 1)."""
         value = 1.0
         for height, friction in self.layers:
@@ -271,7 +284,7 @@ class Cell:
                 value = friction
         return value
 
-    def describe(self):
+    def describe(self) -> str:
         parts = [f"H = {self.H:.12g}", f"Rs = {self.Rs:.12g}"]
         if self.surcharge:
             parts.append(f"surcharge h0 = {self.surcharge:.12g}")

@@ -8,11 +8,20 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from typing import Callable, Optional
+from typing import Callable, Optional, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from eulag.model.cell import PROFILE_POINTS, Cell, check_Rs
+
+
+def _real_array(name, x):
+    """x as a float array if it holds real numbers (not strings or bools); ValueError naming ``name``."""
+    arr = np.asarray(x)
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a real number or an array of them, not {x!r}")
+    return arr.astype(float)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,10 +55,10 @@ class MethodResult:
     stats: Optional[SolverStats] = None
 
     @property
-    def success(self):
+    def success(self) -> bool:
         return self.status is Status.SUCCESS
 
-    def describe(self):
+    def describe(self) -> str:
         return f"{self.status.value}" + (f": {self.message}" if self.message else "")
 
 
@@ -118,7 +127,7 @@ class Band:
     deficit: float
     stable: Optional[bool]
     morse_index: Optional[int]
-    stats: SolverStats = dataclasses.field(repr=False)
+    stats: SolverStats = dataclasses.field(repr=False, compare=False)   # cost, not physics
     # curve(t) -> (r, h) at curve parameter t in [0, 1] from the bottom, at R_s = 1.
     _curve: Callable = dataclasses.field(repr=False, compare=False)
     cell: Optional[Cell] = dataclasses.field(default=None, repr=False)
@@ -143,32 +152,36 @@ class Band:
         return self._samples
 
     @property
-    def h(self):
+    def h(self) -> np.ndarray:
         """Heights of PROFILE_POINTS samples from the bottom (0) to the top end."""
         return self._profile()["h"]
 
     @property
-    def r(self):
+    def r(self) -> np.ndarray:
         """Radii at :attr:`h`, from R_s to R_c (open), 0 (closed) or R_i (wall)."""
         return self._profile()["r"]
 
     @property
-    def ratio(self):
+    def ratio(self) -> float:
         """H/R_s."""
         return self.H / self.Rs
 
-    def point(self, t):
+    def point(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(r, h) at arc-length fraction t (0 = bottom, 1 = top end), dense output."""
-        t = np.asarray(t, dtype=float)
+        return self._point(_real_array("t", t))
+
+    def _point(self, t):
         if np.any((t < 0) | (t > 1)) or not np.all(np.isfinite(t)):
             raise ValueError("t must lie in [0, 1]")
         rr, hh = self._curve(t)
         return rr * self.Rs, hh * self.Rs
 
-    def radius(self, h):
+    def radius(self, h: ArrayLike) -> Union[float, np.ndarray]:
         """r at height h (0 <= h <= h_top), dense output on every layer; the band is a graph r(h)
         (on a segment along an interface, the radius where the band arrives from below)."""
-        h = np.asarray(h, dtype=float)
+        return self._radius(_real_array("h", h))
+
+    def _radius(self, h):
         if np.any((h < 0) | (h > self.h_top * (1 + 1e-14))) or not np.all(np.isfinite(h)):
             raise ValueError(f"h must lie in [0, h_top={self.h_top:.12g}]")
         # a deflected band is flat along its segment: r(h) there is where it arrives from below
@@ -196,16 +209,16 @@ class Band:
         return out.reshape(h.shape) if h.ndim else float(out[0])
 
     @property
-    def deflected(self):
+    def deflected(self) -> bool:
         """True for a band that runs along an interface."""
         return bool(self.segments)
 
     @property
-    def surcharge(self):
+    def surcharge(self) -> float:
         """h0 of the band's cell."""
         return self.cell.surcharge if self.cell is not None else 0.0
 
-    def scaled(self, Rs):
+    def scaled(self, Rs: float) -> Band:
         """The same band in a cell of slip radius Rs (lengths * Rs, D * Rs**4)."""
         Rs = check_Rs(Rs)
         f = Rs / self.Rs
@@ -216,7 +229,7 @@ class Band:
             crossings=tuple(c.scaled(f) for c in self.crossings),
             segments=tuple(g.scaled(f) for g in self.segments))
 
-    def summary(self):
+    def summary(self) -> dict:
         """A dict of the scalar fields (for JSON and CSV): lengths in the units of R_s, D in R_s**4,
         the contact angle in radians (``contact_angle_rad``), ``seconds`` of wall time."""
         return {

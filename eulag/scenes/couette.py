@@ -77,6 +77,13 @@ class WallTransition:
     band_fold: Optional[Band]
     bands_H_star: tuple
 
+    def __post_init__(self):
+        # plain floats, as every other result (the root finders hand back numpy floats)
+        for name in ("Rs", "inner_radius", "wall_friction", "surcharge", "H_touch", "H_open", "H_fold", "H_star"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, float(value))
+
     @property
     def window(self):
         """(H_fold, H_open), where an open and a wall minimum coexist (None when continuous)."""

@@ -2,6 +2,8 @@
 
 - :mod:`~eulag.search.candidates`: every candidate of a layered or Couette cell (refracted bands
   from scans of each free-end family, lids and stretches along interfaces, wall bands);
+- :mod:`~eulag.search.polish`: brackets polished into roots, and the close pairs near a fold
+  that no sign change shows;
 - :mod:`~eulag.search.deflection`: bands that run along an interface (stretches), their junctions
   and their second variation on the critical cone.
 

@@ -91,9 +91,9 @@ import numpy as np
 from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
 from eulag.search.deflection import LowerShot, assemble
+from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish
 from eulag.shots import batch, quickshot, refraction
-from eulag.shots.common import brentq, cell_kinds
-from eulag.shots.compiled import hermite_crossing
+from eulag.shots.common import cell_kinds
 from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, regular_start, start_states
 from eulag.shots.root_finding import _param_grid
 from eulag.shots.scale_free import scale_free_shot
@@ -323,108 +323,6 @@ def _edges(fam):
         if b - a > 1e-13 * max(1.0, abs(a)):
             pts += list(a + (b - a) * np.arange(1, EDGE_POINTS + 1) / (EDGE_POINTS + 1))
     return pts
-
-
-def _may_turn_through_zero(fa, fb, da, db, width):
-    """Whether F, of one sign at both ends of a scan interval, may turn back through zero inside it:
-    F' changes sign there towards zero, and the cubic Hermite interpolant of (F, F') at the ends
-    dips to within a quarter of the smaller end value (a turning point far from zero is skipped)."""
-    if not (math.isfinite(da) and math.isfinite(db)) or fa * fb <= 0:
-        return False
-    sign = 1.0 if fa > 0 else -1.0
-    if not (sign * da < 0 < sign * db):             # F' must point to zero at a and away at b
-        return False
-    theta = np.linspace(0.0, 1.0, 33)
-    value, _ = hermite_crossing(theta, fa, fb, da, db, width)
-    return float(np.min(sign * value)) < 0.25 * min(abs(fa), abs(fb))
-
-
-def _close_pair(quick, a, b):
-    """The two roots of F inside [a, b] where F keeps its sign at both ends, or none.
-
-    Between two roots of F lies a root of F' (Rolle), and near a fold of the family the pair can be
-    closer than any scan spacing, so no sign change of F shows it: the turning point t (F'(t) = 0,
-    brentq on accurate shots) is shot, and if F(t) has the other sign, [a, t] and [t, b] each hold
-    one root, each found strictly inside its bracket (Newton could jump to its neighbour)."""
-    ends = [quick(a), quick(b)]
-    if any(e is None for e in ends) or ends[0][1] * ends[1][1] >= 0 or ends[0][0] * ends[1][0] <= 0:
-        return []
-
-    def slope(q):
-        got = quick(q)
-        return math.nan if got is None else got[1]
-    try:
-        t = brentq(slope, a, b, xtol=1e-15, rtol=1e-15)
-    except ValueError:                                # a shot that did not land inside
-        return []
-    mid = quick(t)
-    if mid is None or mid[0] * ends[0][0] >= 0:
-        return []
-
-    def value(q):
-        got = quick(q)
-        return math.nan if got is None else got[0]
-    roots = []
-    for lo, hi in ((a, t), (t, b)):
-        try:
-            roots.append(brentq(value, lo, hi, xtol=1e-15, rtol=1e-15))
-        except ValueError:
-            pass
-    return roots
-
-
-def _polish(quick, a, b, fa, fb):
-    """The root of F bracketed by the scan in [a, b]: Newton with accurate shots (``quick(p)`` ->
-    (F, F'), or None where the shot does not land), from the secant.  The scan's signs carry its
-    own error, so a root within that error of a scan point may lie just outside the bracket:
-    Newton may leave it by its width or by the parameter change that the scan's error in F
-    (:data:`eulag.shots.batch.SCAN_ACCURACY`) makes at the accurate slope, at most 1e-3 (a dense scan's
-    bracket is narrower than that error), but such a root is kept only where accurate values at
-    the bracket's ends show no sign change (else Newton jumped to a close neighbour root, as near a
-    fold); where Newton fails or jumped, bisection on accurate values decides."""
-    t = a - fa * (b - a) / (fb - fa)
-    lo = hi = None
-    outside = None        # a root Newton found beyond the bracket: right only if the scan's signs were not
-    for _ in range(12):
-        got = quick(t)
-        if got is None:
-            break
-        f, d = got
-        if f == 0.0:
-            if a <= t <= b:
-                return t
-            outside = t
-            break
-        if lo is None:
-            margin = b - a
-            if d:
-                margin = max(margin, min(batch.SCAN_ACCURACY / abs(d), 1e-3 * max(1.0, abs(t))))
-            lo, hi = a - margin, b + margin
-        new = t - f / d if d else math.nan
-        if not lo < new < hi:
-            break
-        if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
-            if a <= new <= b:
-                return new
-            outside = new     # next to a close neighbour root Newton may jump to it: check the ends
-            break
-        t = new
-    ends = [quick(a), quick(b)]
-    if any(e is None for e in ends) or ends[0][0] * ends[1][0] > 0:
-        return outside        # accurate ends agree in sign: the scan's were off, the root lies beyond
-    fa = ends[0][0]
-    for _ in range(200):
-        t = 0.5 * (a + b)
-        got = quick(t)
-        if got is None:
-            return None
-        if (got[0] > 0) == (fa > 0):
-            a, fa = t, got[0]
-        else:
-            b = t
-        if b - a <= 1e-14 * max(1.0, abs(t)):
-            return t
-    return t
 
 
 def layered_candidates(cell, rtol, kinds=None):

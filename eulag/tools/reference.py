@@ -1,5 +1,9 @@
 """Independent high-precision reference (mpmath, 20 digits), written by hand on purpose.
 
+(One module of about 650 lines, on purpose: the independent reference shares no code with the
+rest of eulag, so its series, shots and roots stay together, away from the code they check.)
+
+
 It shares no code with the rest of eulag (not the generated right-hand
 sides, not the weight of :mod:`eulag.equations.derivation`): the Euler-Lagrange
 equations were re-derived on paper in graph forms, and every answer is found

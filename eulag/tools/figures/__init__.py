@@ -1,0 +1,197 @@
+"""Figures: publication-quality plots of bands and branches (matplotlib, Agg).
+"""
+from __future__ import annotations
+
+import csv
+import functools
+
+from eulag.tools.figures.plain import (  # noqa: F401  (the public face)
+    _draw_branch,
+    _mark_critical_departures,
+    branch_curves,
+    plot_bands,
+    plot_fig2,
+    plot_fig3,
+    plot_limits,
+    plot_phase,
+    plot_profiles_and_limits,
+    plot_sweep,
+)
+from eulag.tools.figures.scenes import (  # noqa: F401  (the public face)
+    COUETTE_FRICTIONS,
+    COUETTE_HEIGHTS,
+    COUETTE_RATIO,
+    PHASE_DIAGRAM_LOADS,
+    _draw_behaviour_map,
+    _least_dissipation_under_load,
+    couette_rows,
+    layer_map_grid,
+    phase_diagram_loads,
+    plot_couette,
+    plot_layer_map,
+    plot_layer_maps,
+    plot_layer_phase,
+    plot_loaded_heights,
+    plot_phase_diagram,
+    plot_refraction,
+    plot_wall_diagram,
+)
+from eulag.tools.figures.style import _METADATA, FORMATS, STYLE, check_figure_path, draw_cell, plt  # noqa: F401  (the public face)
+
+CAPTIONS = {
+    "couette": "The split-bottom Couette cell of Fenistein & van Hecke (inner cylinder R_i/R_s = 65/85). "
+               "(a) The least-dissipation band as the cell is filled (mu_w = 0.6): open while H/R_s < H*, "
+               "then ending on the cylinder at its contact height h_w, the grains above slipping along it "
+               "(thick). (b) The band's surface radius: the disk geometry's R_c, the experimental fit, and "
+               "the Couette cell's for mu_w = 0.3, 0.6, 1 (R_c = R_i once the band ends on the cylinder). "
+               "(c), (d) The transition: H_touch (the open band reaches the cylinder), H_fold (the wall "
+               "branch's fold) and the equal-dissipation H*, each root-found at 25 values; shaded, both "
+               "minima coexist (first order). At mu_w >= 1 the fold meets H_touch: continuous.",
+    "fig2": "Fig. 2. Bulk profiles in the cell of Fenistein et al. (R_s = 95 mm, H = 25, 37 and 49 mm): "
+            "dashed, implied by the experimental surface fit R_c = R_s(1 - (H/R_s)^2.5) through the "
+            "surface-bulk relation, eq. (4); solid thin, the model's least-dissipation bands for the same "
+            "cells; solid black, the fit's surface positions. (The paper's experimental points are not "
+            "reproduced: the data are not public.)",
+    "fig3": "Fig. 3. The model's bulk profiles for H/R_s = 0.15, 0.25, 0.35, 0.45 and 0.55 (labels at their "
+            "tops) and the surface position against the filling height: model (dashed) and experimental "
+            "fit (solid).",
+    "fig4": "Fig. 4. (a) Upper radius of the least-dissipation band near the transition, where it jumps at "
+            "H* (inset: up to H/R_s = 7); (b) bulk profiles for 0.2 <= H/R_s <= 3, open and closed, each "
+            "labelled with its H/R_s; (c) band height h_top (= H for open bands; inset: up to 7); (d) h_top "
+            "of the cupolas against the analytic large-H limit R_s^2/(6H).",
+    "fig5": "Fig. 5. Hysteresis: (a) upper radius and (b) band height of every extremal near the transition; "
+            "solid, local minima; dashed, saddles; H1 and H2 are the folds, H* the Maxwell point of equal "
+            "dissipation (global-minimum transition).",
+    "phase_diagram": "Phase diagram under a surcharge h0 = P0/(rho g): H1 (lowest H with a stable cupola), "
+                     "H* (equal dissipation) and H2 (the open branch's fold) against p = h0/R_s, at 55 loads. "
+                     "Below the junction load p_J (dot, root-found) H1 is the closed branch's fold (solid): "
+                     "the cupola does not feel the load's origin, so H1 + h0 is constant there. Above p_J it "
+                     "is the junction (dashed), where the stable cupola's apex reaches the surface and the "
+                     "family continues as open saddles. The coexistence region (grey) widens with the load.",
+    "loaded_heights": "The least-dissipation band against H/R_s under a surcharge h0/R_s = 0, 0.1, 0.5, 1, 2 "
+                      "(one panel each): its upper radius R_c/R_s while it is open (blue), its apex height "
+                      "h_top/R_s once it is a cupola (red). The band jumps from open to closed at the Maxwell "
+                      "point H*(h0) (dash-dotted, root-found), which falls with the load, and the cupola "
+                      "that takes over is flatter.",
+    "refraction": "Shear-band refraction in a two-layer cell (friction mu_1 = 1 below h_1, mu_2 above). "
+                  "(a) The stable refracted band for several contrasts mu_2/mu_1 at H/R_s = 0.5, h_1 = H/2 "
+                  "(bold: the least-dissipation band; dashed: a refracted minimum beaten by a band deflected "
+                  "along the interface). (b) The angles from the vertical at the crossings of every "
+                  "refracted band for h_1/H = 0.1 ... 0.9 (circles) on Snell's law sin a_2 = (mu_1/mu_2) "
+                  "sin a_1 (lines); for mu_2 < mu_1 no band crosses beyond the critical angle.",
+    "deflection": "Every band of the two-layer cell H/R_s = 0.5 with friction 2 above h = 0.25: the refracted "
+                  "open minimum; a band that rises tangentially to the interface, runs along it on the weak "
+                  "side and leaves into the strong layer at the critical angle (sin a = -1/2, 30 degrees, "
+                  "annotated); and the lid (thick, beneath the band that shares its path), which runs along "
+                  "the interface to the axis and dissipates least.",
+    "layer_phase": "The phase diagram of a layered cell: what the least-dissipation band does over the filling "
+                   "height H/R_s and the contrast mu_2/mu_1, the interface fixed at h_1 = 0.3 R_s (12 x 9 cells); "
+                   "black, the boundaries, root-found on every grid line between two behaviours.",
+    "layer_map": "What the least-dissipation band of a two-layer cell does over the contrast mu_2/mu_1 and "
+                 "the interface height h_1/H at (a) H/R_s = 0.5 and (b) 0.8: it refracts and reaches the surface, runs along "
+                 "the interface on the weak side (deflected, a constrained minimiser), or closes as a cupola "
+                 "below or above the interface. Black: the boundaries, root-found on every grid line between "
+                 "two behaviours (equal dissipation of the two minima, or where one ceases to exist).",
+    "limits": "Asymptotics derived by SymPy against the solver. (a) Error of the small-H series of "
+              "1 - R_c/R_s through x^2n (x = H/R_s), with the predicted x^(2n+2) dotted; (b) error of the "
+              "large-H series of h_top/R_s with n terms, predicted x^-(2n+1); (c) distance of the folds of "
+              "both branches from the corner cone's H_c = R_s/sqrt(2), with the predicted ratio "
+              "exp(sqrt(2) pi) = 85.0 per fold from the cone's exponents -2 +- i sqrt(2).",
+}
+
+
+#: The layer maps' cells and grid (contrast mu_2/mu_1 log-spaced, interface height fraction).
+LAYER_MAP_HS = (0.5, 0.8)
+LAYER_MAP_H = 0.8
+LAYER_MAP_GRID = (13, 9)
+#: The layered cell's phase diagram: interface height, H/R_s and contrast grid.
+LAYER_PHASE_H1 = 0.3
+LAYER_PHASE_GRID = (12, 9)
+
+
+@functools.lru_cache(maxsize=4)
+def layer_rows(H=LAYER_MAP_H):
+    """A layer map's rows, computed once per process (PNG and PDF share them)."""
+    import numpy as np
+
+    from eulag.scenes import branches
+    nm, nf = LAYER_MAP_GRID
+    return tuple(branches.layer_map(H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf)))
+
+
+@functools.lru_cache(maxsize=4)
+def layer_boundaries(H=LAYER_MAP_H):
+    """A layer map's root-found boundaries, once per process."""
+    from eulag.scenes import branches
+    return tuple(branches.layer_map_boundaries(H, layer_rows(H)))
+
+
+@functools.lru_cache(maxsize=1)
+def layer_phase_data():
+    """The layered cell's phase diagram (rows, boundary points), once per process."""
+    import numpy as np
+
+    from eulag.scenes import boundaries
+    nx, nm = LAYER_PHASE_GRID
+    rows = tuple(boundaries.phase_map(LAYER_PHASE_H1, np.linspace(0.35, 1.5, nx), np.geomspace(0.25, 4.0, nm)))
+    return rows, tuple(boundaries.phase_map_boundaries(LAYER_PHASE_H1, rows))
+
+
+def _rows_of_points(points):
+    return [[p.x, p.y, p.between[0], p.between[1], p.what, p.D_gap] for p in points]
+
+
+def write_all(out, progress=None):
+    """Every figure as PNG and PDF in ``out`` with an index.md of captions; returns the paths.
+    ``progress(i, n)`` is called after each of the n figures."""
+    import pathlib
+
+    from eulag.methods import solvers
+    from eulag.scenes import branches
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tr = branches.transition()
+    rows = [(t.surcharge, t.H1, t.H1_kind, t.H_star, t.H2)
+            for t in branches.phase_diagram(phase_diagram_loads())]
+    junction = branches.junction_load()
+    makers = {"fig2": plot_fig2, "fig3": plot_fig3, "fig4": plot_profiles_and_limits,
+              "fig5": lambda p: plot_phase(tr, p), "limits": plot_limits,
+              "phase_diagram": lambda p: plot_phase_diagram(rows, p, junction), "loaded_heights": plot_loaded_heights,
+              "refraction": plot_refraction,
+              "deflection": lambda p: plot_bands(solvers.extremals(0.5, layers=((0.25, 2.0),)), p),
+              "layer_map": lambda p: plot_layer_maps([(layer_rows(H), H, layer_boundaries(H)) for H in LAYER_MAP_HS], p),
+              "layer_phase": lambda p: plot_layer_phase(layer_phase_data()[0], p, LAYER_PHASE_H1, layer_phase_data()[1]),
+              "couette": plot_couette}
+    lines = ["<!-- GENERATED by `eulag figures` -- do not edit. -->", "# eulag figures", ""]
+    written = []
+    for i, (name, make) in enumerate(makers.items(), 1):
+        for ext in (".png", ".pdf"):
+            written.append(make(out / f"{name}{ext}"))
+        if progress is not None:
+            progress(i, len(makers))
+        lines += [f"## {name}", "", f"![{name}]({name}.png) ([PDF]({name}.pdf))", "", CAPTIONS[name], ""]
+    # the Couette diagrams' root-found curves, as CSV
+    from eulag.scenes import couette
+    for vary, rows_ in couette_rows().items():
+        path = out / f"couette_{vary.replace('-', '_')}.csv"
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow([vary.replace("-", "_")] + list(couette.DIAGRAM_COLUMNS))
+            w.writerows([["" if x is None else x for x in row] for row in rows_])
+        written.append(path)
+        lines += [f"CSV of panel {'(c)' if vary == 'wall-friction' else '(d)'} of the Couette figure: "
+                  f"[{path.name}]({path.name})", ""]
+    # the maps' root-found boundaries, as CSV
+    tables = [(f"layer_map_boundaries_H{H:g}".replace(".", "p"), ["mu_ratio", "height_fraction"], layer_boundaries(H))
+              for H in LAYER_MAP_HS]
+    tables.append(("layer_phase_boundaries", ["H_over_Rs", "mu_ratio"], layer_phase_data()[1]))
+    for name, cols, points in tables:
+        path = out / f"{name}.csv"
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols + ["below", "above", "what", "D_gap"])
+            w.writerows(_rows_of_points(points))
+        written.append(path)
+        lines += [f"CSV of the root-found boundaries: [{path.name}]({path.name})", ""]
+    (out / "index.md").write_text("\n".join(lines))
+    return written + [out / "index.md"]
