@@ -18,7 +18,8 @@ The pipeline, one subpackage a stage (lower stages never import higher ones):
    and the driver (:func:`solve`, :func:`extremals`);
 6. :mod:`eulag.scenes`: studies of many cells (branches and transitions, filling, Couette,
    boundaries, the experimental fit);
-7. :mod:`eulag.tools`: figures, the CLI, the bench, the baselines and the mpmath reference.
+7. :mod:`eulag.data`: measurements against the model (compare, the surface-bulk relation, fits);
+8. :mod:`eulag.tools`: figures, the CLI, the bench, the baselines and the mpmath reference.
 
 ``eulag.branches``, ``eulag.couette`` and ``eulag.experiment`` are the scene modules under their
 short public names.
@@ -37,7 +38,7 @@ from eulag.model import (
     Status,
 )
 
-__all__ = ["solve", "extremals", "transition", "Cell", "Band", "Transition", "SolverStats", "SolveError",
+__all__ = ["solve", "extremals", "transition", "compare", "fit", "bulk_from_surface", "read_measurements", "Cell", "Band", "Transition", "SolverStats", "SolveError",
            "IncompleteSearchWarning",
            "MethodResult", "Status", "METHODS", "RATIO_MIN", "RATIO_MAX"]
 __version__ = "0.3.0"
@@ -45,7 +46,9 @@ __version__ = "0.3.0"
 # The solvers are imported on first use (PEP 562): scipy.integrate alone costs most of a second,
 # which a command that only checks its input or prints its help should not pay.
 _LAZY = {"solve": "methods.solvers", "extremals": "methods.solvers", "METHODS": "methods.solvers",
-         "transition": "scenes.branches", "Transition": "scenes.branches"}
+         "transition": "scenes.branches", "Transition": "scenes.branches",
+         "compare": "data.compare", "fit": "data.fit", "bulk_from_surface": "data.surface_bulk",
+         "read_measurements": "data.measurements"}
 
 
 #: Scene modules importable under a short name (``import eulag.branches``): see their shims.

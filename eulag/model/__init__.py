@@ -32,10 +32,11 @@ from eulag.model.cell import (
                               check_rtol,
                               check_surcharge,
                               check_wall,
+                              real_number,
 )
 from eulag.model.results import Band, Crossing, MethodResult, Segment, SolverStats, Status
 
 __all__ = ["CORNER_RATIO", "LAYERS_MAX", "PROFILE_POINTS", "RATIO_MAX", "RATIO_MIN", "RS_MAX", "RS_MIN",
            "SURCHARGE_MAX", "Cell", "IncompleteSearchWarning", "SolveError", "as_cell", "check_cell",
-           "check_layers", "check_positive", "check_Rs", "check_rtol", "check_surcharge", "check_wall",
+           "check_layers", "check_positive", "real_number", "check_Rs", "check_rtol", "check_surcharge", "check_wall",
            "Band", "Crossing", "MethodResult", "Segment", "SolverStats", "Status"]

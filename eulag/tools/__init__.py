@@ -1,4 +1,4 @@
-"""Stage 7, the tools: what users and developers run.
+"""Stage 8, the tools: what users and developers run.
 
 - :mod:`~eulag.tools.cli`: the ``eulag`` command;
 - :mod:`~eulag.tools.figures`: every figure of the paper and of the scenes;

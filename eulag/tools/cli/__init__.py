@@ -24,6 +24,7 @@ from eulag.tools.cli.common import (
     _reject_repeated,
 )
 from eulag.tools.cli.many_cells import run_bench, run_figures, run_layer_map, run_phase_diagram, run_sweep, run_warm
+from eulag.tools.cli.measured import run_compare, run_fit
 from eulag.tools.cli.one_cell import run_derive, run_phase, run_solve
 
 
@@ -164,6 +165,49 @@ def build_parser():
                         "against a bare numpy + scipy.integrate import); default all")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)
+
+    cell_help = "the cell's split radius Rs, the unit of every length in the table (default 1)"
+    for name, helptext, description in (
+            ("compare", "measured band positions against the model's bands",
+             "Compare a table of measured band positions (CSV with a header: H, h, r and optionally sigma; "
+             "h empty or equal to H for a surface point; lengths in the unit of --Rs) with the model's "
+             "bands of the cell: each row's model radius, residual and normalised residual, the kind of "
+             "band, chi2, its degrees of freedom and p-value (without sigma the residuals are scaled by "
+             "their rms and no p-value is given)."),
+            ("fit", "fit a cell's unknown parameters to measured band positions",
+             "Fit the free parameters (--free, repeatable: wall-friction, layer_mu_K, layer_height_K for "
+             "interface K = 1, 2, ..., surcharge, split_radius) by weighted least squares: a grid over the "
+             "bounds, then least squares with Richardson sensitivities; errors from the Jacobian, the "
+             "correlation matrix, each parameter's chi2 profile, and the parameters the data cannot fix "
+             "(reported, with the reason, and given no value).")):
+        p = sub.add_parser(name, help=helptext, description=description)
+        p.add_argument("data", metavar="DATA.csv", help="the table of measurements")
+        p.add_argument("--Rs", type=_number, default=1.0, help=cell_help)
+        p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0, in the unit of --Rs "
+                       "(default 0)")
+        p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
+                       help="from HEIGHT (unit of --Rs) upward the friction is MU (repeatable); at each measured "
+                            "H the layers that start below it")
+        _add_wall_flags(p)
+        p.add_argument("--branch", choices=("global", "open", "closed", "wall", "filling", "emptying"),
+                       default="global", help="the band each row is matched to: global (least dissipation, the "
+                       "default), the stable band of a kind, or the band followed as the cell is filled or "
+                       "emptied slowly")
+        p.add_argument("--plot", metavar="FILE", help="the data over the model's bands (.png, .pdf or .svg)")
+        p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
+        if name == "compare":
+            p.add_argument("--csv", metavar="FILE", help="write the rows (H, h, r, sigma, model_r, residual, "
+                           "normalised, kind; lengths in the unit of --Rs) as CSV")
+            p.set_defaults(run=run_compare)
+        else:
+            p.add_argument("--free", action="append", required=True, metavar="NAME",
+                           help="a parameter to fit (repeatable)")
+            p.add_argument("--bounds", action="append", default=[], metavar="NAME:LO:HI",
+                           help="the range searched for a free parameter (repeatable; defaults: wall "
+                                "friction 0.05-2, layer friction 0.1-10, a layer height between its "
+                                "neighbours, surcharge 0-2 Rs, split radius from the largest r to 1.5 Rs)")
+            p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+            p.set_defaults(run=run_fit)
 
     p = sub.add_parser("warm", help="compile numba's kernels now (once per install; about 8 s)", description=(
         "Compile the numba kernels of layered, loaded and Couette cells into numba's on-disk cache, "

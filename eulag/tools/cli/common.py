@@ -31,7 +31,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 #: Options that may be given more than once.
-REPEATABLE = ("--layer",)
+REPEATABLE = ("--layer", "--free", "--bounds")
 
 
 def _reject_repeated(argv):

@@ -2,12 +2,12 @@
 figure's bytes reproducible, the path check before any computing, and the cell outline."""
 from __future__ import annotations
 
+import pathlib
+
 import matplotlib
 
 matplotlib.use("Agg")
-import pathlib
-
-import matplotlib.pyplot as plt  # noqa: E402  (the Agg backend first: no display needed)
+import matplotlib.pyplot as plt  # noqa: E402, I001  (the Agg backend first: no display needed)
 
 FORMATS = (".png", ".pdf", ".svg")
 STYLE = {"font.size": 10, "axes.labelsize": 11, "legend.fontsize": 9, "savefig.dpi": 200,

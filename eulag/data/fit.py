@@ -1,0 +1,370 @@
+"""Fit a cell's unknown parameters to measured band positions, with honest errors.
+
+The free parameters are any of ``wall_friction``, ``layer_mu_K`` and ``layer_height_K`` (K = 1 for
+the first interface), ``surcharge`` and ``split_radius`` (the effective R_s, the band's foot).  The
+fit minimises chi2 = sum ((r - r_model)/sigma)**2 over the rows (sigma = 1 without sigmas, whose
+errors are then scaled by chi2/dof) in two stages: a global one (a grid over the bounds, since chi2
+jumps where the least band changes kind) and a local one (scipy's least_squares from the grid's
+best point, with the sensitivities below as its Jacobian).
+
+**Sensitivities** d r_model / d theta are central differences of accurate solves extrapolated by
+Richardson (steps h and h/2, error of order h**4 with h = 1e-3 of the parameter's scale):
+about 1e-9 relative where the band is smooth in theta, tested against plain differences.
+
+**Errors** are the square roots of the diagonal of (J^T J)^-1 at the optimum (J: the sensitivities
+over sigma), the correlation its normalised form.  A parameter the data cannot fix (no modelled
+radius moves with it, or it moves them only as another one does) is reported in ``unidentified``
+with the reason, and gets no value.  Each parameter's **profile** is chi2 over its bounds with the
+others held at the optimum (a conditional profile), with the interval where it lies within 1 of
+the minimum.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import time
+from typing import Callable, Optional
+
+import numpy as np
+
+from eulag.data import predict as prediction
+from eulag.data.compare import Row, chi2_p_value
+from eulag.data.measurements import Source, read
+from eulag.model import SolveError
+
+_NAME = re.compile(r"^(wall_friction|surcharge|split_radius|layer_mu_(\d+)|layer_height_(\d+))$")
+#: Richardson's base step, as a fraction of a parameter's scale.
+SENSITIVITY_STEP = 1e-3
+#: Grid points per free parameter in the global stage, by the number of free parameters.
+GRID_POINTS = {1: 9, 2: 5, 3: 3}
+
+
+def parameter_names(spec: prediction.CellSpec) -> list:
+    names = ["wall_friction", "surcharge", "split_radius"]
+    for k in range(1, len(spec.layers) + 1):
+        names += [f"layer_mu_{k}", f"layer_height_{k}"]
+    return names
+
+
+def check_free(free, spec: prediction.CellSpec) -> tuple:
+    """The free parameters' names, checked against the cell (a ValueError naming ``free``)."""
+    if isinstance(free, str):
+        free = [free]
+    free = [str(x).replace("-", "_") for x in free]
+    if not free:
+        raise ValueError("free: name at least one parameter to fit")
+    for name in free:
+        m = _NAME.match(name)
+        if not m:
+            raise ValueError(f"free: unknown parameter {name!r} (choose from wall_friction, surcharge, "
+                             "split_radius, layer_mu_K, layer_height_K)")
+        k = m.group(2) or m.group(3)
+        if k is not None and not 1 <= int(k) <= len(spec.layers):
+            raise ValueError(f"free: {name} names interface {k}, but the cell has {len(spec.layers)} "
+                             f"(give it with layers=/--layer)")
+        if name == "wall_friction" and not spec.inner_radius:
+            raise ValueError("free: wall_friction needs a Couette cell (inner_radius=/--inner-radius)")
+    if len(set(free)) != len(free):
+        raise ValueError(f"free: a parameter is named twice in {free}")
+    return tuple(free)
+
+
+def value_of(spec, name):
+    if name == "wall_friction":
+        return spec.wall_friction
+    if name == "surcharge":
+        return spec.surcharge
+    if name == "split_radius":
+        return spec.Rs
+    kind, k = name.rsplit("_", 1)
+    height, mu = spec.layers[int(k) - 1]
+    return mu if kind == "layer_mu" else height
+
+
+def with_values(spec, names, values) -> prediction.CellSpec:
+    layers = [list(x) for x in spec.layers]
+    change = {}
+    for name, v in zip(names, values):
+        v = float(v)
+        if name == "wall_friction":
+            change["wall_friction"] = v
+        elif name == "surcharge":
+            change["surcharge"] = v
+        elif name == "split_radius":
+            change["Rs"] = v
+        else:
+            kind, k = name.rsplit("_", 1)
+            layers[int(k) - 1][1 if kind == "layer_mu" else 0] = v
+    return dataclasses.replace(spec, layers=tuple(tuple(x) for x in layers), **change)
+
+
+def default_bounds(spec, name, table):
+    """The range a parameter is searched over unless given."""
+    if name == "wall_friction":
+        return (0.05, 2.0)
+    if name == "surcharge":
+        return (0.0, 2.0 * spec.Rs)
+    if name == "split_radius":
+        return (float(np.max(table.r)) * 1.0000001, 1.5 * spec.Rs)
+    kind, k = name.rsplit("_", 1)
+    k = int(k) - 1
+    if kind == "layer_mu":
+        return (0.1, 10.0)
+    below = spec.layers[k - 1][0] if k > 0 else 0.0
+    above = spec.layers[k + 1][0] if k + 1 < len(spec.layers) else float(np.max(table.H))
+    gap = 1e-3 * (above - below)
+    return (below + gap, above - gap)
+
+
+@dataclasses.dataclass(frozen=True)
+class FitResult:
+    """``params`` and ``errors`` ({name: value}, lengths in the unit of R_s), ``correlation`` ({name:
+    {name: rho}}), ``chi2``, ``dof``, ``p_value`` (None without sigmas), ``rows`` (:class:`Row`, the
+    residuals at the optimum with the kind each was matched to), ``unidentified`` ([{name, reason}]),
+    ``profiles`` ({name: {values, chi2, interval}}), ``sensitivities`` ({name: [d r_model/d theta per
+    row]}), ``sigma_given``, ``evaluations`` (model evaluations), ``seconds``."""
+    params: dict
+    errors: dict
+    correlation: dict
+    chi2: float
+    dof: int
+    p_value: Optional[float]
+    rows: tuple
+    unidentified: list
+    profiles: dict
+    sensitivities: dict
+    sigma_given: bool
+    evaluations: int
+    seconds: float
+    branch: str
+
+    @property
+    def note(self) -> str:
+        return ("" if self.sigma_given else "no sigma in the table: errors scaled by the residuals "
+                "(chi2/dof), no p-value")
+
+    def as_dict(self) -> dict:
+        return {"params": self.params, "errors": self.errors, "correlation": self.correlation, "chi2": self.chi2,
+                "dof": self.dof, "p_value": self.p_value, "rows": [dataclasses.asdict(r) for r in self.rows],
+                "unidentified": self.unidentified, "profiles": self.profiles, "branch": self.branch,
+                "sigma_given": self.sigma_given, "note": self.note, "evaluations": self.evaluations,
+                "seconds": self.seconds}
+
+
+class _Model:
+    """The residuals of one table against the cell at parameter values, counted."""
+
+    def __init__(self, table, spec, names, branch, rtol):
+        self.table, self.spec, self.names, self.branch, self.rtol = table, spec, names, branch, rtol
+        self.sigma = table.sigma if table.sigma is not None else np.ones(len(table))
+        self.evaluations = 0
+
+    def radii(self, theta):
+        self.evaluations += 1
+        spec = with_values(self.spec, self.names, theta)
+        radii, kinds, _ = prediction.predict(spec, self.table.H, self.table.h, self.branch, self.rtol)
+        return radii, kinds
+
+    def residuals(self, theta):
+        try:
+            radii, _ = self.radii(theta)
+        except (SolveError, ValueError):
+            return np.full(len(self.table), 1e3)        # no band (or no cell) there: far off
+        return (self.table.r - radii) / self.sigma
+
+
+def sensitivities(model_radii: Callable, theta, scales, bounds) -> np.ndarray:
+    """d r_model / d theta_j at ``theta`` (rows x parameters): central differences at steps h and h/2,
+    extrapolated by Richardson; h = SENSITIVITY_STEP x scale, shrunk to stay inside the bounds."""
+    theta = np.asarray(theta, dtype=float)
+    columns = []
+    for j in range(theta.size):
+        lo, hi = bounds[j]
+        h = SENSITIVITY_STEP * scales[j]
+        h = min(h, 0.45 * (theta[j] - lo) if math.isfinite(lo) else h, 0.45 * (hi - theta[j]) if math.isfinite(hi)
+                else h)
+        if h <= 0:
+            h = SENSITIVITY_STEP * scales[j]
+
+        def at(delta):
+            t = theta.copy()
+            t[j] += delta
+            return model_radii(t)
+        d1 = (at(h) - at(-h)) / (2 * h)
+        d2 = (at(h / 2) - at(-h / 2)) / h
+        columns.append((4 * d2 - d1) / 3)
+    return np.column_stack(columns)
+
+
+def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(), inner_radius: float = 0.0,
+        wall_friction: Optional[float] = None, branch: str = "global", bounds: Optional[dict] = None,
+        rtol: Optional[float] = None, profile_points: int = 15,
+        progress: Optional[Callable[[str], None]] = None) -> FitResult:
+    """Fit the ``free`` parameters of the cell to measured band positions (weighted least squares).
+
+    Parameters
+    ----------
+    data : table
+        The measurements (see :mod:`eulag.data.measurements`); lengths in the unit of Rs.
+    free : sequence of str
+        The parameters to fit: ``wall_friction``, ``layer_mu_K``, ``layer_height_K``, ``surcharge``,
+        ``split_radius``.  Their values in the cell arguments are ignored (the grid decides the start).
+    Rs, surcharge, layers, inner_radius, wall_friction
+        The cell, as for :func:`eulag.solve`, without its filling height.  A free layer parameter
+        needs its layer given (any value).
+    branch : str
+        Which band each row is matched to, as for :func:`eulag.compare`.
+    bounds : dict, optional
+        {name: (lo, hi)} for the free parameters (defaults: wall friction 0.05-2, layer friction
+        0.1-10, a layer height between its neighbours, surcharge 0-2 Rs, split radius from the
+        largest measured r to 1.5 Rs).
+    progress : callable, optional
+        Called with a line of text at each stage.
+
+    Returns
+    -------
+    FitResult
+    """
+    from scipy.optimize import least_squares
+    t0 = time.perf_counter()
+    say = progress or (lambda text: None)
+    prediction.check_branch(branch)
+    layers = tuple(tuple(x) for x in layers)
+    if wall_friction is None and inner_radius:
+        wall_friction = 1.0
+    spec = prediction.CellSpec(Rs, surcharge, layers, inner_radius, wall_friction)
+    names = check_free(free, spec)
+    table = read(data)
+    given = {} if bounds is None else {str(k).replace("-", "_"): v for k, v in bounds.items()}
+    for name in given:
+        if name not in names:
+            raise ValueError(f"bounds: {name} is not a free parameter ({', '.join(names)})")
+    box = []
+    for name in names:
+        lo, hi = given.get(name, default_bounds(spec, name, table))
+        lo, hi = float(lo), float(hi)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"bounds: {name} needs lo < hi, finite, not ({lo!r}, {hi!r})")
+        box.append((lo, hi))
+    spec.check()
+    table.check_cell(max(spec.Rs, box[names.index("split_radius")][1]) if "split_radius" in names else spec.Rs,
+                     n_free=len(names))
+    model = _Model(table, spec, names, branch, rtol)
+
+    # global stage: a grid over the bounds (chi2 jumps where the least band changes kind)
+    n_grid = GRID_POINTS.get(len(names), 3)
+    axes = [np.linspace(lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo), n_grid) for lo, hi in box]
+    grid = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(names), -1).T
+    say(f"global stage: {len(grid)} cells on a grid over the bounds")
+    chi2s = [float(np.sum(model.residuals(theta) ** 2)) for theta in grid]
+    start = grid[int(np.argmin(chi2s))]
+
+    # local stage: least squares from the grid's best point, the sensitivities as its Jacobian
+    # each parameter's scale: its size, or a tenth of its range where it is near 0
+    scales = np.array([max(abs(x), 0.1 * (hi - lo)) for (lo, hi), x in zip(box, start)])
+
+    def radii_only(theta):
+        return model.radii(theta)[0]
+
+    def jacobian(theta):
+        try:
+            return -sensitivities(radii_only, theta, scales, box) / model.sigma[:, None]
+        except (SolveError, ValueError):
+            return np.zeros((len(table), len(names)))
+    say("local stage: least squares with Richardson sensitivities")
+    lower, upper = np.array([b[0] for b in box]), np.array([b[1] for b in box])
+    solution = least_squares(model.residuals, start, jac=jacobian, bounds=(lower, upper), x_scale=scales,
+                             xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=60)
+    theta = solution.x
+    radii, kinds = model.radii(theta)
+    residual = (table.r - radii) / model.sigma
+    chi2 = float(np.sum(residual ** 2))
+
+    # errors from the sensitivities at the optimum; unidentified parameters get no number
+    say("errors and identifiability")
+    sens = sensitivities(radii_only, theta, scales, box)
+    unidentified = []
+    for j, name in enumerate(names):
+        reason = _unidentified_reason(spec, name, table, sens[:, j], scales[j])
+        if reason:
+            unidentified.append({"name": name, "reason": reason})
+    keep = [j for j, name in enumerate(names) if name not in {u["name"] for u in unidentified}]
+    J = sens[:, keep] / model.sigma[:, None]
+    dof = len(table) - len(keep)
+    errors, correlation = {}, {}
+    if keep:
+        u, s, vt = np.linalg.svd(J * scales[keep], full_matrices=False)
+        if s[-1] <= 1e-10 * s[0]:
+            worst = keep[int(np.argmax(np.abs(vt[-1])))]
+            partner = keep[int(np.argsort(np.abs(vt[-1]))[-2])] if len(keep) > 1 else worst
+            unidentified.append({"name": names[worst], "reason": f"it moves the modelled radii only as "
+                                 f"{names[partner]} does (the sensitivities are linearly dependent)"})
+            keep = [j for j in keep if j != worst]
+            J = sens[:, keep] / model.sigma[:, None]
+            dof = len(table) - len(keep)
+    conditional, scale2 = {}, 1.0
+    if keep:
+        info = J.T @ J
+        cov = np.linalg.inv(info)
+        scale2 = chi2 / max(dof, 1) if table.sigma is None else 1.0
+        cov *= scale2
+        err = np.sqrt(np.diag(cov))
+        conditional = {names[ja]: math.sqrt(scale2 / info[a, a]) for a, ja in enumerate(keep)}
+        for a, ja in enumerate(keep):
+            errors[names[ja]] = float(err[a])
+            correlation[names[ja]] = {names[jb]: float(cov[a, b] / (err[a] * err[b])) for b, jb in enumerate(keep)}
+    params = {names[j]: float(theta[j]) for j in keep}
+
+    # conditional profiles over the bounds
+    profiles = {}
+    for j in keep:
+        say(f"profile of {names[j]}")
+        # the bounds, and points near the optimum on the scale of the conditional error
+        near = theta[j] + conditional[names[j]] * np.array([-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0])
+        values = np.linspace(box[j][0], box[j][1], profile_points)
+        values = np.unique(np.clip(np.append(values, near), box[j][0], box[j][1]))
+        curve = []
+        for v in values:
+            t = theta.copy()
+            t[j] = v
+            curve.append(float(np.sum(model.residuals(t) ** 2)))
+        profiles[names[j]] = {"values": values.tolist(), "chi2": curve,
+                              "interval": _crossings(values, np.array(curve), theta[j], chi2 + scale2)}
+    p = chi2_p_value(chi2, dof) if table.sigma is not None and dof > 0 else None
+    rows = tuple(Row(float(table.H[i]), float(table.h[i]), float(table.r[i]),
+                     None if table.sigma is None else float(table.sigma[i]), float(radii[i]),
+                     float(table.r[i] - radii[i]), float(residual[i]), kinds[i]) for i in range(len(table)))
+    return FitResult(params, errors, correlation, chi2, dof, p, rows, unidentified, profiles,
+                     {names[j]: sens[:, j].tolist() for j in range(len(names))}, table.sigma is not None,
+                     model.evaluations, time.perf_counter() - t0, branch)
+
+
+def _unidentified_reason(spec, name, table, column, scale):
+    """Why the data cannot fix ``name`` (or "" when they can)."""
+    if name.startswith("layer_"):
+        k = int(name.rsplit("_", 1)[1])
+        height = spec.layers[k - 1][0]
+        if np.all(table.H <= height):
+            return (f"interface {k} (at h = {height:.6g}) lies above every measured filling height, so no "
+                    "measured cell has that layer")
+    if np.max(np.abs(column)) * scale <= 1e-9 * spec.Rs:
+        return "no modelled radius changes with it (every sensitivity is below 1e-9 Rs per unit of its scale)"
+    return ""
+
+
+def _crossings(values, curve, best, level):
+    """[lo, hi] where the profile rises through ``level`` on either side of ``best`` (linear
+    interpolation between profile points; None where it stays below within the bounds)."""
+    lo = hi = None
+    below = curve <= level
+    i0 = int(np.argmin(np.abs(values - best)))
+    for i in range(i0, 0, -1):
+        if below[i] and not below[i - 1]:
+            lo = float(np.interp(level, [curve[i], curve[i - 1]], [values[i], values[i - 1]]))
+            break
+    for i in range(i0, len(values) - 1):
+        if below[i] and not below[i + 1]:
+            hi = float(np.interp(level, [curve[i], curve[i + 1]], [values[i], values[i + 1]]))
+            break
+    return [lo, hi]

@@ -1,0 +1,166 @@
+"""The commands that take measurements in: `compare` (a table against the model's bands) and `fit`
+(a cell's unknown parameters fitted to a table)."""
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from eulag.tools.cli.common import (_distinct_outputs, _plot_path, _progress, _wall, _write_csv, output_file,
+                                    progress_bar)
+
+ROW_HEADER = ["H", "h", "r", "sigma", "model_r", "residual", "normalised", "kind"]
+
+
+def _cell_kwargs(args):
+    inner, mu_w = (args.inner_radius, args.wall_friction) if args.inner_radius else (0.0, None)
+    return dict(Rs=args.Rs, surcharge=args.surcharge, layers=tuple(args.layer), inner_radius=inner,
+                wall_friction=mu_w)
+
+
+def _row_values(row):
+    return [row.H, row.h, row.r, "" if row.sigma is None else row.sigma, row.model_r, row.residual,
+            row.normalised, row.kind]
+
+
+def _transition_marks(spec):
+    """(label, H) of the plain, loaded or Couette cell's transition, for the surface panel."""
+    if spec.layers:
+        return []
+    from eulag.scenes import branches
+    try:
+        tr = branches.transition(spec.Rs, spec.surcharge, inner_radius=spec.inner_radius,
+                                 wall_friction=spec.wall_friction)
+    except Exception:                                  # the marks are a guide, not the figure's content
+        return []
+    if spec.inner_radius:
+        return [("H*", tr.H_star), ("H_open", tr.H_open)] + ([("H_fold", tr.H_fold)] if tr.H_fold else [])
+    return [("H1", tr.H1), ("H*", tr.H_star), ("H2", tr.H2)]
+
+
+def _surface_panel(table, spec):
+    """The surface-bulk panel of a plain cell (the relation needs R_c/R_s to depend on H/R_s alone)
+    with 3 or more surface points: at the middle height."""
+    from eulag.data.surface_bulk import bulk_from_surface
+    surface = table.surface
+    if surface.sum() < 3 or spec.surcharge or spec.layers or spec.inner_radius:
+        return None
+    heights = sorted(table.H[surface])
+    points = {"H": table.H[surface], "r": table.r[surface]}
+    if table.sigma is not None:
+        points["sigma"] = table.sigma[surface]
+    try:
+        return bulk_from_surface(points, heights[len(heights) // 2], spec.Rs)
+    except ValueError as exc:
+        _progress(f"no surface-bulk panel: {exc}")
+        return None
+
+
+def run_compare(args):
+    import eulag
+    from eulag.data.measurements import read
+    table = read(args.data)                              # the table's checks, first
+    _distinct_outputs(csv=args.csv, plot=args.plot)
+    csv_path = output_file(args.csv, "csv")
+    plot_path = _plot_path(args.plot)
+    _wall(args, args.Rs)
+    if len({float(H) for H in table.H}) > 3:
+        _progress(f"solving the cell at {len(set(table.H))} filling heights")
+    result = eulag.compare(table, branch=args.branch, **_cell_kwargs(args))
+    rows = [_row_values(r) for r in result.rows]
+    _write_csv(csv_path, ROW_HEADER, rows)
+    if args.json:
+        json.dump(result.as_dict(), sys.stdout, indent=2)
+        print()
+    else:
+        print(f"{len(rows)} rows against the {args.branch} band (lengths in the unit of --Rs = {args.Rs:.12g})")
+        print("{:>12s} {:>12s} {:>14s} {:>10s} {:>14s} {:>12s} {:>10s} {:>6s}".format(*ROW_HEADER))
+        for r in result.rows:
+            print(f"{r.H:12.6g} {r.h:12.6g} {r.r:14.10g} {'' if r.sigma is None else f'{r.sigma:.4g}':>10s} "
+                  f"{r.model_r:14.10g} {r.residual:12.4g} {r.normalised:10.4g} {r.kind:>6s}")
+        p = "" if result.p_value is None else f", p = {result.p_value:.4g}"
+        print(f"chi2 = {result.chi2:.6g} for {result.dof} degrees of freedom{p}")
+        if result.note:
+            print(f"note: {result.note}")
+    if plot_path:
+        from eulag.tools.figures.measurements import plot_comparison
+        plot_comparison(result, plot_path, _surface_panel(table, result.spec), _transition_marks(result.spec))
+    return 0
+
+
+def _bounds(texts):
+    out = {}
+    for text in texts:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"--bounds: expected NAME:LO:HI, not {text!r}")
+        try:
+            lo, hi = float(parts[1]), float(parts[2])
+        except ValueError:
+            raise ValueError(f"--bounds: LO and HI must be numbers in {text!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"--bounds: need finite LO < HI in {text!r}")
+        name = parts[0].replace("-", "_")
+        if name in out:
+            raise ValueError(f"--bounds: {parts[0]} given twice")
+        out[name] = (lo, hi)
+    return out
+
+
+def run_fit(args):
+    import eulag
+    from eulag.data.fit import check_free
+    from eulag.data.measurements import read
+    from eulag.data.predict import CellSpec
+    table = read(args.data)
+    free = [name.replace("-", "_") for name in args.free]
+    kwargs = _cell_kwargs(args)
+    if "wall_friction" in free and args.wall_friction is None and args.inner_radius:
+        kwargs["wall_friction"] = 1.0                    # a placeholder: the fit sets it
+    elif args.inner_radius:
+        _wall(args, args.Rs)
+    check_free(free, CellSpec(**kwargs))
+    bounds = _bounds(args.bounds)
+    _distinct_outputs(plot=args.plot)
+    plot_path = _plot_path(args.plot)
+    stages = ["global stage", "local stage", "errors", "profile"]
+    with progress_bar("fit", len(stages) + len(free) - 1, "stage") as bar:
+        done = [0]
+
+        def progress(text):
+            done[0] += 1
+            bar(min(done[0], len(stages) + len(free) - 1), len(stages) + len(free) - 1)
+        result = eulag.fit(table, free, branch=args.branch, bounds=bounds or None, progress=progress, **kwargs)
+    if args.json:
+        json.dump(result.as_dict(), sys.stdout, indent=2)
+        print()
+    else:
+        print(f"fit of {', '.join(free)} to {len(table)} rows against the {args.branch} band "
+              f"({result.evaluations} model evaluations, {result.seconds:.1f} s; lengths in the unit of --Rs)")
+        for name, value in result.params.items():
+            lo, hi = result.profiles[name]["interval"]
+            interval = "" if lo is None or hi is None else f"   (Delta chi2 = 1 at {lo:.8g} .. {hi:.8g}, others fixed)"
+            print(f"  {name:16s} = {value:.10g} +- {result.errors[name]:.3g}{interval}")
+        for item in result.unidentified:
+            print(f"  {item['name']:16s}   not identified: {item['reason']}")
+        names = list(result.correlation)
+        if len(names) > 1:
+            print("correlation:")
+            for a in names:
+                print(f"  {a:16s} " + " ".join(f"{result.correlation[a][b]:8.4f}" for b in names))
+        p = "" if result.p_value is None else f", p = {result.p_value:.4g}"
+        print(f"chi2 = {result.chi2:.6g} for {result.dof} degrees of freedom{p}")
+        if result.note:
+            print(f"note: {result.note}")
+    if plot_path:
+        from eulag.data.compare import Comparison
+        from eulag.data.predict import bands
+        from eulag.data.fit import with_values
+        from eulag.tools.figures.measurements import plot_comparison
+        spec = with_values(CellSpec(**kwargs), list(result.params), list(result.params.values()))
+        found = bands(spec, table.H, args.branch)
+        shown = Comparison(result.rows, result.chi2, result.dof, result.p_value, result.branch,
+                           result.sigma_given, spec, found)
+        title = "fitted: " + ", ".join(f"{k} = {v:.5g} ± {result.errors[k]:.2g}" for k, v in result.params.items())
+        plot_comparison(shown, plot_path, _surface_panel(table, spec), _transition_marks(spec), fitted=title)
+    return 0
