@@ -29,7 +29,9 @@ def page():
            "Generated from the docstrings. Lengths are in the units of R_s, D in R_s⁴, angles in radians",
            "(see [Units](units.md)).", "", "## The public API", "", "```{eval-rst}", ".. automodule:: eulag",
            "   :no-members:", "", ".. autofunction:: eulag.solve", ".. autofunction:: eulag.extremals",
-           ".. autofunction:: eulag.transition", ".. autoclass:: eulag.Transition", "   :members:", "```", "",
+           ".. autofunction:: eulag.transition", ".. autoclass:: eulag.Transition", "   :members:",
+           ".. autofunction:: eulag.compare", ".. autofunction:: eulag.fit", ".. autofunction:: eulag.bulk_from_surface",
+           ".. autofunction:: eulag.read_measurements", "```", "",
            "`eulag.METHODS` maps each method's name (`family`, `reverse`, `forward`, `forward-RK45`,",
            "`forward-LSODA`, `forward-Radau`, `bvp`, `direct-gradient`, `direct-random`) to a factory of it.", ""]
     for stage, title in TITLES.items():

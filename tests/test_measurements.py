@@ -150,6 +150,16 @@ def test_the_surface_bulk_errors_scale_with_the_points_sigma():
     assert np.allclose(two.r_err, 2 * one.r_err)
 
 
+def test_the_papers_fig2_cell_from_its_fit_function():
+    """The surface positions of the fit R_c = R_s (1 - (H/R_s)**2.5) (R_s = 95 mm, H = 5 ... 65 mm)
+    give a bulk band at H = 49 mm up to within 5 mm of the surface (the data's range allows it),
+    which lies inward of the model's band, as the fit's R_c lies inward of the model's."""
+    profile = eulag.bulk_from_surface(ROOT / "examples" / "fenistein_fig2_surface.csv", 49.0, 95.0)
+    band = eulag.solve(49.0, Rs=95.0)
+    assert profile.h[-1] > 44.0
+    assert np.all(profile.r[1:] < band.radius(profile.h[1:]))
+
+
 def test_the_surface_bulk_relation_refuses_what_it_cannot_use():
     with pytest.raises(ValueError, match="not monotone"):
         eulag.bulk_from_surface([(0.1, 0.1, 0.99), (0.2, 0.2, 0.97), (0.3, 0.3, 0.98), (0.4, 0.4, 0.9)], 0.25, 1.0)

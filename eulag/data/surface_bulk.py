@@ -60,6 +60,12 @@ class SurfaceCurve:
         self._f = PchipInterpolator(self.x, self.f, extrapolate=False)
 
     def __call__(self, x):
+        # an end of the range met by rounding (x_hi (1 + eps)) is the end itself
+        span = 1e-12 * (self.x[-1] - self.x[0])
+        if self.x[0] - span <= x < self.x[0]:
+            x = self.x[0]
+        elif self.x[-1] < x <= self.x[-1] + span:
+            x = self.x[-1]
         return float(self._f(x))
 
     def error(self, x):

@@ -219,8 +219,8 @@ def build_parser():
         "Recompute the paper's Figs. 2-5 (fig2, fig3, fig4, fig5) and limits (the asymptotic "
         "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection, "
         "layer_map and layer_phase (two-layer cells, with the root-found boundaries also as CSV), "
-        "couette (Fenistein's split-bottom Couette cell, with its diagrams' CSV): 12 figures, each as "
-        "PNG and PDF, with captions in index.md."))
+        "couette (Fenistein's split-bottom Couette cell, with its diagrams' CSV), measurements (a "
+        "table against the model): 13 figures, each as PNG and PDF, with captions in index.md."))
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
     p.set_defaults(run=run_figures)
     for name in ("phase", "phase-diagram", "sweep", "layer-map", "bench", "figures"):
