@@ -124,3 +124,35 @@ def test_help_states_the_limits_of_numeric_flags():
     text = " ".join(run("phase-diagram", "--help").stdout.split())
     assert "1 to 400" in text and "0 to 10" in text and "0.05 to 0.95" in text
     assert "1 to 100000" in " ".join(run("sweep", "--help").stdout.split())
+
+
+@pytest.mark.parametrize("inner", [0.96, 0.999999999])
+def test_an_inner_cylinder_beyond_the_supported_range_is_refused_everywhere(inner):
+    """R_i/R_s > 0.95: the transition failed there (the touching open band lies on its series);
+    solve, transition and the CLI refuse it alike, in one line."""
+    for call in (lambda: eulag.solve(0.5, inner_radius=inner, wall_friction=0.6),
+                 lambda: eulag.transition(inner_radius=inner, wall_friction=0.6)):
+        with pytest.raises(ValueError, match=r"inner_radius/Rs = .* outside the supported range \[0, 0.95\]"):
+            call()
+    out = run("phase", "--inner-radius", str(inner), "--wall-friction", "0.6")
+    assert out.returncode == 2 and "supported range" in out.stderr
+
+
+def test_the_largest_supported_cylinder_has_its_transition():
+    tr = eulag.transition(inner_radius=0.95, wall_friction=0.6)
+    assert 0.30 < tr.H_touch < 0.32 and tr.order == "first"
+
+
+def test_a_frictionless_wall_is_refused_with_its_reason():
+    with pytest.raises(ValueError, match="wall_friction must be a finite mu_w > 0 .*frictionless wall"):
+        eulag.solve(0.5, inner_radius=0.5, wall_friction=0.0)
+
+
+def test_one_format_for_every_number_and_exact_grid_values(tmp_path):
+    path = tmp_path / "m.csv"
+    out = run("layer-map", "--H", "0.8", "--num-mu", "5", "--num-height", "3", "--csv", str(path))
+    mus = sorted({row.split(",")[0] for row in path.read_text().splitlines()[1:]}, key=float)
+    assert mus == ["0.25", "0.5", "1.0", "2.0", "4.0"]
+    assert sorted({line.split()[0] for line in out.stdout.splitlines()[1:]}, key=float) == ["0.25", "0.5", "1", "2", "4"]
+    sweep = run("sweep", "--from", "0.5", "--to", "0.6", "--num", "4").stdout.splitlines()
+    assert sweep[2].split()[0] == "0.533333333333"          # 12 significant digits

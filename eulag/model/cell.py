@@ -26,6 +26,8 @@ import math
 import numbers
 from typing import Optional
 
+#: The largest inner cylinder, as a fraction of R_s (transitions and diagrams are tested up to it).
+INNER_RADIUS_MAX = 0.95
 #: H/R_s range over which eulag's answers are tested against the reference.
 RATIO_MIN, RATIO_MAX = 1e-3, 100.0
 #: Largest surcharge h0/R_s accepted (the tests cover 0 <= h0/R_s <= 2).
@@ -99,6 +101,11 @@ def check_wall(inner_radius, wall_friction, Rs):
         raise ValueError(f"inner_radius must be a finite length >= 0, not {inner_radius!r}")
     if R_i >= Rs:
         raise ValueError(f"inner_radius must be smaller than Rs = {Rs:.12g}, not {inner_radius!r}")
+    if R_i > INNER_RADIUS_MAX * Rs:
+        # the open band that touches so close a cylinder does so on its free-end series, before the
+        # shots start, and the Couette transition's touching height is then not found
+        raise ValueError(f"inner_radius/Rs = {R_i / Rs:.12g} is outside the supported range "
+                         f"[0, {INNER_RADIUS_MAX:g}]")
     if R_i == 0.0:
         if wall_friction is not None:
             raise ValueError(f"wall_friction = {wall_friction!r} was given without an inner_radius "
@@ -107,7 +114,12 @@ def check_wall(inner_radius, wall_friction, Rs):
     if wall_friction is None:
         raise ValueError("wall_friction is required with an inner_radius (mu_w relative to the "
                          "bottom layer's friction 1)")
-    mu_w = check_positive("wall_friction", wall_friction)
+    mu_w = real_number("wall_friction", wall_friction)
+    if not math.isfinite(mu_w) or mu_w <= 0:
+        # mu_w -> 0 is a limit, not a cell: the band would meet a frictionless wall horizontally,
+        # where its contact condition (tangent's vertical component mu_w/mu) leaves no shot to start
+        raise ValueError(f"wall_friction must be a finite mu_w > 0 (mu_w = 0, a frictionless wall, is the limit "
+                         f"the bands approach as mu_w -> 0, not a cell eulag solves), not {wall_friction!r}")
     return R_i, mu_w
 
 

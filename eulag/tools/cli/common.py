@@ -168,10 +168,10 @@ def _plot_path(path):
 
 def _add_wall_flags(p, unit="in the units of --Rs"):
     p.add_argument("--inner-radius", dest="inner_radius", type=_number, default=0.0, metavar="R",
-                   help=f"radius R_i < Rs of a still inner cylinder, {unit} (a split-bottom Couette "
-                        "cell; default 0: none)")
+                   help=f"radius R_i of a still inner cylinder, 0 < R_i <= 0.95 Rs, {unit} (a split-bottom "
+                        "Couette cell; default 0: none)")
     p.add_argument("--wall-friction", dest="wall_friction", type=_number, default=None, metavar="MU",
-                   help="friction mu_w of the grains on the cylinder, relative to the bottom layer's 1 "
+                   help="friction mu_w > 0 of the grains on the cylinder, relative to the bottom layer's 1 "
                         "(required with --inner-radius)")
 
 

@@ -57,9 +57,9 @@ def run_phase_diagram(args):
     if args.json:
         _print_json(header, rows)
     else:
-        print("{:>10s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
+        print("{:>16s} {:>16s} {:>9s} {:>16s} {:>16s}".format(*header))
         for p, H1, kind, Hs, H2 in rows:
-            print(f"{p:10.6g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
+            print(f"{p:16.12g} {H1:16.12g} {kind:>9s} {Hs:16.12g} {H2:16.12g}")
     if plot_path:
         from eulag.tools.figures import plot_phase_diagram
         junction = branches.junction_load()
@@ -89,9 +89,9 @@ def _layered_diagram(args):
     if args.json:
         _print_json(header, rows)
     else:
-        print("{:>10s} {:>16s}  {:18s} {}".format("h0_over_Rs", "H", "what", "band before -> after"))
+        print("{:>16s} {:>16s}  {:18s} {}".format("h0_over_Rs", "H", "what", "band before -> after"))
         for p, H, what, before, after, _, _ in rows:
-            print(f"{p:10.6g} {H:16.12g}  {what:18s} {before} -> {after}")
+            print(f"{p:16.12g} {H:16.12g}  {what:18s} {before} -> {after}")
     return 0
 
 
@@ -129,9 +129,9 @@ def _wall_diagram(args):
     if args.json:
         _print_json(header, rows)
     else:
-        print("{:>14s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s} {:>9s}".format(*header))
+        print("{:>16s} {:>16s} {:>16s} {:>16s} {:>16s} {:>9s} {:>11s} {:>9s}".format(*header))
         for v, fold, star, H_open, touch, ends, order, fold_kind in rows:
-            print(f"{v:14.6g} {'-' if fold is None else format(fold, '.12g'):>16s} {star:16.12g} {H_open:16.12g} "
+            print(f"{v:16.12g} {'-' if fold is None else format(fold, '.12g'):>16s} {star:16.12g} {H_open:16.12g} "
                   f"{touch:16.12g} {ends:>9s} {order:>11s} {fold_kind or '-':>9s}")
     if plot_path:
         from eulag.tools.figures import plot_wall_diagram
@@ -181,10 +181,10 @@ def run_sweep(args):
     if args.json:
         _print_json(header, rows)
     else:                          # the screen table is printed with --csv too, as by every command
-        print("{:>14s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s} {:>11s}".format(*header))
+        print("{:>16s} {:>7s} {:>16s} {:>16s} {:>16s} {:>7s} {:>11s}".format(*header))
         for k, kind, R_c, h_top, D, stable, index in rows:
             index = "-" if index is None else index
-            print(f"{k:14.10g} {kind:>7s} {R_c:16.12g} {h_top:16.12g} {D:16.12g} {str(stable):>7s} {index:>11}")
+            print(f"{k:16.12g} {kind:>7s} {R_c:16.12g} {h_top:16.12g} {D:16.12g} {str(stable):>7s} {index:>11}")
     if plot_path:
         from eulag.tools.figures import plot_sweep
         plot_sweep(ratios, result, plot_path)
@@ -202,8 +202,9 @@ def run_layer_map(args):
     _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
-    contrasts = np.geomspace(0.25, 4.0, args.num_mu)
-    fractions = np.linspace(0.1, 0.9, args.num_height)
+    # grid values made exactly (2.0, not exp(log 2); 0.3, not 0.30000000000000004)
+    contrasts = np.exp2(np.linspace(-2.0, 2.0, args.num_mu)) if args.num_mu > 1 else np.array([0.25])
+    fractions = np.array([float(f"{x:.12g}") for x in np.linspace(0.1, 0.9, args.num_height)])
     n = contrasts.size * fractions.size
     with _pool(args) as executor, progress_bar("layer map", n, "cell") as progress:
         rows = branches.layer_map(args.H, contrasts, fractions, args.Rs, progress=progress, executor=executor,
@@ -223,10 +224,10 @@ def run_layer_map(args):
         _print_json(header, table)
     else:
         cells = [r[1:8] for r in table if r[0] == "cell"] if points is not None else table
-        print("{:>10s} {:>15s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(
+        print("{:>16s} {:>16s} {:>27s} {:>6s} {:>16s} {:>16s} {:>16s}".format(
             *header[1:8] if points is not None else header))
         for m, f, what, kind, R_c, h_top, D in cells:
-            print(f"{m:10.6g} {f:15.6g} {what:>27s} {kind:>6s} {R_c:16.12g} {h_top:16.12g} {D:16.12g}")
+            print(f"{m:16.12g} {f:16.12g} {what:>27s} {kind:>6s} {R_c:16.12g} {h_top:16.12g} {D:16.12g}")
         for q in points or ():
             print(f"boundary at mu_ratio = {q.x:.12g}, height_fraction = {q.y:.12g}: {q.between[0]} | "
                   f"{q.between[1]} ({q.what}; the two bands differ in D by {q.D_gap:.2g})")
