@@ -156,3 +156,18 @@ def test_one_format_for_every_number_and_exact_grid_values(tmp_path):
     assert sorted({line.split()[0] for line in out.stdout.splitlines()[1:]}, key=float) == ["0.25", "0.5", "1", "2", "4"]
     sweep = run("sweep", "--from", "0.5", "--to", "0.6", "--num", "4").stdout.splitlines()
     assert sweep[2].split()[0] == "0.533333333333"          # 12 significant digits
+
+
+def test_map_boundary_curves_come_in_one_order_whatever_the_hash_seed():
+    """The layered figures' PDFs differed between runs: the curves were drawn in set order."""
+    import os
+    import subprocess
+    import sys
+    code = ("from eulag.scenes.boundaries import curves\n"
+            "from types import SimpleNamespace as P\n"
+            "pts = [P(x=0.1 * i, y=0.2, between=(a, b)) for i, (a, b) in enumerate(\n"
+            "    [('open', 'closed'), ('lid', 'open'), ('refracted', 'lid'), ('closed', 'wall')] * 2)]\n"
+            "print([sorted(k) for k in curves(pts, (0.1, 0.1))])")
+    runs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env=dict(os.environ, PYTHONHASHSEED=seed)).stdout for seed in ("1", "2", "3")}
+    assert len(runs) == 1

@@ -184,7 +184,9 @@ def curves(points, steps, log_x=False, log_y=False):
     dx, dy = steps
     scale = lambda q: np.array([(math.log(q[0]) if log_x else q[0]) / dx, (math.log(q[1]) if log_y else q[1]) / dy])
     out = {}
-    for pair in {frozenset(p.between) for p in points}:
+    # pairs in a fixed order (a set of frozensets iterates by string hashes, which differ from one
+    # process to the next: the curves were drawn in another order, and the PDFs differed)
+    for pair in sorted({frozenset(p.between) for p in points}, key=sorted):
         todo = sorted(((p.x, p.y) for p in points if frozenset(p.between) == pair), key=lambda q: tuple(scale(q)))
         chains = []
         while todo:
