@@ -47,3 +47,14 @@ def test_a_single_cell_on_the_command_line_takes_the_numpy_path():
     assert not used and abs(least_D(out) - eulag.solve(0.5, layers=((0.25, 2.0),)).dissipation) < 1e-11
     used, out = _own_process_imports_numba("solve", "--H", "0.5", "--surcharge", "0.1")
     assert not used and abs(least_D(out) - eulag.solve(0.5, surcharge=0.1).dissipation) < 1e-11
+
+
+def test_without_numba_the_numpy_path_runs_and_says_so_once(monkeypatch, capsys):
+    from eulag.shots import compiled
+    monkeypatch.setattr(compiled, "AVAILABLE", False)
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    monkeypatch.setattr(compiled, "_told", False)
+    monkeypatch.delenv("EULAG_COMPILED", raising=False)
+    assert compiled.enabled() is False and compiled.enabled() is False
+    err = capsys.readouterr().err
+    assert err.count("numba is not installed here, so the numpy path runs") == 1

@@ -68,14 +68,36 @@ def test_quick_newton_shot_agrees_with_the_profile_shot():
     assert landed >= 5
 
 
-def test_quick_shot_takes_close_interfaces_in_order():
+CLOSE_INTERFACES = Cell(0.0747, 1.0, 0.0, ((0.00974, 0.3756), (0.02202, 1.4174)))
+
+
+@pytest.mark.parametrize("compiled_on", [False, True], ids=["numpy path", "compiled"])
+def test_quick_shot_takes_close_interfaces_in_order(compiled_on, monkeypatch):
     """Two interfaces closer than one step: each refracts in turn (a regression: the floor was
-    once taken first when one step passed both)."""
-    cell = Cell(0.0747, 1.0, 0.0, ((0.00974, 0.3756), (0.02202, 1.4174)))
+    once taken first when one step passed both), on the numpy path as on the compiled one."""
+    from eulag.shots import compiled
+    monkeypatch.setattr(compiled, "ENABLED", compiled_on)
+    cell = CLOSE_INTERFACES
     single = free_ends.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False)
     start = free_ends.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False, integrate=False)
     landing = quickshot.land(cell, start.y0, 1e-12, cell.mu(cell.H - start.y0[1]))
     assert abs(quickshot.foot_residual_and_slope(landing)[0] - single.residual) < 1e-11
+
+
+def test_the_numpy_path_keeps_the_close_interfaces_cells_least_band(monkeypatch):
+    """The numpy path (forced, as on a platform without numba) finds the compiled path's least band
+    of the close-interfaces cell."""
+    from eulag.methods import reverse
+    from eulag.shots import compiled
+    monkeypatch.setattr(compiled, "ENABLED", True)
+    reverse.layered_candidates.cache_clear()
+    fast = eulag.solve(CLOSE_INTERFACES)
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    reverse.layered_candidates.cache_clear()
+    slow = eulag.solve(CLOSE_INTERFACES)
+    reverse.layered_candidates.cache_clear()
+    assert slow.kind == fast.kind == "open" and abs(slow.R_c - fast.R_c) < 1e-10
+    assert abs(slow.dissipation - fast.dissipation) < 1e-12
 
 
 @pytest.mark.parametrize("kind", ["open", "closed"])

@@ -18,6 +18,12 @@ from eulag.data import predict as prediction
 from eulag.data.measurements import Measurements, Source, read
 
 
+#: The units of a result's numbers, said in its JSON.
+UNITS = {"H": "the unit of Rs", "h": "the unit of Rs", "r": "the unit of Rs", "sigma": "the unit of Rs",
+         "model_r": "the unit of Rs", "residual": "the unit of Rs", "normalised": "1 (residual / sigma)",
+         "chi2": "1"}
+
+
 @dataclasses.dataclass(frozen=True)
 class Row:
     """One measurement against the model: lengths in the unit of R_s; ``normalised`` is the residual
@@ -52,7 +58,7 @@ class Comparison:
 
     def as_dict(self) -> dict:
         """JSON-ready: lengths in the unit of R_s."""
-        return {"branch": self.branch, "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
+        return {"units": UNITS, "branch": self.branch, "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
                 "sigma_given": self.sigma_given, "note": self.note,
                 "rows": [dataclasses.asdict(r) for r in self.rows]}
 

@@ -29,7 +29,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from eulag.data import predict as prediction
-from eulag.data.compare import Row, chi2_p_value
+from eulag.data.compare import UNITS, Row, chi2_p_value
 from eulag.data.measurements import Source, read
 from eulag.model import SolveError
 
@@ -145,7 +145,11 @@ class FitResult:
                 "(chi2/dof), no p-value")
 
     def as_dict(self) -> dict:
-        return {"params": self.params, "errors": self.errors, "correlation": self.correlation, "chi2": self.chi2,
+        return {"units": dict(UNITS, wall_friction="1 (relative to the bottom layer's friction)",
+                              layer_mu_K="1 (relative to the bottom layer's friction)",
+                              layer_height_K="the unit of Rs", surcharge="the unit of Rs (a head of grains)",
+                              split_radius="the unit of Rs"),
+                "params": self.params, "errors": self.errors, "correlation": self.correlation, "chi2": self.chi2,
                 "dof": self.dof, "p_value": self.p_value, "rows": [dataclasses.asdict(r) for r in self.rows],
                 "unidentified": self.unidentified, "profiles": self.profiles, "branch": self.branch,
                 "sigma_given": self.sigma_given, "note": self.note, "evaluations": self.evaluations,

@@ -79,7 +79,7 @@ def read(source: Source) -> Measurements:
     if isinstance(source, Measurements):
         return source
     if isinstance(source, (str, pathlib.Path)):
-        return _from_rows(*_read_csv(pathlib.Path(source)), source=str(source))
+        return _from_rows(_read_csv(pathlib.Path(source)), source=str(source))
     if isinstance(source, Mapping):
         columns = {str(k): v for k, v in source.items()}
         _warn_extra(columns)
@@ -154,7 +154,7 @@ def _read_csv(path):
         rows.append({name: value.strip() for name, value in zip(header, values) if name in COLUMNS})
     if not rows:
         raise ValueError(f"{path}: the table has a header but no rows")
-    return (rows,)
+    return rows
 
 
 def _number(row, i, name, text):

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Optional
 
 import numpy as np
 
@@ -74,7 +73,7 @@ class SurfaceCurve:
         return float(np.interp(x, self.x, self.f_err))
 
 
-def bulk_from_surface(surface_data: Source, H: float, Rs: float, heights: Optional[int] = 60) -> BulkProfile:
+def bulk_from_surface(surface_data: Source, H: float, Rs: float, heights: int = 60) -> BulkProfile:
     """The bulk band r(h) of the cell (H, Rs) inferred from measured surface points of one cell.
 
     Parameters

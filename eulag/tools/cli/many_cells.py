@@ -246,7 +246,7 @@ def run_bench(args):
         raise ValueError(f"--only: unknown sections {', '.join(unknown) or '(none given)'} (choose from "
                          f"{', '.join(bench.SECTIONS)})")
     _progress(f"bench{' --quick' if args.quick else ''} ({', '.join(only)}): minutes, progress below")
-    bench.run(out, quick=args.quick, only=only)
+    bench.run(out, quick=args.quick, only=only, quiet=args.quiet)
     return 0
 
 
