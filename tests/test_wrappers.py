@@ -1,0 +1,51 @@
+"""The scene wrappers and the CLI's tables say what they compute (issue 29's mutation survivors):
+each test compares a wrapper's rows with an independent call or a physical ordering, not with
+themselves."""
+import csv
+
+import pytest
+
+import eulag
+from eulag.model import Cell
+from eulag.scenes import couette
+from test_cli import run
+
+
+def test_the_friction_at_an_interface_is_the_upper_layers():
+    """From ``height`` upward the friction is ``mu``: at the interface itself, the upper one."""
+    cell = Cell(0.5, 1.0, 0.0, ((0.2, 2.0), (0.35, 0.5)))
+    assert [cell.mu(h) for h in (0.0, 0.1999999, 0.2, 0.3, 0.35, 0.5)] == [1.0, 1.0, 2.0, 2.0, 0.5, 0.5]
+
+
+def test_a_boolean_surcharge_is_refused():
+    with pytest.raises(ValueError, match="surcharge"):
+        eulag.solve(0.3, surcharge=True)
+
+
+def test_solve_csv_puts_h_under_h_and_r_under_r(tmp_path):
+    path = tmp_path / "band.csv"
+    assert run("solve", "--H", "0.3", "--Rs", "2", "--csv", str(path)).returncode == 0
+    rows = list(csv.DictReader(path.open()))
+    band = eulag.solve(0.3, Rs=2.0)
+    assert float(rows[0]["h"]) == 0.0 and float(rows[0]["r"]) == 2.0          # the foot (R_s, 0)
+    assert abs(float(rows[-1]["h"]) - 0.3) < 1e-12 and abs(float(rows[-1]["r"]) - band.R_c) < 1e-12
+
+
+def test_a_couette_diagram_row_names_its_heights_in_order():
+    """A thin cylinder: the open band that touches it is already a saddle, so the open minimum ends
+    at the plain cell's fold H2 (found here by eulag.transition, independently), above H_touch; a
+    wide one: the open minimum ends where it touches, H_open == H_touch.  The row holds each under
+    its own name."""
+    thin, wide = couette.wall_diagram("inner-radius", [0.1, 0.7], wall_friction=0.6)
+    H2 = eulag.transition().H2
+    rows = [dict(zip(couette.DIAGRAM_COLUMNS, couette.diagram_row(t))) for t in (thin, wide)]
+    assert thin.open_ends == "fold" and abs(rows[0]["H_open"] - H2) < 1e-9 and rows[0]["H_touch"] < H2 - 0.02
+    assert wide.open_ends == "touch" and rows[1]["H_open"] == rows[1]["H_touch"] < H2
+    assert rows[0]["H_star"] < rows[0]["H_open"] and rows[1]["H_star"] <= rows[1]["H_open"]
+
+
+def test_a_couette_diagram_over_the_load_puts_the_load_into_the_cell():
+    rows = couette.wall_diagram("load", [0.0, 0.4], inner_radius=0.6, wall_friction=0.6)
+    alone = eulag.transition(inner_radius=0.6, wall_friction=0.6, surcharge=0.4)
+    assert rows[1].surcharge == 0.4 and abs(rows[1].H_touch - alone.H_touch) < 1e-12
+    assert abs(rows[0].H_touch - rows[1].H_touch) > 1e-3
