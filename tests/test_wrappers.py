@@ -49,3 +49,51 @@ def test_a_couette_diagram_over_the_load_puts_the_load_into_the_cell():
     alone = eulag.transition(inner_radius=0.6, wall_friction=0.6, surcharge=0.4)
     assert rows[1].surcharge == 0.4 and abs(rows[1].H_touch - alone.H_touch) < 1e-12
     assert abs(rows[0].H_touch - rows[1].H_touch) > 1e-3
+
+
+def _types_with_a_minimum(H, layers):
+    from eulag.scenes.filling import band_type
+    return {band_type(b) for b in eulag.extremals(H, layers=layers) if b.stable}
+
+
+def test_layered_filling_events_and_windows_against_solves_on_either_side():
+    """Each change of the least band's type: `before` is the least band just below it, `after`
+    just above (independent solves); each coexistence window: both types have a minimum just
+    inside both of its ends."""
+    from eulag.scenes.filling import band_type
+    layers = ((0.2, 2.0),)
+    tr = eulag.transition(layers=layers, num=24)
+    assert tr.events and tr.windows
+    for e in tr.events:
+        below, above = eulag.solve(e.H - 2e-4, layers=layers), eulag.solve(e.H + 2e-4, layers=layers)
+        assert (band_type(below), band_type(above)) == (e.type_before, e.type_after), e
+        assert band_type(e.before) == e.type_before and band_type(e.after) == e.type_after
+    for a, b, start, end in tr.windows:
+        for H in (start + 2e-4, end - 2e-4):
+            assert {a, b} <= _types_with_a_minimum(H, layers), (a, b, start, end, H)
+
+
+def test_a_plain_couette_solve_counts_the_familys_evaluations_too():
+    """In a fresh process: the solve's shots and evaluations are those of the plain cell's family
+    (computed, not yet cached) and of the wall family's scan, each counted in a process of its own."""
+    import subprocess
+    import sys
+    solve = ("import eulag; s = eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5).stats; "
+             "print(s.shots, s.nfev)")
+    parts = ("from eulag.search import candidates; from eulag.methods.family import FamilyMethod; "
+             "from eulag.model import Cell; c = Cell(0.5, 1.0, 0.0, (), 0.5, 0.5); "
+             "f = FamilyMethod().extremals(c.without_wall(), 1e-13).stats; "
+             "w = candidates.layered_candidates(c, 1e-12, kinds=('wall',)).stats; print(f.shots + w.shots, f.nfev + w.nfev)")
+    got = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+           for code in (solve, parts)]
+    assert got[0] == got[1] and int(got[0][1]) > 0
+
+
+def test_the_benchs_error_counts_the_dissipation_as_well_as_the_position():
+    """References whose D alone is off by 1e-3 must show as an error of 1e-3 in the work-precision
+    run (the references here are eulag's own bands: the test is of the error's formula)."""
+    from eulag.tools import bench
+    bands = [eulag.solve(p[1]) for p in bench.PROBLEMS]
+    off = [((b.R_c if p[0] == "open" else b.h_top), b.dissipation + 1e-3) for p, b in zip(bench.PROBLEMS, bands)]
+    run_ = bench.work_precision({"family": [1e-13]}, 1, off)[0]
+    assert abs(run_.error - 1e-3) < 1e-9
