@@ -254,6 +254,12 @@ def test_layer_map_command_with_workers(tmp_path):
     assert pooled.returncode == 0, pooled.stderr
     data = json.loads(pooled.stdout)
     assert [[str(v) for v in row.values()] for row in data] == [r.split(",") for r in rows[1:]]
+    # each column against an independent serial call of the API, in the grid's order (contrast-major)
+    import eulag.branches
+    api = eulag.branches.layer_map(0.6, [0.25, 4.0], [0.1, 0.9])
+    assert [(r["mu_ratio"], r["height_fraction"], r["behaviour"], r["kind"]) for r in data] == \
+           [(m, f, what, b.kind) for m, f, what, b in api]
+    assert [r["dissipation"] for r in data] == [b.dissipation for *_, b in api]
 
 
 @pytest.mark.parametrize("args, word", [

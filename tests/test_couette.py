@@ -43,10 +43,13 @@ def test_bad_wall_input_is_a_value_error_naming_the_argument(kwargs, name):
 
 
 def test_no_cylinder_changes_nothing():
-    plain = eulag.extremals(0.62)
+    """inner_radius = 0 is the disk geometry: its least band is the independent mpmath
+    reference's (R_c and D to 1e-10), and no band ends on a wall.  (It used to compare the
+    default call with itself.)"""
     same = eulag.extremals(0.62, inner_radius=0.0)
-    assert [(b.kind, b.R_c, b.h_top, b.dissipation) for b in plain] == \
-           [(b.kind, b.R_c, b.h_top, b.dissipation) for b in same]
+    kind, R_c, h_top, D = reference.minimum(0.62)
+    assert same[0].kind == kind == "open" and abs(same[0].R_c - float(R_c)) < 1e-10
+    assert abs(same[0].dissipation - float(D)) < 1e-10 and all(b.kind != "wall" for b in same)
 
 
 @functools.lru_cache(maxsize=None)

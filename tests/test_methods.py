@@ -86,10 +86,13 @@ def test_every_registered_method_answers_the_protocol_with_a_status():
     assert result.status is eulag.Status.UNSUPPORTED and "plain" in result.message
 
 
-def test_collocation_finds_a_saddle_and_calls_it_one():
-    # At H/Rs = 0.72 the cupola guess converges; stability comes from the Jacobi field.
+def test_collocation_classifies_the_bands_it_finds():
+    """At H/Rs = 0.7 both guesses of solve_bvp converge, to the open and the closed minimum (its
+    guesses never reach the closed saddle there); each band's Morse index, from its own Jacobi
+    field, is the one eulag.extremals finds for it.  (It used to pass with no band at all.)"""
     result = solvers.get_method("bvp").extremals(Cell(0.7), 1e-9)
     ref = {(b.kind, round(b.h_top, 6)): b.morse_index for b in eulag.extremals(0.7)}
+    assert sorted(b.kind for b in result.bands) == ["closed", "open"]
     for b in result.bands:
         assert ref[(b.kind, round(b.h_top, 6))] == b.morse_index
 
