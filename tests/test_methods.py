@@ -9,7 +9,8 @@ from eulag.methods.collocation import Collocation
 from eulag.model import Cell
 
 # (method, setting, tolerance it must meet) on the open band at 0.3 and the closed one at 1.2;
-# the reference is the default method, itself checked against mpmath in test_accuracy.
+# the reference is the general scan of free-end shots (eulag.search.candidates), which is none
+# of the methods and is itself checked against mpmath in the layered tests.
 CASES = [
     ("reverse", 1e-13, 1e-11), ("family", 1e-13, 1e-11), ("forward", 1e-12, 1e-9),
     ("forward-RK45", 1e-10, 1e-7), ("forward-LSODA", 1e-11, 1e-8), ("bvp", 1e-10, 1e-10),
@@ -25,7 +26,11 @@ PROBLEMS = [("open", 0.3), ("closed", 1.2)]
     (*case, *problem) for case in CASES for problem in PROBLEMS
     if not (case[0] == "direct-gradient" and problem[0] == "closed")])
 def test_methods_agree_on_the_minimum(method, setting, tol, kind, k):
-    ref = eulag.solve(k)
+    """Each method's minimum against the general scan of free-end shots (eulag.search.candidates:
+    not the cached family, which is one of the methods tested)."""
+    from eulag.search import candidates
+    ref = next(b for b in sorted(candidates.layered_candidates(Cell(k), 1e-12).bands, key=lambda b: b.dissipation)
+               if b.kind == kind and b.stable)
     result = solvers.get_method(method).minimum(Cell(k), kind, setting)
     assert result.success, result.describe()
     band = result.bands[0]

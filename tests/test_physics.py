@@ -115,10 +115,18 @@ def test_forward_and_reverse_shooting_agree(k):
 
 @pytest.mark.parametrize("k", [0.01, 0.3, 0.7])
 def test_family_and_reverse_are_the_same_extremals(k):
-    a, b = eulag.extremals(k), eulag.extremals(k, method="reverse")
-    assert len(a) == len(b)
+    """The cached scale-free family against the general scan of free-end shots that every other
+    scene uses (eulag.search.candidates: no scale-free family, its own shots and certificate):
+    the same extremals, kinds and Morse indices.  (reverse on a plain cell runs the family's own
+    code, so comparing with it could not fail.)"""
+    from eulag.model import Cell
+    from eulag.search import candidates
+    a = eulag.extremals(k)
+    b = sorted(candidates.layered_candidates(Cell(k), 1e-12).bands, key=lambda x: x.dissipation)
+    assert [(x.kind, x.morse_index) for x in a] == [(y.kind, y.morse_index) for y in b]
     for x, y in zip(a, b):
-        assert x.kind == y.kind and abs(x.R_c - y.R_c) < 1e-12 and abs(x.dissipation - y.dissipation) < 1e-12
+        assert abs(x.R_c - y.R_c) < 1e-10 and abs(x.h_top - y.h_top) < 1e-10     # measured: 4.4e-12
+        assert abs(x.dissipation - y.dissipation) < 1e-12                              # measured: 2.9e-13
 
 
 @pytest.mark.parametrize("k", [0.3, 0.7])

@@ -177,13 +177,17 @@ def test_family_is_continuous_through_the_corner():
 
 
 def test_sweep_matches_independent_solves():
+    """The sweep (the cached family read at many H) against the general scan of free-end shots at
+    each H (eulag.search.candidates, which shares no shot with the family)."""
+    from eulag.model import Cell
+    from eulag.search import candidates
     ks = np.linspace(0.65, 0.8, 31)
     for k, bands in zip(ks, branches.sweep(ks)):
-        rev = eulag.extremals(k, method="reverse")
+        rev = sorted(candidates.layered_candidates(Cell(float(k)), 1e-12).bands, key=lambda b: b.dissipation)
         assert [(b.kind, b.morse_index) for b in bands] == [(b.kind, b.morse_index) for b in rev]
         for a, b in zip(bands, rev):
-            assert abs(a.R_c - b.R_c) < 1e-12 and abs(a.h_top - b.h_top) < 1e-12
-            assert abs(a.dissipation - b.dissipation) < 1e-12
+            assert abs(a.R_c - b.R_c) < 1e-10 and abs(a.h_top - b.h_top) < 1e-10   # measured: 4.4e-12
+            assert abs(a.dissipation - b.dissipation) < 1e-12                            # measured: 2.9e-13
 
 
 @pytest.mark.parametrize("method", ["reverse", "family"])
