@@ -97,3 +97,33 @@ def test_the_benchs_error_counts_the_dissipation_as_well_as_the_position():
     off = [((b.R_c if p[0] == "open" else b.h_top), b.dissipation + 1e-3) for p, b in zip(bench.PROBLEMS, bands)]
     run_ = bench.work_precision({"family": [1e-13]}, 1, off)[0]
     assert abs(run_.error - 1e-3) < 1e-9
+
+
+def test_a_loaded_thin_cylinders_open_minimum_ends_at_the_loaded_fold():
+    """A thin cylinder under a load: the open minimum ends at the loaded open branch's fold H2(h0),
+    as `eulag.transition(surcharge=h0)` finds it without a cylinder (the head h0 lowers it from the
+    plain cell's 0.7427)."""
+    loaded = eulag.transition(inner_radius=0.1, wall_friction=0.6, surcharge=0.3)
+    H2 = eulag.transition(surcharge=0.3).H2
+    assert loaded.open_ends == "fold" and abs(loaded.H_open - H2) < 1e-9 and H2 < 0.7
+    assert loaded.H_touch < loaded.H_open
+
+
+def test_map_boundaries_name_the_behaviours_on_their_own_sides():
+    """Each root-found boundary of a 2 x 2 layer map (H = 0.8): just below it along its grid line
+    the least band does what `between[0]` says, just above what `between[1]` says (independent
+    solves of the cells on either side)."""
+    from eulag.scenes import branches
+    from eulag.scenes.boundaries import band_behaviour
+    contrasts, fractions = [0.25, 4.0], [0.1, 0.9]
+    rows = branches.layer_map(0.8, contrasts, fractions)
+    points = branches.layer_map_boundaries(0.8, rows, 1.0, 0.0)
+    assert len(points) >= 2
+    for q in points:
+        step = 1e-3
+        if q.x in contrasts:                       # on a line of fixed contrast: the height moves
+            sides = [(q.x, q.y - step), (q.x, q.y + step)]
+        else:                                      # on a line of fixed height: the contrast moves
+            sides = [(q.x * (1 - step), q.y), (q.x * (1 + step), q.y)]
+        seen = [band_behaviour(eulag.solve(0.8, layers=((f * 0.8, m),))) for m, f in sides]
+        assert tuple(seen) == tuple(q.between), (q, seen)
