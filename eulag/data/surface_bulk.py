@@ -57,6 +57,7 @@ class SurfaceCurve:
             raise ValueError(f"surface data: R_c/R_s is not monotone in H (between H/R_s = {self.x[bad]:.6g} and "
                              f"{self.x[bad + 1]:.6g}); the surface-bulk relation needs a monotone R_c(H)")
         self._f = PchipInterpolator(self.x, self.f, extrapolate=False)
+        self._df = self._f.derivative()
 
     def __call__(self, x):
         # an end of the range met by rounding (x_hi (1 + eps)) is the end itself
@@ -66,6 +67,10 @@ class SurfaceCurve:
         elif self.x[-1] < x <= self.x[-1] + span:
             x = self.x[-1]
         return float(self._f(x))
+
+    def slope(self, x):
+        """f'(x), of the same interpolant."""
+        return float(self._df(x))
 
     def error(self, x):
         if self.f_err is None:
@@ -124,8 +129,7 @@ def bulk_from_surface(surface_data: Source, H: float, Rs: float, heights: int = 
             r = brentq(g, lo, hi, xtol=1e-14 * Rs, rtol=1e-14)
             x = (H - h) / r
             # dg/dr = f(x) - x f'(x); the two f values carry their own errors (independent)
-            df = float(curve._f.derivative()(x))
-            slope = curve(x) - x * df
+            slope = curve(x) - x * curve.slope(x)
             err = math.hypot(Rs * curve.error(H / Rs), r * curve.error(x)) / abs(slope) if slope else math.inf
         hs.append(h)
         rs.append(r)
