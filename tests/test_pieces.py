@@ -76,6 +76,8 @@ def test_quick_shot_takes_close_interfaces_in_order(compiled_on, monkeypatch):
     """Two interfaces closer than one step: each refracts in turn (a regression: the floor was
     once taken first when one step passed both), on the numpy path as on the compiled one."""
     from eulag.shots import compiled
+    if compiled_on and not compiled.AVAILABLE:
+        pytest.skip("numba is not installed")
     monkeypatch.setattr(compiled, "ENABLED", compiled_on)
     cell = CLOSE_INTERFACES
     single = free_ends.FreeEndShot(cell, "open", 0.9955, 1e-12, dense=False)
@@ -98,6 +100,35 @@ def test_the_numpy_path_keeps_the_close_interfaces_cells_least_band(monkeypatch)
     reverse.layered_candidates.cache_clear()
     assert slow.kind == fast.kind == "open" and abs(slow.R_c - fast.R_c) < 1e-10
     assert abs(slow.dissipation - fast.dissipation) < 1e-12
+
+
+#: Three interfaces closer than one scan step (2e-3 apart): a step passes several events at once.
+THREE_CLOSE = Cell(0.3, 1.0, 0.0, ((0.01, 0.5), (0.012, 2.0), (0.014, 0.7)))
+
+
+@pytest.mark.parametrize("compiled_on", [False, True], ids=["numpy path", "compiled"])
+@pytest.mark.parametrize("kind", ["open", "closed"])
+def test_the_batched_scan_takes_the_first_of_several_events_in_one_step(kind, compiled_on, monkeypatch):
+    """When one step of the loose scan passes three interfaces, each refracts in turn: every batched
+    shot ends where the accurate single shot (solve_ivp, its own events) ends, on the numpy path
+    (forced, as without numba) as on the compiled one."""
+    from eulag.shots import compiled
+    if compiled_on and not compiled.AVAILABLE:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(compiled, "ENABLED", compiled_on)
+    cell = THREE_CLOSE
+    params = np.linspace(0.05, 0.99, 25) if kind == "open" else np.linspace(0.01, 0.28, 15)
+    keep, y0, mu = _starts(cell, kind, params)
+    b = batch.descend_many(cell, y0, mu, rtol=1e-6)
+    res = b.foot_residual()
+    landed = 0
+    for j, s in enumerate(keep):
+        single = free_ends.FreeEndShot(cell, kind, s.param, 1e-12, dense=False)
+        assert batch.ENDED[int(b.ended[j])] == single.ended, s.param
+        if single.ended == "foot":
+            landed += 1
+            assert abs(res[j] - single.residual) < batch.SCAN_ACCURACY, s.param
+    assert len(keep) >= 14 and (landed >= 15 if kind == "open" else True)
 
 
 @pytest.mark.parametrize("kind", ["open", "closed"])
