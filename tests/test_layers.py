@@ -455,6 +455,10 @@ def test_a_lid_with_two_stretches_is_a_saddle_above_the_one_stretch_lid():
     (band,) = [b for b in bands if len(b.segments) == 2]
     low, high = band.segments
     assert band.kind == "closed" and (low.height, high.height) == (0.0426, 0.1564) and high.r_to == 0.0
+    # its top is the upper interface it runs along to the axis, in the record and on the curve
+    assert band.h_top == 0.1564 and band.h[-1] == 0.1564 and band.r[-1] == 0.0
+    r, h = band.point(np.linspace(0.0, 1.0, 401))
+    assert abs(h.max() - 0.1564) < 1e-12 and abs(h[-1] - 0.1564) < 1e-12 and abs(r[-1]) < 1e-12
     assert 0 < high.r_from < low.r_to < low.r_from < 1                 # each stretch left inside its arrival
     leave = next(c for c in band.crossings if c.height == low.height)   # at the critical angle of h_1
     assert abs(leave.mu_above * abs(math.sin(leave.angle_above)) - leave.mu_below) < 1e-9
