@@ -127,3 +127,22 @@ def test_map_boundaries_name_the_behaviours_on_their_own_sides():
             sides = [(q.x * (1 - step), q.y), (q.x * (1 + step), q.y)]
         seen = [band_behaviour(eulag.solve(0.8, layers=((f * 0.8, m),))) for m, f in sides]
         assert tuple(seen) == tuple(q.between), (q, seen)
+
+
+def test_an_equal_dissipation_boundary_uses_each_behaviours_least_minimum():
+    """Two deflected minima (a lid on each interface) and a refracted one: the map's boundary along
+    H lies where the least band changes (independent solves 1e-7 on either side), which it does
+    only if the deflected side is the least of its two minima."""
+    from eulag.scenes.boundaries import band_behaviour, least_minima, locate
+    layers = ((0.0426, 1.1238), (0.1564, 2.5551))
+    bands = eulag.extremals(0.307, surcharge=0.19, layers=layers)
+    deflected = sorted(b.dissipation for b in bands if b.deflected and b.morse_index == 0)
+    assert len(deflected) == 2 and deflected[0] < deflected[1]
+    assert least_minima(bands, band_behaviour)["deflected"].dissipation == deflected[0]
+    lo, hi = 0.30, 0.325
+    at = lambda t: Cell(lo + (hi - lo) * t, 1.0, 0.19, layers)
+    t, what, gap, beyond = locate(at, "refracted", "deflected")
+    assert what == "equal dissipation" and beyond == "deflected" and gap < 1e-12
+    H = lo + (hi - lo) * t
+    seen = [band_behaviour(eulag.solve(H + d, surcharge=0.19, layers=layers)) for d in (-1e-7, 1e-7)]
+    assert seen == ["refracted", "deflected"], (H, seen)
