@@ -62,3 +62,23 @@ def test_dask_cluster_as_the_executor():
         rows = branches.layer_map(0.5, [2.0], [0.25, 0.5], executor=client.get_executor())
     serial = branches.layer_map(0.5, [2.0], [0.25, 0.5])
     assert [(m, f, w, scalars([b])) for m, f, w, b in rows] == [(m, f, w, scalars([b])) for m, f, w, b in serial]
+
+
+@pytest.mark.parametrize("make", [lambda: branches.transition(), lambda: couette.wall_transition(inner_radius=0.3, wall_friction=0.6)],
+                         ids=["plain", "Couette"])
+def test_transitions_sent_back_by_a_worker_carry_every_band(make):
+    """What a phase diagram's worker sends back: the transition made portable pickles, and every band
+    in it, those in its tuple field (the bands at H*) too, comes back with its numbers and draws the
+    same profile (the quick version of the slow pool test above: the pool only pickles).  To 1e-9:
+    the Couette transition's bands lie at its folds, where a re-solve places the marginal wall band
+    1e-12 from the shot that made it, and where the open minimum's saddle lies 2.2e-6 away."""
+    from eulag.model import Band
+    t = make()
+    again = pickle.loads(pickle.dumps(parallel.portable_fields(t)))
+    assert len(t.bands_H_star) >= 2
+    for name in [f for f in vars(t) if isinstance(getattr(t, f), Band)] + ["bands_H_star"]:
+        old, new = getattr(t, name), getattr(again, name)
+        old, new = (old, new) if isinstance(old, tuple) else ((old,), (new,))
+        assert scalars(new) == scalars(old), name
+        for a, b in zip(old, new):
+            assert np.allclose(b.r, a.r, rtol=0, atol=1e-9) and np.allclose(b.h, a.h, rtol=0, atol=1e-9), name

@@ -18,22 +18,37 @@ import dataclasses
 
 
 class ResolvedCurve:
-    """A band's profile that is made again when first asked for: the band of the same kind and the
-    nearest dissipation among the extremals of its cell (R_s = 1)."""
+    """A band's profile that is made again when first asked for: among the extremals of its cell
+    (R_s = 1), the band of the same kind and Morse index nearest in its end (R_c, h_top), then in D.
+    (By D alone a band next to a fold could come back as its saddle: there the two differ in D by
+    less than its rounding, in their ends by the square root of the distance to the fold.)"""
 
     def __init__(self, band):
         self.cell = band.cell.unit() if band.cell is not None else None
-        self.kind, self.dissipation = band.kind, band.dissipation / band.Rs**4
+        self.kind, self.index = band.kind, band.morse_index
+        self.end = (band.R_c / band.Rs, band.h_top / band.Rs)
+        self.dissipation = band.dissipation / band.Rs**4
         self.curve = None
 
     def __getstate__(self):
-        return {"cell": self.cell, "kind": self.kind, "dissipation": self.dissipation, "curve": None}
+        return dict(vars(self), curve=None)
+
+    def _distance(self, band):
+        return (band.morse_index != self.index, abs(band.R_c - self.end[0]) + abs(band.h_top - self.end[1]),
+                abs(band.dissipation - self.dissipation))
 
     def __call__(self, t):
         if self.curve is None:
             from eulag.methods import solvers
-            bands = [b for b in solvers.extremals(self.cell) if b.kind == self.kind]
-            self.curve = min(bands, key=lambda b: abs(b.dissipation - self.dissipation))._curve
+            # the default tolerance first (most bands were made with it: the same curve to the bit);
+            # a band made more tightly (a transition's band 1e-12 below its fold) needs the tight solve
+            found = []
+            for rtol in (None, 1e-12):
+                found += [b for b in solvers.extremals(self.cell, rtol=rtol) if b.kind == self.kind]
+                best = min(found, key=self._distance)
+                if self._distance(best)[:2] <= (False, 1e-12):
+                    break
+            self.curve = best._curve
         return self.curve(t)
 
 
