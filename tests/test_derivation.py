@@ -123,3 +123,29 @@ def test_doctests():
     import eulag.methods.solvers
     for module in (d, eulag.methods.solvers):
         assert doctest.testmod(module).failed == 0
+
+
+def test_the_derived_curvature_at_a_wall_contact_is_the_computed_bands():
+    """The curvature wall_contact_condition derives for a band where it meets the cylinder, against
+    dphi/ds of computed wall bands (finite differences of their dense curves over the last 1e-3 of
+    arc): a loaded Couette cell, and three layers under a load with the contact in a layer of mu = 1.2."""
+    import numpy as np
+
+    import eulag
+    cond, slope, curvature = d.wall_contact_condition()
+    for H, h0, layers, R_i, mu_w, mu in ((0.62, 0.13, (), 0.37, 0.45, 1.0),
+                                         (0.8, 0.13, ((0.1, 1.2), (0.2, 0.9), (0.3, 1.4)), 0.37, 0.7, 1.2)):
+        bands = [b for b in eulag.extremals(H, surcharge=h0, inner_radius=R_i, wall_friction=mu_w, layers=layers)
+                 if b.kind == "wall" and (not layers or 0.1 < b.h_top < 0.2)]      # the contact inside a layer
+        (band,) = bands
+        assert band.cell.mu(band.h_top) == mu
+        t = 1 - np.linspace(0.0, 1e-3, 41)
+        r, h = band.point(t)
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(r), np.diff(h)))])
+        phi = np.unwrap(np.arctan2(np.diff(h), np.diff(r)))       # the descending tangent's angle
+        fit = np.polyfit(0.5 * (s[1:] + s[:-1]), phi, 3)
+        values = {sym: {"mu": mu, "mu_w": mu_w, "R_i": R_i, "w": H + h0 - band.h_top}[sym.name]
+                  for sym in curvature.free_symbols}
+        derived = float(curvature.subs(values))
+        assert abs(math.sin(fit[-1]) + mu_w / mu) < 1e-9              # and the contact angle: cos a = mu_w/mu
+        assert abs(fit[-2] - derived) < 1e-6 * max(1.0, abs(derived)), (fit[-2], derived)
