@@ -190,3 +190,66 @@ def test_fig5_branch_data_are_the_cells_bands():
         order = np.argsort(k[near])
         for values, exact in ((R_c, bands[kind].R_c), (h_top, bands[kind].h_top)):
             assert abs(np.interp(0.71, k[near][order], values[near][order]) - exact) < 1e-4
+
+
+def _sides_of_boundary_rows(path, grid_x, grid_y, cell_of, step=1e-3):
+    """For each row of a boundary CSV: the behaviours of independent solves just below and just
+    above its point along its grid line (a line of fixed x moves y, and the other way round)."""
+    import csv
+
+    import eulag
+    from eulag.scenes.boundaries import band_behaviour
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    names = list(rows[0])[:2]
+    out = []
+    for row in rows:
+        x, y = float(row[names[0]]), float(row[names[1]])
+        if x in grid_x:
+            sides = [(x, y * (1 - step)), (x, y * (1 + step))]
+        else:
+            assert y in grid_y, row
+            sides = [(x * (1 - step), y), (x * (1 + step), y)]
+        seen = tuple(band_behaviour(eulag.solve(cell_of(*q))) for q in sides)
+        out.append(((row["below"], row["above"]), seen, row))
+    return out
+
+
+def test_boundary_csvs_name_the_behaviour_on_each_side(tmp_path):
+    """The CSV writer of `eulag figures` (a 2 x 2 layer map's boundaries): below/above name what
+    independent solves find on either side of each point."""
+    from eulag.model import Cell
+    from eulag.scenes import branches
+    from eulag.tools import figures
+    rows = branches.layer_map(0.8, [0.25, 4.0], [0.1, 0.9])
+    points = branches.layer_map_boundaries(0.8, rows)
+    path = figures.write_boundaries_csv(tmp_path / "b.csv", ["mu_ratio", "height_fraction"], points)
+    checked = _sides_of_boundary_rows(path, [0.25, 4.0], [0.1, 0.9], lambda m, f: Cell(0.8, layers=((f * 0.8, m),)))
+    assert len(checked) >= 2
+    for named, seen, row in checked:
+        assert named == seen, row
+
+
+@pytest.mark.parametrize("name", ["layer_map_boundaries_H0p5", "layer_map_boundaries_H0p8", "layer_phase_boundaries"])
+def test_the_committed_boundary_csvs_name_the_behaviour_on_each_side(name):
+    """The boundary CSVs committed under figures/: each point on its grid (grid values exact, as the
+    figures make them), the behaviours named below and above it those of independent solves 1e-3
+    to either side."""
+    import pathlib
+
+    from eulag.model import Cell
+    from eulag.tools import figures
+    path = pathlib.Path(__file__).resolve().parents[1] / "figures" / f"{name}.csv"
+    if name == "layer_phase_boundaries":
+        nx, nm = figures.LAYER_PHASE_GRID
+        grid_x, grid_y = figures.exact_linspace(0.35, 1.5, nx), figures.exact_contrasts(nm)
+        cell_of = lambda H, m: Cell(H, layers=((figures.LAYER_PHASE_H1, m),))
+    else:
+        H = 0.5 if name.endswith("0p5") else 0.8
+        nm, nf = figures.LAYER_MAP_GRID
+        grid_x, grid_y = figures.exact_contrasts(nm), figures.exact_linspace(0.1, 0.9, nf)
+        cell_of = lambda m, f, H=H: Cell(H, layers=((f * H, m),))
+    checked = _sides_of_boundary_rows(path, grid_x, grid_y, cell_of)
+    assert len(checked) >= 10
+    for named, seen, row in checked:
+        assert named == seen, row

@@ -118,14 +118,24 @@ LAYER_PHASE_H1 = 0.3
 LAYER_PHASE_GRID = (12, 9)
 
 
+def exact_contrasts(n):
+    """n contrasts mu_2/mu_1 from 1/4 to 4, log-spaced, as powers of two (so 2 is 2.0, not exp(log 2))."""
+    import numpy as np
+    return [float(m) for m in np.exp2(np.linspace(-2.0, 2.0, n))]
+
+
+def exact_linspace(a, b, n):
+    """np.linspace(a, b, n) rounded to 12 significant digits (0.3, not 0.30000000000000004)."""
+    import numpy as np
+    return [float(f"{x:.12g}") for x in np.linspace(a, b, n)]
+
+
 @functools.lru_cache(maxsize=4)
 def layer_rows(H=LAYER_MAP_H):
     """A layer map's rows, computed once per process (PNG and PDF share them)."""
-    import numpy as np
-
     from eulag.scenes import branches
     nm, nf = LAYER_MAP_GRID
-    return tuple(branches.layer_map(H, np.geomspace(0.25, 4.0, nm), np.linspace(0.1, 0.9, nf)))
+    return tuple(branches.layer_map(H, exact_contrasts(nm), exact_linspace(0.1, 0.9, nf)))
 
 
 @functools.lru_cache(maxsize=4)
@@ -138,16 +148,20 @@ def layer_boundaries(H=LAYER_MAP_H):
 @functools.lru_cache(maxsize=1)
 def layer_phase_data():
     """The layered cell's phase diagram (rows, boundary points), once per process."""
-    import numpy as np
-
     from eulag.scenes import boundaries
     nx, nm = LAYER_PHASE_GRID
-    rows = tuple(boundaries.phase_map(LAYER_PHASE_H1, np.linspace(0.35, 1.5, nx), np.geomspace(0.25, 4.0, nm)))
+    rows = tuple(boundaries.phase_map(LAYER_PHASE_H1, exact_linspace(0.35, 1.5, nx), exact_contrasts(nm)))
     return rows, tuple(boundaries.phase_map_boundaries(LAYER_PHASE_H1, rows))
 
 
-def _rows_of_points(points):
-    return [[p.x, p.y, p.between[0], p.between[1], p.what, p.D_gap] for p in points]
+def write_boundaries_csv(path, coordinates, points):
+    """Boundary points as CSV: the two coordinates' names, then the behaviours below and above the
+    point along its grid line, what the point is and D_gap (in the units of D: R_s^4)."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(list(coordinates) + ["below", "above", "what", "D_gap"])
+        w.writerows([[p.x, p.y, p.between[0], p.between[1], p.what, p.D_gap] for p in points])
+    return path
 
 
 def write_all(out, progress=None):
@@ -188,18 +202,14 @@ def write_all(out, progress=None):
             w.writerow([vary.replace("-", "_")] + list(couette.DIAGRAM_COLUMNS))
             w.writerows([["" if x is None else x for x in row] for row in rows_])
         written.append(path)
-        lines += [f"CSV of panel {'(c)' if vary == 'wall-friction' else '(d)'} of the Couette figure: "
-                  f"[{path.name}]({path.name})", ""]
+        lines += [(f"CSV of panel {'(c)' if vary == 'wall-friction' else '(d)'} of the Couette figure: "
+                   f"[{path.name}]({path.name})"), ""]
     # the maps' root-found boundaries, as CSV
     tables = [(f"layer_map_boundaries_H{H:g}".replace(".", "p"), ["mu_ratio", "height_fraction"], layer_boundaries(H))
               for H in LAYER_MAP_HS]
     tables.append(("layer_phase_boundaries", ["H_over_Rs", "mu_ratio"], layer_phase_data()[1]))
     for name, cols, points in tables:
-        path = out / f"{name}.csv"
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(cols + ["below", "above", "what", "D_gap"])
-            w.writerows(_rows_of_points(points))
+        path = write_boundaries_csv(out / f"{name}.csv", cols, points)
         written.append(path)
         lines += [f"CSV of the root-found boundaries: [{path.name}]({path.name})", ""]
     (out / "index.md").write_text("\n".join(lines))
