@@ -211,6 +211,79 @@ def _denser(monkeypatch, factor):
     monkeypatch.setattr(candidates, "_grid_ends", lambda lo, hi, n=44: ends(lo, hi, factor * n))
 
 
+def _sign_changes(params, F):
+    """(index, param, fraction) where F changes sign between neighbours (linear interpolation)."""
+    ok = np.isfinite(F[:-1]) & np.isfinite(F[1:]) & (np.sign(F[:-1]) * np.sign(F[1:]) < 0)
+    i = np.nonzero(ok)[0]
+    t = F[i] / (F[i] - F[i + 1])
+    return i, params[i] + t * (params[i + 1] - params[i]), t
+
+
+def independent_enumeration(cell, n=3000):
+    """Every band with at most one stretch, by this test's own dense uniform scans of single shots
+    (no search, grid, refinement or certificate of eulag.search): refracted bands (free-end shots
+    landing on (R_s, 0)); lids (a piece leaving an interface horizontally at r_a that lands); and
+    deflected bands (a free-end piece meeting an interface at its critical angle at r_b, over a
+    landing piece that leaves it at r_a > r_b).  [(kind, deflected, R_c, h_top, stretch)], stretch
+    (h_k, r_a, r_b) or None."""
+    top = cell.H + cell.surcharge
+    found, free = [], {}
+    grids = {"open": np.linspace(1e-3, 1 - 1e-4, n), "closed": np.linspace(1e-4, cell.H * (1 - 1e-5), n)}
+    for kind, params in grids.items():
+        keep, y0, mu = _starts(cell, kind, params)
+        b = batch.descend_many(cell, y0, mu, rtol=1e-9)
+        ps = np.array([s.param for s in keep])
+        free[kind] = (ps, b)
+        for p in _sign_changes(ps, b.foot_residual())[1]:
+            found.append((kind, False, p if kind == "open" else 0.0, cell.H if kind == "open" else p, None))
+    for k, (w_k, h_k, mu_b, mu_a) in enumerate(refraction.interfaces(cell)):
+        if not mu_a > mu_b:                        # a stretch needs the stronger layer above
+            continue
+        r_a = np.linspace(1e-3, 1 - 1e-4, n)
+        starts = np.array([[r, w_k, 0.0, 0.0, 1.0, 0.0, 0.0] for r in r_a]).T
+        lows = _sign_changes(r_a, batch.descend_many(cell, starts, np.full(n, mu_b), rtol=1e-9).foot_residual())[1]
+        found += [("closed", True, 0.0, h_k, (h_k, a, 0.0)) for a in lows]
+        for kind, (ps, b) in free.items():
+            r_at = b.above[k][0]
+            for i, p, t in zip(*_sign_changes(ps, b.interface_cos(k)[0] - mu_b / mu_a)):
+                r_b = r_at[i] + t * (r_at[i + 1] - r_at[i])
+                found += [(kind, True, p if kind == "open" else 0.0, cell.H if kind == "open" else p, (h_k, a, r_b))
+                          for a in lows if r_b < a]
+    return found
+
+
+def _enumeration_agrees(cell, tol=1e-5):
+    reverse.layered_candidates.cache_clear()
+    bands = [b for b in eulag.extremals(cell) if len(b.segments) <= 1]
+    rows = independent_enumeration(cell)
+    assert len(rows) == len(bands), (cell, rows, bands)
+    for kind, deflected, R_c, h_top, stretch in rows:
+        match = [b for b in bands if b.kind == kind and b.deflected == deflected and abs(b.R_c - R_c) < tol
+                 and abs(b.h_top - h_top) < tol and (stretch is None or (
+                     b.segments[0].height == stretch[0] and abs(b.segments[0].r_from - stretch[1]) < tol
+                     and abs(b.segments[0].r_to - stretch[2]) < tol))]
+        assert len(match) == 1, (cell, kind, deflected, R_c, h_top, stretch, bands)
+    return len(rows)
+
+
+@pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.7, layers=((0.35, 1.2),)),
+                                  Cell(0.307, 1.0, 0.19, ((0.0426, 1.1238), (0.1564, 2.5551)))])
+def test_the_search_finds_what_an_independent_dense_enumeration_finds(cell):
+    """Every band with at most one stretch that this test's own scans of 3000 shots a family find
+    (refracted, lids, deflected open and closed), and no other, is in eulag.extremals, to 1e-5 in
+    its ends and stretch (the enumeration's linear interpolation); two-stretch bands are checked
+    against the mpmath reference (test_layers).  The slow suite: 60 random cells."""
+    assert _enumeration_agrees(cell) >= 1
+
+
+@pytest.mark.slow
+def test_the_search_finds_what_an_independent_enumeration_finds_on_60_random_cells():
+    cells = [c for c in _random_cells(80, seed=23) if not c.has_wall][:60]
+    assert len(cells) == 60
+    assert sum(_enumeration_agrees(c) for c in cells) >= 60
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.7, layers=((0.35, 1.2),))])
 def test_a_denser_scan_finds_nothing_more(cell, monkeypatch):
     """Three times the scan points find the same bands (the slow suite: ten times, 300 random cells)."""
