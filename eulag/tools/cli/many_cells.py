@@ -11,6 +11,7 @@ from eulag.scenes import parallel
 from eulag.tools.cli.common import (
     SWEEP_MAX,
     _distinct_outputs,
+    _exact,
     _layered_scan,
     _plot_path,
     _pool,
@@ -135,7 +136,11 @@ def _wall_diagram(args):
                   f"{touch:16.12g} {ends:>9s} {order:>11s} {fold_kind or '-':>9s}")
     if plot_path:
         from eulag.tools.figures import plot_wall_diagram
-        plot_wall_diagram(args.vary, rows, plot_path)
+        held = {"wall-friction": ("inner_radius",), "inner-radius": ("wall_friction",),
+                "load": ("inner_radius", "wall_friction")}[args.vary]
+        symbol = {"inner_radius": "$R_i/R_s$", "wall_friction": "$\\mu_w$"}
+        fixed = ", ".join(f"{symbol[name]} = {_exact(getattr(args, name))}" for name in held)
+        plot_wall_diagram(args.vary, rows, plot_path, title=f"Couette cell, {fixed}", inner_radius=args.inner_radius)
     return 0
 
 

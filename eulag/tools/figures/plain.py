@@ -164,17 +164,21 @@ def plot_profiles_and_limits(path, ratios=(0.2, 0.4, 0.6, 0.7, 0.8, 1.0, 1.5, 3.
             axis.plot(grid[~is_open], y[~is_open], color="tab:red", lw=lw, label="closed (cupola)")
             axis.axvline(H_star, color="0.4", ls="-.", lw=0.9)
 
-        for axis, y in ((a, R_c), (c, htop)):
+        # the insets keep clear of the main curves' ends at H* (their tick labels on the far side), so
+        # that no inset label reads as a value of the main curve; (c) is given headroom for its inset
+        for axis, y, place in ((a, R_c, [0.71, 0.42, 0.25, 0.4]), (c, htop, [0.71, 0.58, 0.25, 0.33])):
             draw(axis, y)
             axis.set_xlim(0, focus)
             axis.set_xlabel("$H/R_s$")
             axis.text(H_star, 1.01, f"$H^* = {H_star:.4f}\\,R_s$", transform=axis.get_xaxis_transform(),
                       ha="center", va="bottom", fontsize=8)
-            inset = axis.inset_axes([0.62, 0.5, 0.35, 0.4])
+            inset = axis.inset_axes(place)
             draw(inset, y, lw=1.0)
             inset.set_xlim(0, 7)
+            inset.yaxis.tick_right()
             inset.tick_params(labelsize=7)
             inset.set_title("whole range", fontsize=7)
+        c.set_ylim(-0.04, 1.1)
         a.set_ylabel("upper radius $R_c/R_s$")
         a.legend(frameon=False, loc="lower left")
         c.set_ylabel("$h_\\mathrm{top}/R_s$ (= $H$ for open bands)")

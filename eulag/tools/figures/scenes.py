@@ -61,8 +61,25 @@ def phase_diagram_loads():
     return np.unique(np.concatenate([np.linspace(a, b, n), np.linspace(b, c, m)]))
 
 
-def plot_wall_diagram(vary, rows, path, ax=None):
-    """The Couette cell's transition against mu_w or R_i/R_s: H_fold, H* and H_touch (root-found curves)."""
+def _open_end_junction(vary, lo, hi, inner_radius, surcharge):
+    """(v, H_2) where the open minimum's fold reaches the cylinder, R_c(H_2) = R_i, for v between the
+    rows lo and hi: R_i itself (the fold does not depend on it), or the load, root-found."""
+    from eulag.scenes import branches
+    from eulag.shots.common import brentq
+    if vary == "inner-radius":
+        t = branches.transition(surcharge=surcharge)
+        return t.band_H2.R_c, t.H2
+    gap = lambda p: branches.transition(surcharge=p).band_H2.R_c - inner_radius
+    p = brentq(gap, lo, hi, xtol=1e-12, rtol=1e-12)
+    return p, branches.transition(surcharge=p).H2
+
+
+def plot_wall_diagram(vary, rows, path, ax=None, title=None, inner_radius=None, surcharge=0.0):
+    """The Couette cell's transition against mu_w, R_i/R_s or the load: H_fold, H* and H_touch
+    (root-found curves); ``title`` says what is held fixed.  Where the open minimum's end changes
+    from a fold to the cylinder between two rows, its two lines are joined where they meet (found
+    anew: at R_i = R_c(H_2), for the load h0/R_s = ``surcharge``, or the load where R_c(H_2) equals
+    ``inner_radius``)."""
     import numpy as np
     own = ax is None
     if own:
@@ -73,17 +90,24 @@ def plot_wall_diagram(vary, rows, path, ax=None):
     touches = np.array([r[5] == "touch" for r in rows])
     with plt.rc_context(STYLE):
         if own:
-            fig, ax = plt.subplots(figsize=(4.8, 3.6))
+            fig, ax = plt.subplots(figsize=(4.8, 3.8))
         ax.fill_between(v, fold, H_open, where=np.isfinite(fold), color="0.88", lw=0,
                         label="open and wall minima coexist")
-        ax.plot(v, np.where(touches, H_open, np.nan), color="tab:blue",
-                label="$H_{touch}$: the open minimum reaches the cylinder")
+        x, y_touch, y_fold = list(v), list(np.where(touches, H_open, np.nan)), list(np.where(touches, np.nan, H_open))
+        for i in reversed([i for i in range(len(v) - 1) if touches[i] != touches[i + 1]]):
+            vj, Hj = _open_end_junction(vary, v[i], v[i + 1], inner_radius, surcharge)
+            x.insert(i + 1, vj)
+            y_touch.insert(i + 1, Hj)
+            y_fold.insert(i + 1, Hj)
+        ax.plot(x, y_touch, color="tab:blue", label="$H_{touch}$: the open minimum reaches the cylinder")
         if not touches.all():
-            ax.plot(v, np.where(touches, np.nan, H_open), color="tab:purple",
-                    label="$H_2$: the open minimum folds first")
+            ax.plot(x, y_fold, color="tab:purple", label="$H_2$: the open minimum folds first")
         ax.plot(v, star, color="k", ls="-.", label="$H^*$: equal dissipation")
         ax.plot(v, fold, color="tab:red", label="$H_{fold}$: the stable wall bands start (a fold, or a junction)")
-        ax.set_xlabel("wall friction $\\mu_w$" if vary == "wall-friction" else "$R_i/R_s$")
+        ax.set_xlabel({"wall-friction": "wall friction $\\mu_w$", "inner-radius": "$R_i/R_s$",
+                       "load": "load $h_0/R_s$"}[vary])
+        if title:
+            ax.set_title(title, fontsize=9)
         ax.set_ylabel("$H/R_s$")
         ax.set_ylim(0.9 * np.nanmin(fold) if np.isfinite(fold).any() else 0.0, 1.12 * np.nanmax(H_open))
         ax.text(0.04, 0.06, "open band", transform=ax.transAxes, fontsize=8)
@@ -131,12 +155,14 @@ def plot_couette(path, mu_w=0.6):
                                                   label="still inner cylinder"))
         ax.plot([COUETTE_RATIO, 1.0], [0, 0], color="0.35", lw=5, solid_capstyle="butt", label="resting ring")
         ax.plot([1.0, 1.3], [0, 0], color="0.6", lw=5, solid_capstyle="butt", label="rotating floor")
-        colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(COUETTE_HEIGHTS)))
+        # one distinct colour a height (a sequential map made two greens of the two fullest cells)
+        colors = ("tab:purple", "tab:blue", "tab:green", "tab:orange", "tab:red")
         for H, color in zip(COUETTE_HEIGHTS, colors):
             band = solvers.solve(H, inner_radius=COUETTE_RATIO, wall_friction=mu_w)
             ax.plot(band.r, band.h, color=color, lw=1.8, zorder=3,
                     label=f"$H/R_s$ = {H:g}: {band.kind}" + (f", $h_w$ = {band.h_top:.3f}" if band.kind == "wall" else ""))
-            ax.plot([COUETTE_RATIO, 1.3], [H, H], color=color, lw=0.7, ls=":", zorder=2)
+            # the surface (dotted) over the resting ring only: the legend keeps the rotating side
+            ax.plot([COUETTE_RATIO, 1.0], [H, H], color=color, lw=0.7, ls=":", zorder=2)
             if band.kind == "wall":      # the grains above the contact slip along the cylinder
                 ax.plot([COUETTE_RATIO] * 2, [band.h_top, H], color=color, lw=4, alpha=0.6, zorder=2,
                         solid_capstyle="butt")
@@ -145,21 +171,40 @@ def plot_couette(path, mu_w=0.6):
         ax.set_xlabel("$r/R_s$")
         ax.set_ylabel("$h/R_s$")
         ax.set_title(f"(a) least-dissipation bands, $\\mu_w$ = {mu_w:g} (thick: slip on the cylinder)", fontsize=9)
-        ax.legend(frameon=False, fontsize=6.5, loc="upper right")
+        ax.legend(frameon=False, fontsize=6.5, loc="upper right", bbox_to_anchor=(1.0, 0.93), handlelength=1.4,
+                  title="dotted: the surface", title_fontsize=6.5)
         ax = axes[0, 1]
         ks = np.linspace(0.05, 0.9, 35)
         table = np.array(experiment.couette_comparison(ks, COUETTE_RATIO, COUETTE_FRICTIONS))
         ax.plot(ks, table[:, 1], "k--", lw=1, label="fit $1 - (H/R_s)^{2.5}$ (Fenistein et al.)")
-        ax.plot(ks, table[:, 2], color="0.5", lw=2.5, alpha=0.6, label="disk geometry ($R_i$ = 0)")
-        for j, (m, color) in enumerate(zip(COUETTE_FRICTIONS, ("tab:red", "tab:orange", "tab:blue"))):
-            ax.plot(ks, table[:, 3 + j], color=color, lw=1.2, label=f"Couette cell, $\\mu_w$ = {m:g}")
+        # a first-order transition is drawn as a jump: each curve up to H* and from H* on, joined by a
+        # thin vertical line at H* (the two minima's radii there), never by a sloped line across it
+        from eulag.scenes import branches, couette
+        jumps = [branches.transition().H_star] + [
+            couette.wall_transition(inner_radius=COUETTE_RATIO, wall_friction=m) for m in COUETTE_FRICTIONS]
+        jumps = [jumps[0]] + [t.H_star if t.order == "first" else None for t in jumps[1:]]
+        styles = [dict(color="0.5", lw=2.5, alpha=0.6, label="disk geometry ($R_i$ = 0)")] + [
+            dict(color=c, lw=1.2, label=f"Couette cell, $\\mu_w$ = {m:g}")
+            for m, c in zip(COUETTE_FRICTIONS, ("tab:red", "tab:orange", "tab:blue"))]
+        for j, (H_star, style) in enumerate(zip(jumps, styles)):
+            y = table[:, 2 + j]
+            if H_star is None or not ks[0] < H_star < ks[-1]:
+                ax.plot(ks, y, **style)
+                continue
+            ends = np.array(experiment.couette_comparison([H_star * (1 - 1e-9), H_star * (1 + 1e-9)], COUETTE_RATIO,
+                                                          COUETTE_FRICTIONS))[:, 2 + j]
+            below, above = ks < H_star, ks > H_star
+            ax.plot(np.append(ks[below], H_star), np.append(y[below], ends[0]), **style)
+            style.pop("label")
+            ax.plot(np.insert(ks[above], 0, H_star), np.insert(y[above], 0, ends[1]), **style)
+            ax.plot([H_star, H_star], ends, color=style["color"], lw=0.6, ls=":", alpha=style.get("alpha", 1.0))
         ax.axhline(COUETTE_RATIO, color="0.6", lw=0.6, ls=":")
         ax.text(0.06, COUETTE_RATIO + 0.01, "$R_i$", fontsize=8)
         ax.set_xlabel("$H/R_s$")
         ax.set_ylabel("surface radius of the band $/R_s$")
         ax.set_title("(b) the surface position (least dissipation)", fontsize=9)
         ax.legend(frameon=False, fontsize=7, loc="lower left")
-        plot_wall_diagram("wall-friction", rows["wall-friction"], None, ax=axes[1, 0])
+        plot_wall_diagram("wall-friction", rows["wall-friction"], None, ax=axes[1, 0], inner_radius=COUETTE_RATIO)
         axes[1, 0].set_title("(c) against the wall friction, $R_i/R_s$ = 65/85", fontsize=9)
         plot_wall_diagram("inner-radius", rows["inner-radius"], None, ax=axes[1, 1])
         axes[1, 1].set_title("(d) against the inner radius, $\\mu_w$ = 0.6", fontsize=9)
@@ -220,8 +265,11 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
 
     from eulag.methods import solvers
     path = check_figure_path(path)
-    cmap = plt.get_cmap("plasma")
-    color = lambda i: cmap(0.85 * i / max(1, len(contrasts) - 1))
+    # distinct colours (a sequential map made 0.25 and 0.5 nearly one), black for no contrast
+    palette = ("tab:blue", "tab:green", "tab:orange", "tab:red", "tab:purple", "tab:brown", "tab:pink")
+    others = iter(palette)
+    colours = ["k" if m == 1.0 else next(others) for m in contrasts]
+    color = lambda i: colours[i]
     with plt.rc_context(STYLE):
         fig, (a, b) = plt.subplots(1, 2, figsize=(10.2, 3.6))
         draw_cell(a, H, 1.0)
@@ -241,7 +289,15 @@ def plot_refraction(path, H=0.5, fraction=0.5, contrasts=(0.25, 0.5, 1.0, 1.5, 2
         a.set_ylim(-0.05 * H, 1.12 * H)
         a.set_xlabel("$r/R_s$")
         a.set_ylabel("$h/R_s$")
-        a.legend(frameon=False, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))   # left of the bands
+        # two legends left of the bands, clear of the interface: the bands above it, the cell below it
+        handles, labels = a.get_legend_handles_labels()
+        cell_parts = [i for i, t in enumerate(labels) if "mu_2" not in t]
+        bands_part = [i for i, t in enumerate(labels) if "mu_2" in t]
+        upper = a.legend([handles[i] for i in bands_part], [labels[i] for i in bands_part], frameon=False,
+                         fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.88))
+        a.add_artist(upper)
+        a.legend([handles[i] for i in cell_parts], [labels[i] for i in cell_parts], frameon=False, fontsize=7,
+                 loc="lower left", bbox_to_anchor=(0.0, 0.06))
         a.set_title(f"(a) refracted bands, $H/R_s$ = {H:g}", loc="left", fontsize=10)
         s1 = np.linspace(0.0, 1.0, 200)
         worst = 0.0
