@@ -105,7 +105,9 @@ CAPTIONS = {
               "1 - R_c/R_s through x^2n (x = H/R_s), with the predicted x^(2n+2) dotted; (b) error of the "
               "large-H series of h_top/R_s with n terms, predicted x^-(2n+1); (c) distance of the folds of "
               "both branches from the corner cone's H_c = R_s/sqrt(2), with the predicted ratio "
-              "exp(sqrt(2) pi) = 85.0 per fold from the cone's exponents -2 +- i sqrt(2).",
+              "exp(sqrt(2) pi) = 85.0 per fold from the cone's exponents -2 +- i sqrt(2). In (a) and (b) "
+              "the predicted power laws are drawn 10 times above the errors, so as not to hide them, and "
+              "errors below 50 ulps of the computed value (the solve's rounding) are left out.",
 }
 
 

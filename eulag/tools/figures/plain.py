@@ -263,7 +263,7 @@ def plot_fig2(path):
         ax.set_ylabel("$h$ [mm]")
         ax.set_xlim(60, 97)
         ax.set_ylim(0, 55)
-        ax.legend(fontsize=7, frameon=False, loc="upper left")
+        ax.legend(fontsize=7, frameon=False, loc="lower left")     # the fit curve crosses the upper left
         fig.savefig(path, **_METADATA.get(path.suffix.lower(), {}))
         plt.close(fig)
     return path
@@ -330,23 +330,28 @@ def plot_limits(path, small_orders=5, large_orders=3):
             coeffs = [float(series.coeff(x, 2 * m)) for m in range(1, n + 1)]
             partial = sum(cf * small ** (2 * m) for m, cf in enumerate(coeffs, start=1))
             err = np.abs(deficit - partial)
-            a.loglog(small, np.where(err > 0, err, np.nan), color=color, label=f"through $x^{{{2 * n}}}$")
+            # below 50 ulps of the deficit the difference is the solve's rounding, not the series' error
+            a.loglog(small, np.where(err > 50 * np.finfo(float).eps * deficit, err, np.nan), color=color,
+                     label=f"through $x^{{{2 * n}}}$")
             a.loglog(small, 10 * err[len(small) // 2] * (small / small[len(small) // 2]) ** (2 * n + 2),
                      color=color, ls=":", lw=0.9)
         a.set_xlabel("$x = H/R_s$")
         a.set_ylabel("$|1 - R_c/R_s - $ partial sum$|$")
-        a.legend(frameon=False, fontsize=7, title="dotted: $x^{2n+2}$ (x10)", title_fontsize=7)
+        a.legend(frameon=False, fontsize=7, title="dotted: the predicted $\\propto x^{2n+2}$,\ndrawn 10 times above",
+                 title_fontsize=7)
         for n in range(1, large_orders + 1):
             color = cmap((n - 1) / max(1, large_orders - 1))
             coeffs = [float(top.coeff(x, -(2 * m + 1))) for m in range(n)]
             partial = sum(cf * large ** -(2 * m + 1) for m, cf in enumerate(coeffs))
             err = np.abs(h_top - partial)
-            b.loglog(large, np.where(err > 1e-15, err, np.nan), color=color, label=f"{n} term{'s' * (n > 1)}")
+            b.loglog(large, np.where(err > 50 * np.finfo(float).eps * h_top, err, np.nan), color=color,
+                     label=f"{n} term{'s' * (n > 1)}")
             b.loglog(large, 10 * err[len(large) // 2] * (large / large[len(large) // 2]) ** -(2 * n + 1),
                      color=color, ls=":", lw=0.9)
         b.set_xlabel("$x = H/R_s$")
         b.set_ylabel("$|h_\\mathrm{top}/R_s - $ partial sum$|$")
-        b.legend(frameon=False, fontsize=7, title="dotted: $x^{-(2n+1)}$ (x10)", title_fontsize=7)
+        b.legend(frameon=False, fontsize=7, title="dotted: the predicted $\\propto x^{-(2n+1)}$,\ndrawn 10 times above",
+                 title_fontsize=7)
         for ax, ticks in ((a, [0.02, 0.05, 0.1, 0.2, 0.5]), (b, [2, 5, 10, 20, 50])):
             ax.set_xticks(ticks)
             ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
