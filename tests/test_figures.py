@@ -253,3 +253,181 @@ def test_the_committed_boundary_csvs_name_the_behaviour_on_each_side(name):
     assert len(checked) >= 10
     for named, seen, row in checked:
         assert named == seen, row
+
+
+# ------------------------------------------------------------------ what the figures show (issue 29)
+
+def _pixel(fig, ax, x, y):
+    """The RGB colour drawn at data point (x, y) of ``ax``."""
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())
+    px, py = ax.transData.transform((x, y))
+    return tuple(image[image.shape[0] - 1 - int(round(py)), int(round(px)), :3])
+
+
+def test_a_behaviour_maps_colours_meet_at_its_root_found_boundary_and_stay_in_the_range_scanned():
+    """The layered phase diagram's map: the colours on either side of a boundary point are those of
+    the behaviours it names (the boundary at H = 0.7813 once lay inside one uniform block), and the
+    axes end at the grid's ends (a 3 x 3 map once ran from h1/H = -0.1 to 1.1)."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    from eulag.scenes import boundaries
+    from eulag.tools.figures import scenes
+    rows = boundaries.phase_map(0.3, [0.7, 0.85, 1.0], [1.5, 3.0])
+    points = boundaries.phase_map_boundaries(0.3, rows)
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
+    scenes._draw_behaviour_map(ax, rows, points, log_x=False, log_y=True)
+    ax.set_xlim(0.7, 1.0)
+    assert ax.dataLim.x0 == 0.7 and ax.dataLim.x1 == 1.0 and ax.dataLim.y0 == 1.5 and ax.dataLim.y1 == 3.0
+    colour = dict(zip(boundaries.BEHAVIOURS, ["#4c9be8", "#f2a541", "#7cc47c", "#c97cc4"]))
+    rgb = lambda name: tuple(int(round(255 * c)) for c in matplotlib.colors.to_rgb(colour[name]))
+    on_rows = [q for q in points if q.y in (1.5, 3.0)]
+    assert on_rows and all(0.75 < q.x < 0.8 for q in on_rows)          # far from the blocks' midpoint 0.775
+    for q in on_rows:
+        y = q.y * (1.02 if q.y == 1.5 else 0.98)
+        step = 0.006                                                    # 2 pixels at this size
+        assert _pixel(fig, ax, q.x - step, y) == rgb(q.between[0]), q
+        assert _pixel(fig, ax, q.x + step, y) == rgb(q.between[1]), q
+    plt.close(fig)
+
+
+def test_a_first_order_jump_is_drawn_as_a_jump():
+    """plot_with_jump (the Couette figure's (b)): no drawn segment crosses the jump with a slope; the
+    two sides end at their own values there, joined vertically."""
+    import matplotlib.pyplot as plt
+
+    from eulag.tools.figures import scenes
+    fig, ax = plt.subplots()
+    x = np.linspace(0.0, 1.0, 11)
+    y = np.where(x < 0.63, 1.0 - x, 0.2)
+    lines = scenes.plot_with_jump(ax, x, y, 0.63, (0.37, 0.2), color="k")
+    for line in lines:
+        lx, ly = line.get_data()
+        for a, b, ya, yb in zip(lx[:-1], lx[1:], ly[:-1], ly[1:]):
+            assert not (a < 0.63 < b), (a, b)                           # nothing spans the jump
+            assert not (a == b == 0.63) or {ya, yb} == {0.37, 0.2}      # the vertical joint, its two ends
+    assert any(list(line.get_xdata()) == [0.63, 0.63] for line in lines)
+    plt.close(fig)
+
+
+def test_the_wall_diagrams_fold_and_cylinder_lines_meet_where_the_fold_reaches_the_cylinder(tmp_path):
+    """(d) of the Couette figure once had a gap near R_i = 0.4: the H_2 line and the H_touch line are
+    joined at R_i = R_c(H_2) of the plain cell's open fold, H = H_2 (eulag.transition, independent)."""
+    import matplotlib.pyplot as plt
+
+    import eulag
+    from eulag.scenes import couette
+    from eulag.tools.figures import scenes
+    values = [0.3, 0.5]
+    rows = [(v,) + couette.diagram_row(t) for v, t in zip(values, couette.wall_diagram("inner-radius", values,
+                                                                                           wall_friction=0.6))]
+    assert [r[5] for r in rows] == ["fold", "touch"]
+    fig, ax = plt.subplots()
+    scenes.plot_wall_diagram("inner-radius", rows, None, ax=ax)
+    t = eulag.transition()
+    fold_line, touch_line = ([ln for ln in ax.get_lines() if ln.get_label().startswith(s)][0]
+                             for s in ("$H_2$", "$H_{touch}$"))
+    for line in (fold_line, touch_line):
+        pts = [(x, y) for x, y in zip(*line.get_data()) if np.isfinite(y)]
+        assert any(abs(x - t.band_H2.R_c) < 1e-12 and abs(y - t.H2) < 1e-12 for x, y in pts), pts
+    plt.close(fig)
+
+
+@pytest.fixture
+def kept_figures(monkeypatch):
+    """The figures the plotting functions close, kept open for the test to read."""
+    import matplotlib.pyplot as plt
+    kept = []
+    monkeypatch.setattr(plt, "close", lambda fig=None: kept.append(fig))
+    yield kept
+    monkeypatch.undo()
+    plt.close("all")
+
+
+def _line_points_inside(ax, box, pad=1.0):
+    """Points of ``ax``'s drawn lines (each segment sampled 20 times, in display units) inside ``box``."""
+    inside = []
+    for line in ax.get_lines():
+        if not line.get_visible() or line.get_linestyle() in ("None", " ", ""):
+            continue
+        xy = ax.transData.transform(np.column_stack(line.get_data()).astype(float))
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        t = np.linspace(0.0, 1.0, 20)[:, None, None]
+        samples = (xy[:-1] * (1 - t) + xy[1:] * t).reshape(-1, 2) if len(xy) > 1 else xy
+        hit = ((samples[:, 0] > box.x0 + pad) & (samples[:, 0] < box.x1 - pad)
+               & (samples[:, 1] > box.y0 + pad) & (samples[:, 1] < box.y1 - pad))
+        if hit.any():
+            inside.append((line.get_label(), samples[hit][0]))
+    return inside
+
+
+def test_no_legend_covers_a_drawn_line(tmp_path, kept_figures):
+    """fig2 (the legend once covered the fit curve), the refraction figure's (a) (a legend entry on
+    the interface line) and the Couette figure's (a) (the legend over the dotted surface lines)."""
+    from eulag.tools import figures
+    figures.plot_fig2(tmp_path / "fig2.png")
+    figures.plot_refraction(tmp_path / "refraction.png", contrasts=(0.25, 0.5, 1.0, 1.5, 2.0), heights=2)
+    figures.plot_couette(tmp_path / "couette.png")
+    checked = 0
+    for fig in kept_figures:
+        fig.canvas.draw()
+        for ax in fig.axes[:1] if len(fig.axes) > 1 else fig.axes:      # fig2, (a) of the others
+            for legend in [c for c in ax.get_children() if isinstance(c, matplotlib_legend())]:
+                box = legend.get_window_extent()
+                assert not _line_points_inside(ax, box), (fig, _line_points_inside(ax, box)[:3])
+                checked += 1
+    assert checked >= 4                           # one legend in fig2 and the Couette (a), two in refraction (a)
+
+
+def matplotlib_legend():
+    import matplotlib.legend
+    return matplotlib.legend.Legend
+
+
+def test_the_couette_figures_colours_tell_its_heights_apart(tmp_path, kept_figures):
+    """(a)'s five heights in five distinct colours (a sequential map once gave two greens), as the
+    refraction figure's contrasts (0.25 and 0.5 were nearly one colour): every pair of band colours
+    differs by more than 0.25 in RGB distance."""
+    import itertools
+
+    import matplotlib.colors
+    from eulag.tools import figures
+    figures.plot_couette(tmp_path / "couette.png")
+    figures.plot_refraction(tmp_path / "refraction.png", contrasts=(0.25, 0.5, 1.0, 1.5, 2.0), heights=2)
+    for fig in kept_figures:
+        ax = fig.axes[0]
+        colours = {ln.get_label(): matplotlib.colors.to_rgb(ln.get_color()) for ln in ax.get_lines()
+                   if "H/R_s" in ln.get_label() or "mu_2" in ln.get_label()}
+        assert len(colours) >= 4
+        for (a, ca), (b, cb) in itertools.combinations(colours.items(), 2):
+            assert np.linalg.norm(np.subtract(ca, cb)) > 0.25, (a, b, ca, cb)
+
+
+def test_fig4s_insets_keep_clear_of_the_main_curves_ends_at_H_star(tmp_path, kept_figures):
+    """(a) and (c): no inset (its tick labels included) lies over, or within 10 pixels of, the ends of
+    the open and closed curves at H* (an inset's '0.0' once sat at the end of the open branch)."""
+    import matplotlib.pyplot as plt
+
+    from eulag.tools import figures
+    figures.plot_profiles_and_limits(tmp_path / "fig4.png")
+    (fig,) = kept_figures
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    checked = 0
+    for ax in fig.axes:
+        insets = [c for c in ax.child_axes]
+        if not insets:
+            continue
+        ends = []
+        for line in ax.get_lines()[:2]:                                    # open, closed
+            x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+            ends += [(x[0], y[0]), (x[-1], y[-1])]
+        for inset in insets:
+            box = inset.get_tightbbox(renderer)
+            for point in ends:
+                px, py = ax.transData.transform(point)
+                assert not (box.x0 - 10 < px < box.x1 + 10 and box.y0 - 10 < py < box.y1 + 10), (ax.get_title(), point)
+                checked += 1
+    assert checked >= 8
+    plt.close(fig)

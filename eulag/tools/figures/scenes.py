@@ -137,6 +137,23 @@ def couette_rows(num=25):
     return out
 
 
+def plot_with_jump(ax, x, y, jump_at=None, ends=None, **style):
+    """y(x) with a first-order jump at ``jump_at`` drawn as a jump: the curve up to it and the curve
+    from it on, each ending at its side's value there (``ends`` = (below, above)), joined by a thin
+    dotted vertical line, never by a sloped line across it.  Without a jump, one curve."""
+    import numpy as np
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if jump_at is None or ends is None:
+        return ax.plot(x, y, **style)
+    below, above = x < jump_at, x > jump_at
+    lines = ax.plot(np.append(x[below], jump_at), np.append(y[below], ends[0]), **style)
+    style = {k: v for k, v in style.items() if k != "label"}
+    lines += ax.plot(np.insert(x[above], 0, jump_at), np.insert(y[above], 0, ends[1]), **style)
+    lines += ax.plot([jump_at, jump_at], list(ends), color=style.get("color"), lw=0.6, ls=":",
+                     alpha=style.get("alpha", 1.0))
+    return lines
+
+
 def plot_couette(path, mu_w=0.6):
     """Fenistein's split-bottom Couette cell (R_i/R_s = 65/85): (a) the least-dissipation band for rising H
     with the cylinder drawn and the slip along it; (b) the surface radius against the disk geometry and
@@ -187,17 +204,11 @@ def plot_couette(path, mu_w=0.6):
             dict(color=c, lw=1.2, label=f"Couette cell, $\\mu_w$ = {m:g}")
             for m, c in zip(COUETTE_FRICTIONS, ("tab:red", "tab:orange", "tab:blue"))]
         for j, (H_star, style) in enumerate(zip(jumps, styles)):
-            y = table[:, 2 + j]
-            if H_star is None or not ks[0] < H_star < ks[-1]:
-                ax.plot(ks, y, **style)
-                continue
-            ends = np.array(experiment.couette_comparison([H_star * (1 - 1e-9), H_star * (1 + 1e-9)], COUETTE_RATIO,
-                                                          COUETTE_FRICTIONS))[:, 2 + j]
-            below, above = ks < H_star, ks > H_star
-            ax.plot(np.append(ks[below], H_star), np.append(y[below], ends[0]), **style)
-            style.pop("label")
-            ax.plot(np.insert(ks[above], 0, H_star), np.insert(y[above], 0, ends[1]), **style)
-            ax.plot([H_star, H_star], ends, color=style["color"], lw=0.6, ls=":", alpha=style.get("alpha", 1.0))
+            ends = None
+            if H_star is not None and ks[0] < H_star < ks[-1]:
+                ends = np.array(experiment.couette_comparison([H_star * (1 - 1e-9), H_star * (1 + 1e-9)],
+                                                              COUETTE_RATIO, COUETTE_FRICTIONS))[:, 2 + j]
+            plot_with_jump(ax, ks, table[:, 2 + j], H_star, ends, **style)
         ax.axhline(COUETTE_RATIO, color="0.6", lw=0.6, ls=":")
         ax.text(0.06, COUETTE_RATIO + 0.01, "$R_i$", fontsize=8)
         ax.set_xlabel("$H/R_s$")
@@ -357,9 +368,40 @@ def _draw_behaviour_map(ax, rows, points, log_x, log_y):
     colours = ["#4c9be8", "#f2a541", "#7cc47c", "#c97cc4"]
     fx = (np.log, np.exp) if log_x else (lambda v: v, lambda v: v)
     fy = (np.log, np.exp) if log_y else (lambda v: v, lambda v: v)
-    edges = lambda v: np.concatenate([[1.5 * v[0] - 0.5 * v[1]], (v[1:] + v[:-1]) / 2, [1.5 * v[-1] - 0.5 * v[-2]]])
-    ax.pcolormesh(fx[1](edges(fx[0](xs))), fy[1](edges(fy[0](ys))), grid, cmap=ListedColormap(colours),
-                  vmin=-0.5, vmax=3.5, shading="flat")
+    # each grid cell's block reaches halfway to its neighbours, and no further than the range scanned
+    # (a map of 3 heights from 0.1 to 0.9 is drawn over [0.1, 0.9], not over [-0.1, 1.1])
+    def edges(v):
+        if v.size == 1:
+            return np.array([v[0] - 0.5, v[0] + 0.5]) if not v[0] == 0 else np.array([-0.5, 0.5])
+        return np.concatenate([[v[0]], (v[1:] + v[:-1]) / 2, [v[-1]]])
+    ex, ey = fx[1](edges(fx[0](xs))), fy[1](edges(fy[0](ys)))
+    for e, v in ((ex, xs), (ey, ys)):
+        if v.size > 1:
+            e[0], e[-1] = v[0], v[-1]                      # exactly, not exp(log(v))
+    if xs.size == 1 and log_x:
+        ex = xs[0] * np.array([0.8, 1.25])
+    if ys.size == 1 and log_y:
+        ey = ys[0] * np.array([0.8, 1.25])
+    ax.pcolormesh(ex, ey, grid, cmap=ListedColormap(colours), vmin=-0.5, vmax=3.5, shading="flat")
+    if points:
+        # where a root-found boundary splits a grid line, the blocks on that line meet at it
+        row_split, col_split = {}, {}
+        for q in points:
+            if q.y in ys and not q.x in xs:
+                j, i = int(np.searchsorted(ys, q.y)), int(np.searchsorted(xs, q.x)) - 1
+                row_split.setdefault((j, i), q.x)
+            elif q.x in xs and not q.y in ys:
+                i, j = int(np.searchsorted(xs, q.x)), int(np.searchsorted(ys, q.y)) - 1
+                col_split.setdefault((i, j), q.y)
+        for j in range(ys.size):
+            for i in range(xs.size):
+                if np.isnan(grid[j, i]):
+                    continue
+                x0, x1 = row_split.get((j, i - 1), ex[i]), row_split.get((j, i), ex[i + 1])
+                y0, y1 = col_split.get((i, j - 1), ey[j]), col_split.get((i, j), ey[j + 1])
+                if (x0, x1, y0, y1) != (ex[i], ex[i + 1], ey[j], ey[j + 1]):
+                    ax.add_patch(matplotlib.patches.Rectangle((x0, y0), x1 - x0, y1 - y0, lw=0, zorder=1,
+                                                              color=colours[int(grid[j, i])]))
     for log, axis, setter in ((log_x, ax.xaxis, ax.set_xscale), (log_y, ax.yaxis, ax.set_yscale)):
         if log:
             setter("log")
