@@ -219,33 +219,78 @@ def _sign_changes(params, F):
     return i, params[i] + t * (params[i + 1] - params[i]), t
 
 
+def _free_end_shots(cell, kind, params, corners):
+    """Free-end shots at ``params``: {'F': foot residual (NaN where not landed), ('cos', k): cos(phi)
+    above interface k minus its critical value, ('r', k): r there}, batched where they have a start,
+    shot alone where the band lies on its free end's series (a small cupola)."""
+    top = cell.H + cell.surcharge
+    shots = [free_ends.FreeEndShot(cell, kind, float(p), 1e-9, dense=False, integrate=False) for p in params]
+    out = {"F": np.full(len(shots), np.nan)}
+    for k in range(len(corners)):
+        out["cos", k], out["r", k] = np.full(len(shots), np.nan), np.full(len(shots), np.nan)
+    started = [i for i, s in enumerate(shots) if s.y0 is not None]
+    if started:
+        y0 = np.array([shots[i].y0 for i in started]).T
+        b = batch.descend_many(cell, y0, np.array([cell.mu(top - w) for w in y0[1]]), rtol=1e-9)
+        out["F"][started] = b.foot_residual()
+        for k, (_, _, mu_b, mu_a) in enumerate(corners):
+            out["cos", k][started] = b.interface_cos(k)[0] - mu_b / mu_a
+            out["r", k][started] = b.above[k][0]
+    for i, s in enumerate(shots):
+        if s.y0 is None:
+            alone = free_ends.FreeEndShot(cell, kind, s.param, 1e-9, dense=False)
+            out["F"][i] = alone.residual if alone.ended == "foot" else np.nan
+    return out
+
+
+def _scan_with_edges(params, shoot, levels=4, points=64):
+    """shoot(params) -> {name: values} on ``params``, refined where a landed shot neighbours one that
+    did not land (a root may lie within 1e-5 of that edge): ``points`` more shots between such
+    neighbours, ``levels`` times."""
+    params = np.asarray(params, dtype=float)
+    values = shoot(params)
+    for _ in range(levels):
+        F = values["F"]
+        edge = np.nonzero(np.isfinite(F[:-1]) != np.isfinite(F[1:]))[0]
+        if not edge.size:
+            break
+        new = np.concatenate([np.linspace(params[i], params[i + 1], points + 2)[1:-1] for i in edge])
+        more = shoot(new)
+        params = np.concatenate([params, new])
+        order = np.argsort(params)
+        params = params[order]
+        values = {key: np.concatenate([values[key], more[key]])[order] for key in values}
+    return params, values
+
+
 def independent_enumeration(cell, n=3000):
     """Every band with at most one stretch, by this test's own dense uniform scans of single shots
-    (no search, grid, refinement or certificate of eulag.search): refracted bands (free-end shots
-    landing on (R_s, 0)); lids (a piece leaving an interface horizontally at r_a that lands); and
-    deflected bands (a free-end piece meeting an interface at its critical angle at r_b, over a
-    landing piece that leaves it at r_a > r_b).  [(kind, deflected, R_c, h_top, stretch)], stretch
-    (h_k, r_a, r_b) or None."""
-    top = cell.H + cell.surcharge
+    (no search, grid, refinement or certificate of eulag.search), refined only towards the edges of
+    the landed ranges: refracted bands (free-end shots landing on (R_s, 0)); lids (a piece leaving an
+    interface horizontally at r_a that lands); and deflected bands (a free-end piece meeting an
+    interface at its critical angle at r_b, over a landing piece that leaves it at r_a > r_b).
+    [(kind, deflected, R_c, h_top, stretch)], stretch (h_k, r_a, r_b) or None."""
+    corners = refraction.interfaces(cell)
     found, free = [], {}
     grids = {"open": np.linspace(1e-3, 1 - 1e-4, n), "closed": np.linspace(1e-4, cell.H * (1 - 1e-5), n)}
     for kind, params in grids.items():
-        keep, y0, mu = _starts(cell, kind, params)
-        b = batch.descend_many(cell, y0, mu, rtol=1e-9)
-        ps = np.array([s.param for s in keep])
-        free[kind] = (ps, b)
-        for p in _sign_changes(ps, b.foot_residual())[1]:
+        ps, values = _scan_with_edges(params, lambda q, kind=kind: _free_end_shots(cell, kind, q, corners))
+        free[kind] = (ps, values)
+        for p in _sign_changes(ps, values["F"])[1]:
             found.append((kind, False, p if kind == "open" else 0.0, cell.H if kind == "open" else p, None))
-    for k, (w_k, h_k, mu_b, mu_a) in enumerate(refraction.interfaces(cell)):
+    for k, (w_k, h_k, mu_b, mu_a) in enumerate(corners):
         if not mu_a > mu_b:                        # a stretch needs the stronger layer above
             continue
-        r_a = np.linspace(1e-3, 1 - 1e-4, n)
-        starts = np.array([[r, w_k, 0.0, 0.0, 1.0, 0.0, 0.0] for r in r_a]).T
-        lows = _sign_changes(r_a, batch.descend_many(cell, starts, np.full(n, mu_b), rtol=1e-9).foot_residual())[1]
+
+        def lower(r_a):
+            starts = np.array([[r, w_k, 0.0, 0.0, 1.0, 0.0, 0.0] for r in r_a]).T
+            return {"F": batch.descend_many(cell, starts, np.full(len(r_a), mu_b), rtol=1e-9).foot_residual()}
+        r_a, values = _scan_with_edges(np.linspace(1e-3, 1 - 1e-4, n), lower)
+        lows = _sign_changes(r_a, values["F"])[1]
         found += [("closed", True, 0.0, h_k, (h_k, a, 0.0)) for a in lows]
-        for kind, (ps, b) in free.items():
-            r_at = b.above[k][0]
-            for i, p, t in zip(*_sign_changes(ps, b.interface_cos(k)[0] - mu_b / mu_a)):
+        for kind, (ps, values) in free.items():
+            r_at = values["r", k]
+            for i, p, t in zip(*_sign_changes(ps, values["cos", k])):
                 r_b = r_at[i] + t * (r_at[i + 1] - r_at[i])
                 found += [(kind, True, p if kind == "open" else 0.0, cell.H if kind == "open" else p, (h_k, a, r_b))
                           for a in lows if r_b < a]
@@ -266,8 +311,13 @@ def _enumeration_agrees(cell, tol=1e-5):
     return len(rows)
 
 
+#: A closed saddle 1.4e-5 inside the edge of its landed range (it grazes the lower interface at
+#: -89.5 degrees): one refinement round fewer at the edges loses it.
+EDGE_SADDLE = Cell(0.7859, layers=((0.049, 1.6976), (0.1831, 0.5977)))
+
+
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.7, layers=((0.35, 1.2),)),
-                                  Cell(0.307, 1.0, 0.19, ((0.0426, 1.1238), (0.1564, 2.5551)))])
+                                  Cell(0.307, 1.0, 0.19, ((0.0426, 1.1238), (0.1564, 2.5551))), EDGE_SADDLE])
 def test_the_search_finds_what_an_independent_dense_enumeration_finds(cell):
     """Every band with at most one stretch that this test's own scans of 3000 shots a family find
     (refracted, lids, deflected open and closed), and no other, is in eulag.extremals, to 1e-5 in
