@@ -533,3 +533,27 @@ def test_a_piece_that_leaves_an_interface_upward_returns_to_it_steeper():
     assert returned >= 30
     gaps = [0.5 - bump_return(x, 0.5) for x in (10.0, 100.0, 1000.0)]
     assert 0 < gaps[2] < gaps[1] < gaps[0] and gaps[2] < 2e-3
+
+
+@pytest.mark.parametrize("x, p, layers", [(0.307, 0.19, TWO_STRETCHES),
+                                          (0.4177, 0.0, ((0.3137, 1.2157), (0.3357, 2.0759))),
+                                          (0.3615, 0.0, ((0.2101, 1.1061), (0.2291, 1.7396)))])
+def test_every_two_stretch_band_sits_over_a_lid_on_its_upper_interface(x, p, layers):
+    """Why the search through a middle piece never reaches a stretch that no lower piece reaches:
+    the middle piece is the lower-piece shot from h_2 stopped at h_1 at its critical angle; a shot
+    from h_2 a little further out crosses h_1 just short of it and runs on as the lower piece from
+    h_1 at r_b1 < r_a1, below the floor's point (F < 0), while the shot from (R_s, h_2) lands
+    outside (F > 0): between them one lands, the lid on h_2.  Checked here (the two-stretch bands,
+    a lid and a deflected open band among them, each with its lid); in the 1,377 random cells of
+    issue 29's audit and 1,184 more with friction growing upward at two interfaces (half with a
+    middle layer under 0.06 H thick), the middle-piece route never found a stretch that the lower
+    pieces had not (the route stays in the search: the argument needs every shot from r_a2 out to
+    R_s to land)."""
+    bands = eulag.extremals(x, surcharge=p, layers=layers)
+    two = [b for b in bands if len(b.segments) == 2]
+    assert two
+    for band in two:
+        upper = band.segments[1].height
+        assert any(len(b.segments) == 1 and b.segments[0].height == upper and b.kind == "closed"
+                   and b.segments[0].r_to == 0.0 for b in bands), band
+    assert {b.kind for b in two} >= ({"closed"} if layers == TWO_STRETCHES else {"closed", "open"})
