@@ -457,3 +457,20 @@ def test_the_apex_series_is_handed_over_where_it_reaches_the_gap_asked_for():
         root = common.brentq(lambda t: _rhs.closed_series(t)[0] - gap, 0.0, x_max, xtol=1e-300, rtol=1e-15)
         assert abs(x - root) <= 4e-16 * root
         assert abs(_rhs.closed_series(x)[0] - gap) <= 1e-15 * gap
+
+
+def test_the_certificate_sends_a_hidden_pair_to_bisection():
+    """F = x**3 - 0.015 x + 0.00054833 (x = p - 1/2) on a scan of step 0.24: two roots inside
+    (0.38, 0.62) with F of one sign and F' of one sign at both ends and no dip of the ends' Hermite
+    cubic, so neither a sign change nor the turning-point test sees them.  Only the slope bound does:
+    the interval must come back for bisection (with the bound ten times weaker it was cleared)."""
+    from eulag.search.polish import _may_turn_through_zero
+    x = np.array([-0.34, -0.1, 0.14, 0.38, 0.62, 0.86, 1.1]) - 0.5
+    F, dF = x**3 - 0.015 * x + 0.00054833, 3 * x**2 - 0.015
+    fine = np.linspace(-0.12, 0.12, 240001)
+    assert np.count_nonzero(np.diff(np.sign(fine**3 - 0.015 * fine + 0.00054833))) == 2     # the hidden pair
+    assert F[3] > 0 and F[4] > 0 and dF[3] > 0 and dF[4] > 0
+    assert not _may_turn_through_zero(F[3], F[4], dF[3], dF[4], 0.24)
+    family = candidates.Family("open")
+    family.params, family.value, family.slope = x + 0.5, F, dF
+    assert 0.5 in candidates._uncertain(family)
