@@ -474,3 +474,25 @@ def test_the_certificate_sends_a_hidden_pair_to_bisection():
     family = candidates.Family("open")
     family.params, family.value, family.slope = x + 0.5, F, dF
     assert 0.5 in candidates._uncertain(family)
+
+
+def test_the_refinement_rounds_bring_a_hidden_pair_to_light():
+    """The search's own refinement loop (eulag.search.candidates._refine) on a synthetic family,
+    F = x**3 - s x + c with x = p - 0.4 and s = 3.42e-4 on a scan of step 0.24: its two roots in
+    (0.38, 0.62) lie between two turning points 0.021 apart, so the slope bound's bisection must
+    halve the interval three times before a sign change or a turn of F' between scan points shows
+    them (with one certification round fewer they stay hidden)."""
+    from eulag.search.polish import _may_turn_through_zero
+    s_ = 3.42e-4
+    c = -0.5 * ((s_ / 3) ** 1.5 - s_ * (s_ / 3) ** 0.5)          # halfway down to the local minimum
+    F = lambda p: (p - 0.4) ** 3 - s_ * (p - 0.4) + c
+    dF = lambda p: 3 * (p - 0.4) ** 2 - s_
+    fine = np.linspace(0.38, 0.62, 240001)
+    assert np.count_nonzero(np.diff(np.sign(F(fine)))) == 2
+    family = {"open": candidates.Family("open")}
+    run = lambda requests: {key: [(p, F(p), dF(p)) for p in params] for key, params in requests.items()}
+    candidates._refine(family, {"open": np.array([-0.34, -0.1, 0.14, 0.38, 0.62, 0.86, 1.1])}, run)
+    p, v, d = family["open"].params, family["open"].value, family["open"].slope
+    inside = [i for i in range(p.size - 1) if 0.38 <= p[i] and p[i + 1] <= 0.62]
+    assert any(v[i] * v[i + 1] < 0 or _may_turn_through_zero(v[i], v[i + 1], d[i], d[i + 1], p[i + 1] - p[i])
+               for i in inside), p

@@ -325,6 +325,35 @@ def _edges(fam):
     return pts
 
 
+def _refine(families, requests, run, breaks=()):
+    """Shoot ``requests`` ({family key: params}) with ``run`` (which returns {key: [(param, F, F')]}
+    for every family its shots feed), then, round by round, more points towards the edges of the
+    landed ranges (EDGE_ROUNDS) and where the slope bound cannot rule a root out (CERTIFY_ROUNDS).
+    ``breaks``: the interface heights, where a cupola's or a contact's F has a kink."""
+    for round_ in range(1 + max(EDGE_ROUNDS, CERTIFY_ROUNDS)):
+        for key, rows in run(requests).items():
+            arr = np.array(rows, dtype=float)
+            families[key].add(arr[:, 0], arr[:, 1], arr[:, 2])
+        if round_ == max(EDGE_ROUNDS, CERTIFY_ROUNDS):
+            break
+        # new points: towards edges, and where the slope bound cannot rule a root out
+        requests = {}
+        for key, fam in families.items():
+            tops_family = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
+            pts = ((_edges(fam) if round_ < EDGE_ROUNDS else [])
+                   + (_uncertain(fam, breaks if tops_family else ()) if round_ < CERTIFY_ROUNDS else []))
+            if pts:
+                # the upper pieces are free-end shots: their new points are shot as such
+                shoot_as = key
+                if isinstance(key, tuple) and key[0].startswith("upper-"):
+                    shoot_as = key[0][len("upper-"):]
+                elif isinstance(key, tuple) and key[0] == "middle":    # shot as the lower piece of its stretch
+                    shoot_as = ("lower", key[1])
+                requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
+        if not requests:
+            break
+
+
 def layered_candidates(cell, rtol, kinds=None):
     """Every extremal of a layered (or Couette) unit cell, refracted at each interface, and every band
     deflected along an interface, least D first, as a MethodResult whose stats count every shot.
@@ -354,29 +383,7 @@ def layered_candidates(cell, rtol, kinds=None):
         for k, (lo, hi) in scan.pinning.items():
             families[("corner", k)] = Family("corner", k)
             requests[("corner", k)] = _grid_ends(lo, hi, 24)
-    for round_ in range(1 + max(EDGE_ROUNDS, CERTIFY_ROUNDS)):
-        for key, rows in scan.run(requests).items():
-            arr = np.array(rows, dtype=float)
-            families[key].add(arr[:, 0], arr[:, 1], arr[:, 2])
-        if round_ == max(EDGE_ROUNDS, CERTIFY_ROUNDS):
-            break
-        # new points: towards edges, and where the slope bound cannot rule a root out
-        requests = {}
-        for key, fam in families.items():
-            tops_family = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
-            breaks = heights[1:-1] if tops_family else ()
-            pts = ((_edges(fam) if round_ < EDGE_ROUNDS else [])
-                   + (_uncertain(fam, breaks) if round_ < CERTIFY_ROUNDS else []))
-            if pts:
-                # the upper pieces are free-end shots: their new points are shot as such
-                shoot_as = key
-                if isinstance(key, tuple) and key[0].startswith("upper-"):
-                    shoot_as = key[0][len("upper-"):]
-                elif isinstance(key, tuple) and key[0] == "middle":    # shot as the lower piece of its stretch
-                    shoot_as = ("lower", key[1])
-                requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
-        if not requests:
-            break
+    _refine(families, requests, scan.run, heights[1:-1])
     accurate = [0, 0]                                   # shots, nfev
 
     def count(n):
