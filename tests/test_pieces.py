@@ -219,28 +219,35 @@ def _sign_changes(params, F):
     return i, params[i] + t * (params[i + 1] - params[i]), t
 
 
-def _free_end_shots(cell, kind, params, corners):
+def _free_end_shots(cell, kind, params, corners, rtol=1e-9):
     """Free-end shots at ``params``: {'F': foot residual (NaN where not landed), ('cos', k): cos(phi)
     above interface k minus its critical value, ('r', k): r there}, batched where they have a start,
     shot alone where the band lies on its free end's series (a small cupola)."""
     top = cell.H + cell.surcharge
-    shots = [free_ends.FreeEndShot(cell, kind, float(p), 1e-9, dense=False, integrate=False) for p in params]
+    shots = [free_ends.FreeEndShot(cell, kind, float(p), rtol, dense=False, integrate=False) for p in params]
     out = {"F": np.full(len(shots), np.nan)}
     for k in range(len(corners)):
         out["cos", k], out["r", k] = np.full(len(shots), np.nan), np.full(len(shots), np.nan)
     started = [i for i, s in enumerate(shots) if s.y0 is not None]
     if started:
         y0 = np.array([shots[i].y0 for i in started]).T
-        b = batch.descend_many(cell, y0, np.array([cell.mu(top - w) for w in y0[1]]), rtol=1e-9)
+        b = batch.descend_many(cell, y0, np.array([cell.mu(top - w) for w in y0[1]]), rtol=rtol)
         out["F"][started] = b.foot_residual()
         for k, (_, _, mu_b, mu_a) in enumerate(corners):
             out["cos", k][started] = b.interface_cos(k)[0] - mu_b / mu_a
             out["r", k][started] = b.above[k][0]
     for i, s in enumerate(shots):
         if s.y0 is None:
-            alone = free_ends.FreeEndShot(cell, kind, s.param, 1e-9, dense=False)
+            alone = free_ends.FreeEndShot(cell, kind, s.param, rtol, dense=False)
             out["F"][i] = alone.residual if alone.ended == "foot" else np.nan
     return out
+
+
+def _lower_shots(cell, k, r_a, rtol=1e-9):
+    """The pieces leaving interface k horizontally at r_a: {'F': foot residual}."""
+    w_k, _, mu_b, _ = refraction.interfaces(cell)[k]
+    starts = np.array([[r, w_k, 0.0, 0.0, 1.0, 0.0, 0.0] for r in r_a]).T
+    return {"F": batch.descend_many(cell, starts, np.full(len(r_a), mu_b), rtol=rtol).foot_residual()}
 
 
 def _scan_with_edges(params, shoot, levels=4, points=64):
@@ -263,41 +270,56 @@ def _scan_with_edges(params, shoot, levels=4, points=64):
     return params, values
 
 
+def _roots(params, values, key, accurate):
+    """The roots of values[key] between neighbours of opposite signs, each polished by brentq on
+    ``accurate(p)`` (the same quantity shot at rtol 1e-11); [(index, root, fraction)]."""
+    from scipy.optimize import brentq
+    out = []
+    for i, p, t in zip(*_sign_changes(params, values[key])):
+        g = lambda q: float(accurate(q)[key][0])
+        a, b = params[i], params[i + 1]
+        try:
+            p = brentq(g, a, b, xtol=1e-14, rtol=1e-14)
+            t = (p - a) / (b - a)
+        except ValueError:              # the accurate signs differ from the scan's: keep its estimate
+            pass
+        out.append((i, p, t))
+    return out
+
+
 def independent_enumeration(cell, n=3000):
     """Every band with at most one stretch, by this test's own dense uniform scans of single shots
     (no search, grid, refinement or certificate of eulag.search), refined only towards the edges of
-    the landed ranges: refracted bands (free-end shots landing on (R_s, 0)); lids (a piece leaving an
-    interface horizontally at r_a that lands); and deflected bands (a free-end piece meeting an
-    interface at its critical angle at r_b, over a landing piece that leaves it at r_a > r_b).
-    [(kind, deflected, R_c, h_top, stretch)], stretch (h_k, r_a, r_b) or None."""
+    the landed ranges, roots polished by brentq: refracted bands (free-end shots landing on
+    (R_s, 0)); lids (a piece leaving an interface horizontally at r_a that lands); and deflected
+    bands (a free-end piece meeting an interface at its critical angle at r_b, over a landing piece
+    that leaves it at r_a > r_b).  [(kind, deflected, R_c, h_top, stretch)], stretch (h_k, r_a, r_b)
+    or None."""
     corners = refraction.interfaces(cell)
     found, free = [], {}
     grids = {"open": np.linspace(1e-3, 1 - 1e-4, n), "closed": np.linspace(1e-4, cell.H * (1 - 1e-5), n)}
     for kind, params in grids.items():
-        ps, values = _scan_with_edges(params, lambda q, kind=kind: _free_end_shots(cell, kind, q, corners))
-        free[kind] = (ps, values)
-        for p in _sign_changes(ps, values["F"])[1]:
+        shoot = lambda q, kind=kind, rtol=1e-9: _free_end_shots(cell, kind, q, corners, rtol)
+        ps, values = _scan_with_edges(params, shoot)
+        accurate = lambda q, kind=kind: _free_end_shots(cell, kind, [q], corners, 1e-11)
+        free[kind] = (ps, values, accurate)
+        for _, p, _ in _roots(ps, values, "F", accurate):
             found.append((kind, False, p if kind == "open" else 0.0, cell.H if kind == "open" else p, None))
     for k, (w_k, h_k, mu_b, mu_a) in enumerate(corners):
         if not mu_a > mu_b:                        # a stretch needs the stronger layer above
             continue
-
-        def lower(r_a):
-            starts = np.array([[r, w_k, 0.0, 0.0, 1.0, 0.0, 0.0] for r in r_a]).T
-            return {"F": batch.descend_many(cell, starts, np.full(len(r_a), mu_b), rtol=1e-9).foot_residual()}
-        r_a, values = _scan_with_edges(np.linspace(1e-3, 1 - 1e-4, n), lower)
-        lows = _sign_changes(r_a, values["F"])[1]
+        r_a, values = _scan_with_edges(np.linspace(1e-3, 1 - 1e-4, n), lambda q, k=k: _lower_shots(cell, k, q))
+        lows = [a for _, a, _ in _roots(r_a, values, "F", lambda q, k=k: _lower_shots(cell, k, [q], 1e-11))]
         found += [("closed", True, 0.0, h_k, (h_k, a, 0.0)) for a in lows]
-        for kind, (ps, values) in free.items():
-            r_at = values["r", k]
-            for i, p, t in zip(*_sign_changes(ps, values["cos", k])):
-                r_b = r_at[i] + t * (r_at[i + 1] - r_at[i])
+        for kind, (ps, values, accurate) in free.items():
+            for i, p, t in _roots(ps, values, ("cos", k), accurate):
+                r_b = float(accurate(p)["r", k][0])
                 found += [(kind, True, p if kind == "open" else 0.0, cell.H if kind == "open" else p, (h_k, a, r_b))
                           for a in lows if r_b < a]
     return found
 
 
-def _enumeration_agrees(cell, tol=1e-5):
+def _enumeration_agrees(cell, tol=1e-7):
     reverse.layered_candidates.cache_clear()
     bands = [b for b in eulag.extremals(cell) if len(b.segments) <= 1]
     rows = independent_enumeration(cell)
@@ -314,15 +336,19 @@ def _enumeration_agrees(cell, tol=1e-5):
 #: A closed saddle 1.4e-5 inside the edge of its landed range (it grazes the lower interface at
 #: -89.5 degrees): one refinement round fewer at the edges loses it.
 EDGE_SADDLE = Cell(0.7859, layers=((0.049, 1.6976), (0.1831, 0.5977)))
+#: An open saddle 1.4e-6 inside its landed range's edge, where F runs as a square root of the
+#: distance to the critical angle (found by the enumeration on 300 random cells; the search lost it).
+SQRT_EDGE_SADDLE = Cell(0.2225, 1.0, 1.199, ((0.0139, 2.8576), (0.0378, 1.9254)))
 
 
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.7, layers=((0.35, 1.2),)),
-                                  Cell(0.307, 1.0, 0.19, ((0.0426, 1.1238), (0.1564, 2.5551))), EDGE_SADDLE])
+                                  Cell(0.307, 1.0, 0.19, ((0.0426, 1.1238), (0.1564, 2.5551))), EDGE_SADDLE,
+                                  SQRT_EDGE_SADDLE])
 def test_the_search_finds_what_an_independent_dense_enumeration_finds(cell):
     """Every band with at most one stretch that this test's own scans of 3000 shots a family find
-    (refracted, lids, deflected open and closed), and no other, is in eulag.extremals, to 1e-5 in
-    its ends and stretch (the enumeration's linear interpolation); two-stretch bands are checked
-    against the mpmath reference (test_layers).  The slow suite: 60 random cells."""
+    (refracted, lids, deflected open and closed), and no other, is in eulag.extremals, to 1e-7 in
+    its ends and stretch (the enumeration's roots polished by brentq at rtol 1e-11); two-stretch
+    bands are checked against the mpmath reference (test_layers).  The slow suite: 60 random cells."""
     assert _enumeration_agrees(cell) >= 1
 
 

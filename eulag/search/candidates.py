@@ -411,6 +411,9 @@ def layered_candidates(cell, rtol, kinds=None):
                     roots += _close_pair(quick, p[i], p[i + 1])
             elif _may_turn_through_zero(F[i], F[i + 1], fam.slope[i], fam.slope[i + 1], p[i + 1] - p[i]):
                 roots += _close_pair(quick, p[i], p[i + 1])
+        for i in np.nonzero(ok[:-1] != ok[1:])[0]:
+            j, u = (i, i + 1) if ok[i] else (i + 1, i)
+            roots += _root_at_edge(quick, p[j], p[u], F[j], fam.slope[j])
         # two brackets astride one root (a scan point within the scan's error of it) give it twice
         roots = sorted(roots)
         found[key] = [r for i, r in enumerate(roots) if i == 0 or r - roots[i - 1] > 1e-10 * max(1.0, abs(r))]
@@ -476,6 +479,37 @@ def layered_candidates(cell, rtol, kinds=None):
         return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
                             f"({stats.shots} shots)", stats=stats)
     return MethodResult(Status.SUCCESS, tuple(sorted(out, key=lambda b: b.dissipation)), "", stats)
+
+
+def _root_at_edge(quick, landed, astray, F, slope):
+    """A root between the scan's last landed point and the edge of the landed range, or none.
+
+    Where the range ends at a critical angle F runs like F_e + a sqrt(distance to the edge), so a
+    root can lie closer to the edge than any scan point (1.4e-6 in a loaded two-layer cell).  The
+    landed point's F and F' are extrapolated to the far end of the interval, linearly and as a
+    square root (F + 2 d F'); only where either changes sign is the edge located by bisection on
+    accurate shots and F read there."""
+    d = astray - landed
+    if not (math.isfinite(F) and math.isfinite(slope)) or F == 0.0:
+        return []
+    if (F + d * slope) * F > 0 and (F + 2.0 * d * slope) * F > 0:
+        return []
+    inside, outside, f_in = landed, astray, None
+    for _ in range(60):
+        if abs(outside - inside) <= 1e-13 * max(1.0, abs(inside)):
+            break
+        mid = 0.5 * (inside + outside)
+        got = quick(mid)
+        if got is None:
+            outside = mid
+        else:
+            inside, f_in = mid, got[0]
+    end = quick(landed)
+    if f_in is None or end is None or f_in * end[0] >= 0:
+        return []
+    a, b, fa, fb = (inside, landed, f_in, end[0]) if inside < landed else (landed, inside, end[0], f_in)
+    root = _polish(quick, a, b, fa, fb)
+    return [root] if root is not None and a <= root <= b else []
 
 
 def _quick(cell, key, scan, rtol, count):
