@@ -522,3 +522,16 @@ def test_the_refinement_rounds_bring_a_hidden_pair_to_light():
     inside = [i for i in range(p.size - 1) if 0.38 <= p[i] and p[i + 1] <= 0.62]
     assert any(v[i] * v[i + 1] < 0 or _may_turn_through_zero(v[i], v[i + 1], d[i], d[i + 1], p[i + 1] - p[i])
                for i in inside), p
+
+
+def test_a_root_next_to_a_square_root_edge_is_found():
+    """F = 0.002 - 2 sqrt(p) where shots land (p > 0), as at a critical angle: its root, 1e-6 inside
+    the edge, lies between the edge and the last landed scan point (2e-5), where F and F' seen
+    linearly do not change sign; the square-root extrapolation flags it, and the edge's bisection
+    brackets it.  With the edge's value of the other sign there is none."""
+    for F_edge, want in ((0.002, [1e-6]), (-0.002, [])):
+        quick = lambda p, F_edge=F_edge: (F_edge - 2 * np.sqrt(p), -1 / np.sqrt(p)) if p > 0 else None
+        F, slope = quick(2e-5)
+        assert (F + (-3e-5) * slope) * F > 0                       # the linear extrapolation keeps the sign
+        got = candidates._root_at_edge(quick, 2e-5, -1e-5, F, slope)
+        assert len(got) == len(want) and all(abs(g - w) < 1e-14 for g, w in zip(got, want)), got   # (the polish: 1e-14)
