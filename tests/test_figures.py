@@ -345,6 +345,26 @@ def kept_figures(monkeypatch):
     plt.close("all")
 
 
+@pytest.fixture(scope="module")
+def scene_figures(tmp_path_factory):
+    """fig2, the refraction figure (five contrasts, two heights) and the Couette figure, drawn once
+    and kept open: {name: Figure}."""
+    import matplotlib.pyplot as plt
+
+    from eulag.tools import figures
+    out = tmp_path_factory.mktemp("figures")
+    kept, close = [], plt.close
+    plt.close = lambda fig=None: kept.append(fig)
+    try:
+        figures.plot_fig2(out / "fig2.png")
+        figures.plot_refraction(out / "refraction.png", contrasts=(0.25, 0.5, 1.0, 1.5, 2.0), heights=2)
+        figures.plot_couette(out / "couette.png")
+    finally:
+        plt.close = close
+    yield dict(zip(("fig2", "refraction", "couette"), kept))
+    plt.close("all")
+
+
 def _line_points_inside(ax, box, pad=1.0):
     """Points of ``ax``'s drawn lines (each segment sampled 20 times, in display units) inside ``box``."""
     inside = []
@@ -362,46 +382,35 @@ def _line_points_inside(ax, box, pad=1.0):
     return inside
 
 
-def test_no_legend_covers_a_drawn_line(tmp_path, kept_figures):
+def test_no_legend_covers_a_drawn_line(scene_figures):
     """fig2 (the legend once covered the fit curve), the refraction figure's (a) (a legend entry on
     the interface line) and the Couette figure's (a) (the legend over the dotted surface lines)."""
-    from eulag.tools import figures
-    figures.plot_fig2(tmp_path / "fig2.png")
-    figures.plot_refraction(tmp_path / "refraction.png", contrasts=(0.25, 0.5, 1.0, 1.5, 2.0), heights=2)
-    figures.plot_couette(tmp_path / "couette.png")
+    import matplotlib.legend
     checked = 0
-    for fig in kept_figures:
+    for name, fig in scene_figures.items():
         fig.canvas.draw()
-        for ax in fig.axes[:1] if len(fig.axes) > 1 else fig.axes:      # fig2, (a) of the others
-            for legend in [c for c in ax.get_children() if isinstance(c, matplotlib_legend())]:
-                box = legend.get_window_extent()
-                assert not _line_points_inside(ax, box), (fig, _line_points_inside(ax, box)[:3])
-                checked += 1
+        ax = fig.axes[0]                                   # fig2's one panel, (a) of the others
+        for legend in [c for c in ax.get_children() if isinstance(c, matplotlib.legend.Legend)]:
+            box = legend.get_window_extent()
+            assert not _line_points_inside(ax, box), (name, _line_points_inside(ax, box)[:3])
+            checked += 1
     assert checked >= 4                           # one legend in fig2 and the Couette (a), two in refraction (a)
 
 
-def matplotlib_legend():
-    import matplotlib.legend
-    return matplotlib.legend.Legend
-
-
-def test_the_couette_figures_colours_tell_its_heights_apart(tmp_path, kept_figures):
+def test_the_couette_figures_colours_tell_its_heights_apart(scene_figures):
     """(a)'s five heights in five distinct colours (a sequential map once gave two greens), as the
     refraction figure's contrasts (0.25 and 0.5 were nearly one colour): every pair of band colours
     differs by more than 0.25 in RGB distance."""
     import itertools
 
     import matplotlib.colors
-    from eulag.tools import figures
-    figures.plot_couette(tmp_path / "couette.png")
-    figures.plot_refraction(tmp_path / "refraction.png", contrasts=(0.25, 0.5, 1.0, 1.5, 2.0), heights=2)
-    for fig in kept_figures:
-        ax = fig.axes[0]
+    for name in ("couette", "refraction"):
+        ax = scene_figures[name].axes[0]
         colours = {ln.get_label(): matplotlib.colors.to_rgb(ln.get_color()) for ln in ax.get_lines()
                    if "H/R_s" in ln.get_label() or "mu_2" in ln.get_label()}
         assert len(colours) >= 4
         for (a, ca), (b, cb) in itertools.combinations(colours.items(), 2):
-            assert np.linalg.norm(np.subtract(ca, cb)) > 0.25, (a, b, ca, cb)
+            assert np.linalg.norm(np.subtract(ca, cb)) > 0.25, (name, a, b, ca, cb)
 
 
 def test_fig4s_insets_keep_clear_of_the_main_curves_ends_at_H_star(tmp_path, kept_figures):

@@ -60,3 +60,27 @@ def test_the_closed_pair_is_listed_just_above_the_closed_fold(load):
         assert sorted(b.morse_index for b in closed) == [0, 1], (load, d)
     assert not [b for b in eulag.extremals(tr.H1 - 1e-5, surcharge=load) if b.kind == "closed"
                 and b.morse_index == 0]
+
+
+#: The two-layer cell (interface at 0.35 R_s, mu_2/mu_1 = 1.2) whose open pair folds at
+#: H/R_s = 0.70011666817511 (bisection on the independent enumeration of tests/test_pieces.py,
+#: 1e-15 apart).
+FOLDING_LAYERS = ((0.35, 1.2),)
+LAYERED_FOLD = 0.70011666817511
+
+
+@pytest.mark.parametrize("below", [1e-5, 1e-6, 2.5166e-7, 1e-7])
+def test_a_layered_open_pair_is_found_down_to_1e_7_below_its_fold(below):
+    """The open minimum and its saddle near the fold of a two-layer cell, against the independent
+    enumeration (to 2e-6: near the fold its brentq on rtol 1e-11 shots is that accurate).  At 2.5e-7
+    below the fold a scan point between the two roots read F = +1.5e-7 where F is -1e-7 and the
+    pair was lost: scan values within the scan's error of zero are now shot accurately."""
+    from test_pieces import independent_enumeration
+    from eulag.methods import reverse
+    cell = Cell(LAYERED_FOLD - below, layers=FOLDING_LAYERS)
+    reverse.layered_candidates.cache_clear()
+    found = sorted((b for b in eulag.extremals(cell) if b.kind == "open" and not b.deflected), key=lambda b: b.R_c)
+    want = sorted(float(r[2]) for r in independent_enumeration(cell) if r[0] == "open" and not r[1])
+    assert len(want) == 2 and len(found) == 2, (found, want)
+    assert [b.morse_index for b in found] == [1, 0]               # the saddle lies inside the minimum
+    assert all(abs(b.R_c - w) < 2e-6 for b, w in zip(found, want))

@@ -393,10 +393,16 @@ def layered_candidates(cell, rtol, kinds=None):
     # polish every bracket of every family, then make its band with the profile's own shots
     found = {}
     for key, fam in families.items():
-        p, F = fam.params, fam.value
+        p, F, slope = fam.params, fam.value.copy(), fam.slope.copy()
         ok = fam.landed
         roots = []
         quick = _quick(cell, key, scan, rtol, count)
+        # a scan value within the scan's error of zero may have the wrong sign (a close pair's
+        # middle point read +1.5e-7 where F is -1e-7, and the pair was lost): shot accurately
+        for i in np.nonzero(ok & (np.abs(F) < batch.SCAN_ACCURACY))[0]:
+            got = quick(p[i])
+            if got is not None:
+                F[i], slope[i] = got
         for i in range(p.size - 1):
             if not (ok[i] and ok[i + 1]):
                 continue
@@ -409,11 +415,11 @@ def layered_candidates(cell, rtol, kinds=None):
                 if root is None or not p[i] <= root <= p[i + 1]:
                     # the scan's signs were off: accurate ends of one sign may hold a close pair
                     roots += _close_pair(quick, p[i], p[i + 1])
-            elif _may_turn_through_zero(F[i], F[i + 1], fam.slope[i], fam.slope[i + 1], p[i + 1] - p[i]):
+            elif _may_turn_through_zero(F[i], F[i + 1], slope[i], slope[i + 1], p[i + 1] - p[i]):
                 roots += _close_pair(quick, p[i], p[i + 1])
         for i in np.nonzero(ok[:-1] != ok[1:])[0]:
             j, u = (i, i + 1) if ok[i] else (i + 1, i)
-            roots += _root_at_edge(quick, p[j], p[u], F[j], fam.slope[j])
+            roots += _root_at_edge(quick, p[j], p[u], F[j], slope[j])
         # two brackets astride one root (a scan point within the scan's error of it) give it twice
         roots = sorted(roots)
         found[key] = [r for i, r in enumerate(roots) if i == 0 or r - roots[i - 1] > 1e-10 * max(1.0, abs(r))]
