@@ -54,10 +54,16 @@ F' (Rolle), so where F' changes sign towards zero inside an interval of one sign
 (:func:`_may_turn_through_zero`), the turning point is located on accurate shots and, if F has
 the other sign there, both roots are found strictly inside their halves (:func:`_close_pair`).
 A root Newton finds beyond its bracket is kept only where accurate values at the bracket's ends
-do not change sign (else it jumped to the close neighbour).  Where a range of landed shots ends (a
-critical angle, a shot that turns back), the last interval is cut into
-:data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so
-that a root between the last landed scan point and the edge is bracketed.
+do not change sign (else it jumped to the close neighbour).  A scan value within the scan's own
+error of zero (:data:`eulag.shots.batch.SCAN_ACCURACY`) is shot again accurately before the signs
+are read: the middle point of a close pair once read +1.5e-7 where F was -1e-7, and the pair was
+lost.  Where a range of landed shots ends (a critical angle, a shot that turns back), the last
+interval is cut into :data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so
+that a root between the last landed scan point and the edge is bracketed.  At a critical angle F
+runs as F_e + a sqrt(distance to the edge), so a root can lie closer to the edge than that
+(1.4e-6 in a loaded two-layer cell): where the last landed point's F and F', extrapolated to the
+edge linearly or as a square root, change sign, the edge is located by bisection on accurate shots
+and F read there (:func:`_root_at_edge`).
 A new kind of boundary is a new family here: its pieces, its start and its
 landing condition.  The inner cylinder of a Couette cell is one:
 

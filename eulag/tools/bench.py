@@ -180,7 +180,8 @@ def time_to_reach(runs, method, target):
 def outcome(right_kind, error, tol, wrong_extremal):
     """How one solve of a stability map ended: 'converged' only with the reference's kind *and*
     every error within tol; else 'wrong extremal' if it returned another extremal (``wrong_extremal``),
-    else 'wrong, unreported' (a solve that raised SolveError is a 'reported failure')."""
+    else 'wrong, unreported' (a solve that raised SolveError, or a method that refused the cell
+    with a ValueError, is a 'reported failure')."""
     if right_kind and error <= tol:
         return "converged"
     return "wrong extremal" if wrong_extremal else "wrong, unreported"
@@ -243,8 +244,8 @@ def layered_stability_map(xs, contrasts=LAYERED_MAP_CONTRASTS, methods=LAYERED_M
         for (m, x, layers), (kind, R_c, h_top, D, deflected) in zip(cells, truth):
             try:
                 band = solvers.solve(x, layers=layers, method=name, rtol=setting)
-            except SolveError:
-                row.append("reported failure")
+            except (SolveError, ValueError):      # ValueError: the method refuses a cell it cannot see
+                row.append("reported failure")    # through (forward with a stronger layer above): said
                 continue
             err = max(abs(band.R_c - float(R_c)), abs(band.h_top - float(h_top)), abs(band.dissipation - float(D)))
             row.append(outcome(band.kind == kind, err, tol, band.kind != kind or band.deflected != deflected))
