@@ -25,11 +25,10 @@ def _starts(cell, kind, params):
     return keep, y0, np.array([cell.mu(top - y0[1, j]) for j in range(y0.shape[1])])
 
 
-@pytest.mark.parametrize("kind", ["open", "closed"])
-def test_batched_scan_shots_agree_with_single_shots(kind):
-    """Every shot of a batch ends as the single accurate shot does, landing within its tolerance."""
-    cell = LOADED_THREE
-    params = np.linspace(0.05, 0.97, 19) if kind == "open" else np.linspace(0.02, 0.6, 19)
+def _batch_against_single_shots(cell, kind, params):
+    """How many shots of a batch landed, each checked to end as the single accurate shot
+    (solve_ivp, its own events) does, and to land within the scan's stated accuracy
+    (eulag.shots.batch.SCAN_ACCURACY: it needs signs and slopes)."""
     keep, y0, mu = _starts(cell, kind, params)
     b = batch.descend_many(cell, y0, mu, rtol=1e-6)
     res, slope = b.foot_residual(), b.foot_slope()
@@ -39,11 +38,17 @@ def test_batched_scan_shots_agree_with_single_shots(kind):
         assert batch.ENDED[int(b.ended[j])] == single.ended, s.param
         if single.ended == "foot":
             landed += 1
-            # the scan's stated accuracy (eulag.shots.batch.SCAN_ACCURACY): it needs signs and slopes
-            assert abs(res[j] - single.residual) < batch.SCAN_ACCURACY
-            assert abs(slope[j] - single.slope) < 1e-2 * max(1.0, abs(single.slope))
-            assert abs(b.dissipation[j] - single.dissipation) < batch.SCAN_ACCURACY
-    assert landed >= 5
+            assert abs(res[j] - single.residual) < batch.SCAN_ACCURACY, s.param
+            assert abs(slope[j] - single.slope) < 1e-2 * max(1.0, abs(single.slope)), s.param
+            assert abs(b.dissipation[j] - single.dissipation) < batch.SCAN_ACCURACY, s.param
+    return landed
+
+
+@pytest.mark.parametrize("kind", ["open", "closed"])
+def test_batched_scan_shots_agree_with_single_shots(kind):
+    """Every shot of a batch ends as the single accurate shot does, landing within its tolerance."""
+    params = np.linspace(0.05, 0.97, 19) if kind == "open" else np.linspace(0.02, 0.6, 19)
+    assert _batch_against_single_shots(LOADED_THREE, kind, params) >= 5
 
 
 def test_quick_newton_shot_agrees_with_the_profile_shot():
@@ -116,19 +121,8 @@ def test_the_batched_scan_takes_the_first_of_several_events_in_one_step(kind, co
     if compiled_on and not compiled.AVAILABLE:
         pytest.skip("numba is not installed")
     monkeypatch.setattr(compiled, "ENABLED", compiled_on)
-    cell = THREE_CLOSE
     params = np.linspace(0.05, 0.99, 25) if kind == "open" else np.linspace(0.01, 0.28, 15)
-    keep, y0, mu = _starts(cell, kind, params)
-    b = batch.descend_many(cell, y0, mu, rtol=1e-6)
-    res = b.foot_residual()
-    landed = 0
-    for j, s in enumerate(keep):
-        single = free_ends.FreeEndShot(cell, kind, s.param, 1e-12, dense=False)
-        assert batch.ENDED[int(b.ended[j])] == single.ended, s.param
-        if single.ended == "foot":
-            landed += 1
-            assert abs(res[j] - single.residual) < batch.SCAN_ACCURACY, s.param
-    assert len(keep) >= 14 and (landed >= 15 if kind == "open" else True)
+    assert _batch_against_single_shots(THREE_CLOSE, kind, params) >= (15 if kind == "open" else 0)
 
 
 @pytest.mark.parametrize("kind", ["open", "closed"])
