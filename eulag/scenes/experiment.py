@@ -59,11 +59,18 @@ def surface_bulk_residual(H, fractions=(0.2, 0.4, 0.6, 0.8), Rs=1.0, method="bvp
     The upper cells are solved by a second method (collocation by default),
     so the check does not reuse the scale-free shot that made the band.
     """
+    import warnings
+
+    from eulag.model import IncompleteSearchWarning
     band = solvers.solve(H, Rs)
     worst = 0.0
     for f in fractions:
         h = f * H
-        upper = solvers.solve(H - h, band.radius(h), method=method)
+        with warnings.catch_warnings():
+            # the second method's band is a local answer: here that is the point, and another
+            # band than the model's would show in the residual itself
+            warnings.simplefilter("ignore", IncompleteSearchWarning)
+            upper = solvers.solve(H - h, band.radius(h), method=method)
         worst = max(worst, abs(upper.R_c - band.R_c))
     return worst
 
