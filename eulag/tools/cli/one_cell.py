@@ -36,7 +36,8 @@ def run_solve(args):
     _single_call_path(cell)
     from eulag.methods import solvers
     if args.method and args.method.startswith(("forward", "direct")):
-        _progress(f"{args.method} " + ("integrates implicitly, step by step in Python: a minute or more"
+        _progress(f"{args.method} " + ("integrates implicitly, step by step in Python: about a minute "
+                                       "(41 s for H = 0.3 on a 2-core machine)"
                                        if args.method == "forward-Radau" else
                                        "scans or descends: seconds"))
     with warnings.catch_warnings():             # said once below, in the CLI's own words
