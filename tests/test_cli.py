@@ -200,6 +200,9 @@ def test_a_closed_pipe_and_a_full_disk_give_no_traceback():
     (["phase-diagram", "--vary", "wall-friction"], "--inner-radius"),
     (["phase-diagram", "--vary", "inner-radius", "--inner-radius", "0.5", "--wall-friction", "0.6"], "inner-radius"),
     (["phase-diagram", "--inner-radius", "0.5"], "--wall-friction"),
+    # the swept quantity given as well: refused, not silently overridden by the sweep
+    (["phase-diagram", "--vary", "wall-friction", "--inner-radius", "0.5", "--wall-friction", "0.5"],
+     "do not give --wall-friction"),
     (["solve", "--h", "0.3"], "--H"),                        # no abbreviations: --h is not --H
     (["solve", "--H", "0.3", "--H", "0.4"], "--H given more than once"),
     (["solve", "--H=0.3", "--H", "0.4"], "--H given more than once"),
