@@ -238,16 +238,17 @@ def test_the_committed_boundary_csvs_name_the_behaviour_on_each_side(name):
     import pathlib
 
     from eulag.model import Cell
+    from eulag.scenes.branches import exact_contrasts, exact_linspace
     from eulag.tools import figures
     path = pathlib.Path(__file__).resolve().parents[1] / "figures" / f"{name}.csv"
     if name == "layer_phase_boundaries":
         nx, nm = figures.LAYER_PHASE_GRID
-        grid_x, grid_y = figures.exact_linspace(0.35, 1.5, nx), figures.exact_contrasts(nm)
+        grid_x, grid_y = exact_linspace(0.35, 1.5, nx), exact_contrasts(nm)
         cell_of = lambda H, m: Cell(H, layers=((figures.LAYER_PHASE_H1, m),))
     else:
         H = 0.5 if name.endswith("0p5") else 0.8
         nm, nf = figures.LAYER_MAP_GRID
-        grid_x, grid_y = figures.exact_contrasts(nm), figures.exact_linspace(0.1, 0.9, nf)
+        grid_x, grid_y = exact_contrasts(nm), exact_linspace(0.1, 0.9, nf)
         cell_of = lambda m, f, H=H: Cell(H, layers=((f * H, m),))
     checked = _sides_of_boundary_rows(path, grid_x, grid_y, cell_of)
     assert len(checked) >= 10

@@ -313,6 +313,16 @@ def _portable_sweep(ks, rtol):
 
 # ----------------------------------------------------------------- layered cells
 
+def exact_contrasts(n):
+    """n contrasts mu_2/mu_1 from 1/4 to 4, log-spaced, as powers of two (so 2 is 2.0, not exp(log 2))."""
+    return [float(m) for m in np.exp2(np.linspace(-2.0, 2.0, n))]
+
+
+def exact_linspace(a, b, n):
+    """np.linspace(a, b, n) rounded to 12 significant digits (0.3, not 0.30000000000000004)."""
+    return [float(f"{x:.12g}") for x in np.linspace(a, b, n)]
+
+
 def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, surcharge=0.0):
     """The least-dissipation band of the two-layer cell (H, Rs, surcharge, layers=((f H, m),)) for
     every contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.

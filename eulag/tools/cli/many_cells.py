@@ -208,8 +208,8 @@ def run_layer_map(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     # grid values made exactly (2.0, not exp(log 2); 0.3, not 0.30000000000000004)
-    contrasts = np.exp2(np.linspace(-2.0, 2.0, args.num_mu)) if args.num_mu > 1 else np.array([0.25])
-    fractions = np.array([float(f"{x:.12g}") for x in np.linspace(0.1, 0.9, args.num_height)])
+    contrasts = np.array(branches.exact_contrasts(args.num_mu))
+    fractions = np.array(branches.exact_linspace(0.1, 0.9, args.num_height))
     n = contrasts.size * fractions.size
     with _pool(args) as executor, progress_bar("layer map", n, "cell") as progress:
         rows = branches.layer_map(args.H, contrasts, fractions, args.Rs, progress=progress, executor=executor,

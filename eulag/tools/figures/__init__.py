@@ -120,24 +120,12 @@ LAYER_PHASE_H1 = 0.3
 LAYER_PHASE_GRID = (12, 9)
 
 
-def exact_contrasts(n):
-    """n contrasts mu_2/mu_1 from 1/4 to 4, log-spaced, as powers of two (so 2 is 2.0, not exp(log 2))."""
-    import numpy as np
-    return [float(m) for m in np.exp2(np.linspace(-2.0, 2.0, n))]
-
-
-def exact_linspace(a, b, n):
-    """np.linspace(a, b, n) rounded to 12 significant digits (0.3, not 0.30000000000000004)."""
-    import numpy as np
-    return [float(f"{x:.12g}") for x in np.linspace(a, b, n)]
-
-
 @functools.lru_cache(maxsize=4)
 def layer_rows(H=LAYER_MAP_H):
     """A layer map's rows, computed once per process (PNG and PDF share them)."""
     from eulag.scenes import branches
     nm, nf = LAYER_MAP_GRID
-    return tuple(branches.layer_map(H, exact_contrasts(nm), exact_linspace(0.1, 0.9, nf)))
+    return tuple(branches.layer_map(H, branches.exact_contrasts(nm), branches.exact_linspace(0.1, 0.9, nf)))
 
 
 @functools.lru_cache(maxsize=4)
@@ -150,9 +138,10 @@ def layer_boundaries(H=LAYER_MAP_H):
 @functools.lru_cache(maxsize=1)
 def layer_phase_data():
     """The layered cell's phase diagram (rows, boundary points), once per process."""
-    from eulag.scenes import boundaries
+    from eulag.scenes import boundaries, branches
     nx, nm = LAYER_PHASE_GRID
-    rows = tuple(boundaries.phase_map(LAYER_PHASE_H1, exact_linspace(0.35, 1.5, nx), exact_contrasts(nm)))
+    rows = tuple(boundaries.phase_map(LAYER_PHASE_H1, branches.exact_linspace(0.35, 1.5, nx),
+                                      branches.exact_contrasts(nm)))
     return rows, tuple(boundaries.phase_map_boundaries(LAYER_PHASE_H1, rows))
 
 

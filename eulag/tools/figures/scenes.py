@@ -203,11 +203,14 @@ def plot_couette(path, mu_w=0.6):
         styles = [dict(color="0.5", lw=2.5, alpha=0.6, label="disk geometry ($R_i$ = 0)")] + [
             dict(color=c, lw=1.2, label=f"Couette cell, $\\mu_w$ = {m:g}")
             for m, c in zip(COUETTE_FRICTIONS, ("tab:red", "tab:orange", "tab:blue"))]
+        # the surface radius of column j's cell at H (the disk geometry's R_c, 0 once it is a cupola)
+        surface = [lambda H: (lambda b: b.R_c if b.kind == "open" else 0.0)(solvers.solve(H))] + [
+            lambda H, m=m: solvers.solve(H, inner_radius=COUETTE_RATIO, wall_friction=m).R_c
+            for m in COUETTE_FRICTIONS]
         for j, (H_star, style) in enumerate(zip(jumps, styles)):
             ends = None
             if H_star is not None and ks[0] < H_star < ks[-1]:
-                ends = np.array(experiment.couette_comparison([H_star * (1 - 1e-9), H_star * (1 + 1e-9)],
-                                                              COUETTE_RATIO, COUETTE_FRICTIONS))[:, 2 + j]
+                ends = [surface[j](H_star * (1 - 1e-9)), surface[j](H_star * (1 + 1e-9))]
             plot_with_jump(ax, ks, table[:, 2 + j], H_star, ends, **style)
         ax.axhline(COUETTE_RATIO, color="0.6", lw=0.6, ls=":")
         ax.text(0.06, COUETTE_RATIO + 0.01, "$R_i$", fontsize=8)
@@ -372,7 +375,7 @@ def _draw_behaviour_map(ax, rows, points, log_x, log_y):
     # (a map of 3 heights from 0.1 to 0.9 is drawn over [0.1, 0.9], not over [-0.1, 1.1])
     def edges(v):
         if v.size == 1:
-            return np.array([v[0] - 0.5, v[0] + 0.5]) if not v[0] == 0 else np.array([-0.5, 0.5])
+            return v[0] + np.array([-0.5, 0.5])
         return np.concatenate([[v[0]], (v[1:] + v[:-1]) / 2, [v[-1]]])
     ex, ey = fx[1](edges(fx[0](xs))), fy[1](edges(fy[0](ys)))
     for e, v in ((ex, xs), (ey, ys)):
