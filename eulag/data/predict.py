@@ -111,17 +111,28 @@ def bands(spec: CellSpec, heights, branch: str = "global", rtol: Optional[float]
 
 def radius_on(band: Band, h: float) -> float:
     """The radius a measurement at height h sees on ``band`` (see the module's docstring)."""
+    return float(radii_on(band, np.array([float(h)]))[0])
+
+
+def radii_on(band: Band, h) -> np.ndarray:
+    """:func:`radius_on` at every height of the array ``h`` at once (one lookup on the band's profile)."""
+    h = np.asarray(h, dtype=float)
     inner = band.cell.inner_radius if band.cell is not None else 0.0
-    if h >= band.H:
-        return {"open": band.R_c, "closed": 0.0, "wall": inner}[band.kind]
-    if band.kind != "open" and h > band.h_top:
-        return 0.0 if band.kind == "closed" else inner
-    return float(band.radius(h))
+    above = {"open": band.R_c, "closed": 0.0, "wall": inner}[band.kind]
+    out = np.full(h.shape, float(above))
+    inside = h < band.H if band.kind == "open" else h <= band.h_top
+    if np.any(inside):
+        out[inside] = band.radius(h[inside])
+    return out
 
 
 def predict(spec: CellSpec, H, h, branch: str = "global", rtol: Optional[float] = None):
     """(model radius at each row, the kind of band each row was compared with, {H: band})."""
-    found = bands(spec, np.asarray(H, dtype=float), branch, rtol)
-    radii = np.array([radius_on(found[float(Hi)], float(hi)) for Hi, hi in zip(H, h)])
+    H, h = np.asarray(H, dtype=float), np.asarray(h, dtype=float)
+    found = bands(spec, H, branch, rtol)
+    radii = np.empty(H.shape)
+    for height, band in found.items():
+        rows = H == height
+        radii[rows] = radii_on(band, h[rows])
     kinds = [found[float(Hi)].kind for Hi in H]
     return radii, kinds, found

@@ -6,7 +6,9 @@ Cell and returns Bands; this stage imports no other part of eulag.
 
 - :mod:`eulag.model.cell`: the cell, its limits and the input checks (each a ``ValueError`` naming
   the argument);
-- :mod:`eulag.model.results`: the band, its crossings and segments, a method's status and stats.
+- :mod:`eulag.model.results`: the band, its crossings and segments, a method's status and stats;
+- :mod:`eulag.model.profile`: a band's dense profile, built once from its pieces and read by array
+  lookups (``Band.radius``, ``Band.point``, the samples).
 
 Units: lengths in the units of R_s (a cell built with ``Rs=95`` in millimetres answers in
 millimetres), the dissipation D in units of R_s**4 (times rho g mu for a physical value), angles

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from eulag.model.cell import PROFILE_POINTS, Cell, check_Rs
+from eulag.model.profile import Profile
 
 
 def _real_array(name, x):
@@ -141,9 +142,17 @@ class Band:
     # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
     _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
+    def _dense(self):
+        """The band's dense profile (:class:`eulag.model.profile.Profile`), built once from its pieces."""
+        dense = self._samples.get("dense")
+        if dense is None:
+            parts = self._curve.parts() if hasattr(self._curve, "parts") else [(0.0, 1.0, self._curve)]
+            dense = self._samples["dense"] = Profile(parts, scale=max(1.0, self.H / self.Rs))
+        return dense
+
     def _profile(self):
-        if not self._samples:
-            r, h = self._curve(np.linspace(0.0, 1.0, PROFILE_POINTS))
+        if "h" not in self._samples:
+            r, h = self._dense().point(np.linspace(0.0, 1.0, PROFILE_POINTS))
             r, h = r * self.Rs, h * self.Rs
             r[0], h[0] = self.Rs, 0.0
             r[-1], h[-1] = {"open": (self.R_c, self.H), "wall": (self.R_c, self.h_top)}.get(
@@ -173,39 +182,24 @@ class Band:
     def _point(self, t):
         if np.any((t < 0) | (t > 1)) or not np.all(np.isfinite(t)):
             raise ValueError("t must lie in [0, 1]")
-        rr, hh = self._curve(t)
+        rr, hh = self._dense().point(t)
+        if not t.ndim:
+            return float(rr) * self.Rs, float(hh) * self.Rs
         return rr * self.Rs, hh * self.Rs
 
     def radius(self, h: ArrayLike) -> Union[float, np.ndarray]:
-        """r at height h (0 <= h <= h_top), dense output on every layer; the band is a graph r(h)
+        """r at height h (0 <= h <= h_top), vectorised over heights: read from the band's dense
+        profile (:mod:`eulag.model.profile`), nothing integrated again; the band is a graph r(h)
         (on a segment along an interface, the radius where the band arrives from below)."""
         return self._radius(_real_array("h", h))
 
     def _radius(self, h):
         if np.any((h < 0) | (h > self.h_top * (1 + 1e-14))) or not np.all(np.isfinite(h)):
             raise ValueError(f"h must lie in [0, h_top={self.h_top:.12g}]")
-        # a deflected band is flat along its segment: r(h) there is where it arrives from below
-        if np.any(np.diff(self.h) < 0 if self.segments else np.diff(self.h) <= 0):
+        dense = self._dense()
+        if not dense.graph:
             raise ValueError("this band is not a graph r(h); use Band.point")
-        from scipy.optimize import brentq
-        flat = {g.height / self.Rs: g.r_from for g in self.segments}
-        # Bracket on the samples, then solve h(t) = target on the dense curve.
-        grid = np.linspace(0.0, 1.0, self.h.size)
-        out = []
-        for target in np.atleast_1d(h) / self.Rs:
-            if target in flat:          # the band arrives tangentially: no root finding there
-                out.append(flat[target] * self.Rs)
-                continue
-            i = int(np.clip(np.searchsorted(self.h / self.Rs, target), 1, grid.size - 1))
-            f = lambda t: self._curve(t)[1] - target
-            a, b = grid[i - 1], grid[i]
-            fa, fb = f(a), f(b)
-            if fa * fb >= 0:        # at an end point (up to rounding)
-                t = a if abs(fa) <= abs(fb) else b
-            else:
-                t = brentq(f, a, b, xtol=1e-15, rtol=1e-15)
-            out.append(self._curve(t)[0] * self.Rs)
-        out = np.array(out)
+        out = dense.radius(np.atleast_1d(h).ravel() / self.Rs) * self.Rs
         return out.reshape(h.shape) if h.ndim else float(out[0])
 
     @property

@@ -38,6 +38,12 @@ class ResolvedCurve:
                 abs(band.dissipation - self.dissipation))
 
     def __call__(self, t):
+        return self.resolved()(t)
+
+    def parts(self):
+        return self.resolved().parts()
+
+    def resolved(self):
         if self.curve is None:
             from eulag.methods import solvers
             # the default tolerance first (most bands were made with it: the same curve to the bit);
@@ -49,7 +55,7 @@ class ResolvedCurve:
                 if self._distance(best)[:2] <= (False, 1e-12):
                     break
             self.curve = best._curve
-        return self.curve(t)
+        return self.curve
 
 
 def portable(band):

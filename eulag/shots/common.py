@@ -54,6 +54,38 @@ class PiecewiseCurve:
                 r[m], h[m] = f((flat[m] - a) / (b - a))
         return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
 
+    def parts(self):
+        """[(t_start, t_end, f)] of the pieces, bottom first: what a band's dense profile is built from."""
+        return [(float(self.edges[i]), float(self.edges[i + 1]), f) for i, (_, f) in enumerate(self.pieces)]
+
+
+def stacked_dense_output(sol, components=(0, 1)):
+    """A scipy DOP853 ``OdeSolution`` evaluated at many points at once, ``components`` of the state
+    only: one ``searchsorted`` over its steps and the steps' interpolants stacked (calling ``sol``
+    costs a Python call per step met).  Returns f(s) -> array (len(components), len(s))."""
+    parts = sol.interpolants
+    comps = list(components)
+    t_old = np.array([p.t_old for p in parts])
+    h = np.array([p.h for p in parts])
+    F = np.stack([p.F[:, comps] for p in parts])
+    y_old = np.stack([p.y_old[comps] for p in parts])
+    ts = np.asarray(sol.ts, dtype=float)
+    ascending = ts[-1] >= ts[0]
+    edges = ts if ascending else ts[::-1]
+
+    def evaluate(s):
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        seg = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, len(parts) - 1)
+        if not ascending:
+            seg = len(parts) - 1 - seg
+        x = ((s - t_old[seg]) / h[seg])[:, None]
+        y = np.zeros((s.size, len(comps)))
+        for n, q in enumerate(reversed(range(F.shape[1]))):     # as Dop853DenseOutput, vectorised over steps
+            y += F[seg, q]
+            y *= x if n % 2 == 0 else 1 - x
+        return (y + y_old[seg]).T
+    return evaluate
+
 
 def make_band(cell, kind, R_c, h_top, dissipation, deficit, morse_index, curve, stats):
     """A Band of the unit cell; its profile samples come from ``curve`` when first asked for."""
@@ -73,9 +105,15 @@ class _LazyCurve:
         self.make, self.curve = make, None
 
     def __call__(self, t):
+        return self.resolved()(t)
+
+    def resolved(self):
         if self.curve is None:
             self.curve = self.make()
-        return self.curve(t)
+        return self.curve
+
+    def parts(self):
+        return self.resolved().parts()
 
 
 def brentq(*args, **kwargs):

@@ -33,6 +33,7 @@ from scipy.integrate import solve_ivp
 from eulag.equations import _rhs
 from eulag.model import Crossing
 from eulag.shots import compiled
+from eulag.shots.common import stacked_dense_output
 
 #: Shots stop when r falls to this (the axis): no band of a layered cell ends there on the way down.
 AXIS_RADIUS = 1e-12
@@ -261,7 +262,12 @@ def stage_pieces(descent, top):
     for sol, s_a, s_b, _ in reversed(descent.stages):
         if s_b <= s_a:
             continue
-        f = lambda tau, sol=sol, s_a=s_a, s_b=s_b: (lambda y: (y[0], top - y[1]))(
-            sol.sol(s_b - (s_b - s_a) * np.asarray(tau)))
+        f = lambda tau, y=stacked_dense_output(sol.sol), s_a=s_a, s_b=s_b: _graph_of(
+            y(s_b - (s_b - s_a) * np.asarray(tau)), top, np.shape(tau))
         pieces.append((s_b - s_a, f))
     return pieces
+
+
+def _graph_of(y, top, shape):
+    """(r, h) from stacked (r, w) columns, in the shape of the parameters asked for."""
+    return y[0].reshape(shape), (top - y[1]).reshape(shape)

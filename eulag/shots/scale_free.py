@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from eulag.equations import _rhs
 from eulag.model import SolveError
-from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, brentq, make_band
+from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, brentq, make_band, stacked_dense_output
 from eulag.shots.free_ends import SERIES_HANDOVER, _series_piece, regular_start, series_point
 
 #: Scale-free shots stop when r reaches this: bands with R_c (or apex depth)
@@ -164,6 +164,12 @@ class ScaleFreeShot:
             y *= x if n % 2 == 0 else 1 - x
         return (y + y_old[seg]).T
 
+    def stacked(self, s):
+        """(r, w) of the dense output at arc lengths s, all at once (:func:`stacked_dense_output`)."""
+        if not hasattr(self, "_rw"):
+            self._rw = stacked_dense_output(self.sol)
+        return self._rw(s)
+
     def morse_index(self, s):
         """Folds strictly between the singular end and arc length s."""
         return int(np.count_nonzero(self.folds < s))
@@ -192,7 +198,8 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
         r_u, w_u, _, diss = shot.state_at(s)
         delta = r_u - 1.0 if kind == "open" else w_u - 1.0
         lam = 1.0 / r_u
-        ode = lambda tau, s=s: (lambda y: (lam * y[0], k - lam * y[1]))(shot.sol(s * (1.0 - np.asarray(tau))))
+        ode = lambda tau, s=s: (lambda y: (lam * y[0].reshape(np.shape(tau)), k - lam * y[1].reshape(np.shape(tau))))(
+            shot.stacked(s * (1.0 - np.asarray(tau))))
         pieces = [(s, ode), (SERIES_HANDOVER[kind], _series_piece(kind, SERIES_HANDOVER[kind], 0.0, lam, k))]
         index = shot.morse_index(s)
     if kind == "open":

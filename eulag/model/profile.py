@@ -1,0 +1,191 @@
+"""A band as a function: its dense profile, built once from its pieces and read by array lookups.
+
+A band's curve is a chain of pieces, each a vectorised map tau in [0, 1] -> (r, h) (the shots'
+dense output, a series, a stretch along an interface).  :class:`Profile` samples each piece once
+on a uniform grid in tau and keeps, on every grid interval, the quintic through the six nearest
+samples of its piece (local Lagrange interpolation, error O(dtau**6)); a piece's grid is doubled
+until halving it would change the interpolant by less than :data:`TOLERANCE` (the even samples'
+quintic is compared with the odd samples, whose error is 64 times this grid's).  Then
+
+- ``point(t)`` is one ``searchsorted`` over the intervals and one Horner evaluation;
+- ``radius(h)`` (a band that is a graph r(h)) is a ``searchsorted`` over the intervals' heights,
+  which increase along such a band, and Newton on each interval's quintic h(v), safeguarded by its
+  bracket: no root finder calls the integrator, and every height is answered at once.
+
+A stretch along an interface is a straight piece, exact in the quintic; a wall contact is a
+piece's end, exact by construction.  The pieces' own accuracy (the shots' tolerance) is kept: the
+interpolation adds at most about :data:`TOLERANCE` relative to it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: The interpolation error a piece's grid is refined to (relative to the band's size).
+TOLERANCE = 1e-13
+#: Grid intervals of a piece, or of each part where a piece is halved; how often it may be halved.
+INTERVALS, MOST_HALVINGS = 64, 24
+_NODES = 6
+
+
+def _monomial_maps():
+    """For each stencil offset o (the stencil's first node at v = o, nodes o .. o + 5, the interval
+    at v in [0, 1]): the matrix taking the six samples to the quintic's monomial coefficients in v."""
+    maps = {}
+    for o in range(-5, 1):
+        nodes = np.arange(o, o + _NODES, dtype=float)
+        maps[o] = np.linalg.inv(np.vander(nodes, _NODES, increasing=True))
+    return maps
+
+
+_MAPS = _monomial_maps()
+
+
+def _coefficients(samples):
+    """(intervals, 6) monomial coefficients in v of each interval's quintic, from a piece's samples:
+    inside, the stencil centred on the interval; at each end, the piece's first or last six."""
+    m = samples.size - 1
+    windows = np.lib.stride_tricks.sliding_window_view(samples, _NODES)     # window j: samples j .. j + 5
+    out = np.empty((m, _NODES))
+    out[2:m - 2] = windows[:m - 4] @ _MAPS[-2].T
+    out[0], out[1] = _MAPS[0] @ windows[0], _MAPS[-1] @ windows[0]
+    out[m - 2], out[m - 1] = _MAPS[-3] @ windows[m - 5], _MAPS[-4] @ windows[m - 5]
+    return out
+
+
+def _line(ends):
+    """The coefficients of the straight interval between two samples."""
+    c = np.zeros((1, _NODES))
+    c[0, 0], c[0, 1] = ends[0], ends[1] - ends[0]
+    return c
+
+
+def _horner(c, v):
+    out = c[:, 5] * v + c[:, 4]
+    for p in (3, 2, 1, 0):
+        out = out * v + c[:, p]
+    return out
+
+
+def _horner_slope(c, v):
+    out = 5 * c[:, 5] * v + 4 * c[:, 4]
+    for p in (3, 2, 1):
+        out = out * v + p * c[:, p]
+    return out
+
+
+def _samples_and_error(f, a, b, m):
+    """Samples (r, h) of f on m intervals of [a, b] in tau, and the estimated error of their quintics:
+    the half grid's quintics at the odd samples err about 64 times as much as this grid's."""
+    r, h = (np.asarray(x, dtype=float) for x in f(np.linspace(a, b, m + 1)))
+    v_odd = np.full(m // 2, 0.5)
+    worst = 0.0
+    for samples in (r, h):
+        worst = max(worst, float(np.max(np.abs(_horner(_coefficients(samples[::2]), v_odd) - samples[1::2]))))
+    return r, h, worst / 64.0
+
+
+def _refined(f, scale, a=0.0, b=1.0, depth=0):
+    """[(tau_a, tau_b, r, h, error)] covering [a, b]: a sub-range is halved where its grid of
+    :data:`INTERVALS` does not reach :data:`TOLERANCE` (a band's curvature can grow fast towards an
+    end, as a loaded band's near the axis), at most :data:`MOST_HALVINGS` times."""
+    r, h, error = _samples_and_error(f, a, b, INTERVALS)
+    if error <= TOLERANCE * scale or depth >= MOST_HALVINGS or not math.isfinite(error):
+        return [(a, b, r, h, error)]
+    mid = 0.5 * (a + b)
+    return _refined(f, scale, a, mid, depth + 1) + _refined(f, scale, mid, b, depth + 1)
+
+
+class Profile:
+    """The dense profile of a band from its pieces [(t_start, t_end, f)], f(tau) -> (r, h) vectorised
+    (lengths at R_s = 1; t in [0, 1] from the bottom to the top end)."""
+
+    def __init__(self, parts, scale=1.0):
+        t_left, dt, cr, ch, h_lo, h_hi = [], [], [], [], [], []
+        self.error = 0.0
+        flat = []
+        for t_a, t_b, f in parts:
+            if not t_b > t_a:
+                continue
+            r, h = (np.asarray(a, dtype=float) for a in f(np.array([0.0, 1.0])))
+            if abs(h[1] - h[0]) <= 1e-15 * scale and _is_straight(f, r, h):
+                # a stretch along an interface: exactly one straight interval
+                flat.append((float(h[0]), float(r[0])))
+                grids = [(0.0, 1.0, r, h, 0.0)]
+            else:
+                grids = _refined(f, scale)
+            for tau_a, tau_b, r_s, h_s, err in grids:
+                m = r_s.size - 1
+                cr.append(_coefficients(r_s) if m >= _NODES else _line(r_s))
+                ch.append(_coefficients(h_s) if m >= _NODES else _line(h_s))
+                self.error = max(self.error, err)
+                a, b = t_a + (t_b - t_a) * tau_a, t_a + (t_b - t_a) * tau_b
+                t_left.append(a + (b - a) * np.arange(m) / m)
+                dt.append(np.full(m, (b - a) / m))
+                h_lo.append(h_s[:-1]); h_hi.append(h_s[1:])
+        self._t = np.concatenate(t_left)
+        self._dt = np.concatenate(dt)
+        self._cr = np.concatenate(cr)
+        self._ch = np.concatenate(ch)
+        self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
+        #: (height, radius where the band arrives from below) of each stretch along an interface
+        self.flat = tuple(flat)
+        rising = self._h_hi > self._h_lo
+        #: The band is a graph r(h): its heights never fall and rise everywhere but on its stretches.
+        self.graph = bool(np.all(self._h_hi >= self._h_lo)) and bool(
+            np.all(rising | np.isin(np.arange(rising.size), self._flat_intervals())))
+        self._rising = np.nonzero(rising)[0]
+
+    def _flat_intervals(self):
+        return np.nonzero(self._h_hi == self._h_lo)[0]
+
+    def point(self, t):
+        """(r, h) at curve parameters t in [0, 1] (arrays of t's shape)."""
+        t = np.asarray(t, dtype=float)
+        flat_t = np.atleast_1d(t).ravel()
+        i = np.clip(np.searchsorted(self._t, flat_t, side="right") - 1, 0, self._t.size - 1)
+        v = (flat_t - self._t[i]) / self._dt[i]
+        r, h = _horner(self._cr[i], v), _horner(self._ch[i], v)
+        return r.reshape(t.shape), h.reshape(t.shape)
+
+    def foot_slope(self):
+        """dr/dh at the band's foot (t = 0), from its first interval's quintics."""
+        return float(self._cr[0, 1] / self._ch[0, 1])
+
+    def radius(self, h):
+        """r at heights h (a flat array, within the band's heights), the band being a graph r(h);
+        at a stretch's height, where the band arrives from below."""
+        h = np.asarray(h, dtype=float)
+        rising = self._rising
+        lo, hi = self._h_lo[rising], self._h_hi[rising]
+        j = np.clip(np.searchsorted(hi, h, side="left"), 0, rising.size - 1)
+        i = rising[j]
+        c = self._ch[i]
+        a, b = np.zeros(h.size), np.ones(h.size)
+        tiny = 4e-16 * np.maximum(1.0, np.abs(h))
+        with np.errstate(all="ignore"):
+            v = np.clip((h - lo[j]) / (hi[j] - lo[j]), 0.0, 1.0)
+            for _ in range(60):
+                g = _horner(c, v) - h
+                if np.all(np.abs(g) <= tiny):
+                    break
+                below = g < 0
+                a = np.where(below, v, a)
+                b = np.where(below, b, v)
+                new = v - g / _horner_slope(c, v)
+                bad = ~((new >= a) & (new <= b))          # NaN too: Newton left the bracket
+                new = np.where(bad, 0.5 * (a + b), new)
+                v = np.where(np.abs(g) <= tiny, v, new)
+        r = _horner(self._cr[i], v)
+        for height, r_from in self.flat:      # the band arrives along the stretch from below
+            r = np.where(h == height, r_from, r)
+        return r
+
+
+def _is_straight(f, r, h):
+    """Whether the piece f, with ends (r, h), is the straight stretch between them."""
+    tau = np.array([0.25, 0.5, 0.75])
+    rr, hh = (np.asarray(a, dtype=float) for a in f(tau))
+    return bool(np.allclose(rr, r[0] + (r[1] - r[0]) * tau, rtol=0, atol=1e-15 * max(1.0, abs(r[0])))
+                and np.all(hh == h[0]))

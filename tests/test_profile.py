@@ -1,0 +1,118 @@
+"""A band is a function: its dense profile (eulag.model.profile) against an independent
+re-integration of the Euler-Lagrange equation upward from the band's foot, on every scene."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+import eulag
+from eulag.model import profile
+
+
+def graph_rhs(h, y, top):
+    """The Euler-Lagrange equation of r^2 sqrt(1 + r'^2) (top - h) as a graph r(h), written here by
+    hand (not the generated arc-length system): r'' = (1 + r'^2)(2 w + r r')/(r w), w = top - h."""
+    r, p = y
+    w = top - h
+    return [p, (1 + p * p) * (2 * w + r * p) / (r * w)]
+
+
+def foot_slope(band, top):
+    """The slope r'(0) with which the graph form from (R_s, 0) meets the band at a small height h_1:
+    the band at its foot (the profile's own slope there, one-sided, is good to only about 1e-10)."""
+    h1 = 0.01 * band.h_top / band.Rs
+    target = band.radius(h1 * band.Rs) / band.Rs
+    miss = lambda p: solve_ivp(graph_rhs, (0.0, h1), [1.0, p], method="DOP853", rtol=1e-13, atol=1e-15,
+                               args=(top,)).y[0, -1] - target
+    guess = band._dense().foot_slope()
+    return brentq(miss, guess - 1e-6 * abs(guess), guess + 1e-6 * abs(guess), xtol=1e-16, rtol=1e-15)
+
+
+def reintegrated(band, heights):
+    """r at ``heights`` by integrating from the foot (R_s, 0) with the band's foot slope, refracting
+    by Snell's law (mu sin a continuous, sin a = r'/sqrt(1 + r'^2)) at every interface crossed."""
+    cell = band.cell
+    Rs = band.Rs
+    top = (cell.H + cell.surcharge) / Rs
+    interfaces = [(h / Rs, mu) for h, mu in cell.layers]
+    y, h, mu = [1.0, foot_slope(band, top)], 0.0, 1.0
+    out = {}
+    stops = sorted({float(x) for x in heights / Rs} | {hk for hk, _ in interfaces if hk < max(heights) / Rs})
+    for target in stops:
+        if target > h:
+            sol = solve_ivp(graph_rhs, (h, target), y, method="DOP853", rtol=1e-13, atol=1e-15, args=(top,))
+            y, h = list(sol.y[:, -1]), target
+        out[target] = y[0] * Rs
+        for hk, mu_above in interfaces:
+            if hk == target:                     # Snell's law, from the band's own side below
+                sin_b = y[1] / math.sqrt(1 + y[1] ** 2)
+                sin_a = mu * sin_b / mu_above
+                y, mu = [y[0], sin_a / math.sqrt(1 - sin_a ** 2)], mu_above
+    return np.array([out[float(x) / Rs] for x in heights])
+
+
+SCENES = {
+    "plain open": (0.43, {}, "open"),
+    "plain closed": (1.3, {}, "closed"),
+    "two layers": (0.52, dict(layers=((0.25, 0.5),)), "open"),
+    "three layers": (0.83, dict(layers=((0.2, 1.5), (0.5, 0.7))), None),
+    "loaded": (0.31, dict(surcharge=0.5), "open"),
+    "loaded cupola": (1.1, dict(surcharge=0.3), "closed"),
+    "Couette": (0.47, dict(inner_radius=0.6, wall_friction=0.5), "open"),
+    "Couette wall band": (0.8, dict(inner_radius=65 / 85, wall_friction=0.6), "wall"),
+}
+
+
+@pytest.mark.parametrize("Rs", [1.0, 95.0])
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_profile_is_the_band_an_independent_integration_finds(scene, Rs):
+    H, kwargs, kind = SCENES[scene]
+    found = [b for b in eulag.extremals(H, **kwargs) if kind is None or b.kind == kind]
+    assert found, scene
+    for unit in found:
+        band = unit.scaled(Rs)
+        # below the top end, where the graph form is well conditioned (r' finite, w > 0)
+        top = band.h_top * (0.9 if band.kind == "open" and not band.surcharge else 0.8)
+        if band.segments:                        # the graph form holds below the first stretch
+            top = min(top, 0.95 * band.segments[0].height)
+        heights = np.linspace(0.0, top, 41)[1:]
+        expected = reintegrated(band, heights)
+        got = band.radius(heights)
+        np.testing.assert_allclose(got, expected, rtol=1e-10, err_msg=f"{scene}, {band.kind}")
+        # one height at a time gives the same numbers as all at once
+        assert [band.radius(x) for x in heights[::8]] == list(got[::8])
+
+
+def test_radius_is_vectorised_and_keeps_the_shape():
+    band = eulag.solve(0.37)
+    heights = np.linspace(0.0, band.H, 12).reshape(3, 4)
+    got = band.radius(heights)
+    assert got.shape == (3, 4)
+    assert got[0, 0] == pytest.approx(1.0, abs=1e-14) and got[-1, -1] == pytest.approx(band.R_c, rel=1e-12)
+    assert isinstance(band.radius(0.1), float)
+
+
+def test_a_stretch_along_an_interface_is_exact():
+    lid = next(b for b in eulag.extremals(0.5, layers=((0.25, 2.0),)) if b.segments)
+    stretch = lid.segments[0]
+    # at the interface the band is where it arrives from below
+    assert lid.radius(stretch.height) == stretch.r_from
+    # along the stretch the curve is the straight line at the interface's height
+    t = np.linspace(0.0, 1.0, 20001)
+    r, h = lid.point(t)
+    on = h == stretch.height
+    assert np.count_nonzero(on) > 10
+    assert np.all((r[on] <= stretch.r_from + 1e-15) & (r[on] >= stretch.r_to - 1e-15))
+
+
+def test_a_piece_that_bends_fast_at_its_end_is_halved_until_it_is_resolved():
+    # the loaded open saddle next to the axis: its curvature grows like 1/R_c towards the surface
+    saddle = min((b for b in eulag.extremals(0.3, surcharge=0.5) if b.kind == "open"), key=lambda b: b.R_c)
+    assert saddle.kind == "open" and saddle.R_c < 0.05
+    dense = saddle._dense()
+    assert dense.error <= profile.TOLERANCE * 2
+    r, h = saddle._curve(np.linspace(0.0, 1.0, 3001))
+    rr, hh = dense.point(np.linspace(0.0, 1.0, 3001))
+    assert np.max(np.abs(rr - r)) < 1e-12 and np.max(np.abs(hh - h)) < 1e-12
