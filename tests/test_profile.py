@@ -116,3 +116,19 @@ def test_a_piece_that_bends_fast_at_its_end_is_halved_until_it_is_resolved():
     r, h = saddle._curve(np.linspace(0.0, 1.0, 3001))
     rr, hh = dense.point(np.linspace(0.0, 1.0, 3001))
     assert np.max(np.abs(rr - r)) < 1e-12 and np.max(np.abs(hh - h)) < 1e-12
+
+
+@pytest.mark.parametrize("scene", ["two layers", "loaded", "Couette wall band"])
+def test_the_numpy_path_reads_the_same_profile(scene, monkeypatch):
+    """Without numba the profile comes from scipy's DOP853 dense output, with numba from the compiled
+    shot's steps: the same band to the shots' accuracy."""
+    from eulag.shots import compiled
+    H, kwargs, kind = SCENES[scene]
+    heights = None
+    radii = []
+    for on in (True, False):
+        monkeypatch.setattr(compiled, "ENABLED", on)
+        band = next(b for b in eulag.extremals(H, **kwargs) if b.kind == kind)
+        heights = np.linspace(0.0, 0.8 * band.h_top, 30) if heights is None else heights
+        radii.append(band.radius(heights))
+    np.testing.assert_allclose(radii[0], radii[1], rtol=1e-11, atol=0)

@@ -12,7 +12,9 @@ quintic is compared with the odd samples, whose error is 64 times this grid's). 
   which increase along such a band, and Newton on each interval's quintic h(v), safeguarded by its
   bracket: no root finder calls the integrator, and every height is answered at once.
 
-A stretch along an interface is a straight piece, exact in the quintic; a wall contact is a
+A piece that a compiled dense shot made comes as polynomials on its steps (the integrator's
+continuous extension, with the accuracy of the step): they are used as they are, and nothing is
+sampled.  A stretch along an interface is a straight piece, exact in the quintic; a wall contact is a
 piece's end, exact by construction.  The pieces' own accuracy (the shots' tolerance) is kept: the
 interpolation adds at most about :data:`TOLERANCE` relative to it.
 """
@@ -51,6 +53,13 @@ def _coefficients(samples):
     out[2:m - 2] = windows[:m - 4] @ _MAPS[-2].T
     out[0], out[1] = _MAPS[0] @ windows[0], _MAPS[-1] @ windows[0]
     out[m - 2], out[m - 1] = _MAPS[-3] @ windows[m - 5], _MAPS[-4] @ windows[m - 5]
+    return out
+
+
+def _padded(c):
+    """Monomial coefficients of a lower degree as the quintics' (zeros above)."""
+    out = np.zeros((c.shape[0], _NODES))
+    out[:, :c.shape[1]] = c
     return out
 
 
@@ -113,6 +122,13 @@ class Profile:
                 # a stretch along an interface: exactly one straight interval
                 flat.append((float(h[0]), float(r[0])))
                 grids = [(0.0, 1.0, r, h, 0.0)]
+            elif getattr(f, "intervals", None) is not None:
+                # a piece given as polynomials on its intervals (a compiled dense shot's steps): read as it is
+                left, step, c_r, c_h = f.intervals
+                cr.append(_padded(c_r)); ch.append(_padded(c_h))
+                t_left.append(t_a + (t_b - t_a) * left); dt.append((t_b - t_a) * step)
+                h_lo.append(c_h[:, 0]); h_hi.append(np.sum(c_h, axis=1))
+                continue
             else:
                 grids = _refined(f, scale)
             for tau_a, tau_b, r_s, h_s, err in grids:

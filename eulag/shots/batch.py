@@ -127,7 +127,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     surface_w, inner = surface_head(cell), wall_radius(cell)
     if compiled.enabled():                                # the same algorithm, compiled
         flags = np.zeros(m, dtype=bool) if start_on_interface is None else np.asarray(start_on_interface, dtype=bool)
-        ended, y, dissipation, above, critical_at, _, nfev, steps = compiled.descend(
+        ended, y, dissipation, above, critical_at, _, nfev, steps, _ = compiled.descend(
             y, mu_start * np.ones(m), rtol, to_radius, flags, w_iface, mu_b_iface, mu_a_iface, bottom,
             surface_w, inner, MAX_STEPS)
         return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,

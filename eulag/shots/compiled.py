@@ -129,12 +129,31 @@ def _normal_sign(y):
     return 1 if v > 0 else (-1 if v < 0 else 0)
 
 
+#: A dense shot's trace row: sigma, r, w at the end of a step, the step's length in sigma (0 where a
+#: layer starts), its seven stages' dr/dsigma and dw/dsigma, the layer (:data:`TRACE_WIDTH` columns).
+TRACE_WIDTH = 19
+
+
+def _record(trace, n, s, y, step, K, layer):
+    """Row n of a dense shot's trace (see :data:`TRACE_WIDTH`); n + 1 (n where the trace is full)."""
+    if n >= trace.shape[0]:
+        return n
+    trace[n, 0], trace[n, 1], trace[n, 2], trace[n, 3] = s, y[0], y[1], step
+    for q in range(7):
+        trace[n, 4 + q], trace[n, 11 + q] = K[q, 0], K[q, 1]
+    trace[n, 18] = layer
+    return n + 1
+
+
 def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
-             surface_w, inner, max_steps, exact, stop_k, A, B, E):
+             surface_w, inner, max_steps, exact, stop_k, A, B, E, trace):
     """The shots of eulag.shots.batch.descend_many, one after another: (ended, y, dissipation, above,
-    critical_at, sign_changes, nfev of each shot, steps).  ``exact``: land on every event by stepping to it (a
-    step of the integrator, not the interpolant: the accuracy of the step); ``stop_k``: the
-    interface where a shot stops (ended STOPPED) before refracting, or -1."""
+    critical_at, sign_changes, nfev of each shot, steps, rows of ``trace`` written).  ``exact``: land
+    on every event by stepping to it (a step of the integrator, not the interpolant: the accuracy of
+    the step); ``stop_k``: the interface where a shot stops (ended STOPPED) before refracting, or -1;
+    ``trace`` (rows, :data:`TRACE_WIDTH`): where it has rows, the first shot's every accepted step
+    with its stages (a dense shot: the steps' continuous extensions are its profile), a new layer
+    after each refraction."""
     n_if = w_iface.size - 1
     m = y0.shape[1]
     y_out = y0.copy()
@@ -146,6 +165,8 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
     atol = rtol * 1e-3
     length = 500.0
     nfev, steps_max = np.ones(m, dtype=np.int64), 0     # each shot's first evaluation
+    n_trace, layer, taken = 0, 0, 0.0
+    recording = trace.shape[0] > 0
     y, f, ye, fe, tmp = np.empty(7), np.empty(7), np.empty(7), np.empty(7), np.empty(7)
     y_new, f_new, fa, fb = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
     K, K2 = np.empty((7, 7)), np.empty((7, 7))
@@ -211,6 +232,8 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                     for i in range(7):
                         y[i], f[i] = y_new[i], f_new[i]
                     s += h_old
+                    if recording and j == 0:
+                        n_trace = _record(trace, n_trace, s, y, h_old, K, layer)
                     if s > length:
                         code = _LOST
                     sign = _normal_sign(y)
@@ -222,8 +245,10 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                 if exact:
                     # step to the event: Newton on the step's length, the event component's rate known
                     c, target = comps[first], targets[first]
+                    taken = best * h_old
                     for _ in range(8):
-                        _rk_step(y, f, best * h_old, K2, tmp, ye, fe, A, B)
+                        taken = best * h_old
+                        _rk_step(y, f, taken, K2, tmp, ye, fe, A, B)
                         nfev[j] += 6
                         g = ye[c] - target
                         if fe[c] == 0.0 or abs(g) <= 4e-16 * max(1.0, abs(target)):
@@ -245,8 +270,12 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                         ye[0 if to_radius else 1] = 1.0 if to_radius else bottom
                     for i in range(7):
                         y[i] = ye[i]
+                    if recording and j == 0:
+                        n_trace = _record(trace, n_trace, s, ye, taken, K2, layer)
                     code = (_FOOT, _AXIS, _SURFACE)[first]
                     continue
+                if recording and j == 0:
+                    n_trace = _record(trace, n_trace, s, ye, taken, K2, layer)
                 crossing = True
             if crossing:
                 # on the next interface: record, stop, or refract (Snell's law, the Jacobi field's saltation)
@@ -300,9 +329,14 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                         # the next step starts from the state below the interface: its first stage anew
                         _rhs_scaled(y, f)
                         nfev[j] += 1
+                        if recording and j == 0:
+                            layer += 1
+                            n_trace = _record(trace, n_trace, s, y, 0.0, K, layer)
             if first_pass:
                 first_pass = False
                 _rhs_scaled(y, f)
+                if recording and j == 0:
+                    n_trace = _record(trace, n_trace, s, y, 0.0, K, layer)
         if code == _RUNNING:
             code = _LOST
         ended[j] = code
@@ -311,7 +345,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
         for i in range(7):
             y_out[i, j] = y[i]
         dissipation[j] = mu * y[3] + corners
-    return ended, y_out, dissipation, above, critical_at, changes, nfev, steps_max
+    return ended, y_out, dissipation, above, critical_at, changes, nfev, steps_max, n_trace
 
 
 def _graph_rhs(which, x, y, out):
@@ -390,6 +424,7 @@ _rhs_into = _rhs.arc_rhs_variational_into
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = None
+_NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
 #: measured by `eulag warm` with an empty cache; said on stderr before a compilation starts.
@@ -418,7 +453,7 @@ def load():
     """Import numba and bind the kernels (compiling them where numba's cache has none): done on
     the first call that needs a kernel, never at import.  Returns the seconds it took."""
     global _descend_compiled, _graph_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
-    global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs
+    global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -431,6 +466,7 @@ def load():
     _rhs_into, _rhs_scaled, _clip01, _event_fraction = (
         jit(_rhs_into), jit(_rhs_scaled), jit(_clip01), jit(_event_fraction))
     _rk_step, _normal_sign, _hermite_crossing = jit(_rk_step), jit(_normal_sign), jit(hermite_crossing)
+    _record = jit(_record)
     _depth_into, _cupola_into, _graph_rhs = jit(_depth_into), jit(_cupola_into), jit(_graph_rhs)
     _descend_compiled, _graph_compiled = jit(_descend), jit(_graph_integrate)
     return time.perf_counter() - t0
@@ -446,15 +482,16 @@ def graph_integrate(which, y0, a, b, rtol):
 
 
 def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
-            surface_w, inner, max_steps, exact=False, stop_k=-1):
+            surface_w, inner, max_steps, exact=False, stop_k=-1, trace=None):
     """The compiled shots (see :func:`eulag.shots.batch.descend_many` for the arguments, :func:`_descend`
-    for ``exact`` and ``stop_k``)."""
+    for ``exact``, ``stop_k`` and ``trace``)."""
     load()
+    trace = _NO_TRACE if trace is None else trace
     return _descend_compiled(np.ascontiguousarray(y0, dtype=float), np.ascontiguousarray(mu_start, dtype=float),
                              float(rtol), bool(to_radius), np.ascontiguousarray(start_on, dtype=np.bool_),
                              np.asarray(w_iface, dtype=float), np.asarray(mu_b_iface, dtype=float),
                              np.asarray(mu_a_iface, dtype=float), float(bottom), float(surface_w), float(inner),
-                             int(max_steps), bool(exact), int(stop_k), DP_A, DP_B, DP_E)
+                             int(max_steps), bool(exact), int(stop_k), DP_A, DP_B, DP_E, trace)
 
 
 #: How a shot ended, by code (the codes of eulag.shots.batch.ENDED, and 'stopped').
@@ -467,14 +504,17 @@ class Shot:
     each interface met (NaN elsewhere), ``critical_at`` (interface index or -1), ``sign_changes`` of
     the Jacobi field's normal part along the shot, ``nfev``."""
 
-    def __init__(self, ended, y, dissipation, above, critical_at, sign_changes, nfev):
+    def __init__(self, ended, y, dissipation, above, critical_at, sign_changes, nfev, trace=None):
         self.ended, self.y, self.dissipation, self.above = ended, y, dissipation, above
         self.critical_at, self.sign_changes, self.nfev = critical_at, sign_changes, nfev
+        #: a dense shot's accepted steps, rows of :data:`TRACE_WIDTH` columns, else None
+        self.trace = trace
 
 
-def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=False, stop_at=None):
+def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=False, stop_at=None, dense=False):
     """Accurate compiled shots from the columns of ``y0s`` (7, m) (or one state), in one call: a
-    list of :class:`Shot`, each what it would be alone (the shots do not interact)."""
+    list of :class:`Shot`, each what it would be alone (the shots do not interact); ``dense``: one
+    shot that keeps its steps (``Shot.trace``)."""
     w_iface = np.array([c[0] for c in corners] + [np.inf])
     stop_k = -1
     if stop_at is not None:
@@ -482,12 +522,13 @@ def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=Fal
         stop_k = hits[0] if hits else -1
     y0s = np.asarray(y0s, dtype=float).reshape(7, -1)
     m = y0s.shape[1]
-    ended, y, diss, above, critical_at, changes, nfev, _ = descend(
+    trace = np.empty((MAX_STEPS_ACCURATE + 4 * len(corners) + 4, TRACE_WIDTH)) if dense else None
+    ended, y, diss, above, critical_at, changes, nfev, _, n_trace = descend(
         y0s, np.asarray(mu_starts, dtype=float) * np.ones(m), rtol, to_radius, np.zeros(m, dtype=bool),
         w_iface, np.array([c[2] for c in corners] + [1.0]), np.array([c[3] for c in corners] + [1.0]),
-        bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k)
+        bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k, trace=trace)
     return [Shot(ENDED[int(ended[j])], y[:, j], float(diss[j]), above[:, :, j], int(critical_at[j]), int(changes[j]),
-                 int(nfev[j])) for j in range(m)]
+                 int(nfev[j]), trace[:n_trace].copy() if dense and j == 0 else None) for j in range(m)]
 
 
 #: Steps of one accurate shot at most (at rtol 1e-13 a band takes a few hundred).

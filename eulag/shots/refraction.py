@@ -158,6 +158,8 @@ class Descent:
     stages: list = dataclasses.field(default_factory=list)
     critical_at: float = math.nan
     sign_changes: Optional[int] = None      # counted by the compiled shot (which keeps no signs)
+    #: a compiled dense shot's steps, rows (sigma, r, w, dr/dsigma, dw/dsigma, layer), for its profile
+    trace: Optional[np.ndarray] = None
 
     def morse_sign_changes(self):
         if self.sign_changes is not None:
@@ -177,8 +179,8 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     bottom = top
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
-    if compiled.enabled() and not dense:
-        return _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius)
+    if compiled.enabled():
+        return _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius, dense)
     out = Descent()
     # D = sum over layers of mu (D_end - D_start) = mu_last D_end + sum over corners of
     # (mu_above - mu_below) D_corner: exactly D_end for a shot that meets no interface
@@ -233,14 +235,14 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
         below = below[1:]
 
 
-def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
-    """:func:`descend` without dense output by the compiled shot (:class:`eulag.shots.compiled.Shot`): the
-    same end, D, crossings and Morse count; no stages (no profile) and no arc length."""
+def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius, dense=False):
+    """:func:`descend` by the compiled shot (:class:`eulag.shots.compiled.Shot`): the same end, D,
+    crossings and Morse count; no arc length; ``dense``: its steps kept (``trace``) for its profile."""
     corners = interfaces(cell)
     shot, = compiled.shots(corners, cell.H + cell.surcharge, surface_head(cell), wall_radius(cell), y0, mu, rtol,
-                           to_radius=to_radius, stop_at=stop_at)
+                           to_radius=to_radius, stop_at=stop_at, dense=dense)
     out = Descent(ended=shot.ended, y=list(shot.y), s_end=math.nan, dissipation=shot.dissipation, nfev=shot.nfev,
-                  sign_changes=shot.sign_changes)
+                  sign_changes=shot.sign_changes, trace=shot.trace)
     for k in range(len(corners)):
         stopped_here = shot.ended == "stopped" and abs(corners[k][0] - stop_at) <= 1e-14 * max(1.0, corners[k][0])
         if not np.isfinite(shot.above[k, 0]) or k == shot.critical_at or stopped_here:
@@ -258,6 +260,8 @@ def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
 
 def stage_pieces(descent, top):
     """PiecewiseCurve pieces (bottom first) of a dense descent: (arc length, tau -> (r, h))."""
+    if descent.trace is not None:
+        return trace_pieces(descent.trace, top)
     pieces = []
     for sol, s_a, s_b, _ in reversed(descent.stages):
         if s_b <= s_a:
@@ -266,6 +270,73 @@ def stage_pieces(descent, top):
             y(s_b - (s_b - s_a) * np.asarray(tau)), top, np.shape(tau))
         pieces.append((s_b - s_a, f))
     return pieces
+
+
+#: The continuous extension of Dormand-Prince 5(4) (scipy's RK45.P): y(x) = y_old + step K^T P
+#: (x, x**2, x**3, x**4) on a step, x in [0, 1], K the step's seven stages.
+_DP_DENSE = np.array([
+    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+#: Monomial coefficients in x to those in v = 1 - x (a step read backwards, from the bottom up).
+_REVERSED = np.array([[math.comb(k, j) * (-1) ** j for j in range(5)] for k in range(5)], dtype=float)
+
+
+def trace_pieces(trace, top):
+    """PiecewiseCurve pieces (bottom first) of a compiled dense shot's steps, one a layer: each its
+    steps' continuous extensions (quartic, the accuracy of the step), kept for the band's profile
+    (:class:`StepsPiece`)."""
+    pieces = []
+    layers = trace[:, 18]
+    for layer in np.unique(layers)[::-1]:                   # the last layer reached is the bottom one
+        rows = trace[layers == layer]
+        if rows.shape[0] < 2:
+            continue
+        piece = StepsPiece(rows, top)
+        if piece.intervals[0].size:
+            pieces.append((piece.length, piece))
+    return pieces
+
+
+class StepsPiece:
+    """One layer of a compiled dense shot as tau -> (r, h), tau in [0, 1] from the bottom: its steps'
+    continuous extensions.  ``intervals`` = (tau at each interval's start, its length in tau, the
+    monomial coefficients in v in [0, 1] of r and of h on it), tau increasing."""
+
+    def __init__(self, rows, top):
+        step = rows[1:, 3]
+        keep = step > 0                                       # a step of no length (onto an event) adds nothing
+        start = rows[:-1][keep]
+        step, K = step[keep], rows[1:][keep]
+        sigma0 = rows[0, 0] + np.concatenate([[0.0], np.cumsum(step)])
+        coeffs = []
+        for old, stages in ((start[:, 1], K[:, 4:11]), (start[:, 2], K[:, 11:18])):
+            c = np.zeros((step.size, 5))
+            c[:, 0] = old
+            c[:, 1:] = step[:, None] * (stages @ _DP_DENSE)
+            coeffs.append(c @ _REVERSED)                       # in v = 1 - x: from the step's lower end
+        c_r, c_w = coeffs
+        c_h = -c_w
+        c_h[:, 0] += top
+        span = sigma0[-1] - sigma0[0]
+        order = slice(None, None, -1)                          # bottom first
+        self.intervals = ((sigma0[-1] - sigma0[1:])[order] / span, (step / span)[order], c_r[order], c_h[order])
+        self.length = float(np.sum(np.hypot(np.diff(rows[:, 1]), np.diff(rows[:, 2]))))
+
+    def __call__(self, tau):
+        tau = np.asarray(tau, dtype=float)
+        left, dt, c_r, c_h = self.intervals
+        flat = np.atleast_1d(tau).ravel()
+        i = np.clip(np.searchsorted(left, flat, side="right") - 1, 0, left.size - 1)
+        v = (flat - left[i]) / dt[i]
+        rr, hh = c_r[i, 4], c_h[i, 4]
+        for p in (3, 2, 1, 0):
+            rr, hh = rr * v + c_r[i, p], hh * v + c_h[i, p]
+        return rr.reshape(tau.shape), hh.reshape(tau.shape)
 
 
 def _graph_of(y, top, shape):
