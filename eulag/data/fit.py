@@ -138,6 +138,11 @@ class FitResult:
     evaluations: int
     seconds: float
     branch: str
+    #: {name: 'lower' or 'upper'}: the parameters whose best value is that bound (no symmetric error;
+    #: their profile's interval is one-sided, from the bound)
+    at_bound: dict = dataclasses.field(default_factory=dict)
+    #: {name: [lo, hi]}: the bounds searched, in the unit of each parameter
+    bounds: dict = dataclasses.field(default_factory=dict)
 
     @property
     def note(self) -> str:
@@ -152,6 +157,7 @@ class FitResult:
                 "params": self.params, "errors": self.errors, "correlation": self.correlation, "chi2": self.chi2,
                 "dof": self.dof, "p_value": self.p_value, "rows": [dataclasses.asdict(r) for r in self.rows],
                 "unidentified": self.unidentified, "profiles": self.profiles, "branch": self.branch,
+                "at_bound": self.at_bound, "bounds": self.bounds,
                 "sigma_given": self.sigma_given, "note": self.note, "evaluations": self.evaluations,
                 "seconds": self.seconds}
 
@@ -179,26 +185,70 @@ class _Model:
 
 
 def sensitivities(model_radii: Callable, theta, scales, bounds) -> np.ndarray:
-    """d r_model / d theta_j at ``theta`` (rows x parameters): central differences at steps h and h/2,
-    extrapolated by Richardson; h = SENSITIVITY_STEP x scale, shrunk to stay inside the bounds."""
+    """d r_model / d theta_j at ``theta`` (rows x parameters), extrapolated by Richardson from steps h
+    and h/2, h = SENSITIVITY_STEP x scale: central differences where theta_j lies at least 2h inside
+    its bounds, one-sided ones (into the box, second order before extrapolation) where it lies
+    nearer a bound, as on it: a parameter at its bound has a slope there too."""
     theta = np.asarray(theta, dtype=float)
     columns = []
     for j in range(theta.size):
         lo, hi = bounds[j]
         h = SENSITIVITY_STEP * scales[j]
-        h = min(h, 0.45 * (theta[j] - lo) if math.isfinite(lo) else h, 0.45 * (hi - theta[j]) if math.isfinite(hi)
-                else h)
-        if h <= 0:
-            h = SENSITIVITY_STEP * scales[j]
 
         def at(delta):
             t = theta.copy()
             t[j] += delta
             return model_radii(t)
-        d1 = (at(h) - at(-h)) / (2 * h)
-        d2 = (at(h / 2) - at(-h / 2)) / h
-        columns.append((4 * d2 - d1) / 3)
+        if theta[j] - lo >= 2 * h and hi - theta[j] >= 2 * h:
+            d1 = (at(h) - at(-h)) / (2 * h)
+            d2 = (at(h / 2) - at(-h / 2)) / h
+            columns.append((4 * d2 - d1) / 3)
+            continue
+        side = 1.0 if theta[j] - lo < hi - theta[j] else -1.0      # step into the box
+        h = min(h, 0.25 * (hi - lo))
+        f0 = at(0.0)
+
+        def one_sided(step):                 # (-3 f(0) + 4 f(step) - f(2 step)) / (2 step): error O(step**2)
+            return side * (-3 * f0 + 4 * at(side * step) - at(2 * side * step)) / (2 * step)
+        columns.append((4 * one_sided(h / 2) - one_sided(h)) / 3)
     return np.column_stack(columns)
+
+
+def check_bounds(name: str, lo, hi, table=None) -> tuple:
+    """A free parameter's bounds (lo, hi) in the user's unit, checked before any work: two finite
+    numbers, lo < hi, inside the parameter's own range; the split radius's upper bound must let a
+    band reach the largest measured r.  A ValueError naming ``bounds`` and the parameter."""
+    floor = {"wall_friction": (0.0, False, "a wall friction mu_w > 0"),
+             "surcharge": (0.0, True, "a surcharge head h0 >= 0"),
+             "split_radius": (0.0, False, "a split radius Rs > 0")}
+    if name.startswith("layer_mu_"):
+        floor[name] = (0.0, False, "a layer's friction mu > 0")
+    elif name.startswith("layer_height_"):
+        floor[name] = (0.0, False, "an interface height h > 0")
+    least, closed, what = floor[name]
+    if lo < least or (lo == least and not closed):
+        raise ValueError(f"bounds: {name} = {lo:.12g} .. {hi:.12g} reaches below {what}")
+    if name == "split_radius" and table is not None:
+        slack = 3 * table.sigma if table.sigma is not None else np.zeros(len(table))
+        reach = table.r - slack
+        i = int(np.argmax(reach))
+        if hi * (1 + 1e-12) < reach[i]:
+            raise ValueError(f"bounds: split_radius up to {hi:.12g} cannot reach the data: every band lies at r <= "
+                             f"Rs, and row {i + 1} has r = {table.r[i]:.12g}"
+                             f"{' (more than 3 sigma above)' if table.sigma is not None else ''}")
+    return lo, hi
+
+
+def _bounds_pair(name, value):
+    """The user's (lo, hi) for ``name`` as two floats; a ValueError naming ``bounds`` otherwise."""
+    try:
+        lo, hi = value
+        lo, hi = float(lo), float(hi)
+    except (TypeError, ValueError):
+        raise ValueError(f"bounds: {name} needs two numbers (lo, hi), not {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ValueError(f"bounds: {name} needs lo < hi, finite, not ({lo!r}, {hi!r})")
+    return lo, hi
 
 
 def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(), inner_radius: float = 0.0,
@@ -246,13 +296,12 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
             raise ValueError(f"bounds: {name} is not a free parameter ({', '.join(names)})")
     box = []
     for name in names:
-        lo, hi = given.get(name, default_bounds(spec, name, table))
-        lo, hi = float(lo), float(hi)
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"bounds: {name} needs lo < hi, finite, not ({lo!r}, {hi!r})")
-        box.append((lo, hi))
+        if name in given:
+            box.append(check_bounds(name, *_bounds_pair(name, given[name]), table))
+        else:
+            box.append(tuple(float(x) for x in default_bounds(spec, name, table)))
     spec.check()
-    table.check_cell(max(spec.Rs, box[names.index("split_radius")][1]) if "split_radius" in names else spec.Rs,
+    table.check_cell(box[names.index("split_radius")][1] if "split_radius" in names else spec.Rs,
                      n_free=len(names))
     model = _Model(table, spec, names, branch, rtol)
 
@@ -280,44 +329,66 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     lower, upper = np.array([b[0] for b in box]), np.array([b[1] for b in box])
     solution = least_squares(model.residuals, start, jac=jacobian, bounds=(lower, upper), x_scale=scales,
                              xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=60)
-    theta = solution.x
+    theta = solution.x.copy()
+    sens = sensitivities(radii_only, theta, scales, box)
     radii, kinds = model.radii(theta)
     residual = (table.r - radii) / model.sigma
+    # a parameter on its bound is reported there (lmfit's rule): the data would take it further out
+    say("errors and identifiability")
+    gradient = -2.0 * (residual / model.sigma) @ sens             # d chi2 / d theta
+    at_bound = {}
+    for j, name in enumerate(names):
+        lo, hi = box[j]
+        near = 1e-8 * (hi - lo)
+        side = int(solution.active_mask[j])
+        if side < 0 or (theta[j] - lo <= near and gradient[j] >= 0):
+            theta[j], at_bound[name] = lo, "lower"
+        elif side > 0 or (hi - theta[j] <= near and gradient[j] <= 0):
+            theta[j], at_bound[name] = hi, "upper"
+    if at_bound:
+        radii, kinds = model.radii(theta)
+        residual = (table.r - radii) / model.sigma
     chi2 = float(np.sum(residual ** 2))
 
-    # errors from the sensitivities at the optimum; unidentified parameters get no number
-    say("errors and identifiability")
-    sens = sensitivities(radii_only, theta, scales, box)
+    # errors from the sensitivities at the optimum; unidentified parameters get no number, and one on
+    # its bound no symmetric one (its interval is one-sided)
     unidentified = []
     for j, name in enumerate(names):
         reason = _unidentified_reason(spec, name, table, sens[:, j], scales[j])
+        if reason.startswith("no modelled radius") and _moves_elsewhere(radii_only, theta, j, scales, box, spec):
+            reason = ""
         if reason:
             unidentified.append({"name": name, "reason": reason})
     keep = [j for j, name in enumerate(names) if name not in {u["name"] for u in unidentified}]
-    J = sens[:, keep] / model.sigma[:, None]
+    free_inside = [j for j in keep if names[j] not in at_bound]
+    J = sens[:, free_inside] / model.sigma[:, None]
     dof = len(table) - len(keep)
     errors, correlation = {}, {}
-    if keep:
-        u, s, vt = np.linalg.svd(J * scales[keep], full_matrices=False)
+    if free_inside:
+        u, s, vt = np.linalg.svd(J * scales[free_inside], full_matrices=False)
         if s[-1] <= 1e-10 * s[0]:
-            worst = keep[int(np.argmax(np.abs(vt[-1])))]
-            partner = keep[int(np.argsort(np.abs(vt[-1]))[-2])] if len(keep) > 1 else worst
+            worst = free_inside[int(np.argmax(np.abs(vt[-1])))]
+            partner = free_inside[int(np.argsort(np.abs(vt[-1]))[-2])] if len(free_inside) > 1 else worst
             unidentified.append({"name": names[worst], "reason": f"it moves the modelled radii only as "
                                  f"{names[partner]} does (the sensitivities are linearly dependent)"})
             keep = [j for j in keep if j != worst]
-            J = sens[:, keep] / model.sigma[:, None]
+            free_inside = [j for j in free_inside if j != worst]
+            J = sens[:, free_inside] / model.sigma[:, None]
             dof = len(table) - len(keep)
-    conditional, scale2 = {}, 1.0
-    if keep:
+    scale2 = chi2 / max(dof, 1) if table.sigma is None else 1.0
+    # the error of each parameter with the others held (for the profile's points near the optimum)
+    conditional = {}
+    for j in keep:
+        info_jj = float(np.sum((sens[:, j] / model.sigma) ** 2))
+        conditional[names[j]] = math.sqrt(scale2 / info_jj) if info_jj > 0 else 0.1 * (box[j][1] - box[j][0])
+    if free_inside:
         info = J.T @ J
-        cov = np.linalg.inv(info)
-        scale2 = chi2 / max(dof, 1) if table.sigma is None else 1.0
-        cov *= scale2
+        cov = np.linalg.inv(info) * scale2
         err = np.sqrt(np.diag(cov))
-        conditional = {names[ja]: math.sqrt(scale2 / info[a, a]) for a, ja in enumerate(keep)}
-        for a, ja in enumerate(keep):
+        for a, ja in enumerate(free_inside):
             errors[names[ja]] = float(err[a])
-            correlation[names[ja]] = {names[jb]: float(cov[a, b] / (err[a] * err[b])) for b, jb in enumerate(keep)}
+            correlation[names[ja]] = {names[jb]: float(cov[a, b] / (err[a] * err[b]))
+                                      for b, jb in enumerate(free_inside)}
     params = {names[j]: float(theta[j]) for j in keep}
 
     # conditional profiles over the bounds
@@ -333,15 +404,22 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
             t = theta.copy()
             t[j] = v
             curve.append(float(np.sum(model.residuals(t) ** 2)))
-        profiles[names[j]] = {"values": values.tolist(), "chi2": curve,
-                              "interval": _crossings(values, np.array(curve), theta[j], chi2 + scale2)}
+        interval = _crossings(values, np.array(curve), theta[j], chi2 + scale2)
+        side = at_bound.get(names[j])
+        if side == "lower":
+            interval[0] = float(box[j][0])
+        elif side == "upper":
+            interval[1] = float(box[j][1])
+        profiles[names[j]] = {"values": values.tolist(), "chi2": curve, "interval": interval,
+                              "one_sided": side is not None}
     p = chi2_p_value(chi2, dof) if table.sigma is not None and dof > 0 else None
     rows = tuple(Row(float(table.H[i]), float(table.h[i]), float(table.r[i]),
                      None if table.sigma is None else float(table.sigma[i]), float(radii[i]),
                      float(table.r[i] - radii[i]), float(residual[i]), kinds[i]) for i in range(len(table)))
     return FitResult(params, errors, correlation, chi2, dof, p, rows, unidentified, profiles,
                      {names[j]: sens[:, j].tolist() for j in range(len(names))}, table.sigma is not None,
-                     model.evaluations, time.perf_counter() - t0, branch)
+                     model.evaluations, time.perf_counter() - t0, branch,
+                     {k: v for k, v in at_bound.items() if k in params}, {n: list(b) for n, b in zip(names, box)})
 
 
 def _unidentified_reason(spec, name, table, column, scale):
@@ -355,6 +433,22 @@ def _unidentified_reason(spec, name, table, column, scale):
     if np.max(np.abs(column)) * scale <= 1e-9 * spec.Rs:
         return "no modelled radius changes with it (every sensitivity is below 1e-9 Rs per unit of its scale)"
     return ""
+
+
+def _moves_elsewhere(model_radii, theta, j, scales, box, spec):
+    """Whether parameter j moves some modelled radius somewhere in its bounds other than at the
+    optimum (at the middle and at both quarters): "unidentified" is said only where it moves none."""
+    lo, hi = box[j]
+    for x in (lo + 0.25 * (hi - lo), 0.5 * (lo + hi), lo + 0.75 * (hi - lo)):
+        t = np.array(theta, dtype=float)
+        t[j] = x
+        try:
+            column = sensitivities(model_radii, t, scales, box)[:, j]
+        except (SolveError, ValueError):
+            continue
+        if np.max(np.abs(column)) * scales[j] > 1e-9 * spec.Rs:
+            return True
+    return False
 
 
 def _crossings(values, curve, best, level):

@@ -46,19 +46,37 @@ def _reject_repeated(argv):
         seen.add(flag)
 
 
-def _distinct_outputs(derived=(), **paths):
+def _distinct_outputs(derived=(), inputs=(), **paths):
     """No two outputs may go to the same file (the second would overwrite the first), counting the
     files a command derives from a flag's: ``derived`` holds (what, path) pairs, e.g.
-    ("--plot's -profiles figure", path)."""
+    ("--plot's -profiles figure", path); and no output may go to an input (``inputs``: (what,
+    path) pairs, e.g. ("the measurement table", path)): a user's data is never overwritten."""
     seen = {}
+    for what, path in inputs:
+        if path is not None and isinstance(path, (str, pathlib.Path)):
+            seen[_file_key(path)] = what
     named = [(f"--{name}", path) for name, path in paths.items()] + list(derived)
     for what, path in named:
         if path is None:
             continue
-        key = pathlib.Path(path).resolve()
+        key = _file_key(path)
         if key in seen:
+            if any(seen[key] == w for w, _ in inputs):
+                raise ValueError(f"{what} {path} is {seen[key]}: writing it would overwrite the input "
+                                 "(choose another file)")
             raise ValueError(f"{seen[key]} and {what} name the same file {path}")
         seen[key] = what
+
+
+def _file_key(path):
+    """What identifies a file: its device and inode where it exists (a hard link or a symbolic one is
+    the same file), else its resolved path."""
+    p = pathlib.Path(path)
+    try:
+        st = p.stat()
+        return ("inode", st.st_dev, st.st_ino)
+    except OSError:
+        return ("path", str(p.resolve()))
 
 
 def _profiles_path(plot):

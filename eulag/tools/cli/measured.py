@@ -60,7 +60,7 @@ def run_compare(args):
     import eulag
     from eulag.data.measurements import read
     table = read(args.data)                              # the table's checks, first
-    _distinct_outputs(csv=args.csv, plot=args.plot)
+    _distinct_outputs(csv=args.csv, plot=args.plot, inputs=[("the measurement table", args.data)])
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     _wall(args, args.Rs)
@@ -121,7 +121,7 @@ def run_fit(args):
         _wall(args, args.Rs)
     check_free(free, CellSpec(**kwargs))
     bounds = _bounds(args.bounds)
-    _distinct_outputs(plot=args.plot)
+    _distinct_outputs(plot=args.plot, inputs=[("the measurement table", args.data)])
     plot_path = _plot_path(args.plot)
     stages = ["global stage", "local stage", "errors", "profile"]
     with progress_bar("fit", len(stages) + len(free) - 1, "stage") as bar:
@@ -139,6 +139,13 @@ def run_fit(args):
               f"({result.evaluations} model evaluations, {result.seconds:.1f} s; lengths in the unit of --Rs)")
         for name, value in result.params.items():
             lo, hi = result.profiles[name]["interval"]
+            side = result.at_bound.get(name)
+            if side:
+                far = hi if side == "lower" else lo
+                reach = ("" if far is None else f"; Delta chi2 = 1 at {far:.8g}, one-sided, others fixed")
+                print(f"  {name:16s} = {value:.10g}   at its {side} bound (the data would take it further out; "
+                      f"no symmetric error{reach})")
+                continue
             interval = "" if lo is None or hi is None else f"   (Delta chi2 = 1 at {lo:.8g} .. {hi:.8g}, others fixed)"
             print(f"  {name:16s} = {value:.10g} +- {result.errors[name]:.3g}{interval}")
         for item in result.unidentified:
@@ -146,8 +153,9 @@ def run_fit(args):
         names = list(result.correlation)
         if len(names) > 1:
             print("correlation:")
+            print(f"  {'':16s} " + " ".join(f"{b[:14]:>14s}" for b in names))
             for a in names:
-                print(f"  {a:16s} " + " ".join(f"{result.correlation[a][b]:8.4f}" for b in names))
+                print(f"  {a:16s} " + " ".join(f"{result.correlation[a][b]:14.4f}" for b in names))
         p = "" if result.p_value is None else f", p = {result.p_value:.4g}"
         print(f"chi2 = {result.chi2:.6g} for {result.dof} degrees of freedom{p}")
         if result.note:
@@ -161,6 +169,8 @@ def run_fit(args):
         found = bands(spec, table.H, args.branch)
         shown = Comparison(result.rows, result.chi2, result.dof, result.p_value, result.branch,
                            result.sigma_given, spec, found)
-        title = "fitted: " + ", ".join(f"{k} = {v:.5g} ± {result.errors[k]:.2g}" for k, v in result.params.items())
+        title = "fitted: " + ", ".join(f"{k} = {v:.5g} ± {result.errors[k]:.2g}" if k in result.errors else
+                                       f"{k} = {v:.5g} (at its {result.at_bound.get(k, '')} bound)"
+                                       for k, v in result.params.items())
         plot_comparison(shown, plot_path, _surface_panel(table, spec), _transition_marks(spec), fitted=title)
     return 0
