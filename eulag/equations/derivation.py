@@ -590,6 +590,26 @@ def small_height_series(order=5):
     return sp.expand(-sum(x ** (2 * n) * y.subs(om, 0) for n, y in enumerate(ys, start=1)))
 
 
+def small_height_dissipation(order=3):
+    """D/R_s**4 of the small-H band as an exact polynomial in x = H/R_s through x**(2 order + 2):
+    the functional on the series profile (:func:`small_height_profile`), integrated over the depth.
+    The torque is T = 2 pi g rho mu R_s**4 D/R_s**4 = pi g rho mu R_s**2 H**2 (1 - x**2/4 - ...);
+    the profile's error O(x**(2 order + 2)) enters D only at second order (D is stationary).
+
+    >>> small_height_dissipation(2)
+    -x**6/48 - x**4/8 + x**2/2
+    """
+    x, u = sp.symbols("x u", positive=True)
+    om, ys = _small_height_terms(order)
+    # h = x u (units of R_s), the depth fraction omega = 1 - u
+    r = 1 + sum(x ** (2 * n) * y.subs(om, 1 - u) for n, y in enumerate(ys, start=1))
+    r_h = -sp.diff(r, u) / x
+    top = 2 * order + 2
+    stretch = sp.series(sp.sqrt(1 + r_h**2), x, 0, top).removeO()
+    integrand = _truncate_in(sp.expand(r**2 * stretch * (1 - u)), x, top - 2)
+    return _truncate_in(sp.expand(x**2 * sp.integrate(integrand, (u, 0, 1))), x, top)
+
+
 def small_height_profile(order=5):
     """r(h)/R_s of the band through the same order, with x = H/R_s and h in units of R_s."""
     x, hh = sp.symbols("x h", positive=True)

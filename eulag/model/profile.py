@@ -165,6 +165,15 @@ class Profile:
         r, h = _horner(self._cr[i], v), _horner(self._ch[i], v)
         return r.reshape(t.shape), h.reshape(t.shape)
 
+    def slope(self, t):
+        """(dr/dt, dh/dt) at curve parameters t in [0, 1] (arrays of t's shape)."""
+        t = np.asarray(t, dtype=float)
+        flat_t = np.atleast_1d(t).ravel()
+        i = np.clip(np.searchsorted(self._t, flat_t, side="right") - 1, 0, self._t.size - 1)
+        v = (flat_t - self._t[i]) / self._dt[i]
+        r, h = _horner_slope(self._cr[i], v) / self._dt[i], _horner_slope(self._ch[i], v) / self._dt[i]
+        return r.reshape(t.shape), h.reshape(t.shape)
+
     def foot_slope(self):
         """dr/dh at the band's foot (t = 0), from its first interval's quintics."""
         return float(self._cr[0, 1] / self._ch[0, 1])

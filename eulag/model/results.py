@@ -17,6 +17,20 @@ from eulag.model.cell import PROFILE_POINTS, Cell, check_Rs
 from eulag.model.profile import Profile
 
 
+#: Standard gravity, m/s**2.
+STANDARD_GRAVITY = 9.80665
+
+
+def _positive(name, value):
+    """A positive finite real number, or a ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a positive number, not {value!r}")
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, not {value!r}")
+    return value
+
+
 def _real_array(name, x):
     """x as a float array if it holds real numbers (not strings or bools); ValueError naming ``name``."""
     arr = np.asarray(x)
@@ -201,6 +215,33 @@ class Band:
             raise ValueError("this band is not a graph r(h); use Band.point")
         out = dense.radius(np.atleast_1d(h).ravel() / self.Rs) * self.Rs
         return out.reshape(h.shape) if h.ndim else float(out[0])
+
+    def torque(self, density: float, friction: float, length_unit: float, gravity: float = STANDARD_GRAVITY) -> float:
+        """The torque T in N m that the band transmits between the rotating and the resting part of
+        the cell (what a rheometer driving the cell measures), in the narrow-band sliding model:
+
+            T = 2 pi g rho mu_1 D * length_unit**4,
+
+        D = int mu(h)/mu_1 r**2 sqrt(1 + r'**2) w(h) dh the band's :attr:`dissipation` (each layer's
+        friction relative to the bottom layer's, the load's head in the pressure head w, in a Couette
+        cell the slip along the cylinder with mu_w), in the units of the cell to the fourth power.
+
+        Parameters
+        ----------
+        density : float
+            The bulk density rho of the grains, kg/m**3.
+        friction : float
+            The bottom layer's effective friction coefficient mu_1 (the layers' mu are relative to it).
+        length_unit : float
+            Metres in one unit of the cell's lengths (0.001 for a cell given in millimetres).
+        gravity : float
+            g in m/s**2.
+        """
+        rho = _positive("density", density)
+        mu = _positive("friction", friction)
+        unit = _positive("length_unit", length_unit)
+        g = _positive("gravity", gravity)
+        return 2.0 * math.pi * g * rho * mu * self.dissipation * unit**4
 
     @property
     def deflected(self) -> bool:

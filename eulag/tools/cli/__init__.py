@@ -1,4 +1,5 @@
-"""The ``eulag`` command line: solve, derive, phase, phase-diagram, sweep, bench, figures.
+"""The ``eulag`` command line: solve, derive, phase, phase-diagram, sweep, torque, compare, fit, bench,
+figures, warm.
 
 Each command imports only what it uses (no matplotlib without a plot, no
 sympy outside ``derive``), checks every output path before it computes, and
@@ -26,12 +27,14 @@ from eulag.tools.cli.common import (
 from eulag.tools.cli.many_cells import run_bench, run_figures, run_layer_map, run_phase_diagram, run_sweep, run_warm
 from eulag.tools.cli.measured import run_compare, run_fit
 from eulag.tools.cli.one_cell import run_derive, run_phase, run_solve
+from eulag.tools.cli.torque import add_material_flags, run_torque
 
 
 def build_parser():
     parser = _Parser(prog="eulag", description=(
         "Shear bands in a split-bottom cell from least dissipation "
-        "(Unger, Torok, Kertesz & Wolf). Lengths are in any unit; only H/Rs matters."))
+        "(Unger, Torok, Kertesz & Wolf). Lengths are in any unit, that of --Rs (the plain cell's band "
+        "depends on H/Rs alone; a load, layers and a cylinder add lengths of their own)."))
     parser.add_argument("--version", action="version", version=f"eulag {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
@@ -54,7 +57,9 @@ def build_parser():
                         "reverse under a load or with layers)")
     p.add_argument("--rtol", type=_number, default=None, help="integrator tolerance, in [1e-13, 1e-2] (default: the method's)")
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of a summary")
-    p.add_argument("--csv", metavar="FILE", help="write the least-dissipation profile (h, r) as CSV")
+    p.add_argument("--csv", metavar="FILE", help="write the least-dissipation profile (h, r; the unit of --Rs) as "
+                   "CSV, with its torque_Nm with the material flags")
+    add_material_flags(p, required=False)
     p.add_argument("--plot", metavar="FILE", help="draw the bands in the cell (.png, .pdf or .svg)")
     p.set_defaults(run=run_solve)
 
@@ -209,6 +214,27 @@ def build_parser():
             p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
             p.set_defaults(run=run_fit)
 
+    p = sub.add_parser("torque", help="the torque T(H) in N m that a rheometer driving the cell measures",
+                       description=(
+        "The torque in N m that the band transmits, T = 2 pi g rho mu_1 D (D the dissipation in the "
+        "units of --Rs to the fourth power, converted by --length-unit), over a range of filling "
+        "heights: the least band's and every stable band's (both branches in the hysteresis window), "
+        "with the transition's heights and the jump of dT/dH at H* (T is continuous there)."))
+    p.add_argument("--H", required=True, metavar="LO:HI:N", help="N filling heights from LO to HI, in the unit of --Rs")
+    p.add_argument("--Rs", type=_number, default=1.0, help="radius of the resting disk, the unit of every length "
+                   "(default 1)")
+    p.add_argument("--surcharge", type=_number, default=0.0, help="surcharge head h0, in the unit of --Rs (default 0)")
+    p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
+                   help="from HEIGHT (unit of --Rs) upward the friction is MU times the bottom layer's (repeatable)")
+    _add_wall_flags(p)
+    add_material_flags(p, required=True)
+    p.add_argument("--csv", metavar="FILE", help="write H (unit of --Rs), the least band's kind, torque_Nm and "
+                   "each stable branch's torque (open_Nm, closed_Nm, wall_Nm) as CSV")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
+    p.add_argument("--plot", metavar="FILE", help="draw T(H) with its branches and H* (.png, .pdf or .svg)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(run=run_torque)
+
     p = sub.add_parser("warm", help="compile numba's kernels now (once per install; about 8 s)", description=(
         "Compile the numba kernels of layered, loaded and Couette cells into numba's on-disk cache, "
         "so that no later call pays the compilation (a first call that needs a kernel would "
@@ -220,7 +246,8 @@ def build_parser():
         "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection, "
         "layer_map and layer_phase (two-layer cells, with the root-found boundaries also as CSV), "
         "couette (Fenistein's split-bottom Couette cell, with its diagrams' CSV), measurements (a "
-        "table against the model): 13 figures, each as PNG and PDF, with captions in index.md."))
+        "table against the model), torque (T(H) in N m, branches and H* marked): 14 figures, each as PNG "
+        "and PDF, with captions in index.md."))
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
     p.set_defaults(run=run_figures)
     for name in ("phase", "phase-diagram", "sweep", "layer-map", "bench", "figures"):

@@ -33,6 +33,9 @@ def run_solve(args):
     plot_path = _plot_path(args.plot)
     # the cell checks its input before the solvers (and scipy) are imported
     cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer), *_wall(args, _positive_Rs(args.Rs)))
+    from eulag.tools.cli.torque import material
+    mat = material(args)                        # checked before any work
+    torque = (lambda b: b.torque(mat[0], mat[1], mat[2], mat[3])) if mat else None
     _single_call_path(cell)
     from eulag.methods import solvers
     if args.method and args.method.startswith(("forward", "direct")):
@@ -50,8 +53,11 @@ def run_solve(args):
               "of those it found, not necessarily the least-dissipation band (the default method searches "
               "every kind)", file=sys.stderr)
     if args.json:
-        json.dump({"best": _details(best), "extremals": [_details(b) for b in bands]},
-                  sys.stdout, indent=2)
+        out = {"best": _details(best, torque), "extremals": [_details(b, torque) for b in bands]}
+        if mat:
+            out["material"] = {"density_kg_m3": mat[0], "friction": mat[1], "length_unit_m": mat[2],
+                               "gravity_m_s2": mat[3]}
+        json.dump(out, sys.stdout, indent=2)
         print()
     else:
         load = f", surcharge h0 = {best.surcharge:.12g}" if best.surcharge else ""
@@ -61,6 +67,9 @@ def run_solve(args):
         print(f"H = {best.H:.12g}, Rs = {best.Rs:.12g}{load}{layers} (H/Rs = {best.ratio:.12g}), "
               f"method {best.stats.method}")
         print(f"{'least of the bands found' if missed else 'least dissipation'}: {_line(best)}")
+        if torque:
+            print(f"    torque T = {torque(best):.10g} N m (rho = {mat[0]:.6g} kg/m^3, mu_1 = {mat[1]:.6g}, "
+                  f"{mat[2]:g} m per unit, g = {mat[3]:.6g} m/s^2)")
         for line in _interface_lines(best):
             print(f"    {line}")
         if len(bands) > 1:
@@ -68,7 +77,11 @@ def run_solve(args):
             print(f"all {len(bands)} {what}, by dissipation:")
             for b in bands:
                 print(f"  {_line(b)}")
-    _write_csv(csv_path, ["h", "r"], zip(best.h.tolist(), best.r.tolist()))
+    if torque:
+        value = torque(best)
+        _write_csv(csv_path, ["h", "r", "torque_Nm"], ((h, r, value) for h, r in zip(best.h.tolist(), best.r.tolist())))
+    else:
+        _write_csv(csv_path, ["h", "r"], zip(best.h.tolist(), best.r.tolist()))
     if plot_path:
         from eulag.tools.figures import plot_bands
         plot_bands(bands, plot_path)
@@ -91,8 +104,10 @@ def _single_call_path(cell):
         compiled.ENABLED = False
 
 
-def _details(b):
+def _details(b, torque=None):
     out = b.summary()
+    if torque is not None:
+        out["torque_Nm"] = torque(b)
     # angles in radians, said in their keys (the screen prints degrees)
     out["crossings"] = [{(f"{k}_rad" if k.startswith("angle") else k): v for k, v in dataclasses.asdict(c).items()}
                         for c in b.crossings]
