@@ -1,6 +1,7 @@
 """The measurement stage guarded as the search is: no input overwritten, a fit at a bound said to be
 there, bounds checked before any work.  Each test fails on the code before these guards."""
 import hashlib
+import warnings
 import json
 import os
 
@@ -112,3 +113,164 @@ def test_a_parameter_flat_at_its_optimum_but_moving_elsewhere_is_not_called_unid
     assert not np.any(fitting.sensitivities(moving, theta, scales, box))        # flat at the optimum
     assert fitting._moves_elsewhere(moving, theta, 0, scales, box, spec)
     assert not fitting._moves_elsewhere(flat, theta, 0, scales, box, spec)
+
+
+# ----------------------------------------------------------------- tables as spreadsheets write them
+
+ROWS = "H,h,r,sigma\n0.3,0.3,0.95,0.01\n0.3,0.15,0.97,0.01\n0.5,0.5,0.88,0.01\n"
+
+
+def _same_table(a, b):
+    assert np.array_equal(a.H, b.H) and np.array_equal(a.h, b.h) and np.array_equal(a.r, b.r)
+    assert np.array_equal(a.sigma, b.sigma)
+
+
+@pytest.mark.parametrize("encoding, name", [("utf-8-sig", "Excel's CSV UTF-8 (a byte-order mark)"),
+                                            ("utf-16", "UTF-16 with its mark")])
+def test_a_table_in_a_spreadsheet_encoding_is_read(tmp_path, encoding, name):
+    plain = tmp_path / "plain.csv"
+    plain.write_text(ROWS)
+    other = tmp_path / "other.csv"
+    other.write_bytes(ROWS.encode(encoding))
+    _same_table(eulag.read_measurements(other), eulag.read_measurements(plain))
+
+
+def test_a_table_in_an_encoding_it_cannot_read_names_the_file(tmp_path):
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("H,h,r\n# r in µm\n0.3,0.3,0.95\n".encode("latin-1"))
+    with pytest.raises(ValueError, match=r"latin\.csv: not UTF-8 text .* CSV UTF-8"):
+        eulag.read_measurements(latin)
+
+
+@pytest.mark.parametrize("text", [ROWS.replace(",", ";"), ROWS.replace(",", "\t"),
+                                  ROWS.replace(",", ";").replace(".", ",")])
+def test_semicolons_tabs_and_decimal_commas_are_read(tmp_path, text):
+    plain, other = tmp_path / "plain.csv", tmp_path / "other.csv"
+    plain.write_text(ROWS)
+    other.write_text(text)
+    _same_table(eulag.read_measurements(other), eulag.read_measurements(plain))
+
+
+def test_a_table_separated_otherwise_is_refused_with_a_hint(tmp_path):
+    path = tmp_path / "pipes.csv"
+    path.write_text(ROWS.replace(",", "|"))
+    with pytest.raises(ValueError, match="separated by something other than"):
+        eulag.read_measurements(path)
+
+
+def test_sigma_written_as_the_greek_letter_is_sigma(tmp_path):
+    path = tmp_path / "greek.csv"
+    path.write_text(ROWS.replace("sigma", "σ"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                 # no column ignored
+        table = eulag.read_measurements(path)
+    assert table.sigma is not None and list(table.sigma) == [0.01, 0.01, 0.01]
+
+
+def test_a_file_of_comments_only_is_one_line_no_header(tmp_path):
+    path = tmp_path / "comments.csv"
+    path.write_text("# H,h,r\n\n# nothing yet\n")
+    out = run("compare", str(path))
+    assert out.returncode == 2 and out.stderr.strip().splitlines() == [
+        f"eulag: error: {path}: no header (the file holds only comments and blank lines)"]
+
+
+def test_errors_name_the_file_line_not_the_data_row(tmp_path):
+    path = tmp_path / "lines.csv"
+    path.write_text("# measured 2026-12-01\n# by hand\nH,h,r\n0.3,0.3,0.95\n0.3,0.2,zero\n")
+    with pytest.raises(ValueError, match=r"^line 5, column r: not a number"):
+        eulag.read_measurements(path)
+
+
+def test_repeated_rows_are_data_named_in_a_warning_and_same_H_h_other_r_is_two_rows(tmp_path):
+    path = tmp_path / "repeat.csv"
+    path.write_text("H,h,r\n0.3,0.2,0.9\n0.3,0.2,0.9\n0.3,0.2,0.91\n")
+    with pytest.warns(UserWarning, match="line 3 repeats line 2"):
+        table = eulag.read_measurements(path)
+    assert len(table) == 3 and list(table.r) == [0.9, 0.9, 0.91]
+    out = run("compare", str(path))
+    assert out.returncode == 0
+    warning = [line for line in out.stderr.splitlines() if "repeats" in line]
+    assert warning == ["eulag: warning: rows repeated exactly, each kept as a measurement of its own: "
+                       "line 3 repeats line 2"]
+
+
+def test_the_extra_column_warning_is_one_line_in_the_cli(tmp_path):
+    path = tmp_path / "extra.csv"
+    path.write_text("H,h,r,note\n0.3,0.3,0.95,a\n0.4,0.4,0.9,b\n")
+    out = run("compare", str(path))
+    assert out.returncode == 0
+    assert [line for line in out.stderr.splitlines() if "ignored" in line] == [
+        "eulag: warning: columns ignored: note (eulag reads H, h, r, sigma, torque, sigma_torque; σ is read as sigma)"]
+    assert "warnings.warn" not in out.stderr and ".py:" not in out.stderr
+
+
+# ----------------------------------------------------------------- errors that blame the right thing
+
+@pytest.mark.parametrize("Rs", ["-95", "0", "nan"])
+def test_a_bad_Rs_is_blamed_on_Rs(Rs):
+    path = str(__import__("pathlib").Path(__file__).resolve().parents[1] / "examples" / "fenistein_fig2_surface.csv")
+    for command in (["compare"], ["fit", "--free", "surcharge"]):
+        out = run(command[0], path, "--Rs", Rs, *command[1:])
+        assert out.returncode == 2 and out.stderr.startswith("eulag: error: --Rs must be"), out.stderr
+    with pytest.raises(ValueError, match=r"^Rs must be"):
+        eulag.compare(path, Rs=float(Rs))
+
+
+def test_a_branch_the_cell_cannot_have_is_bad_input():
+    path = str(__import__("pathlib").Path(__file__).resolve().parents[1] / "examples" / "fenistein_fig2_surface.csv")
+    out = run("compare", path, "--Rs", "95", "--branch", "wall")
+    assert out.returncode == 2 and "has none" in out.stderr
+    with pytest.raises(ValueError, match="branch: a Couette cell"):
+        eulag.compare(path, Rs=95, inner_radius=50, wall_friction=0.5, branch="closed")
+
+
+def test_rows_counted_in_good_english(tmp_path):
+    path = tmp_path / "one.csv"
+    path.write_text("H,h,r\n0.3,0.3,0.95\n")
+    out = run("compare", str(path))
+    assert out.stdout.startswith("1 row against the global band")
+
+
+# ----------------------------------------------------------------- the compile notice follows numba's cache
+
+def test_the_compile_notice_follows_numbas_own_cache(tmp_path, monkeypatch):
+    """numba keys its index by the source's content: a reinstall that only changes the file's time
+    compiles nothing, so nothing is announced; an index for other content or another numba is stale."""
+    import os
+    import pickle
+    from importlib import metadata
+
+    from eulag.shots import compiled
+    compiled.load()
+    compiled.graph_integrate("depth", [1.0, 0.0, 0.0, 0.0], 0.1, 0.2, 1e-8)      # both kernels in the cache
+    compiled.descend(np.array([[0.9], [0.2], [-1.5], [0.0], [1.0], [0.0], [0.0]]), np.ones(1), 1e-8, False,
+                     np.zeros(1, dtype=bool), np.array([np.inf]), np.ones(1), np.ones(1), 0.5, 1e-12, 1e-12, 100)
+    assert compiled._cached()
+    source = compiled.__file__
+    before = os.stat(source)
+    try:
+        os.utime(source, (before.st_atime + 1000, before.st_mtime + 1000))      # as a reinstall does
+        assert compiled._cached()
+    finally:
+        os.utime(source, (before.st_atime, before.st_mtime))
+    # a folder of its own (NUMBA_CACHE_DIR): found first, judged by its index's stamp and version
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(folder))
+    own = compiled._cache_folders()[0]
+    assert own.startswith(str(folder))
+    os.makedirs(own)
+    import hashlib
+    stamp = hashlib.sha256(open(source, "rb").read()).digest()
+    tag = f"py{__import__('sys').version_info[0]}{__import__('sys').version_info[1]}"
+    for name, saved_stamp, version in (("_descend", stamp, metadata.version("numba")),
+                                       ("_graph_integrate", b"other", metadata.version("numba"))):
+        with open(os.path.join(own, f"compiled.{name}-1.{tag}.nbi"), "wb") as f:
+            pickle.dump(version, f)
+            f.write(pickle.dumps((saved_stamp, {"a kernel": "file"})))
+    assert compiled._fresh_index(own, "_descend")
+    assert not compiled._fresh_index(own, "_graph_integrate")
+    with open(os.path.join(own, f"compiled._descend-1.{tag}.nbi"), "wb") as f:
+        pickle.dump("0.1.0", f)
+        f.write(pickle.dumps((stamp, {"a kernel": "file"})))
+    assert not compiled._fresh_index(own, "_descend")

@@ -33,22 +33,27 @@ def _write(tmp_path, text, name="t.csv"):
     ("0.3,0.3,0.95\n", "header"),
     ("H,x,r\n", "no rows"),
     ("H,h,q\n0.3,0.3,0.9\n", "no column r"),
-    ("H,h,r\n0.3,0.3,nan\n", "row 1, column r"),
-    ("H,h,r\n0.3,0.3,0.9\n0.3,0.2,inf\n", "row 2, column r"),
-    ("H,h,r\n0.3,-0.1,0.9\n", "row 1, column h: -0.1 is negative"),
-    ("H,h,r\n0.3,0.4,0.9\n", "row 1, column h: h = 0.4 lies above"),
-    ("H,h,r\n0.3,0.2,1.2\n", "row 1, column r: r = 1.2 exceeds Rs"),
-    ("H,h,r\n0.3,0.2,0.9\n0.3,0.2,0.9\n", "row 2: the same (H, h, r) as row 1"),
-    ("H,h,r\n500,0.2,0.9\n", "row 1, column H: H/Rs = 500"),
-    ("H,h,r,sigma\n0.3,0.2,0.9,0.01\n0.3,0.1,0.95,\n", "row 2, column sigma: missing"),
-    ("H,h,r\n0.3,0.2,abc\n", "row 1, column r: not a number"),
+    ("H,h,r\n0.3,0.3,nan\n", "line 2, column r"),
+    ("H,h,r\n0.3,0.3,0.9\n0.3,0.2,inf\n", "line 3, column r"),
+    ("H,h,r\n0.3,-0.1,0.9\n", "line 2, column h: -0.1 is negative"),
+    ("H,h,r\n0.3,0.4,0.9\n", "line 2, column h: h = 0.4 lies above"),
+    ("H,h,r\n0.3,0.2,1.2\n", "line 2, column r: r = 1.2 exceeds Rs"),
+    ("# a comment\n\nH,h,r\n# another\n0.3,0.2,1.2\n", "line 5, column r: r = 1.2 exceeds Rs"),
+    ("H,h,r\n500,0.2,0.9\n", "line 2, column H: H/Rs = 500"),
+    ("H,h,r,sigma\n0.3,0.2,0.9,0.01\n0.3,0.1,0.95,\n", "line 3, column sigma: missing"),
+    ("H,h,r\n0.3,0.2,abc\n", "line 2, column r: not a number"),
+    ("# only a comment\n\n# and another\n", "no header"),
+    ("H,torque,r\n0.3,0.2,0.9\n", "line 2: a row is one kind"),
+    ("H,torque,sigma_torque\n0.3,0.2,0.01\n0.4,0.3,\n", "line 3, column sigma_torque: missing"),
 ])
 def test_a_bad_table_is_one_error_naming_its_row_and_column(tmp_path, text, words):
     path = _write(tmp_path, text)
     with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
-        eulag.compare(path)
-    out = run("compare", path)
-    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+        eulag.compare(path, density=1500, friction=0.6, length_unit=1e-3)
+    out = run("compare", path, "--density", "1500", "--friction", "0.6", "--length-unit", "mm")
+    errors = [line for line in out.stderr.splitlines() if not line.startswith("eulag: warning: ")]
+    assert out.returncode == 2 and len(errors) == 1 and errors[0].startswith("eulag: error: ")
+    assert "Traceback" not in out.stderr
 
 
 def test_fewer_rows_than_free_parameters_and_extra_columns(tmp_path):

@@ -29,11 +29,12 @@ from typing import Callable, Optional
 import numpy as np
 
 from eulag.data import predict as prediction
-from eulag.data.compare import UNITS, Row, chi2_p_value
+from eulag.data.compare import UNITS, Row, TorqueRow, _check_sigmas, cell_record, chi2_p_value, material, model_torques
+from eulag.model.results import STANDARD_GRAVITY
 from eulag.data.measurements import Source, read
 from eulag.model import SolveError
 
-_NAME = re.compile(r"^(wall_friction|surcharge|split_radius|layer_mu_(\d+)|layer_height_(\d+))$")
+_NAME = re.compile(r"^(wall_friction|surcharge|split_radius|friction|layer_mu_(\d+)|layer_height_(\d+))$")
 #: Richardson's base step, as a fraction of a parameter's scale.
 SENSITIVITY_STEP = 1e-3
 #: Grid points per free parameter in the global stage, by the number of free parameters.
@@ -58,7 +59,7 @@ def check_free(free, spec: prediction.CellSpec) -> tuple:
         m = _NAME.match(name)
         if not m:
             raise ValueError(f"free: unknown parameter {name!r} (choose from wall_friction, surcharge, "
-                             "split_radius, layer_mu_K, layer_height_K)")
+                             "split_radius, friction, layer_mu_K, layer_height_K)")
         k = m.group(2) or m.group(3)
         if k is not None and not 1 <= int(k) <= len(spec.layers):
             raise ValueError(f"free: {name} names interface {k}, but the cell has {len(spec.layers)} "
@@ -71,6 +72,8 @@ def check_free(free, spec: prediction.CellSpec) -> tuple:
 
 
 def value_of(spec, name):
+    if name == "friction":
+        raise ValueError("friction is a property of the material, not of the cell")
     if name == "wall_friction":
         return spec.wall_friction
     if name == "surcharge":
@@ -87,6 +90,8 @@ def with_values(spec, names, values) -> prediction.CellSpec:
     change = {}
     for name, v in zip(names, values):
         v = float(v)
+        if name == "friction":              # the material's, applied to the torques (_Model)
+            continue
         if name == "wall_friction":
             change["wall_friction"] = v
         elif name == "surcharge":
@@ -101,18 +106,18 @@ def with_values(spec, names, values) -> prediction.CellSpec:
 
 def default_bounds(spec, name, table):
     """The range a parameter is searched over unless given."""
-    if name == "wall_friction":
+    if name in ("wall_friction", "friction"):
         return (0.05, 2.0)
     if name == "surcharge":
         return (0.0, 2.0 * spec.Rs)
     if name == "split_radius":
-        return (float(np.max(table.r)) * 1.0000001, 1.5 * spec.Rs)
+        return ((float(np.max(table.r)) * 1.0000001 if len(table) else 0.5 * spec.Rs), 1.5 * spec.Rs)
     kind, k = name.rsplit("_", 1)
     k = int(k) - 1
     if kind == "layer_mu":
         return (0.1, 10.0)
     below = spec.layers[k - 1][0] if k > 0 else 0.0
-    above = spec.layers[k + 1][0] if k + 1 < len(spec.layers) else float(np.max(table.H))
+    above = spec.layers[k + 1][0] if k + 1 < len(spec.layers) else float(np.max(_all_heights(table)))
     gap = 1e-3 * (above - below)
     return (below + gap, above - gap)
 
@@ -143,6 +148,11 @@ class FitResult:
     at_bound: dict = dataclasses.field(default_factory=dict)
     #: {name: [lo, hi]}: the bounds searched, in the unit of each parameter
     bounds: dict = dataclasses.field(default_factory=dict)
+    #: the torque rows against the model at the optimum (:class:`eulag.data.compare.TorqueRow`)
+    torque_rows: tuple = ()
+    #: the cell fitted (its fixed parameters; the fitted ones are in ``params``) and the material
+    spec: Optional[prediction.CellSpec] = None
+    material: Optional[object] = None
 
     @property
     def note(self) -> str:
@@ -153,35 +163,53 @@ class FitResult:
         return {"units": dict(UNITS, wall_friction="1 (relative to the bottom layer's friction)",
                               layer_mu_K="1 (relative to the bottom layer's friction)",
                               layer_height_K="the unit of Rs", surcharge="the unit of Rs (a head of grains)",
-                              split_radius="the unit of Rs"),
+                              split_radius="the unit of Rs", friction="1 (the bottom layer's mu_1)"),
                 "params": self.params, "errors": self.errors, "correlation": self.correlation, "chi2": self.chi2,
                 "dof": self.dof, "p_value": self.p_value, "rows": [dataclasses.asdict(r) for r in self.rows],
                 "unidentified": self.unidentified, "profiles": self.profiles, "branch": self.branch,
                 "at_bound": self.at_bound, "bounds": self.bounds,
+                "cell": None if self.spec is None else cell_record(self.spec),
+                "material": None if self.material is None else dataclasses.asdict(self.material),
+                "torque_rows": [dataclasses.asdict(r) for r in self.torque_rows], "eulag": _version(),
                 "sigma_given": self.sigma_given, "note": self.note, "evaluations": self.evaluations,
                 "seconds": self.seconds}
 
 
-class _Model:
-    """The residuals of one table against the cell at parameter values, counted."""
+def _all_heights(table):
+    """The filling heights of every row, positions and torques."""
+    return np.concatenate([table.H, table.torques.H if table.torques is not None else np.zeros(0)])
 
-    def __init__(self, table, spec, names, branch, rtol):
-        self.table, self.spec, self.names, self.branch, self.rtol = table, spec, names, branch, rtol
-        self.sigma = table.sigma if table.sigma is not None else np.ones(len(table))
+
+class _Model:
+    """The residuals of one table (positions, then torques) against the cell at parameter values, counted."""
+
+    def __init__(self, table, spec, names, branch, rtol, mat=None):
+        self.table, self.spec, self.names, self.branch, self.rtol, self.mat = table, spec, names, branch, rtol, mat
+        T = table.torques
+        self.data = np.concatenate([table.r, T.torque if T is not None else np.zeros(0)])
+        self.sigma = np.concatenate([table.sigma if table.sigma is not None else np.ones(len(table)),
+                                     (T.sigma if T.sigma is not None else np.ones(len(T))) if T is not None
+                                     else np.zeros(0)])
+        self.friction = names.index("friction") if "friction" in names else None
         self.evaluations = 0
 
     def radii(self, theta):
+        """The model's value at every row (radii, then torques) and the kind of band each was matched to."""
         self.evaluations += 1
         spec = with_values(self.spec, self.names, theta)
-        radii, kinds, _ = prediction.predict(spec, self.table.H, self.table.h, self.branch, self.rtol)
-        return radii, kinds
+        heights = self.table.torques.H if self.table.torques is not None else ()
+        radii, kinds, found = prediction.predict(spec, self.table.H, self.table.h, self.branch, self.rtol,
+                                                 extra_heights=heights)
+        mu = None if self.friction is None else float(theta[self.friction])
+        torques, torque_kinds = model_torques(self.table, found, self.mat, mu)
+        return np.concatenate([radii, torques]), list(kinds) + list(torque_kinds)
 
     def residuals(self, theta):
         try:
-            radii, _ = self.radii(theta)
+            values, _ = self.radii(theta)
         except (SolveError, ValueError):
-            return np.full(len(self.table), 1e3)        # no band (or no cell) there: far off
-        return (self.table.r - radii) / self.sigma
+            return np.full(self.data.size, 1e3)        # no band (or no cell) there: far off
+        return (self.data - values) / self.sigma
 
 
 def sensitivities(model_radii: Callable, theta, scales, bounds) -> np.ndarray:
@@ -219,6 +247,7 @@ def check_bounds(name: str, lo, hi, table=None) -> tuple:
     numbers, lo < hi, inside the parameter's own range; the split radius's upper bound must let a
     band reach the largest measured r.  A ValueError naming ``bounds`` and the parameter."""
     floor = {"wall_friction": (0.0, False, "a wall friction mu_w > 0"),
+             "friction": (0.0, False, "a friction coefficient mu_1 > 0"),
              "surcharge": (0.0, True, "a surcharge head h0 >= 0"),
              "split_radius": (0.0, False, "a split radius Rs > 0")}
     if name.startswith("layer_mu_"):
@@ -228,7 +257,7 @@ def check_bounds(name: str, lo, hi, table=None) -> tuple:
     least, closed, what = floor[name]
     if lo < least or (lo == least and not closed):
         raise ValueError(f"bounds: {name} = {lo:.12g} .. {hi:.12g} reaches below {what}")
-    if name == "split_radius" and table is not None:
+    if name == "split_radius" and table is not None and len(table):
         slack = 3 * table.sigma if table.sigma is not None else np.zeros(len(table))
         reach = table.r - slack
         i = int(np.argmax(reach))
@@ -254,7 +283,8 @@ def _bounds_pair(name, value):
 def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(), inner_radius: float = 0.0,
         wall_friction: Optional[float] = None, branch: str = "global", bounds: Optional[dict] = None,
         rtol: Optional[float] = None, profile_points: int = 15,
-        progress: Optional[Callable[[str], None]] = None) -> FitResult:
+        progress: Optional[Callable[[str], None]] = None, density: Optional[float] = None,
+        friction: Optional[float] = None, length_unit=None, gravity: float = STANDARD_GRAVITY) -> FitResult:
     """Fit the ``free`` parameters of the cell to measured band positions (weighted least squares).
 
     Parameters
@@ -287,9 +317,14 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     layers = tuple(tuple(x) for x in layers)
     if wall_friction is None and inner_radius:
         wall_friction = 1.0
-    spec = prediction.CellSpec(Rs, surcharge, layers, inner_radius, wall_friction)
+    spec = prediction.CellSpec(prediction.check_spec_Rs(Rs), surcharge, layers, inner_radius, wall_friction)
     names = check_free(free, spec)
+    prediction.check_branch(branch, spec)
     table = read(data)
+    if "friction" in names and table.torques is None:
+        raise ValueError("free: friction is fixed by torque rows (columns H, torque), and the table has none")
+    mat = material(table, density, friction, length_unit, gravity, friction_free="friction" in names)
+    _check_sigmas(table)
     given = {} if bounds is None else {str(k).replace("-", "_"): v for k, v in bounds.items()}
     for name in given:
         if name not in names:
@@ -303,7 +338,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     spec.check()
     table.check_cell(box[names.index("split_radius")][1] if "split_radius" in names else spec.Rs,
                      n_free=len(names))
-    model = _Model(table, spec, names, branch, rtol)
+    model = _Model(table, spec, names, branch, rtol, mat)
 
     # global stage: a grid over the bounds (chi2 jumps where the least band changes kind)
     n_grid = GRID_POINTS.get(len(names), 3)
@@ -324,7 +359,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
         try:
             return -sensitivities(radii_only, theta, scales, box) / model.sigma[:, None]
         except (SolveError, ValueError):
-            return np.zeros((len(table), len(names)))
+            return np.zeros((table.rows, len(names)))
     say("local stage: least squares with Richardson sensitivities")
     lower, upper = np.array([b[0] for b in box]), np.array([b[1] for b in box])
     solution = least_squares(model.residuals, start, jac=jacobian, bounds=(lower, upper), x_scale=scales,
@@ -332,7 +367,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     theta = solution.x.copy()
     sens = sensitivities(radii_only, theta, scales, box)
     radii, kinds = model.radii(theta)
-    residual = (table.r - radii) / model.sigma
+    residual = (model.data - radii) / model.sigma
     # a parameter on its bound is reported there (lmfit's rule): the data would take it further out
     say("errors and identifiability")
     gradient = -2.0 * (residual / model.sigma) @ sens             # d chi2 / d theta
@@ -347,7 +382,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
             theta[j], at_bound[name] = hi, "upper"
     if at_bound:
         radii, kinds = model.radii(theta)
-        residual = (table.r - radii) / model.sigma
+        residual = (model.data - radii) / model.sigma
     chi2 = float(np.sum(residual ** 2))
 
     # errors from the sensitivities at the optimum; unidentified parameters get no number, and one on
@@ -362,7 +397,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     keep = [j for j, name in enumerate(names) if name not in {u["name"] for u in unidentified}]
     free_inside = [j for j in keep if names[j] not in at_bound]
     J = sens[:, free_inside] / model.sigma[:, None]
-    dof = len(table) - len(keep)
+    dof = table.rows - len(keep)
+    sigma_given = (table.sigma is not None or not len(table)) and (table.torques is None or table.torques.sigma is not None)
     errors, correlation = {}, {}
     if free_inside:
         u, s, vt = np.linalg.svd(J * scales[free_inside], full_matrices=False)
@@ -374,8 +410,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
             keep = [j for j in keep if j != worst]
             free_inside = [j for j in free_inside if j != worst]
             J = sens[:, free_inside] / model.sigma[:, None]
-            dof = len(table) - len(keep)
-    scale2 = chi2 / max(dof, 1) if table.sigma is None else 1.0
+            dof = table.rows - len(keep)
+    scale2 = chi2 / max(dof, 1) if not sigma_given else 1.0
     # the error of each parameter with the others held (for the profile's points near the optimum)
     conditional = {}
     for j in keep:
@@ -384,6 +420,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     if free_inside:
         info = J.T @ J
         cov = np.linalg.inv(info) * scale2
+        cov = 0.5 * (cov + cov.T)                                  # symmetric to the last bit
         err = np.sqrt(np.diag(cov))
         for a, ja in enumerate(free_inside):
             errors[names[ja]] = float(err[a])
@@ -412,14 +449,25 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
             interval[1] = float(box[j][1])
         profiles[names[j]] = {"values": values.tolist(), "chi2": curve, "interval": interval,
                               "one_sided": side is not None}
-    p = chi2_p_value(chi2, dof) if table.sigma is not None and dof > 0 else None
+    p = chi2_p_value(chi2, dof) if sigma_given and dof > 0 else None
     rows = tuple(Row(float(table.H[i]), float(table.h[i]), float(table.r[i]),
                      None if table.sigma is None else float(table.sigma[i]), float(radii[i]),
                      float(table.r[i] - radii[i]), float(residual[i]), kinds[i]) for i in range(len(table)))
+    n, T = len(table), table.torques
+    torque_rows = () if T is None else tuple(
+        TorqueRow(float(T.H[i]), float(T.torque[i]), None if T.sigma is None else float(T.sigma[i]),
+                  float(radii[n + i]), float(T.torque[i] - radii[n + i]), float(residual[n + i]), kinds[n + i])
+        for i in range(len(T)))
     return FitResult(params, errors, correlation, chi2, dof, p, rows, unidentified, profiles,
-                     {names[j]: sens[:, j].tolist() for j in range(len(names))}, table.sigma is not None,
+                     {names[j]: sens[:, j].tolist() for j in range(len(names))}, sigma_given,
                      model.evaluations, time.perf_counter() - t0, branch,
-                     {k: v for k, v in at_bound.items() if k in params}, {n: list(b) for n, b in zip(names, box)})
+                     {k: v for k, v in at_bound.items() if k in params}, {n: list(b) for n, b in zip(names, box)},
+                     torque_rows, spec, mat)
+
+
+def _version():
+    from eulag import __version__
+    return __version__
 
 
 def _unidentified_reason(spec, name, table, column, scale):
@@ -427,7 +475,7 @@ def _unidentified_reason(spec, name, table, column, scale):
     if name.startswith("layer_"):
         k = int(name.rsplit("_", 1)[1])
         height = spec.layers[k - 1][0]
-        if np.all(table.H <= height):
+        if np.all(_all_heights(table) <= height):
             return (f"interface {k} (at h = {height:.6g}) lies above every measured filling height, so no "
                     "measured cell has that layer")
     if np.max(np.abs(column)) * scale <= 1e-9 * spec.Rs:

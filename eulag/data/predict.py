@@ -56,9 +56,17 @@ class CellSpec:
              self.wall_friction)
 
 
-def check_branch(branch: str) -> str:
+def check_branch(branch: str, spec: Optional["CellSpec"] = None) -> str:
+    """The branch's name; with the cell, also that the cell can have that kind of band (a cell with
+    no cylinder has no wall band, a Couette cell no cupola on the axis)."""
     if not isinstance(branch, str) or branch not in BRANCHES:
         raise ValueError(f"branch must be one of {', '.join(BRANCHES)}, not {branch!r}")
+    if spec is not None and branch == "wall" and not spec.inner_radius:
+        raise ValueError("branch: a wall band ends on an inner cylinder, and this cell has none (give "
+                         "inner_radius, or another branch)")
+    if spec is not None and branch == "closed" and spec.inner_radius:
+        raise ValueError("branch: a Couette cell's bands end on its cylinder, not on the axis (branch 'wall', "
+                         "not 'closed')")
     return branch
 
 
@@ -96,17 +104,21 @@ def _follow(spec, heights, start, rtol):
     return out
 
 
-def bands(spec: CellSpec, heights, branch: str = "global", rtol: Optional[float] = None) -> dict:
-    """{H: the band of ``branch``} at each of the measured filling heights."""
+def bands(spec: CellSpec, heights, branch: str = "global", rtol: Optional[float] = None, progress=None) -> dict:
+    """{H: the band of ``branch``} at each of the measured filling heights (``progress(done, total)``
+    after each, where the branch is solved height by height)."""
     check_branch(branch)
     heights = sorted({float(H) for H in heights})
     if branch == "filling":
         return _follow(spec, heights, min(FILLING_START * spec.Rs, heights[0]), rtol)
     if branch == "emptying":
         return _follow(spec, heights[::-1], max(EMPTYING_START * spec.Rs, heights[-1]), rtol)
-    if branch == "global":
-        return {H: solvers.solve(spec.at(H), rtol=rtol) for H in heights}
-    return {H: stable_band(spec.at(H), branch, rtol) for H in heights}
+    out = {}
+    for i, H in enumerate(heights):
+        out[H] = solvers.solve(spec.at(H), rtol=rtol) if branch == "global" else stable_band(spec.at(H), branch, rtol)
+        if progress is not None:
+            progress(i + 1, len(heights))
+    return out
 
 
 def radius_on(band: Band, h: float) -> float:
@@ -126,10 +138,19 @@ def radii_on(band: Band, h) -> np.ndarray:
     return out
 
 
-def predict(spec: CellSpec, H, h, branch: str = "global", rtol: Optional[float] = None):
-    """(model radius at each row, the kind of band each row was compared with, {H: band})."""
+def check_spec_Rs(Rs) -> float:
+    """The split radius of a measured cell, checked first (a ValueError naming Rs, before any other
+    check can blame something else for it)."""
+    from eulag.model import check_Rs
+    return check_Rs(Rs)
+
+
+def predict(spec: CellSpec, H, h, branch: str = "global", rtol: Optional[float] = None, extra_heights=(),
+            progress=None):
+    """(model radius at each row, the kind of band each row was compared with, {H: band}); the bands
+    are found at the rows' heights and at ``extra_heights`` (a table's torque rows)."""
     H, h = np.asarray(H, dtype=float), np.asarray(h, dtype=float)
-    found = bands(spec, H, branch, rtol)
+    found = bands(spec, np.concatenate([H, np.asarray(extra_heights, dtype=float)]), branch, rtol, progress)
     radii = np.empty(H.shape)
     for height, band in found.items():
         rows = H == height

@@ -102,7 +102,7 @@ def bulk_from_surface(surface_data: Source, H: float, Rs: float, heights: int = 
     table = read(surface_data)
     if not np.all(table.surface):
         i = int(np.argmin(table.surface))
-        raise ValueError(f"row {i + 1}, column h: bulk_from_surface takes surface points (h = H), not h = "
+        raise ValueError(f"{table.place(i)}, column h: bulk_from_surface takes surface points (h = H), not h = "
                          f"{table.h[i]:.12g} below H = {table.H[i]:.12g}")
     table.check_cell(Rs)
     curve = SurfaceCurve(table.H / Rs, table.r / Rs, None if table.sigma is None else table.sigma / Rs)

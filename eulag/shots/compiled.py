@@ -432,21 +432,79 @@ COMPILE_SECONDS = 8
 
 
 def cache_folder():
-    """Where numba keeps this module's compiled kernels."""
-    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+    """Where numba keeps this module's compiled kernels: the first of its cache locators' folders
+    that holds a fresh index (``NUMBA_CACHE_DIR``, the package's ``__pycache__``, the user's cache
+    when site-packages is read-only), else the folder numba would write to."""
+    folders = _cache_folders()
+    return next((f for f in folders if _fresh_index(f, "_descend")), folders[0])
+
+
+def _cache_folders():
+    """numba's cache locators' folders for this file, in numba's order (numba.core.caching:
+    _UserProvidedCacheLocator, _InTreeCacheLocator, _UserWideCacheLocator)."""
+    import hashlib
+    here = os.path.dirname(os.path.abspath(__file__))
+    # numba's get_suitable_cache_subpath: the parent folder's name and a SHA-1 of its path
+    subpath = f"{os.path.basename(here)}_{hashlib.sha1(here.encode()).hexdigest()}"
+    folders = []
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(os.path.join(os.environ["NUMBA_CACHE_DIR"], subpath))
+    folders.append(os.path.join(here, "__pycache__"))
+    if sys.platform.startswith("linux") or sys.platform == "darwin":
+        base = (os.path.expanduser("~/Library/Caches") if sys.platform == "darwin" else
+                os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"))
+    else:
+        base = os.path.join(os.environ.get("LOCALAPPDATA", os.path.expanduser("~")), "numba", "Cache")
+    folders.append(os.path.join(base, "numba", subpath) if not base.endswith("Cache") else os.path.join(base, subpath))
+    return folders
+
+
+def _fresh_index(folder, name):
+    """Whether ``folder`` holds numba's index of kernel ``name`` for this source and this numba:
+    its version line is the installed numba's and its stamp the SHA-256 of this file's bytes (numba
+    0.68 keys the index by the source's content, not its time)."""
+    import hashlib
+    import pickle
+    from importlib import metadata
+    tag = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    try:
+        version = metadata.version("numba")
+    except metadata.PackageNotFoundError:
+        return False
+    with open(os.path.abspath(__file__), "rb") as f:
+        stamp = hashlib.sha256(f.read()).digest()
+    for index in glob.glob(os.path.join(folder, f"compiled.{name}-*.{tag}.nbi")):
+        try:
+            with open(index, "rb") as f:
+                if pickle.load(f) != version:
+                    continue
+                saved, overloads = pickle.loads(f.read())
+        except Exception:                  # unreadable or foreign: numba would not use it either
+            continue
+        if saved == stamp and overloads:
+            return True
+    return False
 
 
 def _cached():
-    """Whether numba's on-disk cache holds both kernels for this source and this Python (numba
-    keys its index by the source file's stamp; an index older than the source is stale)."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    tag = f"py{sys.version_info[0]}{sys.version_info[1]}"
-    source_time = os.path.getmtime(os.path.abspath(__file__))
-    for name in ("_descend", "_graph_integrate"):
-        index = glob.glob(os.path.join(here, "__pycache__", f"compiled.{name}-*.{tag}.nbi"))
-        if not index or max(os.path.getmtime(f) for f in index) < source_time:
-            return False
-    return True
+    """Whether numba's on-disk cache holds both kernels for this source, this numba and this Python,
+    in the folder numba will look in first that has them (never announcing a compilation that
+    will not happen)."""
+    return any(_fresh_index(folder, "_descend") and _fresh_index(folder, "_graph_integrate")
+               for folder in _cache_folders())
+
+
+#: No compile notice (the CLI's --quiet).
+QUIET = False
+#: Where the compile notice goes (the CLI sends it through its progress bar).
+say = None
+
+
+def _notice(text):
+    if say is not None:
+        say(text)
+    else:
+        print(text, file=sys.stderr, flush=True)
 
 
 def load():
@@ -457,9 +515,9 @@ def load():
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
-    if not _cached():
-        print(f"eulag: compiling the numba kernels once (about {COMPILE_SECONDS} s; cached on disk for later "
-              "runs; `eulag warm` does it ahead)", file=sys.stderr, flush=True)
+    if not _cached() and not QUIET:
+        _notice(f"eulag: compiling the numba kernels once (about {COMPILE_SECONDS} s; cached on disk for later "
+                "runs; `eulag warm` does it ahead)")
     import numba
     jit = numba.njit(cache=True, error_model="numpy")   # IEEE division, as numpy
     # the callees first: numba resolves a kernel's globals when it compiles it

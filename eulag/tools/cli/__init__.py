@@ -8,6 +8,7 @@ reports bad input as one line on stderr with exit status 2.
 from __future__ import annotations
 
 import sys
+import warnings
 
 from eulag import __version__
 from eulag.model import RATIO_MAX, RATIO_MIN, SolveError
@@ -173,15 +174,17 @@ def build_parser():
 
     cell_help = "the cell's split radius Rs, the unit of every length in the table (default 1)"
     for name, helptext, description in (
-            ("compare", "measured band positions against the model's bands",
+            ("compare", "measured band positions and torques against the model's bands",
              "Compare a table of measured band positions (CSV with a header: H, h, r and optionally sigma; "
-             "h empty or equal to H for a surface point; lengths in the unit of --Rs) with the model's "
-             "bands of the cell: each row's model radius, residual and normalised residual, the kind of "
-             "band, chi2, its degrees of freedom and p-value (without sigma the residuals are scaled by "
-             "their rms and no p-value is given)."),
+             "h empty or equal to H for a surface point; lengths in the unit of --Rs) and torques (rows with "
+             "H, torque in N m and optionally sigma_torque; they need --density, --friction and "
+             "--length-unit) with the model's bands of the cell: each row's model value, residual and "
+             "normalised residual, the kind of band, chi2, its degrees of freedom and p-value (without sigma "
+             "the residuals are scaled by their rms and no p-value is given)."),
             ("fit", "fit a cell's unknown parameters to measured band positions",
              "Fit the free parameters (--free, repeatable: wall-friction, layer_mu_K, layer_height_K for "
-             "interface K = 1, 2, ..., surcharge, split_radius) by weighted least squares: a grid over the "
+             "interface K = 1, 2, ..., surcharge, split_radius, and friction, the bulk's mu_1, which torque rows "
+             "fix) by weighted least squares: a grid over the "
              "bounds, then least squares with Richardson sensitivities; errors from the Jacobian, the "
              "correlation matrix, each parameter's chi2 profile, and the parameters the data cannot fix "
              "(reported, with the reason, and given no value).")):
@@ -200,6 +203,11 @@ def build_parser():
                        "emptied slowly")
         p.add_argument("--plot", metavar="FILE", help="the data over the model's bands (.png, .pdf or .svg)")
         p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the table")
+        add_material_flags(p, required=False, torque_rows=True)
+        p.add_argument("--surface-bulk-at", dest="surface_bulk_at", type=_number, default=None, metavar="H",
+                       help="the filling height of --plot's surface-bulk panel, in the unit of --Rs (a plain cell "
+                            "with 3 or more surface points; default: the bulk rows' filling height, else the "
+                            "middle surface height)")
         if name == "compare":
             p.add_argument("--csv", metavar="FILE", help="write the rows (H, h, r, sigma, model_r, residual, "
                            "normalised, kind; lengths in the unit of --Rs) as CSV")
@@ -211,8 +219,8 @@ def build_parser():
                            help="the range searched for a free parameter (repeatable; defaults: wall "
                                 "friction 0.05-2, layer friction 0.1-10, a layer height between its "
                                 "neighbours, surcharge 0-2 Rs, split radius from the largest r to 1.5 Rs)")
-            p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
             p.set_defaults(run=run_fit)
+        p.add_argument("--quiet", action="store_true", help="no progress bar and no compile notice on stderr")
 
     p = sub.add_parser("torque", help="the torque T(H) in N m that a rheometer driving the cell measures",
                        description=(
@@ -256,6 +264,10 @@ def build_parser():
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    common.write_through(f"eulag: warning: {message}")
+
+
 def main(argv=None):
     parser = build_parser()
     common.OWN_PROCESS = argv is None
@@ -265,7 +277,11 @@ def main(argv=None):
         _reject_repeated(argv)
         args = parser.parse_args(argv)
         common.QUIET = getattr(args, "quiet", False)
-        return args.run(args)
+        from eulag.shots import compiled
+        compiled.QUIET, compiled.say = common.QUIET, common.write_through
+        with warnings.catch_warnings():            # a warning is one line in the CLI's words, no source line
+            warnings.showwarning = _one_line_warning
+            return args.run(args)
     except UsageError as exc:
         message = str(exc)
         if message.startswith("argument COMMAND") or message.endswith("required: COMMAND"):

@@ -105,7 +105,18 @@ def _layer(text):
 
 
 def _progress(message):
-    print(f"eulag: {message}", file=sys.stderr, flush=True)
+    write_through(f"eulag: {message}")
+
+
+def write_through(text):
+    """A line on stderr that a progress bar on screen does not overwrite (tqdm.write where a bar may
+    be drawn)."""
+    if "tqdm" in sys.modules:
+        from tqdm import tqdm
+        tqdm.write(text, file=sys.stderr)
+        sys.stderr.flush()
+    else:
+        print(text, file=sys.stderr, flush=True)
 
 
 #: Set by --quiet: no progress bars.
@@ -113,12 +124,14 @@ QUIET = False
 
 
 @contextlib.contextmanager
-def progress_bar(what, total, unit):
+def progress_bar(what, total, unit, timed=True):
     """A tqdm bar on stderr (rate and time left), updated by the callback ``progress(i, n)`` it
-    yields; silent when stderr is not a terminal or with --quiet."""
+    yields; silent when stderr is not a terminal or with --quiet.  ``timed`` False: steps of unequal
+    length (a fit's stages), shown without a rate or a time left, which they would not predict."""
     from tqdm import tqdm
+    fmt = None if timed else "{desc}: {n_fmt}/{total_fmt} " + unit + "s [{elapsed}]"
     bar = tqdm(total=total, desc=f"eulag: {what}", unit=unit, file=sys.stderr, leave=False,
-               disable=True if QUIET else None, dynamic_ncols=True)
+               disable=True if QUIET else None, dynamic_ncols=True, bar_format=fmt)
 
     def progress(i, n):
         bar.total = n

@@ -271,8 +271,8 @@ def run_warm(args):
 
 def run_figures(args):
     out = output_dir(args.out, "out")
-    from eulag.tools.figures import write_all
-    with progress_bar("figures", 12, "figure") as progress:
+    from eulag.tools.figures import CAPTIONS, write_all
+    with progress_bar("figures", len(CAPTIONS), "figure") as progress:
         paths = write_all(out, progress=progress)
     for path in paths:
         print(path)

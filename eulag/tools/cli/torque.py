@@ -10,9 +10,11 @@ from eulag.tools.cli.common import _distinct_outputs, _number, _plot_path, _wall
 HEADER = ["H", "kind", "torque_Nm", "open_Nm", "closed_Nm", "wall_Nm"]
 
 
-def add_material_flags(p, required):
+def add_material_flags(p, required, torque_rows=False):
     """--density, --friction, --length-unit, --gravity (each with its unit)."""
     need = "" if required else " (with --friction and --length-unit: the torque in N m)"
+    if torque_rows:
+        need = " (needed, with --friction and --length-unit, by a table's torque rows)"
     p.add_argument("--density", type=_number, default=None, required=required, metavar="RHO",
                    help=f"bulk density of the grains, kg/m^3{need}")
     p.add_argument("--friction", type=_number, default=None, required=required, metavar="MU",

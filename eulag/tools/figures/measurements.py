@@ -26,7 +26,7 @@ def _plot_comparison(comparison, path, surface_bulk, transition_heights, fitted)
     rows = comparison.rows
     spec = comparison.spec
     Rs = spec.Rs
-    panels = 3 if surface_bulk is not None else 2
+    panels = (3 if surface_bulk is not None else 2) + (1 if comparison.torque_rows else 0)
     fig, axes = plt.subplots(1, panels, figsize=(4.2 * panels, 4.0), constrained_layout=True)
     heights = sorted({row.H for row in rows})
     colours = plt.cm.viridis(np.linspace(0.0, 0.9, max(len(heights), 1)))
@@ -40,7 +40,9 @@ def _plot_comparison(comparison, path, surface_bulk, transition_heights, fitted)
                         xerr=[row.sigma or 0.0 for row in mine], fmt="o", ms=3.5, color=colour, capsize=2)
     ax.set_xlabel("r (in the unit of $R_s$)")
     ax.set_ylabel("h")
-    ax.set_title("bulk: measured points on the model's bands", fontsize=9)
+    bulk_points = any(row.h < row.H for row in rows)
+    ax.set_title("bulk: measured points on the model's bands" if bulk_points else
+                 "bulk: the model's bands (no bulk point in the table)", fontsize=9)
     ax.legend(fontsize=7, frameon=False, loc="lower left")
     ax = axes[1]
     grid = np.linspace(0.02 * Rs, max(heights) * 1.1, 80)
@@ -89,11 +91,50 @@ def _plot_comparison(comparison, path, surface_bulk, transition_heights, fitted)
         ax.set_ylabel("h")
         ax.set_title(f"surface-bulk relation at H = {prof.H:.4g}", fontsize=9)
         ax.legend(fontsize=7, frameon=False, loc="lower left")
+    if comparison.torque_rows:
+        _torque_panel(axes[-1], comparison, transition_heights)
     if fitted:
         fig.suptitle(fitted, fontsize=9)
     fig.savefig(path, **_METADATA.get(pathlib.Path(path).suffix.lower(), {}))
     plt.close(fig)
     return path
+
+
+def _torque_panel(ax, comparison, transition_heights):
+    """The torque rows with their error bars over the model's T(H): the least band's, and each stable
+    branch's (dashed) where there are several."""
+    from eulag.scenes.torque import torque_curve
+    rows, spec, mat = comparison.torque_rows, comparison.spec, comparison.material
+    heights = [r.H for r in rows]
+    grid = np.linspace(0.5 * min(heights), 1.1 * max(heights), 60)
+    curve = torque_curve(grid, spec.Rs, surcharge=spec.surcharge, layers=spec.layers, inner_radius=spec.inner_radius,
+                         wall_friction=spec.wall_friction, density=mat.density, friction=mat.friction,
+                         length_unit=mat.length_unit, gravity=mat.gravity)
+    least = np.array([r.torque for r in curve.rows])
+    kinds = [r.kind for r in curve.rows]
+    for kind, colour in (("open", "tab:blue"), ("closed", "tab:red"), ("wall", "tab:green")):
+        values = np.array([next((t for k, _, t in r.minima if k == kind), np.nan) for r in curve.rows])
+        several = np.array([len(r.minima) > 1 for r in curve.rows])
+        if np.any(several & np.isfinite(values)):
+            ax.plot(grid, np.where(several, values, np.nan), color=colour, lw=0.9, ls="--",
+                    label=f"stable {kind} branch")
+    xs, ys = [grid[0]], [least[0]]
+    for i in range(1, grid.size):           # the least band changes kind at H*: a kink, not smoothed
+        if kinds[i] != kinds[i - 1] and curve.torque_at_H_star is not None:
+            xs.append(curve.marks["H_star"])
+            ys.append(curve.torque_at_H_star)
+        xs.append(grid[i])
+        ys.append(least[i])
+    ax.plot(xs, ys, color="k", lw=1.3, label="model T(H)")
+    ax.errorbar(heights, [r.torque for r in rows], yerr=[r.sigma_torque or 0.0 for r in rows], fmt="o", ms=3.5,
+                color="tab:purple", capsize=2, label="measured")
+    for label, H in transition_heights:
+        if grid[0] <= H <= grid[-1]:
+            ax.axvline(H, color="0.6", ls=":", lw=1)
+    ax.set_xlabel("H")
+    ax.set_ylabel("torque T (N m)")
+    ax.set_title(f"torque: rho = {mat.density:.4g} kg/m$^3$, $\\mu_1$ = {mat.friction:.4g}", fontsize=9)
+    ax.legend(fontsize=7, frameon=False, loc="upper left")
 
 
 def plot_profiles(result, path):
