@@ -24,7 +24,7 @@ The pipeline, one subpackage a stage (lower stages never import higher ones):
 ``eulag.branches``, ``eulag.couette`` and ``eulag.experiment`` are the scene modules under their
 short public names.
 """
-import importlib
+import importlib as _importlib
 
 from eulag.model import (
     RATIO_MAX,
@@ -57,11 +57,11 @@ _PUBLIC_MODULES = ("branches", "couette", "experiment")
 
 def __getattr__(name):
     if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        value = getattr(_importlib.import_module(f".{_LAZY[name]}", __name__), name)
         globals()[name] = value
         return value
     if name in _PUBLIC_MODULES:
-        return importlib.import_module(f"{__name__}.{name}")
+        return _importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

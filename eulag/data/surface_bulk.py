@@ -9,9 +9,11 @@ height H - h, so
 which fixes r(h) from f alone.  Here f is interpolated through a user's surface points
 (H_i, R_c,i) of one cell: a monotone piecewise-cubic (PCHIP) interpolant of R_c/R_s in H/R_s,
 which keeps the data's monotonicity (and is refused where the points are not monotone).  The
-uncertainty of f at x is the linear interpolation of the neighbouring points' sigma (R_c's sigma
-over R_s); the two values of f the relation uses (at H/R_s and at (H - h)/r) are taken as
-independent, and the error is carried to r(h) to first order.  A height h whose (H - h)/r falls
+points' sigmas are carried to r(h) to first order through both values of f the relation uses (at
+H/R_s and at (H - h)/r), which rest on the same points and so are correlated: dr/d f_k =
+-(r w_k((H - h)/r) - R_s w_k(H/R_s)) / (f(x) - x f'(x)), w_k(x) = d f(x)/d f_k the interpolant's
+sensitivity to point k, and var r = sum_k (dr/d f_k sigma_k/R_s)**2.  At h -> 0 the two uses meet
+and the error vanishes, as it must (r(0) = R_s).  A height h whose (H - h)/r falls
 outside the data's range of H/R_s is not inferred (the arrays stop there).
 """
 from __future__ import annotations
@@ -58,6 +60,7 @@ class SurfaceCurve:
                              f"{self.x[bad + 1]:.6g}); the surface-bulk relation needs a monotone R_c(H)")
         self._f = PchipInterpolator(self.x, self.f, extrapolate=False)
         self._df = self._f.derivative()
+        self._weights = None
 
     def __call__(self, x):
         # an end of the range met by rounding (x_hi (1 + eps)) is the end itself
@@ -72,10 +75,27 @@ class SurfaceCurve:
         """f'(x), of the same interpolant."""
         return float(self._df(x))
 
-    def error(self, x):
-        if self.f_err is None:
-            return 0.0
-        return float(np.interp(x, self.x, self.f_err))
+    def weights(self, x):
+        """d f(x) / d f_k for every point k: the interpolant's sensitivity to each value (PCHIP's
+        slopes depend on the data, so by central differences of the interpolant itself)."""
+        from scipy.interpolate import PchipInterpolator
+        if self._weights is None:
+            step = 1e-7 * max(1.0, float(np.max(np.abs(self.f))))
+            pairs = []
+            for k in range(self.f.size):
+                up, down = self.f.copy(), self.f.copy()
+                up[k] += step
+                down[k] -= step
+                pairs.append((PchipInterpolator(self.x, up, extrapolate=False),
+                              PchipInterpolator(self.x, down, extrapolate=False)))
+            self._weights = (pairs, step)
+        pairs, step = self._weights
+        x = self._clamped(x)
+        return np.array([(float(a(x)) - float(b(x))) / (2 * step) for a, b in pairs])
+
+    def _clamped(self, x):
+        span = 1e-12 * (self.x[-1] - self.x[0])
+        return min(max(x, self.x[0]), self.x[-1]) if self.x[0] - span <= x <= self.x[-1] + span else x
 
 
 def bulk_from_surface(surface_data: Source, H: float, Rs: float, heights: int = 60) -> BulkProfile:
@@ -128,9 +148,15 @@ def bulk_from_surface(surface_data: Source, H: float, Rs: float, heights: int = 
                 break
             r = brentq(g, lo, hi, xtol=1e-14 * Rs, rtol=1e-14)
             x = (H - h) / r
-            # dg/dr = f(x) - x f'(x); the two f values carry their own errors (independent)
+            # dg/dr = f(x) - x f'(x); both values of f rest on the same points (module docstring)
             slope = curve(x) - x * curve.slope(x)
-            err = math.hypot(Rs * curve.error(H / Rs), r * curve.error(x)) / abs(slope) if slope else math.inf
+            if curve.f_err is None:
+                err = 0.0
+            elif slope:
+                dr = -(r * curve.weights(x) - Rs * curve.weights(H / Rs)) / slope
+                err = float(np.sqrt(np.sum((dr * curve.f_err) ** 2)))
+            else:
+                err = math.inf
         hs.append(h)
         rs.append(r)
         errs.append(err)

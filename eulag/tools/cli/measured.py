@@ -48,7 +48,8 @@ def _transition_marks(spec):
     except Exception:                                  # the marks are a guide, not the figure's content
         return []
     if spec.inner_radius:
-        return [("H*", tr.H_star), ("H_open", tr.H_open)] + ([("H_fold", tr.H_fold)] if tr.H_fold else [])
+        return [("H*", tr.H_star), ("$H_{touch}$" if tr.open_ends == "touch" else "$H_{open}$", tr.H_open)] + (
+            [("$H_{fold}$", tr.H_fold)] if tr.H_fold else [])
     return [("H1", tr.H1), ("H*", tr.H_star), ("H2", tr.H2)]
 
 

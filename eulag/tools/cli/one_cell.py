@@ -285,6 +285,8 @@ def _phase_plots(tr, plot_path):
         plot_phase(tr, plot_path)
         if not tr.surcharge:        # Fig. 4 is the plain cell's; under a load FILE alone shows its branches
             plot_profiles_and_limits(_profiles_path(plot_path))
+            _progress(f"wrote {plot_path} (Fig. 5) and {_profiles_path(plot_path)} (Fig. 4: profiles, upper "
+                      "radius, cupola height)")
     return 0
 
 

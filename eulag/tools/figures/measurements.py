@@ -72,9 +72,13 @@ def _plot_comparison(comparison, path, surface_bulk, transition_heights, fitted)
                     label="measured")
     top = ax.get_ylim()[1]
     span = top - ax.get_ylim()[0]
+    left, right = ax.get_xlim()
     for i, (label, H) in enumerate(sorted(transition_heights, key=lambda x: x[1])):
         ax.axvline(H, color="0.6", ls=":", lw=1)
-        ax.text(H, top - 0.06 * span * i, f" {label}", fontsize=7, va="top", color="0.4")
+        # a label next to the right edge goes on the line's left, inside the frame
+        inside = H < left + 0.85 * (right - left)
+        ax.text(H, top - 0.06 * span * i, f" {label}" if inside else f"{label} ", fontsize=7, va="top",
+                ha="left" if inside else "right", color="0.4")
     ax.set_xlabel("H")
     ax.set_ylabel("$R_c$")
     ax.set_title("surface: $R_c$ against the filling height", fontsize=9)
