@@ -23,6 +23,7 @@ extensions = [
     "sphinxarg.ext",                # the CLI reference from the argparse parser
 ]
 myst_enable_extensions = ["dollarmath", "amsmath"]
+myst_heading_anchors = 3            # links to a page's section (measurements.md#torques)
 nb_execution_mode = "off"           # the notebook's outputs are committed (derivations/run_notebook.py)
 autodoc_member_order = "bysource"
 autodoc_default_options = {"members": True, "show-inheritance": False}
@@ -32,6 +33,8 @@ html_theme = "furo"
 html_title = f"eulag {release}"
 exclude_patterns = ["_build"]
 suppress_warnings = ["myst.header"]
+# no "smart" typography: the CLI reference's "--Rs" must stay two hyphens, to be copied and run
+smartquotes = False
 
 # The notebook lives in derivations/ (where its tests run it); the site renders a copy.
 _nb = ROOT / "derivations" / "derivation.ipynb"

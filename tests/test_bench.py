@@ -33,7 +33,7 @@ def test_quick_bench_writes_every_output(tmp_path):
     assert "eulag default: family (cached shots)" in summary and "ratio" in summary
     assert (tmp_path / "stability_map_loaded.png").stat().st_size > 1000
     assert (tmp_path / "stability_map_layered.png").stat().st_size > 1000
-    assert "Layered stability map" in summary and "Targets (issue 16):" in summary
+    assert "Layered stability map" in summary and "Targets (the scenes' speed, set for 0.3.0):" in summary
     assert "two-layer against solve_bvp" in summary and "layer map 10 x 10 (100 cells) on 2 workers" in summary
     layered = list(csv.reader(line for line in open(tmp_path / "stability_map_layered.csv")
                               if not line.startswith("#")))

@@ -218,13 +218,14 @@ class Band:
 
     def torque(self, density: float, friction: float, length_unit: float, gravity: float = STANDARD_GRAVITY) -> float:
         """The torque T in N m that the band transmits between the rotating and the resting part of
-        the cell (what a rheometer driving the cell measures), in the narrow-band sliding model:
+        the cell (what a rheometer driving the cell measures), in the narrow-band sliding model::
 
-            T = 2 pi g rho mu_1 D * length_unit**4,
+            T = 2 pi g rho mu_1 D length_unit^4,
 
-        D = int mu(h)/mu_1 r**2 sqrt(1 + r'**2) w(h) dh the band's :attr:`dissipation` (each layer's
+        with ``D = int mu(h)/mu_1 r^2 sqrt(1 + r'^2) w(h) dh`` the band's :attr:`dissipation` (each layer's
         friction relative to the bottom layer's, the load's head in the pressure head w, in a Couette
         cell the slip along the cylinder with mu_w), in the units of the cell to the fourth power.
+
 
         Parameters
         ----------

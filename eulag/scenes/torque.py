@@ -9,13 +9,13 @@ the transition's heights marked and, at H*, where the least band changes kind, t
 dT/dH: T is continuous there (the two minima dissipate equally) and its slope jumps.
 
 Each branch's slope at H* is read from its band without differentiating solves: at fixed R_s the
-envelope theorem (the band is stationary, its free end transversal) gives
+envelope theorem (the band is stationary, its free end transversal) gives::
 
-    dD/dH = int mu/mu_1 r**2 sqrt(1 + r'**2) dh  +  [mu r**2 sqrt(1 + r'**2) w] at h = H,
+    dD/dH = int mu/mu_1 r^2 sqrt(1 + r'^2) dh  +  [mu r^2 sqrt(1 + r'^2) w] at h = H,
 
 the second term the band's end on a loaded surface (w = h0 there; zero without a load, where the
 weight vanishes at the surface, and for a cupola, which does not reach it); in a Couette cell the
-slip along the cylinder adds mu_w R_i**2 (H - h_w).  :func:`dissipation_slope` evaluates it on the
+slip along the cylinder adds ``R_i^2 (int mu_w dh + mu_w h0)`` above the contact.  :func:`dissipation_slope` evaluates it on the
 band's dense profile; a test checks it against differences of solves.
 """
 from __future__ import annotations
@@ -62,8 +62,8 @@ class TorqueCurve:
     """T(H) of a cell: ``rows`` (:class:`TorqueRow`), the transition's heights ``marks`` ({name: H},
     the cell's unit), and at H* the slopes dT/dH of the branch below and above (N m per metre of
     filling, i.e. N) with their ``slope_jump``; None where the cell has no such transition.  The
-    cell (``Rs`` in its unit, the load, layers, cylinder) and the material (``density`` kg/m**3,
-    ``friction`` mu_1, ``length_unit`` m per unit, ``gravity`` m/s**2) are recorded."""
+    cell (``Rs`` in its unit, the load, layers, cylinder) and the material (``density`` kg/m^3,
+    ``friction`` mu_1, ``length_unit`` m per unit, ``gravity`` m/s^2) are recorded."""
     rows: tuple
     marks: dict
     torque_at_H_star: Optional[float]
@@ -134,8 +134,8 @@ def _friction_at(cell, h):
 
 
 def _wall_slip_slope(cell, h_w):
-    """d/dH at fixed contact h_w of the slip along the cylinder above it, R_i**2 int_{h_w}^{H}
-    mu_wall(h) (H + h0 - h) dh: R_i**2 (int_{h_w}^{H} mu_wall dh + mu_wall(H) h0)."""
+    """d/dH at fixed contact h_w of the slip along the cylinder above it, R_i^2 int_{h_w}^{H}
+    mu_wall(h) (H + h0 - h) dh: R_i^2 (int_{h_w}^{H} mu_wall dh + mu_wall(H) h0)."""
     edges = [h_w] + [h for h, _ in cell.layers if h_w < h < cell.H] + [cell.H]
     total = sum(cell.wall_mu(0.5 * (a + b)) * (b - a) for a, b in zip(edges, edges[1:]))
     total += cell.wall_mu(cell.H) * cell.surcharge

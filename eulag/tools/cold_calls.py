@@ -22,7 +22,7 @@ CALLS = {
     "two-layer": ["solve", "--H", "0.5", "--layer", "0.25:2"],
     "Couette": ["solve", "--H", "0.3", "--inner-radius", "0.5", "--wall-friction", "0.5"],
 }
-#: Targets (issue 27): the default's best over the bare import's best.
+#: Targets (a cold single call): the default's best over the bare import's best.
 TARGETS = {"plain": 1.3, "loaded": 1.6, "two-layer": 1.6, "Couette": 1.6}
 BARE = [sys.executable, "-c", "import numpy, scipy.integrate"]
 

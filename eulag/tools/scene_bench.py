@@ -7,7 +7,7 @@ in a process without its load's fold nodes) and the careful
 solve_bvp user of :mod:`eulag.tools.baselines` for the kind of the cell's least band (the strongest
 peer: it knows the kind, and of a cupola the layer of its apex), each the best of ``repeats``
 runs, side by side; the errors against
-the mpmath reference's own least band (:mod:`eulag.tools.reference`).  The targets are issue 16's.
+the mpmath reference's own least band (:mod:`eulag.tools.reference`).  The targets are the scenes' speed targets set for 0.3.0.
 """
 from __future__ import annotations
 
@@ -165,7 +165,7 @@ def report(two, three, loaded, map_run, fold=None):
     t3 = np.array([r[2] for r in three])
     rl = np.array([r[6] for r in loaded])
     el = max(r[3] for r in loaded)
-    lines += ["", "Targets (issue 16):",
+    lines += ["", "Targets (the scenes' speed, set for 0.3.0):",
               f"  two-layer solve: median {np.median(t2) * 1e3:.2f} ms (target <= {TARGET_TWO_MEDIAN * 1e3:g}), "
               f"largest {t2.max() * 1e3:.2f} ms (<= {TARGET_TWO_MAX * 1e3:g}): "
               f"{_verdict(np.median(t2) <= TARGET_TWO_MEDIAN and t2.max() <= TARGET_TWO_MAX)}",

@@ -160,7 +160,7 @@ def build_parser():
         "under a load and in two-layer cells, time warm eulag.solve against a tuned solve_bvp, "
         "time a 1000-point sweep against a solve_bvp loop, time each scene (two-layer, three-layer "
         "and loaded cells) against a careful solve_bvp user of its least band's kind and a 100 x 100 "
-        "layer map on 2 workers, and judge issue 16's targets. Writes work_precision.png/.svg, "
+        "layer map on 2 workers, and judge the speed targets (each named by what it measures). Writes work_precision.png/.svg, "
         "stability_map.png/.svg, stability_map_loaded.png/.svg, stability_map_layered.png/.svg, "
         "runs.csv, stability_map.csv, stability_map_loaded.csv, stability_map_layered.csv and "
         "summary.txt."))

@@ -80,10 +80,11 @@ def _window_inset(ax, curve, H, least, labels):
     below, above = inside & (H < star), inside & (H > star)
     inset.plot(np.append(H[below], star), 1e3 * np.append(least[below] - line(H[below]), 0.0), color="k", lw=1.5)
     inset.plot(np.insert(H[above], 0, star), 1e3 * np.insert(least[above] - line(H[above]), 0, 0.0), color="k", lw=1.5)
-    for name, value in curve.marks.items():
+    for i, (name, value) in enumerate(sorted(curve.marks.items(), key=lambda item: item[1])):
         inset.axvline(value, color="0.5", lw=0.6, ls=":")
-        inset.text(value, 1.0, labels.get(name, name), transform=inset.get_xaxis_transform(), ha="center",
-                   va="bottom", fontsize=6.5)
+        # neighbouring labels one above the other: H_fold and H* can lie close
+        inset.text(value, 1.0 + 0.13 * (i % 2), labels.get(name, name), transform=inset.get_xaxis_transform(),
+                   ha="center", va="bottom", fontsize=6.5)
     inset.set_ylabel("$T$ - line (mN m)", fontsize=6.5)
     inset.yaxis.set_label_position("right")
     inset.tick_params(labelsize=6)
