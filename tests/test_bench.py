@@ -72,3 +72,16 @@ def test_stability_map_counts_a_right_kind_with_wrong_numbers_as_wrong(monkeypat
                                (dataclasses.replace(truth[0], R_c=truth[0].R_c + 1e-4), "wrong, unreported")):
         monkeypatch.setattr(bench.solvers, "solve", lambda *a, returned=returned, **k: returned)
         assert bench.stability_map([0.72], ["family"], log=lambda m: None) == {"family": [expected]}
+
+
+def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced():
+    from eulag.tools import reading_bench
+    lines = reading_bench.run(quick=True, log=lambda text: None)
+    rows = [line.split() for line in lines[2:6]]
+    assert len(rows) == 4
+    for row in rows:
+        again, before, ratio, diff = float(row[-4]), float(row[-3]), float(row[-2].rstrip("x")), float(row[-1])
+        assert diff < 1e-12                      # the same radii as the brentq reading
+        assert ratio > 10 and before > again     # and much faster
+    assert any(line.startswith("  band.radius at 100 heights") for line in lines)
+    assert any("compare of 10,000 rows" in line for line in lines)

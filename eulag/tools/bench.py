@@ -496,7 +496,7 @@ def _sweep_section(quick):
 
 
 #: The bench's sections, in the order run; `eulag bench --only` picks some.
-SECTIONS = ("work-precision", "maps", "sweep", "scenes", "cold")
+SECTIONS = ("work-precision", "maps", "sweep", "scenes", "reading", "cold")
 
 
 def run(out="bench-out", quick=False, only=SECTIONS, quiet=False):
@@ -528,6 +528,11 @@ def run(out="bench-out", quick=False, only=SECTIONS, quiet=False):
     if "scenes" in only:
         _log("scenes against their solve_bvp baselines, and the layer map on 2 workers")
         lines += [""] + scene_bench.run(quick, log=_log)
+        bar.update()
+    if "reading" in only:
+        _log("reading bands, a large compare and the example fits")
+        from eulag.tools import reading_bench
+        lines += [""] + reading_bench.run(quick, log=_log)
         bar.update()
     if "cold" in only:
         _log("cold single calls in fresh processes against a bare numpy + scipy.integrate import")

@@ -167,7 +167,8 @@ def build_parser():
     p.add_argument("--quick", action="store_true", help="fewer settings and points")
     p.add_argument("--only", metavar="SECTIONS", default=None,
                    help="comma-separated sections to run, of work-precision, maps, sweep, scenes (each scene "
-                        "against its careful solve_bvp baseline) and cold (single calls in fresh processes "
+                        "against its careful solve_bvp baseline), reading (a band read at 100 heights, a compare "
+                        "of 100,000 rows, the example fits) and cold (single calls in fresh processes "
                         "against a bare numpy + scipy.integrate import); default all")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="output folder (default bench-out)")
     p.set_defaults(run=run_bench)

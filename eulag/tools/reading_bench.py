@@ -1,0 +1,110 @@
+"""The bench's reading section: what a band costs once it is found, on fresh cells of every scene.
+
+For each scene a cell the process has not solved (H moved by a fresh offset each run; the plain
+cell reads its cached scale-free trajectory, which is its design) is solved, then its band is read:
+the first ``band.h`` (which builds the dense profile, :mod:`eulag.model.profile`), ``band.radius``
+at 100 heights on that first call and again, and beside them the way a band was read before
+(a brentq per height on the band's dense curve, the peer this replaced).  Then a compare of
+100,000 rows at 5 filling heights, and the example fits (from ``examples/`` in a clone), each
+against its target, named by what it measures.
+"""
+from __future__ import annotations
+
+import pathlib
+import time
+
+import numpy as np
+
+#: The scenes: name -> (H, cell keyword arguments).
+SCENES = {"plain": (0.5, {}), "two layers (0.25, mu2 = 0.5)": (0.5, dict(layers=((0.25, 0.5),))),
+          "loaded (h0 = 0.5)": (0.3, dict(surcharge=0.5)),
+          "Couette (R_i = 0.6, mu_w = 0.5)": (0.5, dict(inner_radius=0.6, wall_friction=0.5))}
+TARGET_RADIUS_100, TARGET_FIRST_H, TARGET_COMPARE = 0.2e-3, 0.1e-3, 3.0
+TARGET_FITS = {"couette_wall_friction": 0.8, "two_layer_mu2": 1.2}
+FITS = {"couette_wall_friction": (["wall_friction"], dict(Rs=85.0, inner_radius=65.0)),
+        "two_layer_mu2": (["layer_mu_1"], dict(layers=((0.2, 1.0),)))}
+
+
+def _timed(f):
+    t0 = time.perf_counter()
+    value = f()
+    return time.perf_counter() - t0, value
+
+
+def brentq_reading(band, heights):
+    """The peer: r at each height by brentq on the band's own dense curve h(t) = target (what
+    ``Band.radius`` did before the dense profile: one root finding per height)."""
+    from scipy.optimize import brentq
+    curve = band._curve
+    grid = np.linspace(0.0, 1.0, 241)
+    h_grid = curve(grid)[1] * band.Rs
+    out = []
+    for target in heights:
+        i = int(np.clip(np.searchsorted(h_grid, target), 1, grid.size - 1))
+        f = lambda t: curve(t)[1] * band.Rs - target
+        a, b = grid[i - 1], grid[i]
+        fa, fb = f(a), f(b)
+        t = (a if abs(fa) <= abs(fb) else b) if fa * fb >= 0 else brentq(f, a, b, xtol=1e-15, rtol=1e-15)
+        out.append(curve(t)[0] * band.Rs)
+    return np.array(out)
+
+
+def run(quick=False, log=print, examples=None):
+    """The section's lines for summary.txt."""
+    import eulag
+    rng = np.random.default_rng(int(time.time() * 1e6) % 2**32)
+    lines = ["Reading a band (fresh cells; times in ms; 'before': a brentq per height on the band's dense curve):",
+             f"  {'scene':34s} {'solve':>8s} {'first h':>8s} {'r(100 h)':>9s} {'again':>8s} {'before':>9s} "
+             f"{'ratio':>7s} {'largest |r - before|':>21s}"]
+    worst_radius = worst_first = 0.0
+    for H, kwargs in SCENES.values():                          # numba's kernels loaded, numpy warm
+        eulag.solve(1.1 * H, **kwargs).radius(np.linspace(0.0, 0.5 * H, 10))
+    for name, (H, kwargs) in SCENES.items():
+        H = H * (1 + 1e-3 * rng.uniform(0.5, 1.0))           # a cell this process has not solved
+        t_solve, band = _timed(lambda: eulag.solve(H, **kwargs))
+        t_first, _ = _timed(lambda: band.h)
+        heights = np.linspace(0.0, 0.98 * band.h_top, 100)
+        fresh = eulag.solve(H * (1 + 1e-9), **kwargs)        # its profile not built yet
+        t_radius_first, _ = _timed(lambda: fresh.radius(heights))
+        t_radius, r = _timed(lambda: band.radius(heights))
+        t_before, r_before = _timed(lambda: brentq_reading(band, heights))
+        worst_radius, worst_first = max(worst_radius, t_radius), max(worst_first, t_first)
+        lines.append(f"  {name:34s} {t_solve * 1e3:8.2f} {t_first * 1e3:8.2f} {t_radius_first * 1e3:9.2f} "
+                     f"{t_radius * 1e3:8.3f} {t_before * 1e3:9.2f} {t_before / t_radius:6.0f}x "
+                     f"{np.max(np.abs(r - r_before)):21.1e}")
+    log("compare of 100,000 rows at 5 filling heights")
+    n = 20_000 if not quick else 2_000
+    H_rows = np.repeat([0.2, 0.3, 0.4, 0.5, 0.6], n)
+    bands = {H: eulag.solve(H) for H in np.unique(H_rows)}
+    h_rows = rng.uniform(0.0, 1.0, H_rows.size) * H_rows
+    from eulag.data.predict import radii_on
+    r_rows = np.concatenate([radii_on(bands[H], h_rows[H_rows == H]) for H in np.unique(H_rows)])
+    r_rows = r_rows + np.clip(rng.normal(0.0, 1e-3, H_rows.size), -3e-3, 3e-3)     # noise of sigma, within 3 sigma
+    t_compare, result = _timed(lambda: eulag.compare({"H": H_rows, "h": h_rows, "r": r_rows,
+                                                      "sigma": np.full(H_rows.size, 1e-3)}))
+    lines.append(f"  compare of {H_rows.size:,} rows at 5 filling heights: {t_compare:.2f} s "
+                 f"(chi2 = {result.chi2:.4g})")
+    fit_times = {}
+    folder = pathlib.Path(examples) if examples else pathlib.Path(__file__).resolve().parents[2] / "examples"
+    for name, (free, cell) in FITS.items():
+        path = folder / f"{name}.csv"
+        if quick or not path.exists():            # the quick run (and an installed package) fit nothing
+            continue
+        log(f"fit of {name}")
+        t_fit, fitted = _timed(lambda: eulag.fit(path, free, **cell))
+        fit_times[name] = (t_fit, fitted)
+        lines.append(f"  fit {name}: {t_fit:.2f} s ({fitted.evaluations} model evaluations; {free[0]} = "
+                     f"{fitted.params[free[0]]:.10g} +- {fitted.errors[free[0]]:.3g})")
+    verdict = lambda ok: "met" if ok else "NOT met"
+    lines += ["", "Targets (reading a band, compare and fits):",
+              f"  band.radius at 100 heights, largest over the scenes once the profile is built: "
+              f"{worst_radius * 1e3:.3f} ms (target <= {TARGET_RADIUS_100 * 1e3:g}): {verdict(worst_radius <= TARGET_RADIUS_100)}",
+              f"  the first band.h, largest over the scenes: {worst_first * 1e3:.2f} ms (target <= "
+              f"{TARGET_FIRST_H * 1e3:g}): {verdict(worst_first <= TARGET_FIRST_H)}"]
+    if not quick:
+        lines.append(f"  compare of 100,000 rows at 5 heights: {t_compare:.2f} s (target <= {TARGET_COMPARE:g}): "
+                     f"{verdict(t_compare <= TARGET_COMPARE)}")
+    for name, (t_fit, _) in fit_times.items():
+        lines.append(f"  fit {name}: {t_fit:.2f} s (target <= {TARGET_FITS[name]:g}): "
+                     f"{verdict(t_fit <= TARGET_FITS[name])}")
+    return lines
