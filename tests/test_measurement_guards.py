@@ -274,3 +274,80 @@ def test_the_compile_notice_follows_numbas_own_cache(tmp_path, monkeypatch):
         pickle.dump("0.1.0", f)
         f.write(pickle.dumps((stamp, {"a kernel": "file"})))
     assert not compiled._fresh_index(own, "_descend")
+
+
+# ----------------------------------------------------------------- the CLI's words, bars and notices
+
+def test_the_help_no_longer_says_only_H_over_Rs_matters():
+    out = run("--help")
+    text = " ".join(out.stdout.split())
+    assert "only H/Rs matters" not in text and "a load, layers and a cylinder add lengths of their own" in text
+
+
+def test_dir_of_eulag_shows_its_api_not_its_imports():
+    names = [n for n in dir(eulag) if not n.startswith("_")]
+    assert "importlib" not in names and {"solve", "extremals", "compare", "fit"} <= set(names)
+
+
+def test_phase_says_which_figures_it_wrote(tmp_path):
+    out = run("phase", "--plot", str(tmp_path / "fig5.png"))
+    assert out.returncode == 0
+    assert f"wrote {tmp_path / 'fig5.png'} (Fig. 5) and {tmp_path / 'fig5-profiles.png'} (Fig. 4" in out.stderr
+    assert (tmp_path / "fig5-profiles.png").stat().st_size > 1000
+
+
+def test_notices_go_through_the_progress_bar_and_the_fit_shows_no_time_left(monkeypatch):
+    import sys
+
+    from eulag.tools.cli import common
+    import tqdm
+    written = []
+    monkeypatch.setattr(tqdm.tqdm, "write", classmethod(lambda cls, text, file=None, **kw: written.append(text)))
+    common.write_through("eulag: compiling")
+    assert written == ["eulag: compiling"] and "tqdm" in sys.modules
+    seen = {}
+    real = tqdm.tqdm.__init__
+
+    def spy(self, *args, **kwargs):
+        seen.update(kwargs)
+        real(self, *args, **kwargs)
+    monkeypatch.setattr(tqdm.tqdm, "__init__", spy)
+    with common.progress_bar("fit", 5, "stage", timed=False):
+        pass
+    assert "remaining" not in seen["bar_format"] and "rate" not in seen["bar_format"]
+    assert "{elapsed}" in seen["bar_format"]
+    with common.progress_bar("figures", 14, "figure"):
+        pass
+    assert seen["bar_format"] is None and seen["total"] == 14
+
+
+def test_the_figures_bar_counts_every_figure(monkeypatch, tmp_path):
+    from eulag.tools import figures
+    from eulag.tools.cli import common, many_cells
+    totals = []
+    real = common.progress_bar
+
+    def spy(what, total, unit, timed=True):
+        totals.append(total)
+        return real(what, total, unit, timed)
+    monkeypatch.setattr(many_cells, "progress_bar", spy)
+    monkeypatch.setattr(figures, "write_all", lambda out, progress=None: [])
+    assert run("figures", "--out", str(tmp_path / "f"), "--quiet").returncode == 0
+    assert totals == [len(figures.CAPTIONS)]
+
+
+def test_the_couette_marks_are_mathtext_and_say_touch():
+    from eulag.data.predict import CellSpec
+    from eulag.tools.cli.measured import _transition_marks
+    marks = dict(_transition_marks(CellSpec(85.0, 0.0, (), 65.0, 0.6)))
+    assert "$H_{touch}$" in marks or "$H_{open}$" in marks
+    assert not any("_" in label and not label.startswith("$") for label in marks)
+
+
+def test_the_docs_keep_two_hyphens():
+    """Sphinx's smart quotes turned '--Rs' into an en dash 32 times in the CLI reference; off."""
+    text = (ROOT_DOCS / "conf.py").read_text()
+    assert "\nsmartquotes = False" in text
+
+
+ROOT_DOCS = __import__("pathlib").Path(__file__).resolve().parents[1] / "docs"
