@@ -101,7 +101,7 @@ def test_positions_and_torques_fit_both_frictions_with_an_honest_correlation():
     for name in ("friction", "wall_friction"):
         assert abs(result.params[name] - truth[name]) < 3 * result.errors[name]
     c = result.correlation
-    assert c["friction"]["friction"] == pytest.approx(1.0) and c["wall_friction"]["wall_friction"] == pytest.approx(1.0)
+    assert c["friction"]["friction"] == 1.0 and c["wall_friction"]["wall_friction"] == 1.0
     assert c["friction"]["wall_friction"] == c["wall_friction"]["friction"]
     rho, err = _independent_correlation((result.params["friction"], result.params["wall_friction"]))
     assert c["friction"]["wall_friction"] == pytest.approx(rho[0, 1], abs=1e-5)

@@ -424,7 +424,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
         err = np.sqrt(np.diag(cov))
         for a, ja in enumerate(free_inside):
             errors[names[ja]] = float(err[a])
-            correlation[names[ja]] = {names[jb]: float(cov[a, b] / (err[a] * err[b]))
+            correlation[names[ja]] = {names[jb]: 1.0 if a == b else float(cov[a, b] / (err[a] * err[b]))
                                       for b, jb in enumerate(free_inside)}
     params = {names[j]: float(theta[j]) for j in keep}
 

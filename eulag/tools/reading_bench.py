@@ -20,7 +20,7 @@ SCENES = {"plain": (0.5, {}), "two layers (0.25, mu2 = 0.5)": (0.5, dict(layers=
           "loaded (h0 = 0.5)": (0.3, dict(surcharge=0.5)),
           "Couette (R_i = 0.6, mu_w = 0.5)": (0.5, dict(inner_radius=0.6, wall_friction=0.5))}
 TARGET_RADIUS_100, TARGET_FIRST_H, TARGET_COMPARE = 0.2e-3, 0.1e-3, 3.0
-TARGET_FITS = {"couette_wall_friction": 0.8, "two_layer_mu2": 1.2}
+TARGET_FITS = {"couette_wall_friction": 0.8, "two_layer_mu2": 1.2, "two parameters (32 rows, 8 heights)": 6.0}
 FITS = {"couette_wall_friction": (["wall_friction"], dict(Rs=85.0, inner_radius=65.0)),
         "two_layer_mu2": (["layer_mu_1"], dict(layers=((0.2, 1.0),)))}
 
@@ -47,6 +47,18 @@ def brentq_reading(band, heights):
         t = (a if abs(fa) <= abs(fb) else b) if fa * fb >= 0 else brentq(f, a, b, xtol=1e-15, rtol=1e-15)
         out.append(curve(t)[0] * band.Rs)
     return np.array(out)
+
+
+def two_parameter_rows(rng):
+    """32 bulk points of a two-layer cell (mu_2 = 0.6 from h = 0.25) at 8 filling heights, the
+    model's radii plus noise of sigma 0.003 (a fresh draw each run)."""
+    import eulag
+    rows = []
+    for H in np.linspace(0.35, 0.7, 8):
+        band = eulag.solve(H, layers=((0.25, 0.6),))
+        for f in (0.2, 0.4, 0.6, 0.8):
+            rows.append((H, f * H, float(band.radius(f * H)) + rng.normal(0.0, 0.003), 0.003))
+    return rows
 
 
 def run(quick=False, log=print, examples=None):
@@ -95,6 +107,15 @@ def run(quick=False, log=print, examples=None):
         fit_times[name] = (t_fit, fitted)
         lines.append(f"  fit {name}: {t_fit:.2f} s ({fitted.evaluations} model evaluations; {free[0]} = "
                      f"{fitted.params[free[0]]:.10g} +- {fitted.errors[free[0]]:.3g})")
+    if not quick:
+        log("a two-parameter fit (a layer's friction and height) of 32 rows at 8 filling heights")
+        rows = two_parameter_rows(rng)
+        t_two, fitted = _timed(lambda: eulag.fit(rows, ["layer_mu_1", "layer_height_1"], layers=((0.3, 1.0),)))
+        fit_times["two parameters (32 rows, 8 heights)"] = (t_two, fitted)
+        lines.append(f"  fit of layer_mu_1 and layer_height_1 to 32 rows at 8 heights: {t_two:.2f} s "
+                     f"({fitted.evaluations} model evaluations; mu_2 = {fitted.params['layer_mu_1']:.6g} +- "
+                     f"{fitted.errors['layer_mu_1']:.2g}, h_1 = {fitted.params['layer_height_1']:.6g} +- "
+                     f"{fitted.errors['layer_height_1']:.2g}; truth 0.6 and 0.25)")
     verdict = lambda ok: "met" if ok else "NOT met"
     lines += ["", "Targets (reading a band, compare and fits):",
               f"  band.radius at 100 heights, largest over the scenes once the profile is built: "
