@@ -213,7 +213,8 @@ class FreeEndShot:
         """The Band (valid only when ended == 'foot' with residual ~ 0)."""
         cell, kind = self.cell, self.kind
         top_h = cell.H + cell.surcharge
-        if self.descent is not None and not self.dense:   # shot again, densely, when first drawn
+        if self.descent is not None and not self.dense and self.descent.trace is None:
+            # shot again, densely, when first drawn (a compiled shot kept its steps: read from them)
             curve = _LazyCurve(lambda: dataclasses.replace(self, dense=True).band(stats)._curve)
         else:
             pieces = refraction.stage_pieces(self.descent, top_h) if self.descent is not None else []

@@ -237,10 +237,13 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
 
 def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius, dense=False):
     """:func:`descend` by the compiled shot (:class:`eulag.shots.compiled.Shot`): the same end, D,
-    crossings and Morse count; no arc length; ``dense``: its steps kept (``trace``) for its profile."""
+    crossings and Morse count; no arc length; its steps kept (``trace``) for its profile, dense or
+    not (``dense`` is accepted for the numpy path's sake)."""
     corners = interfaces(cell)
+    # every accurate shot keeps its steps (a few hundred rows): the band it lands on is then read
+    # from them, never shot again for its profile
     shot, = compiled.shots(corners, cell.H + cell.surcharge, surface_head(cell), wall_radius(cell), y0, mu, rtol,
-                           to_radius=to_radius, stop_at=stop_at, dense=dense)
+                           to_radius=to_radius, stop_at=stop_at, dense=True)
     out = Descent(ended=shot.ended, y=list(shot.y), s_end=math.nan, dissipation=shot.dissipation, nfev=shot.nfev,
                   sign_changes=shot.sign_changes, trace=shot.trace)
     for k in range(len(corners)):
