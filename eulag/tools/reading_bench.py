@@ -61,6 +61,38 @@ def two_parameter_rows(rng):
     return rows
 
 
+def compiled_floor(solve, repeats=5):
+    """(seconds of the whole solve, seconds inside the compiled kernels, kernel calls), the least of
+    ``repeats`` fresh calls of ``solve()``: the kernels are wrapped by a timer for the measurement
+    (its own cost, a perf_counter pair a call, is in the whole solve's time, not the floor's)."""
+    from eulag.shots import compiled
+    compiled.load()
+    kernels = {"_descend_compiled": compiled._descend_compiled, "_graph_compiled": compiled._graph_compiled}
+    spent = [0.0, 0]
+
+    def timed(kernel):
+        def call(*args):
+            t0 = time.perf_counter()
+            out = kernel(*args)
+            spent[0] += time.perf_counter() - t0
+            spent[1] += 1
+            return out
+        return call
+    best = None
+    try:
+        for name, kernel in kernels.items():
+            setattr(compiled, name, timed(kernel))
+        for i in range(repeats):
+            spent[:] = [0.0, 0]
+            t_all, _ = _timed(lambda i=i: solve(i))
+            if best is None or t_all < best[0]:
+                best = (t_all, spent[0], spent[1])
+    finally:
+        for name, kernel in kernels.items():
+            setattr(compiled, name, kernel)
+    return best
+
+
 def run(quick=False, log=print, examples=None):
     """The section's lines for summary.txt."""
     import eulag
@@ -84,6 +116,16 @@ def run(quick=False, log=print, examples=None):
         lines.append(f"  {name:34s} {t_solve * 1e3:8.2f} {t_first * 1e3:8.2f} {t_radius_first * 1e3:9.2f} "
                      f"{t_radius * 1e3:8.3f} {t_before * 1e3:9.2f} {t_before / t_radius:6.0f}x "
                      f"{np.max(np.abs(r - r_before)):21.1e}")
+    lines += ["", "The compiled floor (each scene's fresh solve against the time inside the compiled kernels; least of 5):",
+              f"  {'scene':34s} {'solve ms':>9s} {'kernels ms':>11s} {'calls':>6s} {'ratio':>6s}"]
+    worst_floor = 0.0
+    for name, (H, kwargs) in SCENES.items():
+        if not kwargs:
+            continue                                   # the plain cell runs no kernel (its scale-free path)
+        offset = rng.uniform(0.1, 0.9)
+        t_all, t_kernels, calls = compiled_floor(lambda i: eulag.solve(H * (1 + 1e-3 * (offset + i)), **kwargs))
+        worst_floor = max(worst_floor, t_all / t_kernels)
+        lines.append(f"  {name:34s} {t_all * 1e3:9.2f} {t_kernels * 1e3:11.3f} {calls:6d} {t_all / t_kernels:5.1f}x")
     log("compare of 100,000 rows at 5 filling heights")
     n = 20_000 if not quick else 2_000
     H_rows = np.repeat([0.2, 0.3, 0.4, 0.5, 0.6], n)
@@ -117,7 +159,9 @@ def run(quick=False, log=print, examples=None):
                      f"{fitted.errors['layer_mu_1']:.2g}, h_1 = {fitted.params['layer_height_1']:.6g} +- "
                      f"{fitted.errors['layer_height_1']:.2g}; truth 0.6 and 0.25)")
     verdict = lambda ok: "met" if ok else "NOT met"
-    lines += ["", "Targets (reading a band, compare and fits):",
+    lines += ["", "Targets (reading a band, compare, fits and the solve's compiled floor):",
+              f"  every scene's solve over its compiled floor, largest: {worst_floor:.1f}x (target <= 2.5): "
+              f"{verdict(worst_floor <= 2.5)}",
               f"  band.radius at 100 heights, largest over the scenes once the profile is built: "
               f"{worst_radius * 1e3:.3f} ms (target <= {TARGET_RADIUS_100 * 1e3:g}): {verdict(worst_radius <= TARGET_RADIUS_100)}",
               f"  the first band.h, largest over the scenes: {worst_first * 1e3:.2f} ms (target <= "
