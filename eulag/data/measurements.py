@@ -292,19 +292,10 @@ def _from_rows(rows, source, where=()):
             raise ValueError(f"{place}, column h: h = {hi:.12g} lies above the filling height H = {Hi:.12g}")
         hi = min(hi, Hi)
         ri = _number(place, "r", row["r"])
-        si = None
+        si = _uncertainty(row, place, "sigma", "position") if has_sigma else None
         if has_sigma:
-            if _empty(row.get("sigma")):
-                raise ValueError(f"{place}, column sigma: missing (give every position row a sigma, or none)")
-            si = _number(place, "sigma", row["sigma"])
-            if si == 0:
-                raise ValueError(f"{place}, column sigma: an uncertainty must be positive")
             sigma.append(si)
-        key = (Hi, hi, ri, si)
-        if key in seen:
-            repeated.append(f"{place} repeats {seen[key]}")
-        else:
-            seen[key] = place
+        _remember(seen, (Hi, hi, ri, si), place, repeated)
         H.append(Hi)
         h.append(hi)
         r.append(ri)
@@ -315,6 +306,24 @@ def _from_rows(rows, source, where=()):
                       RepeatedRowsWarning, stacklevel=3)
     return Measurements(np.array(H), np.array(h), np.array(r), np.array(sigma) if has_sigma else None, source,
                         torques, tuple(kept))
+
+
+def _uncertainty(row, place, column, kind):
+    """A row's sigma in ``column``, where its kind's rows have sigmas: present and positive."""
+    if _empty(row.get(column)):
+        raise ValueError(f"{place}, column {column}: missing (give every {kind} row a {column}, or none)")
+    value = _number(place, column, row[column])
+    if value == 0:
+        raise ValueError(f"{place}, column {column}: an uncertainty must be positive")
+    return value
+
+
+def _remember(seen, key, place, repeated):
+    """Note a row that repeats an earlier one exactly (kept: a repeated measurement is data)."""
+    if key in seen:
+        repeated.append(f"{place} repeats {seen[key]}")
+    else:
+        seen[key] = place
 
 
 def _torques(rows, indices, places, repeated):
@@ -330,20 +339,10 @@ def _torques(rows, indices, places, repeated):
         Ti = _number(place, "torque", row["torque"])
         if Ti == 0:
             raise ValueError(f"{place}, column torque: a measured torque must be positive (N m)")
-        si = None
+        si = _uncertainty(row, place, "sigma_torque", "torque") if has_sigma else None
         if has_sigma:
-            if _empty(row.get("sigma_torque")):
-                raise ValueError(f"{place}, column sigma_torque: missing (give every torque row a sigma_torque, "
-                                 "or none)")
-            si = _number(place, "sigma_torque", row["sigma_torque"])
-            if si == 0:
-                raise ValueError(f"{place}, column sigma_torque: an uncertainty must be positive")
             sigma.append(si)
-        key = (Hi, Ti, si)
-        if key in seen:
-            repeated.append(f"{place} repeats {seen[key]}")
-        else:
-            seen[key] = place
+        _remember(seen, (Hi, Ti, si), place, repeated)
         H.append(Hi)
         T.append(Ti)
         where.append(place)
