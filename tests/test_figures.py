@@ -72,14 +72,14 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     from eulag.tools import figures
-    assert len(figures.CAPTIONS) == 13
+    assert len(figures.CAPTIONS) == 14
     for name in figures.CAPTIONS:
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
     head = (tmp_path / "couette_wall_friction.csv").read_text().splitlines()[0]
     assert head == "wall_friction,H_fold,H_star,H_open,H_touch,open_ends,order,fold_kind"
     index = (tmp_path / "index.md").read_text()
-    assert index.startswith("<!-- GENERATED") and index.count("![") == 13
+    assert index.startswith("<!-- GENERATED") and index.count("![") == len(figures.CAPTIONS)
     head = (tmp_path / "layer_phase_boundaries.csv").read_text().splitlines()
     assert head[0] == "H_over_Rs,mu_ratio,below,above,what,D_gap" and len(head) > 5
     for line in head[1:]:                  # the two candidates agree in D at each boundary point (an
