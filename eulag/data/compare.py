@@ -52,7 +52,7 @@ def material(table: Measurements, density, friction, length_unit, gravity=STANDA
     when the table has no torque rows."""
     if table.torques is None:
         return None
-    from eulag.scenes.torque import length_unit as unit_of
+    from eulag.model.results import length_unit as unit_of
     missing = [name for name, value in (("density", density), ("friction", friction), ("length_unit", length_unit))
                if value is None and not (name == "friction" and friction_free)]
     if missing:

@@ -31,6 +31,23 @@ def _positive(name, value):
     return value
 
 
+#: Metres in one unit of length, by name (the CLI's --length-unit).
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
+
+
+def length_unit(value) -> float:
+    """Metres per unit: a name of :data:`LENGTH_UNITS` or a positive number; ValueError naming ``length_unit``."""
+    if isinstance(value, str):
+        if value.strip() in LENGTH_UNITS:
+            return LENGTH_UNITS[value.strip()]
+        try:
+            value = float(value)
+        except ValueError:
+            raise ValueError(f"length_unit must be one of {', '.join(LENGTH_UNITS)} or metres per unit, "
+                             f"not {value!r}") from None
+    return _positive("length_unit", value)
+
+
 def _real_array(name, x):
     """x as a float array if it holds real numbers (not strings or bools); ValueError naming ``name``."""
     arr = np.asarray(x)

@@ -28,24 +28,8 @@ import numpy as np
 
 from eulag.methods import solvers
 from eulag.model import Cell, SolveError
-from eulag.model.results import STANDARD_GRAVITY, _positive
-
-#: Metres in one unit of length, by name (the CLI's --length-unit).
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
-
-
-def length_unit(value) -> float:
-    """Metres per unit: a name of :data:`LENGTH_UNITS` or a positive number; ValueError naming ``length_unit``."""
-    if isinstance(value, str):
-        if value.strip() in LENGTH_UNITS:
-            return LENGTH_UNITS[value.strip()]
-        try:
-            value = float(value)
-        except ValueError:
-            raise ValueError(f"length_unit must be one of {', '.join(LENGTH_UNITS)} or metres per unit, "
-                             f"not {value!r}") from None
-    return _positive("length_unit", value)
-
+from eulag.model.results import LENGTH_UNITS, STANDARD_GRAVITY, _positive, length_unit  # noqa: F401  (re-exported)
+from eulag.model.results import length_unit as length_unit_value
 
 @dataclasses.dataclass(frozen=True)
 class TorqueRow:
@@ -182,8 +166,6 @@ def torque_curve(H, Rs: float = 1.0, *, surcharge: float = 0.0, layers=(), inner
     return TorqueCurve(tuple(rows), marks, at_star, below, above, kinds, float(Rs), float(surcharge), layers,
                        float(inner_radius), wall_friction, rho, mu, unit, g)
 
-
-length_unit_value = length_unit
 
 
 def _transition(Rs, surcharge, layers, inner_radius, wall_friction, to_torque, unit):

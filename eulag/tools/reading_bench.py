@@ -139,7 +139,10 @@ def run(quick=False, log=print, examples=None):
     lines.append(f"  compare of {H_rows.size:,} rows at 5 filling heights: {t_compare:.2f} s "
                  f"(chi2 = {result.chi2:.4g})")
     fit_times = {}
-    folder = pathlib.Path(examples) if examples else pathlib.Path(__file__).resolve().parents[2] / "examples"
+    # the examples of a clone: beside the package, or in the folder the bench is run from
+    folders = [pathlib.Path(examples)] if examples else [pathlib.Path(__file__).resolve().parents[2] / "examples",
+                                                         pathlib.Path.cwd() / "examples"]
+    folder = next((f for f in folders if (f / "two_layer_mu2.csv").exists()), folders[0])
     for name, (free, cell) in FITS.items():
         path = folder / f"{name}.csv"
         if quick or not path.exists():            # the quick run (and an installed package) fit nothing

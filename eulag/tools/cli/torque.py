@@ -27,7 +27,7 @@ def add_material_flags(p, required, torque_rows=False):
 def material(args):
     """(density, friction, metres per unit, gravity) from the flags, or None where none is given;
     all three of --density, --friction, --length-unit or none (an error naming the missing ones)."""
-    from eulag.scenes.torque import length_unit
+    from eulag.model.results import length_unit
     given = {"--density": args.density, "--friction": args.friction, "--length-unit": args.length_unit}
     missing = [k for k, v in given.items() if v is None]
     if len(missing) == 3:
