@@ -183,7 +183,11 @@ class Band:
 
     def _profile(self):
         if "h" not in self._samples:
-            r, h = self._dense().point(np.linspace(0.0, 1.0, PROFILE_POINTS))
+            # the samples straight from the pieces (one evaluation each); radius() and point() build
+            # the dense profile when first asked, and agree with these to its tolerance, 1e-13
+            dense = self._samples.get("dense")
+            t = np.linspace(0.0, 1.0, PROFILE_POINTS)
+            r, h = dense.point(t) if dense is not None else self._curve(t)
             r, h = r * self.Rs, h * self.Rs
             r[0], h[0] = self.Rs, 0.0
             r[-1], h[-1] = {"open": (self.R_c, self.H), "wall": (self.R_c, self.h_top)}.get(
