@@ -2,8 +2,8 @@
 
 For each scene a cell the process has not solved (H moved by a fresh offset each run; the plain
 cell reads its cached scale-free trajectory, which is its design) is solved, then its band is read:
-the first ``band.h`` (which builds the dense profile, :mod:`eulag.model.profile`), ``band.radius``
-at 100 heights on that first call and again, and beside them the way a band was read before
+the first ``band.h`` (samples straight from the band's pieces), ``band.radius`` at 100 heights on
+a band's first call (which builds the dense profile, :mod:`eulag.model.profile`) and once it is built, and beside them the way a band was read before
 (a brentq per height on the band's dense curve, the peer this replaced).  Then a compare of
 100,000 rows at 5 filling heights, and the example fits (from ``examples/`` in a clone), each
 against its target, named by what it measures.
@@ -110,6 +110,7 @@ def run(quick=False, log=print, examples=None):
         heights = np.linspace(0.0, 0.98 * band.h_top, 100)
         fresh = eulag.solve(H * (1 + 1e-9), **kwargs)        # its profile not built yet
         t_radius_first, _ = _timed(lambda: fresh.radius(heights))
+        band.radius(heights[:1])                              # its profile built: the next call reads it
         t_radius, r = _timed(lambda: band.radius(heights))
         t_before, r_before = _timed(lambda: brentq_reading(band, heights))
         worst_radius, worst_first = max(worst_radius, t_radius), max(worst_first, t_first)
