@@ -29,7 +29,17 @@ from typing import Callable, Optional
 import numpy as np
 
 from eulag.data import predict as prediction
-from eulag.data.compare import UNITS, Row, TorqueRow, _check_sigmas, cell_record, chi2_p_value, material, model_torques
+from eulag.data.compare import (
+    UNITS,
+    Material,
+    Row,
+    TorqueRow,
+    _check_sigmas,
+    cell_record,
+    chi2_p_value,
+    material,
+    model_torques,
+)
 from eulag.model.results import STANDARD_GRAVITY
 from eulag.data.measurements import Source, read
 from eulag.model import SolveError
@@ -152,7 +162,7 @@ class FitResult:
     torque_rows: tuple = ()
     #: the cell fitted (its fixed parameters; the fitted ones are in ``params``) and the material
     spec: Optional[prediction.CellSpec] = None
-    material: Optional[object] = None
+    material: Optional[Material] = None
 
     @property
     def note(self) -> str:
@@ -332,7 +342,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     box = []
     for name in names:
         if name in given:
-            box.append(check_bounds(name, *_bounds_pair(name, given[name]), table))
+            lo, hi = _bounds_pair(name, given[name])
+            box.append(check_bounds(name, lo, hi, table))
         else:
             box.append(tuple(float(x) for x in default_bounds(spec, name, table)))
     spec.check()
@@ -442,13 +453,13 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
             t[j] = v
             curve.append(float(np.sum(model.residuals(t) ** 2)))
         interval = _crossings(values, np.array(curve), theta[j], chi2 + scale2)
-        side = at_bound.get(names[j])
-        if side == "lower":
+        on_bound = at_bound.get(names[j])
+        if on_bound == "lower":
             interval[0] = float(box[j][0])
-        elif side == "upper":
+        elif on_bound == "upper":
             interval[1] = float(box[j][1])
         profiles[names[j]] = {"values": values.tolist(), "chi2": curve, "interval": interval,
-                              "one_sided": side is not None}
+                              "one_sided": on_bound is not None}
     p = chi2_p_value(chi2, dof) if sigma_given and dof > 0 else None
     rows = tuple(Row(float(table.H[i]), float(table.h[i]), float(table.r[i]),
                      None if table.sigma is None else float(table.sigma[i]), float(radii[i]),
