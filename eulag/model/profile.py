@@ -147,14 +147,9 @@ class Profile:
         self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
         #: (height, radius where the band arrives from below) of each stretch along an interface
         self.flat = tuple(flat)
-        rising = self._h_hi > self._h_lo
-        #: The band is a graph r(h): its heights never fall and rise everywhere but on its stretches.
-        self.graph = bool(np.all(self._h_hi >= self._h_lo)) and bool(
-            np.all(rising | np.isin(np.arange(rising.size), self._flat_intervals())))
-        self._rising = np.nonzero(rising)[0]
-
-    def _flat_intervals(self):
-        return np.nonzero(self._h_hi == self._h_lo)[0]
+        #: The band is a graph r(h): its heights never fall (they stay level only along its stretches).
+        self.graph = bool(np.all(self._h_hi >= self._h_lo))
+        self._rising = np.nonzero(self._h_hi > self._h_lo)[0]
 
     def point(self, t):
         """(r, h) at curve parameters t in [0, 1] (arrays of t's shape)."""

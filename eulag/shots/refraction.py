@@ -180,7 +180,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
     if compiled.enabled():
-        return _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius, dense)
+        return _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius)
     out = Descent()
     # D = sum over layers of mu (D_end - D_start) = mu_last D_end + sum over corners of
     # (mu_above - mu_below) D_corner: exactly D_end for a shot that meets no interface
@@ -235,10 +235,9 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
         below = below[1:]
 
 
-def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius, dense=False):
+def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
     """:func:`descend` by the compiled shot (:class:`eulag.shots.compiled.Shot`): the same end, D,
-    crossings and Morse count; no arc length; its steps kept (``trace``) for its profile, dense or
-    not (``dense`` is accepted for the numpy path's sake)."""
+    crossings and Morse count; no arc length; its steps always kept (``trace``) for its profile."""
     corners = interfaces(cell)
     # every accurate shot keeps its steps (a few hundred rows): the band it lands on is then read
     # from them, never shot again for its profile
