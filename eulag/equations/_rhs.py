@@ -64,6 +64,54 @@ def arc_rhs_variational_into(y, out):
     out[6] = dphi*(-t0*t3 + t1*t2) + 2*dr*t1/t4 + dw*t0/w**2
 
 
+def arc_rhs_heads(s, y, P_w, g, dg):
+    """d/ds of (r, w, phi, D) for a pressure head P: P_w = P, g = P'/P, dg = g' at the state."""
+    r, w, phi, D = y
+    t0 = math.cos(phi)
+    t1 = math.sin(phi)
+    return [t0, -t1, -g*t0 - 2*t1/r, P_w*r**2]
+
+
+def arc_rhs_heads_variational(s, y, P_w, g, dg):
+    """The same with the variational equations (dg enters them)."""
+    r, w, phi, D, dr, dw, dphi = y
+    t0 = math.cos(phi)
+    t1 = math.sin(phi)
+    t2 = 2/r
+    t3 = r**2
+    return [t0, -t1, -g*t0 - t1*t2, P_w*t3, -dphi*t1, -dphi*t0, -dg*dw*t0 + dphi*(g*t1 - t0*t2) + 2*dr*t1/t3]
+
+
+def arc_rhs_heads_variational_many(y, P_w, g, dg):
+    """The same for many shots at once (the head terms arrays too)."""
+    r, w, phi, D, dr, dw, dphi = y
+    t0 = numpy.cos(phi)
+    t1 = numpy.sin(phi)
+    t2 = 2/r
+    t3 = r**2
+    return numpy.array([t0, -t1, -g*t0 - t1*t2, P_w*t3, -dphi*t1, -dphi*t0, -dg*dw*t0 + dphi*(g*t1 - t0*t2) + 2*dr*t1/t3])
+
+
+def arc_rhs_heads_variational_into(y, out, P_w, g, dg):
+    """The same written into ``out`` (7,) (compiled)."""
+    r = y[0]
+    phi = y[2]
+    dr = y[4]
+    dw = y[5]
+    dphi = y[6]
+    t0 = math.cos(phi)
+    t1 = math.sin(phi)
+    t2 = 2/r
+    t3 = r**2
+    out[0] = t0
+    out[1] = -t1
+    out[2] = -g*t0 - t1*t2
+    out[3] = P_w*t3
+    out[4] = -dphi*t1
+    out[5] = -dphi*t0
+    out[6] = -dg*dw*t0 + dphi*(g*t1 - t0*t2) + 2*dr*t1/t3
+
+
 def depth_graph_variational(w, y):
     """d/dw of (r, q = dr/dw, D, eta, eta_w): the band as a graph r(w) and its Jacobi field."""
     r, q, D, eta, eta_q = y

@@ -779,6 +779,23 @@ def generated_source(terms=SERIES_TERMS):
                           "The same as arc_rhs_variational, written into the array ``out`` (7,) (the compiled scan's).",
                           into=True)
 
+    # The same for any pressure head (eulag.equations.pressure): the head terms P_w, g = P'/P and
+    # dg = g' where the shot stands are arguments (eulag.model.heads evaluates them).
+    from eulag.equations import pressure
+    system = pressure.arc_length_system()
+    exprs_p = [system[k] for k in names]
+    _, variations_p = pressure.arc_variational_system()
+    heads = "P_w, g, dg"
+    lines += _emit_system("arc_rhs_heads", f"s, y, {heads}", "r, w, phi, D", exprs_p,
+                          "d/ds of (r, w, phi, D) for a pressure head P: P_w = P, g = P'/P, dg = g' at the state.")
+    lines += _emit_system("arc_rhs_heads_variational", f"s, y, {heads}", "r, w, phi, D, dr, dw, dphi",
+                          exprs_p + variations_p, "The same with the variational equations (dg enters them).")
+    lines += _emit_system("arc_rhs_heads_variational_many", f"y, {heads}", "r, w, phi, D, dr, dw, dphi",
+                          exprs_p + variations_p, "The same for many shots at once (the head terms arrays too).",
+                          numpy_arrays=True)
+    lines += _emit_system("arc_rhs_heads_variational_into", f"y, out, {heads}", "r, w, phi, D, dr, dw, dphi",
+                          exprs_p + variations_p, "The same written into ``out`` (7,) (compiled).", into=True)
+
     # The band as a graph r(w) with its Jacobi field: the loaded cell's fast path (regular surface).
     q, g = depth_equation()
     rr, qq, eta, etaq = sp.symbols("r q eta eta_q", real=True)

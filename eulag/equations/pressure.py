@@ -155,3 +155,57 @@ def apex_indicial_polynomial(pressure):
     lin = sp.diff(residual, eps).subs(eps, 0).subs(eta(rho), rho**sigma).doit()
     lead = sp.simplify(lin * rho ** (2 - sigma))
     return sp.factor(sp.simplify(sp.limit(lead, rho, 0).rewrite(sp.exp)))
+
+
+# ---------------------------------------------------------------- the arc-length system for any pressure
+
+#: The head terms a shot needs where it stands: the pressure head P, g = P'/P (P' = dP/dz) and
+#: dg = dg/dz.  They are the only place the pressure enters the arc-length system below.
+P_head, g_head, dg_head = sp.symbols("P_w g dg", real=True)
+phi = sp.Symbol("phi", real=True)
+w_geo = sp.Symbol("w", positive=True)        # the geometric coordinate h0 + z (the hydrostatic head)
+
+
+@functools.lru_cache(maxsize=None)
+def arc_length_curvature():
+    """d(phi)/ds for any pressure, from :func:`euler_lagrange_rhs` with r' = cot(phi),
+    ds = dh/sin(phi) and P' = g P: -cos(phi) g - 2 sin(phi)/r (the hydrostatic one has g = 1/w)."""
+    f, Ps, dPs = euler_lagrange_rhs()
+    f = f.subs(dPs, g_head * Ps).subs(p, sp.cos(phi) / sp.sin(phi))
+    return sp.expand(sp.simplify(-sp.sin(phi) ** 3 * f))
+
+
+def arc_length_system():
+    """The first-order system in arc length for the state (r, w, phi, D) with w = h0 + z, the
+    geometric depth coordinate of the hydrostatic system (so interfaces, the floor and the
+    wall keep their heads): the pressure enters through g = P'/P in the curvature and through P
+    in the dissipation r**2 P per unit length."""
+    return {"r": sp.cos(phi), "w": -sp.sin(phi), "phi": arc_length_curvature(), "D": r_**2 * P_head}
+
+
+def arc_variational_system():
+    """Variational equations of :func:`arc_length_system`: d/ds of (dr, dw, dphi), g a function of
+    w whose derivative is ``dg`` (w - h0 = z)."""
+    system = arc_length_system()
+    G = sp.Function("G")
+    state = [r_, w_geo, phi]
+    deltas = sp.symbols("dr dw dphi", real=True)
+    rows = []
+    for k in ("r", "w", "phi"):
+        e = system[k].subs(g_head, G(w_geo))
+        row = [sp.diff(e, v) for v in state]
+        rows.append([sp.simplify(c.subs(sp.Derivative(G(w_geo), w_geo), dg_head).subs(G(w_geo), g_head))
+                     for c in row])
+    return deltas, list(sp.Matrix(rows) * sp.Matrix(deltas))
+
+
+def janssen_terms_check():
+    """Janssen's head terms against :func:`janssen_head`: P, g = P'/P and dg = -g (1/lambda + g)
+    (the closed form :mod:`eulag.model.heads` evaluates, with P' = (1 - h0/lambda) e^(-z/lambda)):
+    each difference simplified, all zero."""
+    head = janssen_head()
+    g = sp.diff(head, z) / head
+    claimed_P = h0 * sp.exp(-z / lam) + lam * (1 - sp.exp(-z / lam))
+    claimed_g = (1 - h0 / lam) * sp.exp(-z / lam) / claimed_P
+    claimed_dg = -claimed_g * (1 / lam + claimed_g)
+    return [sp.simplify(head - claimed_P), sp.simplify(g - claimed_g), sp.simplify(sp.diff(g, z) - claimed_dg)]

@@ -99,9 +99,12 @@ def get_method(method, cell=None):
     return METHODS[method]()
 
 
-def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol):
-    cell = as_cell(H, Rs, surcharge, layers, inner_radius, wall_friction)
+def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol, janssen_length=None):
+    cell = as_cell(H, Rs, surcharge, layers, inner_radius, wall_friction, janssen_length)
     solver = get_method(method, cell)
+    if cell.has_janssen and solver.name != "reverse":
+        raise ValueError(f"method {solver.name!r} does not handle Janssen's pressure (janssen_length); "
+                         "the default, 'reverse', does")
     return cell, cell.unit(), solver, check_rtol(rtol, solver.default_rtol)
 
 
@@ -120,7 +123,7 @@ def _raise(solver, cell, rtol, results):
 
 def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
               inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
-              rtol: Optional[float] = None) -> list[Band]:
+              rtol: Optional[float] = None, janssen_length: Optional[float] = None) -> list[Band]:
     """Every extremal band of the cell, sorted by dissipation.
 
     Parameters
@@ -151,6 +154,10 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
         discretised D (one minimum, resolution from rtol).
     rtol : float, optional
         Relative tolerance of the integrator (default: the method's).
+    janssen_length : float, optional
+        lambda of Janssen's pressure rho g [lambda + (h0 - lambda) exp(-(H - h)/lambda)] in the
+        unit of Rs (0.25 <= lambda/Rs <= 1e4); None or inf, the default, is the hydrostatic
+        pressure.  Solved by ``reverse``, the default for such a cell.
 
     Returns
     -------
@@ -166,7 +173,8 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
     SolveError
         When the method finds no extremal or does not handle the cell.
     """
-    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol)
+    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol,
+                                        janssen_length)
     result = solver.extremals(unit, rtol)
     if not result.success or not result.bands:
         _raise(solver, cell, rtol, [("extremals", result)])
@@ -176,7 +184,7 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
 
 def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
           inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
-          rtol: Optional[float] = None) -> Band:
+          rtol: Optional[float] = None, janssen_length: Optional[float] = None) -> Band:
     """The band of least dissipation in the cell.
 
     It is a local minimum, so only the stable band of each kind is computed
@@ -195,7 +203,8 @@ def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, lay
     True
     """
     t0 = time.perf_counter()
-    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol)
+    cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol,
+                                        janssen_length)
     results = [(kind, solver.minimum(unit, kind, rtol)) for kind in possible_minima(unit)]
     minima = [r.bands[0] for _, r in results if r.success and r.bands]
     if not minima:

@@ -26,6 +26,8 @@ import math
 import numbers
 from typing import Optional
 
+from eulag.model import heads
+
 #: The largest inner cylinder, as a fraction of R_s (transitions and diagrams are tested up to it).
 INNER_RADIUS_MAX = 0.95
 #: H/R_s range over which eulag's answers are tested against the reference.
@@ -34,6 +36,9 @@ RATIO_MIN, RATIO_MAX = 1e-3, 100.0
 SURCHARGE_MAX = 10.0
 #: Most layers a cell may have (a solve's cost grows about linearly with them: 6 s at 50 on this machine).
 LAYERS_MAX = 100
+#: Janssen lengths lambda/R_s accepted (the bands are checked against an independent minimiser
+#: from lambda/R_s = 0.25 up; inf, or None, is the hydrostatic head).
+JANSSEN_MIN, JANSSEN_MAX = 0.25, 1e4
 #: R_s range for which D ~ R_s**4 stays a normal float.
 RS_MIN, RS_MAX = 1e-75, 1e75
 
@@ -123,6 +128,21 @@ def check_wall(inner_radius, wall_friction, Rs):
     return R_i, mu_w
 
 
+def check_janssen(janssen_length, Rs):
+    """lambda (None or inf: hydrostatic, returned as None), finite lambda/Rs in [JANSSEN_MIN, JANSSEN_MAX]."""
+    if janssen_length is None:
+        return None
+    lam = real_number("janssen_length", janssen_length)
+    if lam == math.inf:
+        return None
+    if not math.isfinite(lam) or lam <= 0:
+        raise ValueError(f"janssen_length must be a length > 0 (inf: hydrostatic), not {janssen_length!r}")
+    if not JANSSEN_MIN <= lam / Rs <= JANSSEN_MAX:
+        raise ValueError(f"janssen_length/Rs = {lam / Rs:.12g} is outside the supported range "
+                         f"[{JANSSEN_MIN:g}, {JANSSEN_MAX:g}] (inf, the default, is the hydrostatic head)")
+    return lam
+
+
 def check_layers(layers, H):
     """A tuple of (height, mu) pairs, heights strictly increasing inside (0, H), mu finite > 0."""
     if isinstance(layers, (set, frozenset, dict, str, bytes)):
@@ -177,6 +197,10 @@ class Cell:
     wall_friction : float
         mu_w, the friction of the grains on the cylinder relative to the bottom
         layer's 1; required with ``inner_radius`` > 0, and only then.
+    janssen_length : float, optional
+        lambda of Janssen's pressure p = rho g [lambda + (h0 - lambda) exp(-(H - h)/lambda)], a
+        length in the unit of Rs (lambda = R_w/(2 K mu_wall) for a container of radius R_w);
+        None or inf (the default) is the hydrostatic pressure rho g (H + h0 - h).
 
     Notes
     -----
@@ -191,6 +215,7 @@ class Cell:
     layers: tuple = ()
     inner_radius: float = 0.0
     wall_friction: Optional[float] = None
+    janssen_length: Optional[float] = None
 
     def __post_init__(self):
         H = check_positive("H", self.H)
@@ -207,6 +232,7 @@ class Cell:
         R_i, mu_w = check_wall(self.inner_radius, self.wall_friction, Rs)
         object.__setattr__(self, "inner_radius", R_i)
         object.__setattr__(self, "wall_friction", mu_w)
+        object.__setattr__(self, "janssen_length", check_janssen(self.janssen_length, Rs))
 
     @property
     def ratio(self) -> float:
@@ -218,7 +244,7 @@ class Cell:
         """A plain unit cell past RATIO_MAX, for internal use only (the cached family reaches it)."""
         cell = object.__new__(cls)
         for name, value in (("H", float(H)), ("Rs", 1.0), ("surcharge", 0.0), ("layers", ()),
-                            ("inner_radius", 0.0), ("wall_friction", None)):
+                            ("inner_radius", 0.0), ("wall_friction", None), ("janssen_length", None)):
             object.__setattr__(cell, name, value)
         return cell
 
@@ -229,8 +255,24 @@ class Cell:
 
     @property
     def is_plain(self) -> bool:
-        """No surcharge, no layers and no inner cylinder: the paper's cell."""
-        return self.surcharge == 0.0 and not self.has_friction_layers and not self.has_wall
+        """No surcharge, no layers, no inner cylinder, hydrostatic pressure: the paper's cell."""
+        return (self.surcharge == 0.0 and not self.has_friction_layers and not self.has_wall
+                and self.janssen_length is None)
+
+    @property
+    def has_janssen(self) -> bool:
+        """Janssen's pressure (a finite janssen_length) instead of the hydrostatic head."""
+        return self.janssen_length is not None
+
+    @property
+    def pressure(self):
+        """The pressure as the shots take it (:mod:`eulag.model.heads`): (kappa, h0), kappa =
+        1/lambda (0 for the hydrostatic head)."""
+        return (0.0 if self.janssen_length is None else 1.0 / self.janssen_length, self.surcharge)
+
+    def pressure_head(self, h: float) -> float:
+        """The pressure over rho g at height h: H + h0 - h, or Janssen's head."""
+        return heads.janssen_head(self.head(h), *self.pressure)
 
     @property
     def has_wall(self) -> bool:
@@ -249,13 +291,17 @@ class Cell:
         return min(self.wall_friction, self.mu(h))
 
     def wall_cost(self, h_w: float) -> float:
-        """R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) (H + h0 - h) dh: the slip above a contact at h_w."""
+        """R_i**2 integral_{h_w}^{H} min(mu_w, mu(h)) P(h) dh: the slip above a contact at h_w (P the
+        pressure head, H + h0 - h when hydrostatic)."""
         edges = [h_w] + [h for h, _ in self.layers if h_w < h < self.H] + [self.H]
         total = 0.0
         for a, b in zip(edges, edges[1:]):
             # integral of (H + h0 - h) over [a, b], in heads (no cancellation near the surface)
             wa, wb = self.head(a), self.head(b)
-            total += self.wall_mu(0.5 * (a + b)) * 0.5 * (wa - wb) * (wa + wb)
+            if self.janssen_length is None:
+                total += self.wall_mu(0.5 * (a + b)) * 0.5 * (wa - wb) * (wa + wb)
+            else:
+                total += self.wall_mu(0.5 * (a + b)) * heads.janssen_head_integral(wb, wa, *self.pressure)
         return self.inner_radius ** 2 * total
 
     @property
@@ -270,7 +316,8 @@ class Cell:
             return ("H/Rs",)
         names = ["H/Rs"] + (["h0/Rs"] if self.surcharge else [])
         names += [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))]
-        return tuple(names + (["Ri/Rs, mu_w"] if self.has_wall else []))
+        names += ["Ri/Rs, mu_w"] if self.has_wall else []
+        return tuple(names + (["lambda/Rs"] if self.has_janssen else []))
 
     def unit(self) -> Cell:
         """The same cell with R_s = 1 (where solvers work)."""
@@ -282,7 +329,8 @@ class Cell:
         """The same cell with slip radius Rs (every length times Rs/self.Rs)."""
         f = Rs / self.Rs
         return Cell(self.H * f, Rs, self.surcharge * f, tuple((h * f, m) for h, m in self.layers),
-                    self.inner_radius * f, self.wall_friction)
+                    self.inner_radius * f, self.wall_friction,
+                    None if self.janssen_length is None else self.janssen_length * f)
 
     def head(self, h: float) -> float:
         """Pressure head H + h0 - h (the variable w of the equations)."""
@@ -304,16 +352,18 @@ class Cell:
             parts.append(f"layer mu = {friction:.12g} from h = {height:.12g}")
         if self.has_wall:
             parts.append(f"inner cylinder Ri = {self.inner_radius:.12g} with wall friction {self.wall_friction:.12g}")
+        if self.has_janssen:
+            parts.append(f"Janssen length {self.janssen_length:.12g}")
         return ", ".join(parts)
 
 
-def as_cell(H, Rs=1.0, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None):
+def as_cell(H, Rs=1.0, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, janssen_length=None):
     """A Cell from either a Cell or its parameters."""
     if isinstance(H, Cell):
-        if (Rs, surcharge, layers, inner_radius, wall_friction) != (1.0, 0.0, (), 0.0, None):
+        if (Rs, surcharge, layers, inner_radius, wall_friction, janssen_length) != (1.0, 0.0, (), 0.0, None, None):
             raise ValueError("pass either a Cell or its parameters, not both")
         return H
-    return Cell(H, Rs, surcharge, layers, inner_radius, wall_friction)
+    return Cell(H, Rs, surcharge, layers, inner_radius, wall_friction, janssen_length)
 
 
 def check_cell(H, Rs):

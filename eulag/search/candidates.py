@@ -168,7 +168,7 @@ class _Scan:
         (the head alone enters the equation), so it is read off that shot down to the first
         interface below the free end, and only the pieces below are integrated."""
         starts, direct, rest = [], [], []
-        if self.cell.surcharge == 0.0 and self.corners and kind != "wall":
+        if self.cell.surcharge == 0.0 and self.corners and kind != "wall" and not self.cell.has_janssen:
             starts, rest = family_starts(self.cell, kind, np.asarray(params, dtype=float), self.corners)
         else:
             rest = params
@@ -557,7 +557,7 @@ def _quick(cell, key, scan, rtol, count):
             count(got.nfev)
             if got.ended != "stopped":
                 return None
-            c, slope = refraction.stop_cos_and_slope(got.y)
+            c, slope = refraction.stop_cos_and_slope(got.y, cell.pressure)
             return float(c) - mu_bj / mu_aj, float(slope)
         got = free_end(name[len("upper-"):], p, stop_at=w_k)
         if isinstance(got, FreeEndShot):               # all on the series: it meets no interface
@@ -565,6 +565,6 @@ def _quick(cell, key, scan, rtol, count):
         count(got.nfev)
         if got.ended != "stopped":
             return None
-        c, slope = refraction.stop_cos_and_slope(got.y)
+        c, slope = refraction.stop_cos_and_slope(got.y, cell.pressure)
         return float(c) - mu_b / mu_a, float(slope)
     return quick

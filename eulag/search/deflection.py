@@ -69,7 +69,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from eulag.equations import _rhs
-from eulag.model import Crossing, Segment
+from eulag.model import Crossing, Segment, heads
 from eulag.shots import refraction
 from eulag.shots.common import PiecewiseCurve, _LazyCurve, make_band
 from eulag.shots.free_ends import contact_angle
@@ -93,7 +93,7 @@ class LowerShot:
             self.slope = float(refraction.foot_slope(y))
         elif d.ended == "stopped" and stop_at is not None:
             _, _, mu_b, mu_a = next(c for c in refraction.interfaces(cell) if c[0] == stop_at)
-            c, slope = refraction.stop_cos_and_slope(d.y)
+            c, slope = refraction.stop_cos_and_slope(d.y, cell.pressure)
             self.residual, self.slope = float(c) - mu_b / mu_a, float(slope)
 
     @property
@@ -105,22 +105,28 @@ class LowerShot:
         return LowerShot(cell, self.w_start, self.mu_start, self.param, rtol, dense=dense, stop_at=self.stop_at)
 
 
-def upper_boundary_excess(y, w_k, mu_b, mu_a):
+def upper_boundary_excess(y, w_k, mu_b, mu_a, pressure=heads.HYDROSTATIC):
     """rho - sigma at the interface for the end state ``y`` (its Jacobi field in columns 4-6) of a
     piece whose lower end slides along the interface: > 0 adds one to that piece's index (see the
-    module docstring)."""
+    module docstring).  ``pressure``: the cell's (kappa, h0) (:mod:`eulag.model.heads`)."""
     r, w, phi, _, dr, dw, dphi = (float(v) for v in y[:7])
     p = math.cos(phi) / math.sin(phi)                       # r' = dr/dh of the graph r(h)
     q = 1.0 + p * p
-    r_pp = _rhs.open_graph_regular(w, r, -p) + p / w         # r'' = r_ww, with r_w = -p (generated)
+    if pressure[0] == 0.0:
+        r_pp = _rhs.open_graph_regular(w, r, -p) + p / w     # r'' = r_ww, with r_w = -p (generated)
+        head, head_k = w, w_k
+    else:                                                  # r'' = (1 + p**2)(2/r + g p), g = P'/P
+        head, g, _ = heads.janssen_terms(w, *pressure)
+        head_k = heads.janssen_head(w_k, *pressure)
+        r_pp = q * (2.0 / r + g * p)
     eta = dr + p * dw                                      # the variation of r at fixed h
     eta_h = -dphi / math.sin(phi) ** 2 + r_pp * dw          # and of r'
-    P = mu_a * r * r * w / q ** 1.5
-    sigma = -2.0 * mu_b * w_k * r - 2.0 * mu_a * r * w * p / math.sqrt(q)    # S'' - L_rp
+    P = mu_a * r * r * head / q ** 1.5
+    sigma = -2.0 * mu_b * head_k * r - 2.0 * mu_a * r * head * p / math.sqrt(q)    # S'' - L_rp
     return P * eta_h / eta - sigma
 
 
-def morse_index(stretches, lower, middles, upper):
+def morse_index(stretches, lower, middles, upper, pressure=heads.HYDROSTATIC):
     """The index of a deflected band's second variation on the critical cone (module docstring):
     the lower piece's conjugate count; for every piece whose lower end slides along a stretch (a
     middle piece, the upper piece) its own count and one more if the Riccati quotient at that end
@@ -129,7 +135,7 @@ def morse_index(stretches, lower, middles, upper):
     for (w_k, _, mu_b, mu_a), piece in zip(stretches, list(middles) + [upper]):
         if piece is not None:
             index += piece.descent.morse_sign_changes()
-            index += int(upper_boundary_excess(piece.descent.y, w_k, mu_b, mu_a) > 0)
+            index += int(upper_boundary_excess(piece.descent.y, w_k, mu_b, mu_a, pressure) > 0)
     return index
 
 
@@ -182,7 +188,7 @@ def assemble(cell, stretches, lower, middles, upper, rtol, stats):
         R_c, deficit = cell.inner_radius, 1.0 - cell.inner_radius
     else:
         R_c, deficit = 0.0, 1.0
-    band = make_band(cell, kind, R_c, h_top, D, deficit, morse_index(stretches, lower, middles, upper),
+    band = make_band(cell, kind, R_c, h_top, D, deficit, morse_index(stretches, lower, middles, upper, cell.pressure),
                      _LazyCurve(profile), stats)
     if kind == "wall":
         # a lid meets the cylinder along the interface (horizontally); an upper piece at its junction angle

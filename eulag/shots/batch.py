@@ -24,7 +24,7 @@ import dataclasses
 
 import numpy as np
 
-from eulag.equations import _rhs
+from eulag.equations import pressure_rhs
 from eulag.shots import compiled
 from eulag.shots.refraction import foot_slope, interfaces, jump, stop_cos_and_slope, surface_head, wall_radius
 
@@ -62,6 +62,7 @@ class Batch:
     critical_at: np.ndarray
     nfev: int
     steps: int
+    pressure: tuple = pressure_rhs.HYDROSTATIC     # the cell's (kappa, h0), for the curvature at an interface
 
     def foot_residual(self):
         """r - R_s at the floor (NaN where a shot did not land)."""
@@ -70,7 +71,7 @@ class Batch:
     def interface_cos(self, k):
         """(cos(phi) just above interface k, its derivative along the family) for every shot (NaN
         where a shot did not reach it)."""
-        return stop_cos_and_slope(self.above[k])
+        return stop_cos_and_slope(self.above[k], self.pressure)
 
     def foot_slope(self, to_radius=False):
         """d(residual)/d(parameter) from the Jacobi field at the foot (NaN where a shot did not land)."""
@@ -96,11 +97,11 @@ def _event_fraction(g0, g1, d0, d1, h):
     return np.where(np.isfinite(theta), theta, 1.0)
 
 
-def _rhs_scaled(y):
+def _rhs_scaled(y, pk=pressure_rhs.HYDROSTATIC):
     """d/dsigma of the state, ds = g dsigma with g = r w / (r + w): near a singular end (w -> 0) or
     the axis the band's features scale with the distance to it, so steps in sigma stay even."""
     g = y[0] * y[1] / (y[0] + y[1])
-    return g * _rhs.arc_rhs_variational_many(y)
+    return g * pressure_rhs.rhs_variational_many(y, pk)
 
 
 def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interface=None):
@@ -125,13 +126,14 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     critical_at = -np.ones(m, dtype=int)
     above = np.full((len(corners_list), 7, m), np.nan)
     surface_w, inner = surface_head(cell), wall_radius(cell)
+    pk = cell.pressure
     if compiled.enabled():                                # the same algorithm, compiled
         flags = np.zeros(m, dtype=bool) if start_on_interface is None else np.asarray(start_on_interface, dtype=bool)
         ended, y, dissipation, above, critical_at, _, nfev, steps, _ = compiled.descend(
             y, mu_start * np.ones(m), rtol, to_radius, flags, w_iface, mu_b_iface, mu_a_iface, bottom,
-            surface_w, inner, MAX_STEPS)
+            surface_w, inner, MAX_STEPS, pk=cell.pressure)
         return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,
-                     nfev=int(nfev.sum()), steps=int(steps))
+                     nfev=int(nfev.sum()), steps=int(steps), pressure=pk)
     length = 500.0                                      # in sigma: a shot astray is cut off
     atol = rtol * 1e-3
     s = np.zeros(m)
@@ -141,7 +143,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
         k = nxt[at]
         ye[1] = w_iface[k]                                # exactly on the interface
         above[k, :, at] = ye.T
-        below, critical = jump(ye, mu_b_iface[k], mu_a_iface[k])
+        below, critical = jump(ye, mu_b_iface[k], mu_a_iface[k], pk)
         critical = critical | ~np.isfinite(below).all(axis=0)
         ended[at[critical]] = CRITICAL
         critical_at[at[critical]] = k[critical]
@@ -163,7 +165,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
         if on.size:
             nxt[on] = nxt_on[on]
             cross(on, y[:, on].copy())
-        f = _rhs_scaled(y)
+        f = _rhs_scaled(y, pk)
         h = np.full(m, 0.1)
         nfev, steps = m, 0
         while steps < MAX_STEPS:
@@ -175,9 +177,9 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
             yi, fi, hi = y[:, idx], f[:, idx], h[idx]
             K = [fi]
             for j in range(1, 6):
-                K.append(_rhs_scaled(yi + hi * sum(a * k for a, k in zip(_A[j], K))))
+                K.append(_rhs_scaled(yi + hi * sum(a * k for a, k in zip(_A[j], K)), pk))
             y_new = yi + hi * sum(b * k for b, k in zip(_B, K) if b)
-            f_new = _rhs_scaled(y_new)
+            f_new = _rhs_scaled(y_new, pk)
             nfev += 6 * idx.size
             K.append(f_new)
             err = hi * sum(e * k for e, k in zip(_E, K) if e)
@@ -230,9 +232,9 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
                     nfev += cross(ah[sel], ye[:, sel])
                     # the next step starts from the state below the interface: its first stage anew
                     go = ah[sel][ended[ah[sel]] == RUNNING]
-                    f[:, go] = _rhs_scaled(y[:, go])
+                    f[:, go] = _rhs_scaled(y[:, go], pk)
                     nfev += go.size
         ended[ended == RUNNING] = LOST
     dissipation = mu * y[3] + corners
     return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,
-                 nfev=nfev, steps=steps)
+                 nfev=nfev, steps=steps, pressure=pk)

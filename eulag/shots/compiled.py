@@ -26,6 +26,7 @@ import time
 import numpy as np
 
 from eulag.equations import _rhs
+from eulag.model import heads
 
 #: numba is installed (found without importing it: the import costs about 0.4 s, which a command
 #: that needs no kernel, a plain solve among them, should not pay).
@@ -60,9 +61,19 @@ DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
 DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
 
 
-def _rhs_scaled(y, out):
+def _rhs_into(y, out, pk):
+    """The variational arc system at y into ``out`` for the pressure pk = (kappa, h0): the
+    hydrostatic one where kappa = 0, else with Janssen's head terms (eulag.model.heads)."""
+    if pk[0] == 0.0:
+        _hydrostatic_into(y, out)
+    else:
+        P, g, dg = _janssen_terms(y[1], pk[0], pk[1])
+        _heads_into(y, out, P, g, dg)
+
+
+def _rhs_scaled(y, out, pk):
     """d/dsigma of the state (ds = g dsigma, g = r w / (r + w)), as eulag.shots.batch._rhs_scaled."""
-    _rhs_into(y, out)
+    _rhs_into(y, out, pk)
     g = y[0] * y[1] / (y[0] + y[1])
     for i in range(7):
         out[i] *= g
@@ -99,7 +110,7 @@ def _event_fraction(g0, g1, d0, d1, h):
     return theta if math.isfinite(theta) else 1.0
 
 
-def _rk_step(y, f, h, K, tmp, y_new, f_new, A, B):
+def _rk_step(y, f, h, K, tmp, y_new, f_new, A, B, pk):
     """One Dormand-Prince 5(4) step of size h from (y, f): y_new, f_new, and the stages in K."""
     for i in range(7):
         K[0, i] = f[i]
@@ -109,7 +120,7 @@ def _rk_step(y, f, h, K, tmp, y_new, f_new, A, B):
             for q in range(st):
                 acc += A[st, q] * K[q, i]
             tmp[i] = y[i] + h * acc
-        _rhs_scaled(tmp, f_new)
+        _rhs_scaled(tmp, f_new, pk)
         for i in range(7):
             K[st, i] = f_new[i]
     for i in range(7):
@@ -118,7 +129,7 @@ def _rk_step(y, f, h, K, tmp, y_new, f_new, A, B):
             if B[q] != 0.0:
                 acc += B[q] * K[q, i]
         y_new[i] = y[i] + h * acc
-    _rhs_scaled(y_new, f_new)
+    _rhs_scaled(y_new, f_new, pk)
     for i in range(7):
         K[6, i] = f_new[i]
 
@@ -146,7 +157,7 @@ def _record(trace, n, s, y, step, K, layer):
 
 
 def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
-             surface_w, inner, max_steps, exact, stop_k, A, B, E, trace):
+             surface_w, inner, max_steps, exact, stop_k, A, B, E, trace, pk):
     """The shots of eulag.shots.batch.descend_many, one after another: (ended, y, dissipation, above,
     critical_at, sign_changes, nfev of each shot, steps, rows of ``trace`` written).  ``exact``: land
     on every event by stepping to it (a step of the integrator, not the interpolant: the accuracy of
@@ -196,7 +207,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                 if code != _RUNNING or steps >= max_steps:
                     break
                 steps += 1
-                _rk_step(y, f, h, K, tmp, y_new, f_new, A, B)
+                _rk_step(y, f, h, K, tmp, y_new, f_new, A, B, pk)
                 nfev[j] += 6
                 total = 0.0
                 for i in range(7):
@@ -248,7 +259,7 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                     taken = best * h_old
                     for _ in range(8):
                         taken = best * h_old
-                        _rk_step(y, f, taken, K2, tmp, ye, fe, A, B)
+                        _rk_step(y, f, taken, K2, tmp, ye, fe, A, B, pk)
                         nfev[j] += 6
                         g = ye[c] - target
                         if fe[c] == 0.0 or abs(g) <= 4e-16 * max(1.0, abs(target)):
@@ -294,11 +305,11 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                 phi_b = -math.acos(min(max(cos_b, -1.0), 1.0))
                 sp_a, sp_b = math.sin(ye[2]), math.sin(phi_b)
                 ds = ye[5] / sp_a
-                _rhs_into(ye, fa)
+                _rhs_into(ye, fa, pk)
                 for i in range(7):
                     tmp[i] = ye[i]
                 tmp[2] = phi_b
-                _rhs_into(tmp, fb)
+                _rhs_into(tmp, fb, pk)
                 dr_int = ye[4] + fa[0] * ds
                 dphi_b = (mu_a * sp_a / (mu_b * sp_b)) * (ye[6] + fa[2] * ds)
                 tmp[4] = dr_int - fb[0] * ds
@@ -327,14 +338,14 @@ def _descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_
                         last_sign = sign
                     if not first_pass:
                         # the next step starts from the state below the interface: its first stage anew
-                        _rhs_scaled(y, f)
+                        _rhs_scaled(y, f, pk)
                         nfev[j] += 1
                         if recording and j == 0:
                             layer += 1
                             n_trace = _record(trace, n_trace, s, y, 0.0, K, layer)
             if first_pass:
                 first_pass = False
-                _rhs_scaled(y, f)
+                _rhs_scaled(y, f, pk)
                 if recording and j == 0:
                     n_trace = _record(trace, n_trace, s, y, 0.0, K, layer)
         if code == _RUNNING:
@@ -420,7 +431,8 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
     return y, changes, nfev, False
 
 
-_rhs_into = _rhs.arc_rhs_variational_into
+_hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_heads_variational_into
+_janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = None
@@ -512,6 +524,7 @@ def load():
     the first call that needs a kernel, never at import.  Returns the seconds it took."""
     global _descend_compiled, _graph_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
+    global _hydrostatic_into, _heads_into, _janssen_terms
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -521,6 +534,7 @@ def load():
     import numba
     jit = numba.njit(cache=True, error_model="numpy")   # IEEE division, as numpy
     # the callees first: numba resolves a kernel's globals when it compiles it
+    _hydrostatic_into, _heads_into, _janssen_terms = jit(_hydrostatic_into), jit(_heads_into), jit(_janssen_terms)
     _rhs_into, _rhs_scaled, _clip01, _event_fraction = (
         jit(_rhs_into), jit(_rhs_scaled), jit(_clip01), jit(_event_fraction))
     _rk_step, _normal_sign, _hermite_crossing = jit(_rk_step), jit(_normal_sign), jit(hermite_crossing)
@@ -540,7 +554,7 @@ def graph_integrate(which, y0, a, b, rtol):
 
 
 def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,
-            surface_w, inner, max_steps, exact=False, stop_k=-1, trace=None):
+            surface_w, inner, max_steps, exact=False, stop_k=-1, trace=None, pk=(0.0, 0.0)):
     """The compiled shots (see :func:`eulag.shots.batch.descend_many` for the arguments, :func:`_descend`
     for ``exact``, ``stop_k`` and ``trace``)."""
     load()
@@ -549,7 +563,8 @@ def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_i
                              float(rtol), bool(to_radius), np.ascontiguousarray(start_on, dtype=np.bool_),
                              np.asarray(w_iface, dtype=float), np.asarray(mu_b_iface, dtype=float),
                              np.asarray(mu_a_iface, dtype=float), float(bottom), float(surface_w), float(inner),
-                             int(max_steps), bool(exact), int(stop_k), DP_A, DP_B, DP_E, trace)
+                             int(max_steps), bool(exact), int(stop_k), DP_A, DP_B, DP_E, trace,
+                             np.array(pk, dtype=float))
 
 
 #: How a shot ended, by code (the codes of eulag.shots.batch.ENDED, and 'stopped').
@@ -569,7 +584,8 @@ class Shot:
         self.trace = trace
 
 
-def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=False, stop_at=None, dense=False):
+def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=False, stop_at=None, dense=False,
+          pk=(0.0, 0.0)):
     """Accurate compiled shots from the columns of ``y0s`` (7, m) (or one state), in one call: a
     list of :class:`Shot`, each what it would be alone (the shots do not interact); ``dense``: one
     shot that keeps its steps (``Shot.trace``)."""
@@ -584,7 +600,7 @@ def shots(corners, bottom, surface_w, inner, y0s, mu_starts, rtol, to_radius=Fal
     ended, y, diss, above, critical_at, changes, nfev, _, n_trace = descend(
         y0s, np.asarray(mu_starts, dtype=float) * np.ones(m), rtol, to_radius, np.zeros(m, dtype=bool),
         w_iface, np.array([c[2] for c in corners] + [1.0]), np.array([c[3] for c in corners] + [1.0]),
-        bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k, trace=trace)
+        bottom, surface_w, inner, MAX_STEPS_ACCURATE, exact=True, stop_k=stop_k, trace=trace, pk=pk)
     return [Shot(ENDED[int(ended[j])], y[:, j], float(diss[j]), above[:, :, j], int(critical_at[j]), int(changes[j]),
                  int(nfev[j]), trace[:n_trace].copy() if dense and j == 0 else None) for j in range(m)]
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from eulag.equations import _rhs
 from eulag.shots import refraction
+from eulag.shots.janssen_ends import JanssenEnd
 from eulag.shots.common import PiecewiseCurve, _LazyCurve, brentq, make_band
 from eulag.shots.refraction import TINY_LOAD, foot_slope, stop_cos_and_slope
 from eulag.shots.root_finding import _param_grid, bracketed_roots
@@ -123,6 +124,10 @@ class FreeEndShot:
             if h0 > TINY_LOAD:                             # regular end: r = R_c, r'(H) = 0
                 y0 = surface_start(param, h0)
                 self.pieces_top = ()
+            elif cell.has_janssen:                         # singular end: this cell's own series
+                end = JanssenEnd(cell, "open", param, limit_w=0.5 * corners[0][0] if corners else bottom)
+                y0 = end.state
+                self.pieces_top = ((end.length, end.piece),)
             else:                                          # singular end: the regular series
                 x0 = SERIES_HANDOVER["open"]
                 if corners:                                # hand over above the first interface
@@ -139,8 +144,20 @@ class FreeEndShot:
             if u0 < h0 or u0 <= 0 or param <= 0:
                 self.ended = "surface"                     # apex above the surface or below the floor
                 return
-            x0 = SERIES_HANDOVER["closed"]
             below = [iface[0] for iface in corners if iface[0] > u0]
+            if cell.has_janssen:                           # the apex series of this cell's pressure
+                try:
+                    end = JanssenEnd(cell, "closed", param, limit_w=below[0] if below else bottom,
+                                     limit_r=1.0 if self.to_radius else math.inf)
+                except ArithmeticError:                    # the apex lies on the floor or an interface
+                    self.ended = "lost"
+                    return
+                self.y0 = y0 = end.state
+                self.pieces_top = ((end.length, end.piece),)
+                if self.integrate:
+                    self._integrate(y0)
+                return
+            x0 = SERIES_HANDOVER["closed"]
             if below and u0 * (1 + _rhs.closed_series(x0)[0]) >= below[0]:
                 # the series must end above the first interface below the apex
                 gap = 0.5 * (below[0] / u0 - 1.0)
@@ -194,7 +211,7 @@ class FreeEndShot:
         if descent.ended == "stopped":
             # residual: cos(phi) on the interface (the deflection sets it); slope along the family
             self.ended, self.s_foot = "interface", descent.s_end
-            self.residual, self.slope = (float(v) for v in stop_cos_and_slope(descent.y))
+            self.residual, self.slope = (float(v) for v in stop_cos_and_slope(descent.y, self.cell.pressure))
             self.morse_index = descent.morse_sign_changes()
             self.dissipation = descent.dissipation + slip
             return
@@ -255,7 +272,7 @@ def start_states(cell, kind, params):
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
         return [(float(p), surface_start(float(p), h0)) for p in params]
-    if kind != "closed":
+    if kind != "closed" or cell.has_janssen:      # Janssen's apex is no dilation: FreeEndShot's series
         return [(float(p), None) for p in params]
     st = regular_start("closed", SERIES_HANDOVER["closed"])
     heads = [iface[0] for iface in refraction.interfaces(cell)]

@@ -18,25 +18,23 @@ import warnings
 import numpy as np
 from scipy.integrate import ode
 
-from eulag.equations import _rhs
+from eulag.equations import pressure_rhs
 from eulag.shots import compiled, refraction
 from eulag.shots.refraction import interfaces, surface_head, wall_radius
 
 _FOOT, _AXIS, _SURFACE, _INTERFACE = range(4)
 
 
-def _rhs_in(variable):
+def _rhs_in(variable, pk):
     """d/d(component ``variable``) of the other six components of the variational arc system."""
     others = [i for i in range(7) if i != variable]
+    rhs = pressure_rhs.rhs_variational(pk)
 
     def f(x, z):
         y = list(z[:variable]) + [x] + list(z[variable:])
-        d = _rhs.arc_rhs_variational(0.0, y)
+        d = rhs(0.0, y)
         return [d[i] / d[variable] for i in others]
     return f, others
-
-
-_LAND = {v: _rhs_in(v) for v in (0, 1)}
 
 
 class Landing:
@@ -47,14 +45,15 @@ class Landing:
         self.ended, self.y, self.nfev = ended, y, nfev
 
 
-def _stage(y0, rtol, targets, nfev):
+def _stage(y0, rtol, targets, nfev, pk):
     """Integrate until the first event of ``targets`` [(code, component, value, direction)]; then land
     on it.  Returns (code or None, state, nfev)."""
     count = [0]
+    rhs = pressure_rhs.rhs_variational(pk)
 
     def f(s, y):
         count[0] += 1
-        return _rhs.arc_rhs_variational(s, y)
+        return rhs(s, y)
     last = [np.array(y0, dtype=float)]
     hit = [None]
 
@@ -80,7 +79,7 @@ def _stage(y0, rtol, targets, nfev):
         return None, last[0], nfev + count[0]
     code, comp, value = hit[0]
     start = last[0]
-    f_land, others = _LAND[comp]
+    f_land, others = _rhs_in(comp, pk)
 
     def g(x, z):
         count[0] += 1
@@ -105,7 +104,7 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
     bottom = cell.H + cell.surcharge
     if compiled.enabled():
         shot, = compiled.shots(interfaces(cell), bottom, surface_head(cell), wall_radius(cell), y0, mu_start, rtol,
-                               to_radius=to_radius, stop_at=stop_at)
+                               to_radius=to_radius, stop_at=stop_at, pk=cell.pressure)
         y = list(shot.y)
         if shot.ended in ("foot", "axis", "surface", "stopped"):
             y[3] = shot.dissipation
@@ -118,7 +117,7 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
         targets = [foot, (_AXIS, 0, wall_radius(cell), -1), (_SURFACE, 1, surface_w, -1)]
         if below:
             targets.append((_INTERFACE, 1, below[0][0], 1))
-        code, y_end, nfev = _stage(y, rtol, targets, nfev)
+        code, y_end, nfev = _stage(y, rtol, targets, nfev, cell.pressure)
         if code is None:
             return Landing("lost", y_end, nfev)
         if code != _INTERFACE:
@@ -130,7 +129,7 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
             y_end = list(y_end)
             y_end[3] = mu * y_end[3] + corners
             return Landing("stopped", y_end, nfev)
-        jumped = refraction._jump(list(y_end), mu_below, mu_above)
+        jumped = refraction._jump(list(y_end), mu_below, mu_above, cell.pressure)
         if jumped is None:
             return Landing("critical", list(y_end), nfev)
         corners += (mu_above - mu_below) * y_end[3]

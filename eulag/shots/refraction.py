@@ -30,7 +30,7 @@ from typing import Optional
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from eulag.equations import _rhs
+from eulag.equations import pressure_rhs
 from eulag.model import Crossing
 from eulag.shots import compiled
 from eulag.shots.common import stacked_dense_output
@@ -91,7 +91,7 @@ def refract(phi_above, mu_below, mu_above):
     return None if c is None else -math.acos(c)
 
 
-def jump(y, mu_below, mu_above):
+def jump(y, mu_below, mu_above, pk=pressure_rhs.HYDROSTATIC):
     """The state and Jacobi field just below an interface from those just above, for a state y (7,)
     or the columns of y (7, n) with their frictions: (state below, critical), ``critical`` true past
     the critical angle (the state below is then meaningless)."""
@@ -102,17 +102,17 @@ def jump(y, mu_below, mu_above):
     sp_a, sp_b = np.sin(phi), np.sin(phi_b)
     with np.errstate(all="ignore"):
         ds = dw / sp_a                               # the crossing moves by ds* = -dw / (dw/ds)
-        f_a = _rhs.arc_rhs_variational_many([r, w, phi, D, dr, dw, dphi])
-        f_b = _rhs.arc_rhs_variational_many([r, w, phi_b, D, dr, dw, dphi])
+        f_a = pressure_rhs.rhs_variational_many(np.array([r, w, phi, D, dr, dw, dphi]), pk)
+        f_b = pressure_rhs.rhs_variational_many(np.array([r, w, phi_b, D, dr, dw, dphi]), pk)
         dr_int = dr + f_a[0] * ds
         dphi_int = dphi + f_a[2] * ds
         dphi_b = (mu_above * sp_a / (mu_below * sp_b)) * dphi_int
     return np.array([r, w, phi_b, D, dr_int - f_b[0] * ds, -f_b[1] * ds, dphi_b - f_b[2] * ds]), critical
 
 
-def _jump(y, mu_below, mu_above):
+def _jump(y, mu_below, mu_above, pk=pressure_rhs.HYDROSTATIC):
     """:func:`jump` for one shot: the state below as a list, or None past the critical angle."""
-    below, critical = jump(y, mu_below, mu_above)
+    below, critical = jump(y, mu_below, mu_above, pk)
     return None if critical else list(below)
 
 
@@ -128,13 +128,13 @@ def foot_slope(y, to_radius=False):
         return normal_variation(y) / (np.cos(y[2]) if to_radius else np.sin(y[2]))
 
 
-def stop_cos_and_slope(y):
+def stop_cos_and_slope(y, pk=pressure_rhs.HYDROSTATIC):
     """cos(phi) of a shot stopped on an interface and its derivative along the family (state or
     columns): the crossing moves by ds = dw / sin(phi) along the shot."""
     y = np.asarray(y, dtype=float)
     with np.errstate(all="ignore"):
         ds = y[5] / np.sin(y[2])
-        curvature = _rhs.arc_rhs_variational_many(y)[2]
+        curvature = pressure_rhs.rhs_variational_many(y, pk)[2]
         return np.cos(y[2]), -np.sin(y[2]) * (y[6] + curvature * ds)
 
 
@@ -203,7 +203,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
             iface = lambda s, y, w_k=nxt[0]: y[1] - w_k
             iface.terminal, iface.direction = True, 1
             events.append(iface)
-        sol = solve_ivp(_rhs.arc_rhs_variational, (s, s + length), y, method="DOP853",
+        sol = solve_ivp(pressure_rhs.rhs_variational(cell.pressure), (s, s + length), y, method="DOP853",
                         rtol=rtol, atol=rtol * 1e-3, events=events, dense_output=dense)
         out.nfev += sol.nfev
         fired = [i for i, te in enumerate(sol.t_events) if te.size]
@@ -223,7 +223,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
             out.ended = "stopped"
             return out
         y_ev[1] = w_k                                          # exactly on the interface
-        jumped = _jump(y_ev, mu_below, mu_above)
+        jumped = _jump(y_ev, mu_below, mu_above, cell.pressure)
         if jumped is None:
             out.ended, out.critical_at = "critical", h_k
             return out
@@ -242,7 +242,7 @@ def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
     # every accurate shot keeps its steps (a few hundred rows): the band it lands on is then read
     # from them, never shot again for its profile
     shot, = compiled.shots(corners, cell.H + cell.surcharge, surface_head(cell), wall_radius(cell), y0, mu, rtol,
-                           to_radius=to_radius, stop_at=stop_at, dense=True)
+                           to_radius=to_radius, stop_at=stop_at, dense=True, pk=cell.pressure)
     out = Descent(ended=shot.ended, y=list(shot.y), s_end=math.nan, dissipation=shot.dissipation, nfev=shot.nfev,
                   sign_changes=shot.sign_changes, trace=shot.trace)
     for k in range(len(corners)):
@@ -251,7 +251,7 @@ def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
             continue                                 # not reached, or met but not crossed
         w_k, h_k, mu_below, mu_above = corners[k]
         y_above = list(shot.above[k])
-        jumped = _jump(y_above, mu_below, mu_above)
+        jumped = _jump(y_above, mu_below, mu_above, cell.pressure)
         out.crossings.append(Crossing(height=h_k, radius=float(y_above[0]), angle_below=angle_from_vertical(float(jumped[2])),
                                       angle_above=angle_from_vertical(float(y_above[2])),
                                       mu_below=mu_below, mu_above=mu_above))

@@ -1,0 +1,241 @@
+"""The free ends under Janssen's pressure: power series at the surface and at the apex.
+
+The hydrostatic free ends are dilations of one scale-free series each
+(:mod:`eulag.shots.free_ends`); Janssen's length breaks the dilation, so each end's series is
+computed here for its cell, by the recursions that regularity fixes (the ends are regular
+singular points, :func:`eulag.equations.pressure.surface_indicial_polynomial` and
+:func:`~eulag.equations.pressure.apex_indicial_polynomial`):
+
+- **the surface** (P(0) = 0): the band as a graph r(w), w r_ww = (1 + q**2)(2 w/r - q G) with
+  G = w P'/P = 1 + O(w) and q = r_w.  The regular solution has r_w(0) = 0 and its w**(n+1)
+  coefficient is (the rest of order n)/(n + 1)**2;
+- **the apex** (r = 0, head u_0): the cupola as a graph u(rho), rho u'' + 2 u' (1 + u'**2) =
+  rho (1 + u'**2) g(u), whose rho**k coefficient of u' is (the rest of order k)/(k + 2).
+
+The family's Jacobi field (d/dR_c at fixed w, d/dh_top at fixed rho) is the complex-step
+derivative of the same recursion (exact to rounding); the dissipation along the series piece is
+its Gauss-Legendre quadrature.  The series hands over where its last term is below 1e-17 of the
+leading one (the handover is halved until it is).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eulag.model import heads
+from eulag.shots import compiled
+
+#: Terms of the series.
+TERMS = 28
+#: The largest handover, in units of the end's own scale (R_c, or the apex's P/P').
+HANDOVER = {"open": 0.3, "closed": 0.5}
+#: How small the last term must be against the first.
+LAST_TERM = 1e-17
+_STEP = 1e-30                    # the complex step
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(30)
+
+
+_POWERS = np.arange(TERMS)
+
+
+def _poly(a, x):
+    """sum a_k x**k (x a number or an array)."""
+    return (np.asarray(x, dtype=float)[..., None] ** _POWERS[:a.size]) @ a
+
+
+def _dpoly(a, x):
+    return (np.asarray(x, dtype=float)[..., None] ** _POWERS[:a.size - 1]) @ (_POWERS[1:a.size] * a[1:])
+
+
+# The recursions below run coefficient by coefficient (real, or complex for the complex step),
+# every series known through order n before order n + 1 is needed; plain loops on arrays, which
+# numba compiles where it runs (:func:`_bind`).
+
+def _open_coefficients(R_c, kappa, n):
+    # G = w P'/P = e^(-kappa w) / (sum (-kappa w)**j/(j + 1)!)
+    over_w, decay, G = np.empty(n), np.empty(n), np.empty(n)
+    term = 1.0
+    for i in range(n):
+        decay[i] = term                      # (-kappa)**i / i!
+        over_w[i] = term / (i + 1)           # (-kappa)**i / (i + 1)!
+        term *= -kappa / (i + 1)
+    for i in range(n):
+        acc = decay[i]
+        for k in range(1, i + 1):
+            acc -= over_w[k] * G[i - k]
+        G[i] = acc
+    zero = 0.0 * R_c
+    a, q, inv = np.zeros(n) + zero, np.zeros(n) + zero, np.zeros(n) + zero   # r, r_w, 1/r
+    qq, inner = np.zeros(n) + zero, np.zeros(n) + zero                       # q**2, 2 w/r - q G
+    a[0] = R_c
+    inv[0] = 1.0 / R_c
+    for m in range(1, n - 1):
+        if m > 1:
+            acc = zero
+            for k in range(1, m):
+                acc += a[k] * inv[m - 1 - k]
+            inv[m - 1] = -acc / R_c
+        acc = zero
+        for k in range(1, m):
+            acc += q[k] * q[m - k]
+        qq[m] = acc
+        # order m of (1 + q**2)(2 w/r - q G) without a_(m+1)'s term -q_m G_0, which joins the left
+        partial = 2.0 * inv[m - 1]
+        for k in range(1, m):
+            partial -= q[k] * G[m - k]
+        rest = partial
+        for k in range(1, m + 1):
+            rest += qq[k] * inner[m - k]
+        a[m + 1] = rest / (m + 1) ** 2
+        q[m] = (m + 1) * a[m + 1]
+        inner[m] = partial - q[m] * G[0]
+    return a
+
+
+def _apex_coefficients(u0, kappa, h0, n):
+    zero = 0.0 * u0
+    c, delta = np.zeros(n) + zero, np.zeros(n) + zero      # u' and u - u0 (delta_k = c_(k-1)/k)
+    E, Pd, g, vv = np.zeros(n) + zero, np.zeros(n) + zero, np.zeros(n) + zero, np.zeros(n) + zero
+    slope = 1.0 - kappa * h0
+    u_re = u0.real
+    E[0] = np.exp(-kappa * (u0 - h0))                      # e^(-kappa (u - h0))
+    if kappa == 0.0:
+        Pd[0] = u0
+    else:
+        # P(u0) = h0 E + (1 - E)/kappa with expm1's digits, and the complex step's first order
+        P_re = h0 * math.exp(-kappa * (u_re - h0)) - math.expm1(-kappa * (u_re - h0)) / kappa
+        Pd[0] = P_re + (u0 - u_re) * slope * math.exp(-kappa * (u_re - h0))
+    for m in range(1, n):
+        i = m - 1                        # order m - 1 of g is needed now; delta is known through m - 1
+        if kappa == 0.0:
+            if i:
+                Pd[i] = delta[i]
+            top = 1.0 if i == 0 else 0.0
+        else:
+            if i:
+                acc = zero
+                for k in range(1, i + 1):
+                    acc += k * delta[k] * E[i - k]
+                E[i] = -kappa * acc / i
+                Pd[i] = (h0 - 1.0 / kappa) * E[i]
+            top = slope * E[i]
+        acc = top + zero
+        for k in range(1, i + 1):
+            acc -= Pd[k] * g[i - k]
+        g[i] = acc / Pd[0]
+        # rho (1 + v**2) g at order m is (1 + v**2) g at order m - 1; minus 2 v**3 at order m
+        rest = g[i]
+        for k in range(1, i + 1):
+            rest += vv[k] * g[i - k]
+        for k in range(1, m):
+            rest -= 2.0 * vv[k] * c[m - k]
+        c[m] = rest / (m + 2)
+        if m + 1 < n:
+            delta[m + 1] = c[m] / (m + 1)
+        acc = zero
+        for k in range(1, m):
+            acc += c[k] * c[m - k]
+        vv[m] = acc
+    return c, delta
+
+
+_bound = None
+
+
+def _bind():
+    """The recursions, compiled by numba where the compiled path runs (else plain Python)."""
+    global _bound
+    if _bound is None:
+        if compiled.enabled():
+            import numba
+            jit = numba.njit(cache=True)
+            _bound = (jit(_open_coefficients), jit(_apex_coefficients))
+        else:
+            _bound = (_open_coefficients, _apex_coefficients)
+    return _bound
+
+
+def open_coefficients(R_c, kappa, n=TERMS):
+    """Coefficients of the regular band r(w) = sum a_k w**k at a surface where P vanishes
+    (h0 = 0): P = (1 - e^(-kappa w))/kappa.  R_c may be complex (the complex step)."""
+    return _bind()[0](R_c, float(kappa), n)
+
+
+def apex_coefficients(u0, kappa, h0, n=TERMS):
+    """Coefficients of u'(rho) = sum c_k rho**k of the regular cupola with its apex at head u0, and
+    of u(rho) - u0; u0 may be complex."""
+    return _bind()[1](u0, float(kappa), float(h0), n)
+
+
+class JanssenEnd:
+    """A free end's series for one cell and parameter: ``state`` (7,) at the handover (r, w, phi,
+    D, dr, dw, dphi) with the family's Jacobi field, ``length`` the piece's rough length and
+    ``piece(tau)`` -> (r, h), tau from the handover (0) to the free end (1).  ``kind`` 'open'
+    (``param`` = R_c, the surface's P = 0) or 'closed' (``param`` = h_top)."""
+
+    def __init__(self, cell, kind, param, limit_w=math.inf, limit_r=math.inf):
+        kappa, h0 = cell.pressure
+        top = cell.H + h0
+        self.kind, self.top = kind, top
+        # an open series end has P(0) = 0: h0 = 0 (a load below TINY_LOAD is taken as none)
+        self._pk = (kappa, 0.0) if kind == "open" else (kappa, h0)
+        if kind == "open":
+            R_c = float(param)
+            a = open_coefficients(R_c, kappa)
+            da = open_coefficients(complex(R_c, _STEP), kappa).imag / _STEP
+            x = HANDOVER["open"] * R_c
+            while abs(a[-1]) * x ** (a.size - 1) > LAST_TERM * R_c or x >= limit_w:
+                x *= 0.5
+            self.a, self.da, self.x = a, da, x
+            r, q = _poly(a, x), _dpoly(a, x)
+            dr, dq = _poly(da, x), _dpoly(da, x)
+            phi = math.atan2(-1.0, q)
+            # the tangent (q, 1)/sqrt(1 + q**2) = (cos phi, -sin phi): dphi/dq = 1/(1 + q**2)
+            self.state = np.array([r, x, phi, self.dissipation(x), dr, 0.0, dq / (1 + q * q)])
+            self.length = x
+        else:
+            u0 = top - float(param)
+            c, delta = apex_coefficients(u0, kappa, h0)
+            dc, ddelta = (v.imag / _STEP for v in apex_coefficients(complex(u0, _STEP), kappa, h0))
+            scale = 1.0 / abs(heads.janssen_terms(u0, kappa, h0)[1]) if kappa else u0
+            x = HANDOVER["closed"] * scale
+            while (abs(c[-1]) * x ** (c.size - 1) > LAST_TERM * max(abs(c[1]) * x, 1e-300)
+                   or u0 + _poly(delta, x) >= limit_w or x >= limit_r):
+                x *= 0.5
+                if x < 1e-12 * scale:
+                    raise ArithmeticError("the apex series found no handover inside its limits")
+            self.c, self.delta, self.x, self.u0 = c, delta, x, u0
+            v, dv = _poly(c, x), _poly(dc, x)
+            u, du = u0 + _poly(delta, x), 1.0 + _poly(ddelta, x)
+            phi = math.atan2(-v, 1.0)
+            # d/dh_top = -d/du0 at fixed rho: dphi/dv = -1/(1 + v**2)
+            self.state = np.array([x, u, phi, self.dissipation(x), 0.0, -du, dv / (1 + v * v)])
+            self.length = x
+
+    def point(self, s):
+        """(r, w) on the series at its variable s (w for the open end, rho for the apex)."""
+        if self.kind == "open":
+            return _poly(self.a, s), s
+        return s, self.u0 + _poly(self.delta, s)
+
+    def dissipation(self, x):
+        """D / mu from the free end to the series variable x: Gauss-Legendre on the series."""
+        kappa, h0 = self._pk
+        s = 0.5 * x * (_NODES + 1.0)
+        if self.kind == "open":
+            r, q = _poly(self.a, s), _dpoly(self.a, s)
+            integrand = r * r * heads.janssen_head(s, kappa, h0) * np.sqrt(1 + q * q)
+        else:
+            u, v = self.u0 + _poly(self.delta, s), _poly(self.c, s)
+            integrand = s * s * heads.janssen_head(u, kappa, h0) * np.sqrt(1 + v * v)
+        return float(0.5 * x * np.dot(_WEIGHTS, integrand))
+
+    def piece(self, tau):
+        r, w = self.point(self.x * (1.0 - np.asarray(tau, dtype=float)))
+        return r, self.top - w
+
+    def foot(self, bottom):
+        """An open band that lies all on the series down to the floor (w = bottom): (r_foot, its
+        derivative along the family at fixed w, D/mu)."""
+        return _poly(self.a, bottom), _poly(self.da, bottom), self.dissipation(bottom)
