@@ -153,7 +153,9 @@ def _open_direct(band, H, lam, h0=0.0, layers=()):
         for h_k, mu_k in layers:
             mu = np.where(h >= h_k, mu_k, mu)
         return mu * _janssen(H - h, lam, h0)
-    out = [_minimise(weight, n, H, 1.0, band.radius(np.arange(1, n + 1) * H / n)) for n in GRIDS]
+    # started 2 % of R_s away from eulag's band: the minimiser finds its own way back
+    heights = [np.arange(1, n + 1) * H / n for n in GRIDS]
+    out = [_minimise(weight, n, H, 1.0, band.radius(h) + 0.02 * np.sin(np.pi * h / H)) for n, h in zip(GRIDS, heights)]
     return _aitken([y[-1] for y, _ in out]), _richardson([D for _, D in out])
 
 
@@ -163,7 +165,8 @@ def _closed_direct(band, H, lam):
     order = np.argsort(band.r)
     out = []
     for n in GRIDS:
-        guess = np.interp(1 - np.arange(1, n + 1) / n, band.r[order], band.h[order])
+        t = np.arange(1, n + 1) / n
+        guess = np.interp(1 - t, band.r[order], band.h[order]) + 0.02 * np.sin(np.pi * t / 2)
         out.append(_minimise(weight, n, 1.0, 0.0, guess, radius_is_y=False))
     return _aitken([y[-1] for y, _ in out]), _richardson([D for _, D in out])
 
@@ -269,3 +272,56 @@ def test_a_method_without_janssen_is_refused_naming_both():
 def test_an_infinite_janssen_length_is_the_hydrostatic_cell():
     assert eulag.Cell(0.5, janssen_length=math.inf).is_plain
     assert eulag.solve(0.5, janssen_length=math.inf).dissipation == eulag.solve(0.5).dissipation
+
+
+def test_a_deflected_bands_index_term_tends_to_the_hydrostatic_one():
+    """The Riccati excess at a stretch (eulag.search.deflection.upper_boundary_excess) with Janssen's
+    head: continuous in kappa -> 0 (a sign slip in its r'' or its heads breaks this), and moved by
+    a short Janssen length."""
+    from eulag.search import deflection
+    y = [0.8, 0.45, -1.1, 0.0, 0.3, -0.2, 0.7]
+    plain = deflection.upper_boundary_excess(y, 0.5, 1.0, 1.6)
+    near = deflection.upper_boundary_excess(y, 0.5, 1.0, 1.6, (1e-9, 0.0))
+    assert near == pytest.approx(plain, rel=1e-8)
+    assert abs(deflection.upper_boundary_excess(y, 0.5, 1.0, 1.6, (1.0, 0.0)) - plain) > 1e-2
+
+
+def test_a_long_janssen_length_keeps_every_extremal_of_a_deflecting_cell():
+    """Three extremals (a lid, two open bands): the same kinds, indices and deflections at
+    lambda = 1e4 R_s, their D moved by less than 1e-4 relative (and moved)."""
+    layers = ((0.3, 1.6),)
+    plain = eulag.extremals(0.6, layers=layers)
+    long = eulag.extremals(0.6, layers=layers, janssen_length=1e4)
+    assert [(b.kind, b.morse_index, b.deflected) for b in long] == [(b.kind, b.morse_index, b.deflected) for b in plain]
+    for a, b in zip(long, plain):
+        assert 0 < abs(a.dissipation / b.dissipation - 1) < 1e-4
+
+
+# ----------------------------------------------------------------- the transition
+
+def _stable_kinds(H, lam):
+    return {b.kind for b in eulag.extremals(H, janssen_length=lam) if b.stable and not b.deflected}
+
+
+def test_the_janssen_transition_is_where_its_minima_end_and_dissipate_equally():
+    tr = eulag.transition(1.0, janssen_length=0.5)
+    plain = eulag.transition(1.0)
+    assert tr.H1 < tr.H_star < tr.H2
+    for H in (tr.H1, tr.H2):                     # the folds, by solves just inside and outside
+        assert _stable_kinds(H - 1e-7, 0.5) == ({"open"} if H == tr.H1 else {"open", "closed"})
+        assert _stable_kinds(H + 1e-7, 0.5) == ({"open", "closed"} if H == tr.H1 else {"closed"})
+    open_band = eulag.solve(tr.H_star - 1e-9, janssen_length=0.5)
+    closed_band = eulag.solve(tr.H_star + 1e-9, janssen_length=0.5)
+    assert (open_band.kind, closed_band.kind) == ("open", "closed")
+    assert open_band.dissipation == pytest.approx(closed_band.dissipation, rel=1e-7)
+    # Janssen's lighter deep pressure moves the transition down, by 13.6 % at lambda = R_s/2
+    assert tr.H_star / plain.H_star - 1 == pytest.approx(-0.1363, abs=5e-4)
+
+
+def test_a_long_janssen_length_moves_the_transition_at_first_order():
+    plain = eulag.transition(1.0)
+    moved = [eulag.transition(1.0, janssen_length=lam) for lam in (1e3, 1e4)]
+    for name in ("H1", "H_star", "H2"):
+        d3, d4 = (getattr(t, name) - getattr(plain, name) for t in moved)
+        assert d3 < 0 and d4 < 0
+        assert d3 / d4 == pytest.approx(10.0, rel=5e-2)

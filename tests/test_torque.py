@@ -103,7 +103,15 @@ def branch_slope(H, kind, kwargs, step=1e-5):
                                              (0.52, "open", dict(layers=((0.25, 0.5),))),
                                              (0.5, "closed", dict(layers=((0.25, 2.0),))),
                                              (0.8, "wall", dict(inner_radius=65 / 85, wall_friction=0.6)),
-                                             (0.7, "wall", dict(inner_radius=65 / 85, wall_friction=0.6, surcharge=0.2))])
+                                             (0.7, "wall", dict(inner_radius=65 / 85, wall_friction=0.6, surcharge=0.2)),
+                                             # Janssen's pressure: P'(z) in the bulk, the stretch and the slip
+                                             (0.43, "open", dict(janssen_length=0.5)),
+                                             (1.0, "closed", dict(janssen_length=0.7)),
+                                             (0.35, "open", dict(janssen_length=0.5, surcharge=0.3)),
+                                             (0.52, "open", dict(janssen_length=0.6, layers=((0.25, 0.5),))),
+                                             (0.5, "closed", dict(janssen_length=0.6, layers=((0.25, 2.0),))),
+                                             (0.8, "wall", dict(janssen_length=0.6, inner_radius=65 / 85,
+                                                                wall_friction=0.6))])
 def test_the_slope_read_from_a_band_is_the_slope_of_its_branch(H, kind, kwargs):
     band = min([b for b in eulag.extremals(H, **kwargs) if b.kind == kind and b.stable], key=lambda b: b.dissipation)
     assert torque.dissipation_slope(band) == pytest.approx(branch_slope(H, kind, kwargs), rel=1e-7)

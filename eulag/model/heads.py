@@ -39,6 +39,14 @@ def janssen_head(w, kappa, h0):
     return janssen_terms(w, kappa, h0)[0]
 
 
+def head_slope(w, kappa, h0):
+    """P' = dP/dz at the geometric head w (float or array): 1 for the hydrostatic head, else
+    (1 - kappa h0) e^(-kappa z)."""
+    if kappa == 0.0:
+        return np.ones_like(np.asarray(w, dtype=float)) if np.ndim(w) else 1.0
+    return (1.0 - kappa * h0) * np.exp(-kappa * (np.asarray(w, dtype=float) - h0))
+
+
 def _ramp_integral(z, kappa):
     """The integral of (1 - e^(-kappa t))/kappa dt from 0 to z, (kappa z - 1 + e^(-kappa z))/kappa**2,
     by its series where kappa z is small (the closed form cancels there)."""

@@ -71,7 +71,8 @@ def _fold_band(kind, rtol):
 def transition(Rs: float = 1.0, surcharge: float = 0.0, rtol: Optional[float] = None, *, inner_radius: float = 0.0,
                wall_friction: Optional[float] = None, layers: Sequence[Tuple[float, float]] = (),
                H_range: Optional[Tuple[float, float]] = None, num: int = 40,
-               progress: Optional[Callable[[int, int], None]] = None) -> Any:
+               progress: Optional[Callable[[int, int], None]] = None,
+               janssen_length: Optional[float] = None) -> Any:
     """H1 < H_star < H2 of the first-order open-closed transition (scaled to Rs).
 
     The folds are the first stationary points of H/R_s = w/r along the
@@ -81,7 +82,15 @@ def transition(Rs: float = 1.0, surcharge: float = 0.0, rtol: Optional[float] = 
     to bands on the cylinder: a :class:`eulag.scenes.couette.WallTransition`.  With ``layers`` the
     interfaces stay at their heights as H rises over ``H_range`` (``num`` scan cells): a
     :class:`eulag.scenes.filling.LayeredTransition` with every change of the least-dissipation band.
+    With a finite ``janssen_length`` (Janssen's pressure) the folds are found on the cells
+    themselves (:func:`eulag.scenes.janssen.janssen_transition`); plain and loaded cells only.
     """
+    if janssen_length is not None and janssen_length != math.inf:
+        if layers or inner_radius or wall_friction is not None:
+            raise ValueError("janssen_length: the transition under Janssen's pressure is computed for plain and "
+                             "loaded cells (a layered or Couette cell under it is solved cell by cell: eulag.solve)")
+        from eulag.scenes import janssen
+        return janssen.janssen_transition(Rs, janssen_length, surcharge)
     if layers:
         if inner_radius or wall_friction is not None:
             raise ValueError("layers: the layered transition is for cells without an inner cylinder")

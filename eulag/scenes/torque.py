@@ -27,7 +27,7 @@ from typing import Optional
 import numpy as np
 
 from eulag.methods import solvers
-from eulag.model import Cell, SolveError
+from eulag.model import Cell, SolveError, heads
 from eulag.model.results import LENGTH_UNITS, STANDARD_GRAVITY, _positive, length_unit  # noqa: F401  (re-exported)
 from eulag.model.results import length_unit as length_unit_value
 
@@ -63,6 +63,7 @@ class TorqueCurve:
     friction: float
     length_unit: float
     gravity: float
+    janssen_length: Optional[float] = None
 
     @property
     def slope_jump(self) -> Optional[float]:
@@ -76,7 +77,8 @@ class TorqueCurve:
                           "Rs": f"{self.length_unit:g} m", "density": "kg/m^3", "gravity": "m/s^2",
                           "length_unit": "m per unit of Rs"},
                 "cell": {"Rs": self.Rs, "surcharge": self.surcharge, "layers": [list(x) for x in self.layers],
-                         "inner_radius": self.inner_radius, "wall_friction": self.wall_friction},
+                         "inner_radius": self.inner_radius, "wall_friction": self.wall_friction,
+                         "janssen_length": self.janssen_length},
                 "material": {"density": self.density, "friction": self.friction, "length_unit": self.length_unit,
                              "gravity": self.gravity},
                 "marks": self.marks, "torque_at_H_star": self.torque_at_H_star, "kinds_at_H_star": self.kinds_at_H_star, "slope_below_H_star": self.slope_below,
@@ -98,11 +100,13 @@ def dissipation_slope(band) -> float:
     r, h = (a * band.Rs for a in dense.point(t.ravel()))
     r_t, h_t = (a * band.Rs for a in dense.slope(t.ravel()))
     mu = _friction_at(cell, h)
-    integrand = (mu * r * r * np.hypot(r_t, h_t)).reshape(t.shape)
+    # d/dH of the head P(H + h0 - h) at fixed h: P'(z), 1 when hydrostatic
+    rate = heads.head_slope(cell.head(h), *cell.pressure)
+    integrand = (mu * r * r * np.hypot(r_t, h_t) * rate).reshape(t.shape)
     bulk = dense._h_hi != dense._h_lo                 # a stretch is added below, with its own friction
     slope = float(np.sum(integrand[bulk] * (0.5 * dt[bulk])[:, None] * weights[None, :]))
     for seg in band.segments:                # a stretch along an interface: mu r**2 dr on its weak side
-        slope += seg.mu * (seg.r_from**3 - seg.r_to**3) / 3.0
+        slope += seg.mu * (seg.r_from**3 - seg.r_to**3) / 3.0 * heads.head_slope(cell.head(seg.height), *cell.pressure)
     if band.kind == "open" and cell.surcharge > 0:
         slope += cell.mu(band.H * (1 - 1e-15)) * band.R_c**2 * cell.surcharge
     if band.kind == "wall":
@@ -119,23 +123,26 @@ def _friction_at(cell, h):
 
 def _wall_slip_slope(cell, h_w):
     """d/dH at fixed contact h_w of the slip along the cylinder above it, R_i^2 int_{h_w}^{H}
-    mu_wall(h) (H + h0 - h) dh: R_i^2 (int_{h_w}^{H} mu_wall dh + mu_wall(H) h0)."""
+    mu_wall(h) P(H - h) dh: R_i^2 (int_{h_w}^{H} mu_wall P'(H - h) dh + mu_wall(H) h0); the
+    integral of P' over a layer is the rise of P across it (b - a when hydrostatic)."""
     edges = [h_w] + [h for h, _ in cell.layers if h_w < h < cell.H] + [cell.H]
-    total = sum(cell.wall_mu(0.5 * (a + b)) * (b - a) for a, b in zip(edges, edges[1:]))
+    total = sum(cell.wall_mu(0.5 * (a + b)) * (cell.pressure_head(a) - cell.pressure_head(b))
+                for a, b in zip(edges, edges[1:]))
     total += cell.wall_mu(cell.H) * cell.surcharge
     return cell.inner_radius ** 2 * total
 
 
 def torque_curve(H, Rs: float = 1.0, *, surcharge: float = 0.0, layers=(), inner_radius: float = 0.0,
                  wall_friction: Optional[float] = None, density: float, friction: float, length_unit,
-                 gravity: float = STANDARD_GRAVITY, progress=None) -> TorqueCurve:
+                 gravity: float = STANDARD_GRAVITY, progress=None,
+                 janssen_length: Optional[float] = None) -> TorqueCurve:
     """T(H) over the filling heights ``H`` (the unit of Rs) of the cell, in N m.
 
     Parameters
     ----------
     H : sequence of float
         Filling heights, in the unit of Rs.
-    Rs, surcharge, layers, inner_radius, wall_friction
+    Rs, surcharge, layers, inner_radius, wall_friction, janssen_length
         The cell, as for :func:`eulag.solve`.
     density, friction, length_unit, gravity
         As for :meth:`eulag.Band.torque`; ``length_unit`` may name a unit ('mm', 'cm', 'm', 'in', 'um').
@@ -152,7 +159,7 @@ def torque_curve(H, Rs: float = 1.0, *, surcharge: float = 0.0, layers=(), inner
     rows = []
     for i, height in enumerate(heights):
         cell = Cell(float(height), Rs, surcharge, tuple(x for x in layers if x[0] < height), inner_radius,
-                    wall_friction)
+                    wall_friction, janssen_length)
         minima = [b for b in solvers.extremals(cell) if b.stable]
         if not minima:
             raise SolveError(f"no stable band in the cell {cell.describe()}")
@@ -162,19 +169,23 @@ def torque_curve(H, Rs: float = 1.0, *, surcharge: float = 0.0, layers=(), inner
         if progress is not None:
             progress(i + 1, heights.size)
     marks, at_star, below, above, kinds = _transition(Rs, surcharge, layers, inner_radius, wall_friction, to_torque,
-                                                      unit)
+                                                      unit, janssen_length)
     return TorqueCurve(tuple(rows), marks, at_star, below, above, kinds, float(Rs), float(surcharge), layers,
-                       float(inner_radius), wall_friction, rho, mu, unit, g)
+                       float(inner_radius), wall_friction, rho, mu, unit, g, cell.janssen_length)
 
 
 
-def _transition(Rs, surcharge, layers, inner_radius, wall_friction, to_torque, unit):
+def _transition(Rs, surcharge, layers, inner_radius, wall_friction, to_torque, unit, janssen_length=None):
     """The transition's heights, T at H* (N m), and the slopes dT/dH (N m per m) of the branches
     below and above H*, with their kinds; Nones where the cell has no such transition."""
     if layers:
         return {}, None, None, None, None           # a layered filling has its own events (eulag.transition)
+    janssen = janssen_length is not None and janssen_length != math.inf
+    if janssen and inner_radius:
+        return {}, None, None, None, None           # no Janssen transition of a Couette cell (eulag.transition)
     from eulag.scenes import branches
-    tr = branches.transition(Rs, surcharge, inner_radius=inner_radius, wall_friction=wall_friction)
+    tr = branches.transition(Rs, surcharge, inner_radius=inner_radius, wall_friction=wall_friction,
+                             janssen_length=janssen_length)
     if inner_radius:
         marks = {"H_star": tr.H_star, "H_open": tr.H_open}
         if tr.H_fold is not None:

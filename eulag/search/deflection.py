@@ -154,7 +154,9 @@ def assemble(cell, stretches, lower, middles, upper, rtol, stats):
     if any(b > a for a, b in zip(r_a, r_b)):
         return None
     D = lower.descent.dissipation + sum(m.descent.dissipation for m in middles)
-    D += sum(mu_b * w_k * (a**3 - b**3) / 3.0 for (w_k, _, mu_b, _), a, b in zip(stretches, r_a, r_b))
+    # a stretch costs mu_b P_k (r_a**3 - r_b**3)/3, P_k the pressure head on its interface (w_k if hydrostatic)
+    D += sum(mu_b * heads.janssen_head(w_k, *cell.pressure) * (a**3 - b**3) / 3.0
+             for (w_k, _, mu_b, _), a, b in zip(stretches, r_a, r_b))
     # a lid to the cylinder: the grains above it slip along the cylinder from its height up
     h_last = stretches[-1][1]
     D += upper.dissipation if upper is not None else (cell.wall_cost(h_last) if cell.has_wall else 0.0)
