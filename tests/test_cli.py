@@ -285,7 +285,7 @@ def test_every_table_command_takes_csv_and_json(tmp_path):
     data = json.loads(out.stdout)
     assert data["H1_kind"] == "fold" and abs(data["H1"] - 0.696803111693) < 1e-11
     header, row = f.read_text().splitlines()
-    assert header == "Rs,surcharge,H1,H1_kind,H_star,H2" and row.split(",")[3] == "fold"
+    assert header == "Rs,surcharge,janssen_length,H1,H1_kind,H_star,H2" and row.split(",")[4] == "fold"
     couette = json.loads(run("phase", "--inner-radius", "0.7", "--wall-friction", "0.5", "--json").stdout)
     assert couette["order"] == "first" and couette["H_fold"] < couette["H_star"] < couette["H_open"]
     sweep = run("sweep", "--from", "0.3", "--to", "0.72", "--num", "2", "--json", "--csv", str(tmp_path / "s.csv"))

@@ -325,3 +325,49 @@ def test_a_long_janssen_length_moves_the_transition_at_first_order():
         d3, d4 = (getattr(t, name) - getattr(plain, name) for t in moved)
         assert d3 < 0 and d4 < 0
         assert d3 / d4 == pytest.approx(10.0, rel=5e-2)
+
+
+# ----------------------------------------------------------------- the CLI, compare and fit
+
+def test_the_cli_takes_a_janssen_length_and_names_it_when_bad():
+    import json
+    import subprocess
+    import sys
+    run = lambda *a: subprocess.run([sys.executable, "-m", "eulag", *a], capture_output=True, text=True)
+    out = run("solve", "--H", "57", "--Rs", "95", "--janssen-length", "47.5", "--json")
+    assert out.returncode == 0, out.stderr
+    best = json.loads(out.stdout)["best"]
+    band = eulag.solve(0.6, janssen_length=0.5)
+    assert best["janssen_length"] == 47.5 and best["kind"] == band.kind
+    assert best["R_c"] == pytest.approx(95 * band.R_c, rel=1e-10)
+    bad = run("solve", "--H", "0.5", "--janssen-length", "0.1")
+    assert bad.returncode == 2 and "--janssen-length" in bad.stderr and "Traceback" not in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def _synthetic(lam, heights, sigma, seed):
+    rng = np.random.default_rng(seed)
+    rows = []
+    for H in heights:
+        band = eulag.solve(H, janssen_length=lam)
+        for h in np.linspace(0.1, 0.9, 4) * H:
+            rows.append((H, h, float(band.radius(h)) + rng.normal(0, sigma), sigma))
+        rows.append((H, H, band.R_c + rng.normal(0, sigma), sigma))
+    return {name: [r[i] for r in rows] for i, name in enumerate(("H", "h", "r", "sigma"))}
+
+
+def test_compare_reads_janssens_bands_and_records_the_length():
+    exact = _synthetic(0.6, (0.3, 0.5), 0.0, 0)
+    exact["sigma"] = [1e-3] * len(exact["H"])
+    result = eulag.compare(exact, janssen_length=0.6)
+    assert max(abs(r.residual) for r in result.rows) < 1e-12
+    assert result.as_dict()["cell"]["janssen_length"] == 0.6
+    assert eulag.compare(exact).chi2 > 1e3                # the hydrostatic cell misses the data
+
+
+def test_a_fit_recovers_a_janssen_length():
+    data = _synthetic(0.6, (0.3, 0.5), 2e-4, 5)
+    result = eulag.fit(data, ["janssen_length"])
+    lam, err = result.params["janssen_length"], result.errors["janssen_length"]
+    assert 0 < err < 0.02
+    assert abs(lam - 0.6) < 3 * err

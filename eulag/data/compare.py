@@ -127,7 +127,13 @@ def _version():
 def cell_record(spec) -> dict:
     """The cell a result was computed for, for a saved file to stand alone (lengths in the unit of Rs)."""
     return {"Rs": spec.Rs, "surcharge": spec.surcharge, "layers": [list(x) for x in spec.layers],
-            "inner_radius": spec.inner_radius, "wall_friction": spec.wall_friction}
+            "inner_radius": spec.inner_radius, "wall_friction": spec.wall_friction,
+            "janssen_length": spec.janssen_length}
+
+
+def _janssen(janssen_length):
+    """None for the hydrostatic head (None or inf), else the length (Cell checks it)."""
+    return None if janssen_length is None or janssen_length == math.inf else janssen_length
 
 
 def chi2_p_value(chi2: float, dof: int) -> float:
@@ -139,7 +145,7 @@ def chi2_p_value(chi2: float, dof: int) -> float:
 def compare(data: Source, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(), inner_radius: float = 0.0,
             wall_friction: Optional[float] = None, branch: str = "global", rtol: Optional[float] = None,
             density: Optional[float] = None, friction: Optional[float] = None, length_unit=None,
-            gravity: float = STANDARD_GRAVITY, progress=None) -> Comparison:
+            gravity: float = STANDARD_GRAVITY, progress=None, janssen_length: Optional[float] = None) -> Comparison:
     """Compare measured band positions and torques with the model's bands of the cell (lengths in
     the unit of Rs, torques in N m).
 
@@ -147,7 +153,7 @@ def compare(data: Source, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(),
     ----------
     data : path, mapping of columns, sequence of rows or Measurements
         The table (columns H, h, r, sigma, torque, sigma_torque; see :mod:`eulag.data.measurements`).
-    Rs, surcharge, layers, inner_radius, wall_friction
+    Rs, surcharge, layers, inner_radius, wall_friction, janssen_length
         The cell without its filling height, as for :func:`eulag.solve`; at each measured H the
         layers that start below H.
     branch : str
@@ -166,7 +172,7 @@ def compare(data: Source, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(),
     """
     prediction.check_branch(branch)
     spec = prediction.CellSpec(prediction.check_spec_Rs(Rs), surcharge, tuple(tuple(x) for x in layers),
-                               inner_radius, wall_friction)
+                               inner_radius, wall_friction, _janssen(janssen_length))
     spec.check()
     prediction.check_branch(branch, spec)
     table = read(data)

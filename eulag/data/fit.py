@@ -43,8 +43,9 @@ from eulag.data.compare import (
 from eulag.model.results import STANDARD_GRAVITY
 from eulag.data.measurements import Source, read
 from eulag.model import SolveError
+from eulag.model.cell import JANSSEN_MIN
 
-_NAME = re.compile(r"^(wall_friction|surcharge|split_radius|friction|layer_mu_(\d+)|layer_height_(\d+))$")
+_NAME = re.compile(r"^(wall_friction|surcharge|split_radius|friction|janssen_length|layer_mu_(\d+)|layer_height_(\d+))$")
 #: Richardson's base step, as a fraction of a parameter's scale.
 SENSITIVITY_STEP = 1e-3
 #: Grid points per free parameter in the global stage, by the number of free parameters.
@@ -52,7 +53,7 @@ GRID_POINTS = {1: 9, 2: 5, 3: 3}
 
 
 def parameter_names(spec: prediction.CellSpec) -> list:
-    names = ["wall_friction", "surcharge", "split_radius"]
+    names = ["wall_friction", "surcharge", "split_radius", "janssen_length"]
     for k in range(1, len(spec.layers) + 1):
         names += [f"layer_mu_{k}", f"layer_height_{k}"]
     return names
@@ -69,7 +70,7 @@ def check_free(free, spec: prediction.CellSpec) -> tuple:
         m = _NAME.match(name)
         if not m:
             raise ValueError(f"free: unknown parameter {name!r} (choose from wall_friction, surcharge, "
-                             "split_radius, friction, layer_mu_K, layer_height_K)")
+                             "split_radius, friction, janssen_length, layer_mu_K, layer_height_K)")
         k = m.group(2) or m.group(3)
         if k is not None and not 1 <= int(k) <= len(spec.layers):
             raise ValueError(f"free: {name} names interface {k}, but the cell has {len(spec.layers)} "
@@ -90,6 +91,8 @@ def value_of(spec, name):
         return spec.surcharge
     if name == "split_radius":
         return spec.Rs
+    if name == "janssen_length":
+        return spec.janssen_length
     kind, k = name.rsplit("_", 1)
     height, mu = spec.layers[int(k) - 1]
     return mu if kind == "layer_mu" else height
@@ -108,6 +111,8 @@ def with_values(spec, names, values) -> prediction.CellSpec:
             change["surcharge"] = v
         elif name == "split_radius":
             change["Rs"] = v
+        elif name == "janssen_length":
+            change["janssen_length"] = v
         else:
             kind, k = name.rsplit("_", 1)
             layers[int(k) - 1][1 if kind == "layer_mu" else 0] = v
@@ -122,6 +127,8 @@ def default_bounds(spec, name, table):
         return (0.0, 2.0 * spec.Rs)
     if name == "split_radius":
         return ((float(np.max(table.r)) * 1.0000001 if len(table) else 0.5 * spec.Rs), 1.5 * spec.Rs)
+    if name == "janssen_length":                      # Cell's range from its floor, 0.25 Rs
+        return (JANSSEN_MIN * spec.Rs, 10.0 * spec.Rs)
     kind, k = name.rsplit("_", 1)
     k = int(k) - 1
     if kind == "layer_mu":
@@ -173,7 +180,8 @@ class FitResult:
         return {"units": dict(UNITS, wall_friction="1 (relative to the bottom layer's friction)",
                               layer_mu_K="1 (relative to the bottom layer's friction)",
                               layer_height_K="the unit of Rs", surcharge="the unit of Rs (a head of grains)",
-                              split_radius="the unit of Rs", friction="1 (the bottom layer's mu_1)"),
+                              split_radius="the unit of Rs", friction="1 (the bottom layer's mu_1)",
+                              janssen_length="the unit of Rs (Janssen's lambda)"),
                 "params": self.params, "errors": self.errors, "correlation": self.correlation, "chi2": self.chi2,
                 "dof": self.dof, "p_value": self.p_value, "rows": [dataclasses.asdict(r) for r in self.rows],
                 "unidentified": self.unidentified, "profiles": self.profiles, "branch": self.branch,
@@ -259,7 +267,8 @@ def check_bounds(name: str, lo, hi, table=None) -> tuple:
     floor = {"wall_friction": (0.0, False, "a wall friction mu_w > 0"),
              "friction": (0.0, False, "a friction coefficient mu_1 > 0"),
              "surcharge": (0.0, True, "a surcharge head h0 >= 0"),
-             "split_radius": (0.0, False, "a split radius Rs > 0")}
+             "split_radius": (0.0, False, "a split radius Rs > 0"),
+             "janssen_length": (0.0, False, "a Janssen length lambda > 0")}
     if name.startswith("layer_mu_"):
         floor[name] = (0.0, False, "a layer's friction mu > 0")
     elif name.startswith("layer_height_"):
@@ -294,7 +303,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
         wall_friction: Optional[float] = None, branch: str = "global", bounds: Optional[dict] = None,
         rtol: Optional[float] = None, profile_points: int = 15,
         progress: Optional[Callable[[str], None]] = None, density: Optional[float] = None,
-        friction: Optional[float] = None, length_unit=None, gravity: float = STANDARD_GRAVITY) -> FitResult:
+        friction: Optional[float] = None, length_unit=None, gravity: float = STANDARD_GRAVITY,
+        janssen_length: Optional[float] = None) -> FitResult:
     """Fit the ``free`` parameters of the cell to measured band positions (weighted least squares).
 
     Parameters
@@ -303,8 +313,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
         The measurements (see :mod:`eulag.data.measurements`); lengths in the unit of Rs.
     free : sequence of str
         The parameters to fit: ``wall_friction``, ``layer_mu_K``, ``layer_height_K``, ``surcharge``,
-        ``split_radius``.  Their values in the cell arguments are ignored (the grid decides the start).
-    Rs, surcharge, layers, inner_radius, wall_friction
+        ``split_radius``, ``friction`` (torque rows), ``janssen_length`` (Janssen's lambda).  Their values in the cell arguments are ignored (the grid decides the start).
+    Rs, surcharge, layers, inner_radius, wall_friction, janssen_length
         The cell, as for :func:`eulag.solve`, without its filling height.  A free layer parameter
         needs its layer given (any value).
     branch : str
@@ -312,7 +322,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     bounds : dict, optional
         {name: (lo, hi)} for the free parameters (defaults: wall friction 0.05-2, layer friction
         0.1-10, a layer height between its neighbours, surcharge 0-2 Rs, split radius from the
-        largest measured r to 1.5 Rs).
+        largest measured r to 1.5 Rs, Janssen length 0.25-10 Rs).
     progress : callable, optional
         Called with a line of text at each stage.
 
@@ -327,7 +337,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     layers = tuple(tuple(x) for x in layers)
     if wall_friction is None and inner_radius:
         wall_friction = 1.0
-    spec = prediction.CellSpec(prediction.check_spec_Rs(Rs), surcharge, layers, inner_radius, wall_friction)
+    spec = prediction.CellSpec(prediction.check_spec_Rs(Rs), surcharge, layers, inner_radius, wall_friction,
+                               None if janssen_length is None or janssen_length == math.inf else janssen_length)
     names = check_free(free, spec)
     prediction.check_branch(branch, spec)
     table = read(data)

@@ -43,17 +43,18 @@ class CellSpec:
     layers: tuple = ()
     inner_radius: float = 0.0
     wall_friction: Optional[float] = None
+    janssen_length: Optional[float] = None      # Janssen's lambda (None: hydrostatic), the unit of R_s
 
     def at(self, H: float) -> Cell:
         """The cell filled to H: the layers that start below it."""
         layers = tuple((h, mu) for h, mu in self.layers if h < H)
-        return Cell(H, self.Rs, self.surcharge, layers, self.inner_radius, self.wall_friction)
+        return Cell(H, self.Rs, self.surcharge, layers, self.inner_radius, self.wall_friction, self.janssen_length)
 
     def check(self) -> None:
         """The spec's own checks (those of a tall cell with every layer), before any work."""
         top = max([h for h, _ in self.layers], default=0.0)
         Cell(max(1.0 * self.Rs, 2 * top), self.Rs, self.surcharge, tuple(self.layers), self.inner_radius,
-             self.wall_friction)
+             self.wall_friction, self.janssen_length)
 
 
 def check_branch(branch: str, spec: Optional["CellSpec"] = None) -> str:

@@ -296,6 +296,7 @@ class Band:
             "deficit": self.deficit, "stable": self.stable, "morse_index": self.morse_index,
             "crossings": len(self.crossings), "deflected": self.deflected,
             "inner_radius": self.cell.inner_radius if self.cell is not None else 0.0,
+            "janssen_length": self.cell.janssen_length if self.cell is not None else None,
             "contact_angle_rad": self.contact_angle,
             "method": self.stats.method, "not_searched": self.stats.not_searched, "shots": self.stats.shots,
             "nfev": self.stats.nfev, "seconds": self.stats.seconds,

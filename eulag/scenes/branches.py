@@ -55,6 +55,7 @@ class Transition:
     bands_H_star: tuple
     surcharge: float = 0.0
     H1_kind: str = "fold"
+    janssen_length: Optional[float] = None      # Janssen's lambda (None: the hydrostatic cell)
 
 
 def _fold_band(kind, rtol):

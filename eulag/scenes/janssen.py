@@ -90,7 +90,7 @@ def janssen_transition(Rs: float = 1.0, janssen_length: float = math.inf, surcha
     kind = "junction" if band_H1.H - band_H1.h_top < 1e-6 else "fold"
     return Transition(Rs=Rs, H1=H1 * Rs, H2=H2 * Rs, H_star=H_star * Rs, band_H1=band_H1.scaled(Rs),
                       band_H2=band_H2.scaled(Rs), bands_H_star=tuple(b.scaled(Rs) for b in star), surcharge=h0,
-                      H1_kind=kind)
+                      H1_kind=kind, janssen_length=lam)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,6 +18,7 @@ from eulag.tools.cli.common import (
     UsageError,
     _add_layered_scan_flags,
     _add_wall_flags,
+    add_janssen_flag,
     _add_workers_flag,
     _join_negative_numbers,
     _layer,
@@ -53,6 +54,7 @@ def build_parser():
                    help="from HEIGHT upward the friction is MU times the bottom layer's (repeatable; "
                         "heights increasing)")
     _add_wall_flags(p)
+    add_janssen_flag(p)
     p.add_argument("--method", default=None, choices=METHOD_NAMES, metavar="M",
                    help=f"solver: {', '.join(METHOD_NAMES)} (default: family for the plain cell, "
                         "reverse under a load or with layers)")
@@ -82,6 +84,7 @@ def build_parser():
                         "one to max(1.5 Rs, 2 x its height); every change of the least-dissipation band")
     _add_layered_scan_flags(p)
     _add_wall_flags(p)
+    add_janssen_flag(p)
     p.add_argument("--json", action="store_true", help="print JSON on stdout instead of the summary")
     p.add_argument("--csv", metavar="FILE", help="write the special points as a one-row CSV table "
                                                  "(with --layer: one row per change of the band)")
@@ -198,6 +201,7 @@ def build_parser():
                        help="from HEIGHT (unit of --Rs) upward the friction is MU (repeatable); at each measured "
                             "H the layers that start below it")
         _add_wall_flags(p)
+        add_janssen_flag(p)
         p.add_argument("--branch", choices=("global", "open", "closed", "wall", "filling", "emptying"),
                        default="global", help="the band each row is matched to: global (least dissipation, the "
                        "default), the stable band of a kind, or the band followed as the cell is filled or "
@@ -236,6 +240,7 @@ def build_parser():
     p.add_argument("--layer", type=_layer, action="append", default=[], metavar="HEIGHT:MU",
                    help="from HEIGHT (unit of --Rs) upward the friction is MU times the bottom layer's (repeatable)")
     _add_wall_flags(p)
+    add_janssen_flag(p)
     add_material_flags(p, required=True)
     p.add_argument("--csv", metavar="FILE", help="write H (unit of --Rs), the least band's kind, torque_Nm and "
                    "each stable branch's torque (open_Nm, closed_Nm, wall_Nm) as CSV")

@@ -13,7 +13,8 @@ METHOD_NAMES = ("family", "reverse", "forward", "forward-RK45", "forward-LSODA",
                 "direct-gradient", "direct-random")
 #: Options that take a number, which may be negative (argparse would read "-1e-8" as an option).
 NUMERIC_OPTIONS = ("--H", "--Rs", "--rtol", "--surcharge", "--from", "--to", "--num", "--max-load", "--layer",
-                   "--inner-radius", "--wall-friction", "--workers", "--num-mu", "--num-height", "--scan")
+                   "--inner-radius", "--wall-friction", "--workers", "--num-mu", "--num-height", "--scan",
+                   "--janssen-length")
 SWEEP_MAX = 100000
 
 
@@ -206,6 +207,14 @@ def _add_wall_flags(p, unit="in the units of --Rs"):
                         "(required with --inner-radius)")
 
 
+def add_janssen_flag(p, unit="in the unit of --Rs"):
+    p.add_argument("--janssen-length", dest="janssen_length", type=_number, default=None, metavar="L",
+                   help=f"Janssen's length lambda, {unit}: the pressure is rho g [lambda + (h0 - lambda) "
+                        "exp(-(H - h)/lambda)] instead of the hydrostatic rho g (H + h0 - h); lambda = "
+                        "R_w/(2 K mu_wall) for a container of radius R_w; 0.25 Rs <= lambda <= 1e4 Rs, inf "
+                        "the hydrostatic default")
+
+
 def _workers(text):
     try:
         n = int(text)
@@ -256,6 +265,15 @@ def _wall(args, Rs=1.0):
     except ValueError as exc:
         raise ValueError(str(exc).replace("inner_radius", "--inner-radius")
                          .replace("wall_friction", "--wall-friction")) from None
+
+
+def janssen(args):
+    """--janssen-length checked against --Rs (None: hydrostatic); a ValueError naming the flag."""
+    from eulag.model.cell import check_janssen
+    try:
+        return check_janssen(args.janssen_length, _positive_Rs(args.Rs))
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("janssen_length", "--janssen-length")) from None
 
 
 def _positive_Rs(Rs):

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from eulag.tools.cli.common import (_distinct_outputs, _plot_path, _progress, _wall, _write_csv, output_file,
+from eulag.tools.cli.common import (_distinct_outputs, _plot_path, _progress, _wall, _write_csv, janssen, output_file,
                                     progress_bar)
 
 ROW_HEADER = ["H", "h", "r", "sigma", "model_r", "residual", "normalised", "kind"]
@@ -17,7 +17,7 @@ ROW_HEADER = ["H", "h", "r", "sigma", "model_r", "residual", "normalised", "kind
 def _cell_kwargs(args):
     inner, mu_w = (args.inner_radius, args.wall_friction) if args.inner_radius else (0.0, None)
     return dict(Rs=args.Rs, surcharge=args.surcharge, layers=tuple(args.layer), inner_radius=inner,
-                wall_friction=mu_w)
+                wall_friction=mu_w, janssen_length=janssen(args))
 
 
 def _material_kwargs(args):

@@ -17,6 +17,7 @@ from eulag.tools.cli.common import (
     _layered_scan,
     _plot_path,
     _positive_Rs,
+    janssen,
     _profiles_path,
     _progress,
     _reject_layered_scan_flags,
@@ -32,7 +33,8 @@ def run_solve(args):
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     # the cell checks its input before the solvers (and scipy) are imported
-    cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer), *_wall(args, _positive_Rs(args.Rs)))
+    cell = Cell(args.H, args.Rs, args.surcharge, tuple(args.layer), *_wall(args, _positive_Rs(args.Rs)),
+                janssen(args))
     from eulag.tools.cli.torque import material
     mat = material(args)                        # checked before any work
     torque = (lambda b: b.torque(mat[0], mat[1], mat[2], mat[3])) if mat else None
@@ -64,6 +66,8 @@ def run_solve(args):
         layers = "".join(f", mu = {_exact(m)} from h = {_exact(h)}" for h, m in best.cell.layers) if best.cell else ""
         if best.cell is not None and best.cell.has_wall:
             layers += f", inner cylinder R_i = {best.cell.inner_radius:.12g} with mu_w = {best.cell.wall_friction:.12g}"
+        if best.cell is not None and best.cell.has_janssen:
+            layers += f", Janssen length lambda = {best.cell.janssen_length:.12g}"
         print(f"H = {best.H:.12g}, Rs = {best.Rs:.12g}{load}{layers} (H/Rs = {best.ratio:.12g}), "
               f"method {best.stats.method}")
         print(f"{'least of the bands found' if missed else 'least dissipation'}: {_line(best)}")
@@ -182,7 +186,7 @@ def _transition_record(tr):
         keys = ("Rs", "surcharge", "inner_radius", "wall_friction", "order", "H_fold", "fold_kind", "H_star",
                 "H_open", "open_ends", "H_touch")
     else:
-        keys = ("Rs", "surcharge", "H1", "H1_kind", "H_star", "H2")
+        keys = ("Rs", "surcharge", "janssen_length", "H1", "H1_kind", "H_star", "H2")
     return {k: getattr(tr, k) for k in keys}
 
 
@@ -201,6 +205,14 @@ def run_phase(args):
     from eulag.scenes import branches
     check_surcharge(args.surcharge, check_Rs(args.Rs))
     inner, mu_w = _wall(args, args.Rs)
+    lam = janssen(args)
+    if lam is not None:
+        if args.layer or inner:
+            raise ValueError("--janssen-length: the transition under Janssen's pressure is computed for plain and "
+                             "loaded cells (solve a layered or Couette cell under it with `eulag solve`)")
+        if args.plot is not None:
+            raise ValueError("--plot draws the hydrostatic cell's Figs. 4 and 5; under Janssen's pressure "
+                             "`eulag figures` draws the janssen figure")
     profiles = (_profiles_path(args.plot) if args.plot and str(args.plot).strip() and not args.surcharge
                 and not inner and not args.layer else None)
     _distinct_outputs(csv=args.csv, plot=args.plot, derived=[("--plot's -profiles figure", profiles)])
@@ -217,14 +229,17 @@ def run_phase(args):
     plot_path = _plot_path(args.plot)
     if plot_path and not args.surcharge:
         output_file(_profiles_path(plot_path), "plot")
-    if args.surcharge:
+    if lam is not None:
+        _progress("locating the folds on the cells under Janssen's pressure (seconds)")
+    elif args.surcharge:
         _progress("tracing the branches under the load")
     elif plot_path:
         _progress("drawing Figs. 4 and 5")
-    tr = branches.transition(args.Rs, surcharge=args.surcharge)
+    tr = branches.transition(args.Rs, surcharge=args.surcharge, janssen_length=lam)
     if _write_record(args, tr):
         return _phase_plots(tr, plot_path)
-    print(f"Rs = {tr.Rs:.12g}, surcharge h0 = {tr.surcharge:.12g}")
+    said = f", Janssen length lambda = {lam:.12g}" if lam is not None else ""
+    print(f"Rs = {tr.Rs:.12g}, surcharge h0 = {tr.surcharge:.12g}{said}")
     what = "closed fold" if tr.H1_kind == "fold" else "junction: the stable cupola's apex reaches the surface"
     print(f"H1 = {tr.H1:.12g}  ({what}: h_top = {tr.band_H1.h_top:.12g}, D = {tr.band_H1.dissipation:.12g})")
     if tr.bands_H_star:

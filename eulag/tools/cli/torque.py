@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from eulag.tools.cli.common import _distinct_outputs, _number, _plot_path, _wall, _write_csv, output_file, progress_bar
+from eulag.tools.cli.common import _distinct_outputs, _number, _plot_path, _wall, _write_csv, janssen, output_file, progress_bar
 
 HEADER = ["H", "kind", "torque_Nm", "open_Nm", "closed_Nm", "wall_Nm"]
 
@@ -62,14 +62,14 @@ def run_torque(args):
     inner, mu_w = (_wall(args, args.Rs) if args.inner_radius else (0.0, None))
     from eulag.model import Cell
     for H in (heights[0], heights[-1]):                  # the cell's checks, before any work
-        Cell(float(H), args.Rs, args.surcharge, tuple(x for x in args.layer if x[0] < H), inner, mu_w)
+        Cell(float(H), args.Rs, args.surcharge, tuple(x for x in args.layer if x[0] < H), inner, mu_w, janssen(args))
     _distinct_outputs(csv=args.csv, plot=args.plot)
     csv_path = output_file(args.csv, "csv")
     plot_path = _plot_path(args.plot)
     with progress_bar("torque", len(heights), "cell") as progress:
         curve = torque.torque_curve(heights, args.Rs, surcharge=args.surcharge, layers=tuple(args.layer),
                                     inner_radius=inner, wall_friction=mu_w, density=rho, friction=mu,
-                                    length_unit=unit, gravity=g, progress=progress)
+                                    length_unit=unit, gravity=g, progress=progress, janssen_length=janssen(args))
     rows = []
     for r in curve.rows:
         by_kind = {}
@@ -81,7 +81,9 @@ def run_torque(args):
         json.dump(curve.as_dict(), sys.stdout, indent=2)
         print()
     else:
-        print(f"torque T(H) in N m of the cell Rs = {args.Rs:.12g} ({unit:g} m per unit), rho = {rho:.6g} kg/m^3, "
+        pressure = (f", Janssen length lambda = {curve.janssen_length:.12g}" if curve.janssen_length is not None
+                    else "")
+        print(f"torque T(H) in N m of the cell Rs = {args.Rs:.12g}{pressure} ({unit:g} m per unit), rho = {rho:.6g} kg/m^3, "
               f"mu_1 = {mu:.6g}, g = {g:.6g} m/s^2; H in the unit of --Rs")
         print("{:>12s} {:>7s} {:>14s} {:>14s} {:>14s} {:>14s}".format(*HEADER))
         for row in rows:
