@@ -38,7 +38,7 @@ from eulag.model import (
     Status,
 )
 
-__all__ = ["solve", "extremals", "transition", "compare", "fit", "bulk_from_surface", "read_measurements", "Cell", "Band", "Transition", "SolverStats", "SolveError",
+__all__ = ["solve", "extremals", "transition", "compare", "fit", "bulk_from_surface", "read_measurements", "Pressure", "Cell", "Band", "Transition", "SolverStats", "SolveError",
            "IncompleteSearchWarning",
            "MethodResult", "Status", "METHODS", "RATIO_MIN", "RATIO_MAX"]
 __version__ = "0.3.0"
@@ -48,7 +48,7 @@ __version__ = "0.3.0"
 _LAZY = {"solve": "methods.solvers", "extremals": "methods.solvers", "METHODS": "methods.solvers",
          "transition": "scenes.branches", "Transition": "scenes.branches",
          "compare": "data.compare", "fit": "data.fit", "bulk_from_surface": "data.surface_bulk",
-         "read_measurements": "data.measurements"}
+         "read_measurements": "data.measurements", "Pressure": "equations.user_pressure"}
 
 
 #: Scene modules importable under a short name (``import eulag.branches``): see their shims.

@@ -62,7 +62,8 @@ def test_compare_with_torque_rows_is_an_independent_chi2():
     assert result.chi2 == pytest.approx(chi2, rel=1e-9)
     assert result.dof == len(rows) and len(result.torque_rows) == 12 and len(result.rows) == 16
     saved = result.as_dict()
-    assert saved["cell"] == {"Rs": 85.0, "surcharge": 0.0, "layers": [], "inner_radius": 65.0, "wall_friction": 0.6}
+    assert saved["cell"] == {"Rs": 85.0, "surcharge": 0.0, "layers": [], "inner_radius": 65.0, "wall_friction": 0.6,
+                             "janssen_length": None}
     assert saved["material"]["density"] == RHO and saved["material"]["length_unit"] == MM
     assert saved["eulag"] == eulag.__version__ and saved["units"]["torque"] == "N m"
 

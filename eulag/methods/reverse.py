@@ -41,7 +41,7 @@ class ReverseShooting:
 
     def minimum(self, cell, kind, rtol):
         t0 = time.perf_counter()
-        if cell.has_friction_layers or cell.has_wall or cell.has_janssen:
+        if cell.has_friction_layers or cell.has_wall or not cell.is_hydrostatic:
             # No fold structure to start Newton from: every candidate of the kind, least D first
             # (deflected bands included; the least of them all is the global minimum).
             hits = layered_candidates.cache_info().hits

@@ -99,12 +99,20 @@ def get_method(method, cell=None):
     return METHODS[method]()
 
 
-def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol, janssen_length=None):
-    cell = as_cell(H, Rs, surcharge, layers, inner_radius, wall_friction, janssen_length)
+def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol, janssen_length=None,
+             pressure=None):
+    law = None
+    if pressure is not None:
+        from eulag.equations.user_pressure import as_pressure
+        law = as_pressure(pressure)
+        if isinstance(H, Cell):
+            raise ValueError("pressure: pass it in the Cell (pressure_law=) or with the cell's parameters, not "
+                             "beside a Cell")
+    cell = as_cell(H, Rs, surcharge, layers, inner_radius, wall_friction, janssen_length, law)
     solver = get_method(method, cell)
-    if cell.has_janssen and solver.name != "reverse":
-        raise ValueError(f"method {solver.name!r} does not handle Janssen's pressure (janssen_length); "
-                         "the default, 'reverse', does")
+    if not cell.is_hydrostatic and solver.name != "reverse":
+        what = "Janssen's pressure (janssen_length)" if cell.has_janssen else "a pressure of your own (pressure)"
+        raise ValueError(f"method {solver.name!r} does not handle {what}; the default, 'reverse', does")
     return cell, cell.unit(), solver, check_rtol(rtol, solver.default_rtol)
 
 
@@ -123,7 +131,8 @@ def _raise(solver, cell, rtol, results):
 
 def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
               inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
-              rtol: Optional[float] = None, janssen_length: Optional[float] = None) -> list[Band]:
+              rtol: Optional[float] = None, janssen_length: Optional[float] = None,
+              pressure: Optional[object] = None) -> list[Band]:
     """Every extremal band of the cell, sorted by dissipation.
 
     Parameters
@@ -158,6 +167,11 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
         lambda of Janssen's pressure rho g [lambda + (h0 - lambda) exp(-(H - h)/lambda)] in the
         unit of Rs (0.25 <= lambda/Rs <= 1e4); None or inf, the default, is the hydrostatic
         pressure.  Solved by ``reverse``, the default for such a cell.
+    pressure : sympy expression or eulag.Pressure, optional
+        A pressure head of your own, P(z) = p/(rho g) in the unit of Rs, z = H - h the depth
+        (``eulag.Pressure(expression, **values)`` gives its other symbols' values): derived and
+        generated at run time, solved by ``reverse`` on the numpy path.  Positive on 0 < z <= H;
+        P(0) is the surface's load (no ``surcharge`` beside it).
 
     Returns
     -------
@@ -174,7 +188,7 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
         When the method finds no extremal or does not handle the cell.
     """
     cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol,
-                                        janssen_length)
+                                        janssen_length, pressure)
     result = solver.extremals(unit, rtol)
     if not result.success or not result.bands:
         _raise(solver, cell, rtol, [("extremals", result)])
@@ -184,7 +198,8 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
 
 def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
           inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
-          rtol: Optional[float] = None, janssen_length: Optional[float] = None) -> Band:
+          rtol: Optional[float] = None, janssen_length: Optional[float] = None,
+          pressure: Optional[object] = None) -> Band:
     """The band of least dissipation in the cell.
 
     It is a local minimum, so only the stable band of each kind is computed
@@ -204,7 +219,7 @@ def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, lay
     """
     t0 = time.perf_counter()
     cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol,
-                                        janssen_length)
+                                        janssen_length, pressure)
     results = [(kind, solver.minimum(unit, kind, rtol)) for kind in possible_minima(unit)]
     minima = [r.bands[0] for _, r in results if r.success and r.bands]
     if not minima:

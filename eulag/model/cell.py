@@ -216,6 +216,7 @@ class Cell:
     inner_radius: float = 0.0
     wall_friction: Optional[float] = None
     janssen_length: Optional[float] = None
+    pressure_law: Optional[object] = None
 
     def __post_init__(self):
         H = check_positive("H", self.H)
@@ -233,6 +234,20 @@ class Cell:
         object.__setattr__(self, "inner_radius", R_i)
         object.__setattr__(self, "wall_friction", mu_w)
         object.__setattr__(self, "janssen_length", check_janssen(self.janssen_length, Rs))
+        if self.pressure_law is not None:
+            self._check_pressure_law()
+
+    def _check_pressure_law(self):
+        """A pressure of the user's own (eulag.equations.user_pressure.UserPressure): positive on the
+        cell, alone (no Janssen length), and its surface head is the cell's surcharge."""
+        law = self.pressure_law
+        if self.janssen_length is not None:
+            raise ValueError("pressure: give either a pressure of your own or a janssen_length, not both")
+        law.check_on(self.H)
+        if self.surcharge and abs(self.surcharge - law.h0) > 1e-12 * max(1.0, law.h0) * self.Rs:
+            raise ValueError(f"surcharge: with a pressure of your own the surface head is its P(0) = {law.h0:.12g}; "
+                             "give no surcharge")
+        object.__setattr__(self, "surcharge", check_surcharge(float(law.h0), self.Rs))
 
     @property
     def ratio(self) -> float:
@@ -244,7 +259,8 @@ class Cell:
         """A plain unit cell past RATIO_MAX, for internal use only (the cached family reaches it)."""
         cell = object.__new__(cls)
         for name, value in (("H", float(H)), ("Rs", 1.0), ("surcharge", 0.0), ("layers", ()),
-                            ("inner_radius", 0.0), ("wall_friction", None), ("janssen_length", None)):
+                            ("inner_radius", 0.0), ("wall_friction", None), ("janssen_length", None),
+                            ("pressure_law", None)):
             object.__setattr__(cell, name, value)
         return cell
 
@@ -257,7 +273,7 @@ class Cell:
     def is_plain(self) -> bool:
         """No surcharge, no layers, no inner cylinder, hydrostatic pressure: the paper's cell."""
         return (self.surcharge == 0.0 and not self.has_friction_layers and not self.has_wall
-                and self.janssen_length is None)
+                and self.is_hydrostatic)
 
     @property
     def has_janssen(self) -> bool:
@@ -265,14 +281,21 @@ class Cell:
         return self.janssen_length is not None
 
     @property
+    def is_hydrostatic(self) -> bool:
+        """The paper's pressure rho g (H + h0 - h): no Janssen length, no pressure of the user's own."""
+        return self.janssen_length is None and self.pressure_law is None
+
+    @property
     def pressure(self):
         """The pressure as the shots take it (:mod:`eulag.model.heads`): (kappa, h0), kappa =
-        1/lambda (0 for the hydrostatic head)."""
+        1/lambda (0 for the hydrostatic head), or the user's pressure law."""
+        if self.pressure_law is not None:
+            return self.pressure_law
         return (0.0 if self.janssen_length is None else 1.0 / self.janssen_length, self.surcharge)
 
     def pressure_head(self, h: float) -> float:
         """The pressure over rho g at height h: H + h0 - h, or Janssen's head."""
-        return heads.janssen_head(self.head(h), *self.pressure)
+        return heads.head(self.head(h), self.pressure)
 
     @property
     def has_wall(self) -> bool:
@@ -298,10 +321,10 @@ class Cell:
         for a, b in zip(edges, edges[1:]):
             # integral of (H + h0 - h) over [a, b], in heads (no cancellation near the surface)
             wa, wb = self.head(a), self.head(b)
-            if self.janssen_length is None:
+            if self.is_hydrostatic:
                 total += self.wall_mu(0.5 * (a + b)) * 0.5 * (wa - wb) * (wa + wb)
             else:
-                total += self.wall_mu(0.5 * (a + b)) * heads.janssen_head_integral(wb, wa, *self.pressure)
+                total += self.wall_mu(0.5 * (a + b)) * heads.integral(wb, wa, self.pressure)
         return self.inner_radius ** 2 * total
 
     @property
@@ -317,7 +340,8 @@ class Cell:
         names = ["H/Rs"] + (["h0/Rs"] if self.surcharge else [])
         names += [f"h{i + 1}/Rs, mu{i + 1}" for i in range(len(self.layers))]
         names += ["Ri/Rs, mu_w"] if self.has_wall else []
-        return tuple(names + (["lambda/Rs"] if self.has_janssen else []))
+        names += ["lambda/Rs"] if self.has_janssen else []
+        return tuple(names + (["the pressure law"] if self.pressure_law is not None else []))
 
     def unit(self) -> Cell:
         """The same cell with R_s = 1 (where solvers work)."""
@@ -330,7 +354,8 @@ class Cell:
         f = Rs / self.Rs
         return Cell(self.H * f, Rs, self.surcharge * f, tuple((h * f, m) for h, m in self.layers),
                     self.inner_radius * f, self.wall_friction,
-                    None if self.janssen_length is None else self.janssen_length * f)
+                    None if self.janssen_length is None else self.janssen_length * f,
+                    None if self.pressure_law is None else self.pressure_law.scaled(f))
 
     def head(self, h: float) -> float:
         """Pressure head H + h0 - h (the variable w of the equations)."""
@@ -354,16 +379,20 @@ class Cell:
             parts.append(f"inner cylinder Ri = {self.inner_radius:.12g} with wall friction {self.wall_friction:.12g}")
         if self.has_janssen:
             parts.append(f"Janssen length {self.janssen_length:.12g}")
+        if self.pressure_law is not None:
+            parts.append(f"pressure head {self.pressure_law!r}")
         return ", ".join(parts)
 
 
-def as_cell(H, Rs=1.0, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, janssen_length=None):
+def as_cell(H, Rs=1.0, surcharge=0.0, layers=(), inner_radius=0.0, wall_friction=None, janssen_length=None,
+            pressure_law=None):
     """A Cell from either a Cell or its parameters."""
     if isinstance(H, Cell):
-        if (Rs, surcharge, layers, inner_radius, wall_friction, janssen_length) != (1.0, 0.0, (), 0.0, None, None):
+        if (Rs, surcharge, layers, inner_radius, wall_friction, janssen_length, pressure_law) != (
+                1.0, 0.0, (), 0.0, None, None, None):
             raise ValueError("pass either a Cell or its parameters, not both")
         return H
-    return Cell(H, Rs, surcharge, layers, inner_radius, wall_friction, janssen_length)
+    return Cell(H, Rs, surcharge, layers, inner_radius, wall_friction, janssen_length, pressure_law)
 
 
 def check_cell(H, Rs):

@@ -21,6 +21,8 @@ import numpy as np
 
 #: The hydrostatic pressure's pk.
 HYDROSTATIC = (0.0, 0.0)
+#: Taylor coefficients of a user's pressure that its free-end series use.
+USER_TERMS = 18
 
 
 def janssen_terms(w, kappa, h0):
@@ -70,3 +72,42 @@ def janssen_head_integral(w_from, w_to, kappa, h0):
     # P = h0 e^(-kappa z) + (1 - e^(-kappa z))/kappa
     load = h0 * (np.exp(-kappa * z_from) * -np.expm1(-kappa * (z_to - z_from))) / kappa
     return load + _ramp_integral(z_to, kappa) - _ramp_integral(z_from, kappa)
+
+
+# ----------------------------------------------------------------- any pressure, by its kind
+
+# A cell's ``pressure`` is the pair (kappa, h0) (hydrostatic or Janssen: compiled kernels exist) or
+# a pressure law of the user's own: an object with terms(w), head(w), slope(w), integral(a, b),
+# surface_taylor(n) and taylor(w, n) (:class:`eulag.equations.user_pressure.UserPressure`).
+
+def is_closed_form(pressure):
+    """The pressure is the hydrostatic or Janssen's head (the pair (kappa, h0)): the compiled
+    kernels take it."""
+    return isinstance(pressure, tuple)
+
+
+def terms(w, pressure):
+    """(P, g = P'/P, dg = g') at the geometric head w."""
+    if is_closed_form(pressure):
+        kappa, h0 = pressure
+        if kappa == 0.0:
+            return w, 1.0 / w, -1.0 / (w * w)
+        return janssen_terms(w, kappa, h0)
+    return pressure.terms(w)
+
+
+def head(w, pressure):
+    """P at the geometric head w."""
+    return janssen_head(w, *pressure) if is_closed_form(pressure) else pressure.head(w)
+
+
+def slope(w, pressure):
+    """P' = dP/dz at the geometric head w."""
+    return head_slope(w, *pressure) if is_closed_form(pressure) else pressure.slope(w)
+
+
+def integral(w_from, w_to, pressure):
+    """The integral of P dw from w_from to w_to."""
+    if is_closed_form(pressure):
+        return janssen_head_integral(w_from, w_to, *pressure)
+    return pressure.integral(w_from, w_to)

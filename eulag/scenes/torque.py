@@ -101,12 +101,12 @@ def dissipation_slope(band) -> float:
     r_t, h_t = (a * band.Rs for a in dense.slope(t.ravel()))
     mu = _friction_at(cell, h)
     # d/dH of the head P(H + h0 - h) at fixed h: P'(z), 1 when hydrostatic
-    rate = heads.head_slope(cell.head(h), *cell.pressure)
+    rate = heads.slope(cell.head(h), cell.pressure)
     integrand = (mu * r * r * np.hypot(r_t, h_t) * rate).reshape(t.shape)
     bulk = dense._h_hi != dense._h_lo                 # a stretch is added below, with its own friction
     slope = float(np.sum(integrand[bulk] * (0.5 * dt[bulk])[:, None] * weights[None, :]))
     for seg in band.segments:                # a stretch along an interface: mu r**2 dr on its weak side
-        slope += seg.mu * (seg.r_from**3 - seg.r_to**3) / 3.0 * heads.head_slope(cell.head(seg.height), *cell.pressure)
+        slope += seg.mu * (seg.r_from**3 - seg.r_to**3) / 3.0 * heads.slope(cell.head(seg.height), cell.pressure)
     if band.kind == "open" and cell.surcharge > 0:
         slope += cell.mu(band.H * (1 - 1e-15)) * band.R_c**2 * cell.surcharge
     if band.kind == "wall":

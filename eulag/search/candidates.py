@@ -168,7 +168,7 @@ class _Scan:
         (the head alone enters the equation), so it is read off that shot down to the first
         interface below the free end, and only the pieces below are integrated."""
         starts, direct, rest = [], [], []
-        if self.cell.surcharge == 0.0 and self.corners and kind != "wall" and not self.cell.has_janssen:
+        if self.cell.surcharge == 0.0 and self.corners and kind != "wall" and self.cell.is_hydrostatic:
             starts, rest = family_starts(self.cell, kind, np.asarray(params, dtype=float), self.corners)
         else:
             rest = params

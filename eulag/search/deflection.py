@@ -112,12 +112,12 @@ def upper_boundary_excess(y, w_k, mu_b, mu_a, pressure=heads.HYDROSTATIC):
     r, w, phi, _, dr, dw, dphi = (float(v) for v in y[:7])
     p = math.cos(phi) / math.sin(phi)                       # r' = dr/dh of the graph r(h)
     q = 1.0 + p * p
-    if pressure[0] == 0.0:
+    if heads.is_closed_form(pressure) and pressure[0] == 0.0:
         r_pp = _rhs.open_graph_regular(w, r, -p) + p / w     # r'' = r_ww, with r_w = -p (generated)
         head, head_k = w, w_k
     else:                                                  # r'' = (1 + p**2)(2/r + g p), g = P'/P
-        head, g, _ = heads.janssen_terms(w, *pressure)
-        head_k = heads.janssen_head(w_k, *pressure)
+        head, g, _ = heads.terms(w, pressure)
+        head_k = heads.head(w_k, pressure)
         r_pp = q * (2.0 / r + g * p)
     eta = dr + p * dw                                      # the variation of r at fixed h
     eta_h = -dphi / math.sin(phi) ** 2 + r_pp * dw          # and of r'
@@ -155,7 +155,7 @@ def assemble(cell, stretches, lower, middles, upper, rtol, stats):
         return None
     D = lower.descent.dissipation + sum(m.descent.dissipation for m in middles)
     # a stretch costs mu_b P_k (r_a**3 - r_b**3)/3, P_k the pressure head on its interface (w_k if hydrostatic)
-    D += sum(mu_b * heads.janssen_head(w_k, *cell.pressure) * (a**3 - b**3) / 3.0
+    D += sum(mu_b * heads.head(w_k, cell.pressure) * (a**3 - b**3) / 3.0
              for (w_k, _, mu_b, _), a, b in zip(stretches, r_a, r_b))
     # a lid to the cylinder: the grains above it slip along the cylinder from its height up
     h_last = stretches[-1][1]

@@ -124,7 +124,7 @@ class FreeEndShot:
             if h0 > TINY_LOAD:                             # regular end: r = R_c, r'(H) = 0
                 y0 = surface_start(param, h0)
                 self.pieces_top = ()
-            elif cell.has_janssen:                         # singular end: this cell's own series
+            elif not cell.is_hydrostatic:                      # singular end: this cell's own series
                 end = JanssenEnd(cell, "open", param, limit_w=0.5 * corners[0][0] if corners else bottom)
                 y0 = end.state
                 self.pieces_top = ((end.length, end.piece),)
@@ -145,7 +145,7 @@ class FreeEndShot:
                 self.ended = "surface"                     # apex above the surface or below the floor
                 return
             below = [iface[0] for iface in corners if iface[0] > u0]
-            if cell.has_janssen:                           # the apex series of this cell's pressure
+            if not cell.is_hydrostatic:                    # the apex series of this cell's pressure
                 try:
                     end = JanssenEnd(cell, "closed", param, limit_w=below[0] if below else bottom,
                                      limit_r=1.0 if self.to_radius else math.inf)
@@ -272,7 +272,7 @@ def start_states(cell, kind, params):
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
         return [(float(p), surface_start(float(p), h0)) for p in params]
-    if kind != "closed" or cell.has_janssen:      # Janssen's apex is no dilation: FreeEndShot's series
+    if kind != "closed" or not cell.is_hydrostatic:   # Janssen's apex is no dilation: FreeEndShot's series
         return [(float(p), None) for p in params]
     st = regular_start("closed", SERIES_HANDOVER["closed"])
     heads = [iface[0] for iface in refraction.interfaces(cell)]

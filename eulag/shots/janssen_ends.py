@@ -26,8 +26,8 @@ import numpy as np
 from eulag.model import heads
 from eulag.shots import compiled
 
-#: Terms of the series.
-TERMS = 28
+#: Terms of the series (Janssen's; a pressure of the user's own composes numerically, with fewer).
+TERMS, USER_TERMS = 28, heads.USER_TERMS
 #: The largest handover, in units of the end's own scale (R_c, or the apex's P/P').
 HANDOVER = {"open": 0.3, "closed": 0.5}
 #: How small the last term must be against the first.
@@ -52,19 +52,24 @@ def _dpoly(a, x):
 # every series known through order n before order n + 1 is needed; plain loops on arrays, which
 # numba compiles where it runs (:func:`_bind`).
 
-def _open_coefficients(R_c, kappa, n):
-    # G = w P'/P = e^(-kappa w) / (sum (-kappa w)**j/(j + 1)!)
-    over_w, decay, G = np.empty(n), np.empty(n), np.empty(n)
-    term = 1.0
+def surface_G(p):
+    """G = w P'/P as a series from P's Taylor coefficients p at the surface (p[0] = 0, p[1] != 0)."""
+    n = p.size - 1
+    num = np.array([(j + 1) * p[j + 1] for j in range(n)])      # P'
+    den = p[1:]                                                   # P/w
+    G = np.zeros(n)
     for i in range(n):
-        decay[i] = term                      # (-kappa)**i / i!
-        over_w[i] = term / (i + 1)           # (-kappa)**i / (i + 1)!
-        term *= -kappa / (i + 1)
-    for i in range(n):
-        acc = decay[i]
-        for k in range(1, i + 1):
-            acc -= over_w[k] * G[i - k]
-        G[i] = acc
+        G[i] = (num[i] - np.dot(den[1:i + 1], G[i - 1::-1][:i])) / den[0]
+    return G
+
+
+def janssen_surface_taylor(kappa, n):
+    """P's Taylor coefficients at a free surface under Janssen's head: (1 - e^(-kappa z))/kappa."""
+    return np.array([0.0] + [-(-kappa) ** j / kappa / math.factorial(j) if kappa else float(j == 1)
+                             for j in range(1, n + 1)])
+
+
+def _open_coefficients(R_c, G, n):
     zero = 0.0 * R_c
     a, q, inv = np.zeros(n) + zero, np.zeros(n) + zero, np.zeros(n) + zero   # r, r_w, 1/r
     qq, inner = np.zeros(n) + zero, np.zeros(n) + zero                       # q**2, 2 w/r - q G
@@ -156,16 +161,50 @@ def _bind():
     return _bound
 
 
-def open_coefficients(R_c, kappa, n=TERMS):
-    """Coefficients of the regular band r(w) = sum a_k w**k at a surface where P vanishes
-    (h0 = 0): P = (1 - e^(-kappa w))/kappa.  R_c may be complex (the complex step)."""
-    return _bind()[0](R_c, float(kappa), n)
+def open_coefficients(R_c, pressure, n=TERMS):
+    """Coefficients of the regular band r(w) = sum a_k w**k at a surface where P vanishes: Janssen's
+    (1 - e^(-kappa w))/kappa for ``pressure`` a number kappa, else a law's (its surface_taylor).
+    R_c may be complex (the complex step)."""
+    if isinstance(pressure, (int, float)):
+        p = janssen_surface_taylor(float(pressure), n)
+    else:                                             # the law's coefficients: USER_TERMS of them
+        n = min(n, USER_TERMS)
+        p = pressure.surface_taylor(n)
+    return _bind()[0](R_c, surface_G(p), n)
 
 
 def apex_coefficients(u0, kappa, h0, n=TERMS):
     """Coefficients of u'(rho) = sum c_k rho**k of the regular cupola with its apex at head u0, and
-    of u(rho) - u0; u0 may be complex."""
+    of u(rho) - u0, under Janssen's head; u0 may be complex."""
     return _bind()[1](u0, float(kappa), float(h0), n)
+
+
+def apex_coefficients_of(u0, p, n=USER_TERMS):
+    """The same for any pressure: ``p`` its Taylor coefficients about the apex's head u0 (numbers
+    or complex).  Order m - 1 of g(u0 + delta) needs delta only through order m - 1, so each
+    order composes P and P' with the delta known so far (Horner on truncated series)."""
+    dtype = complex if np.iscomplexobj(p) or isinstance(u0, complex) else float
+    c, delta = np.zeros(n, dtype=dtype), np.zeros(n, dtype=dtype)
+    dp = np.array([(j + 1) * p[j + 1] for j in range(len(p) - 1)], dtype=dtype)
+    for m in range(1, n):
+        d = delta[:m]
+        P, dP = np.zeros(m, dtype=dtype), np.zeros(m, dtype=dtype)
+        for coeff in p[::-1]:                          # Horner: P(u0 + delta) mod rho**m
+            P = np.convolve(P, d)[:m]
+            P[0] += coeff
+        for coeff in dp[::-1]:
+            dP = np.convolve(dP, d)[:m]
+            dP[0] += coeff
+        g = np.zeros(m, dtype=dtype)
+        for i in range(m):
+            g[i] = (dP[i] - np.dot(P[1:i + 1], g[i - 1::-1][:i])) / P[0]
+        v2 = np.convolve(c[:m], c[:m])[:m + 1]
+        rest = g[m - 1] + np.dot(v2[1:m], g[m - 2::-1][:m - 1]) if m > 1 else g[0]
+        rest -= 2.0 * np.dot(v2[1:m], c[m - 1:0:-1]) if m > 1 else 0.0
+        c[m] = rest / (m + 2)
+        if m + 1 < n:
+            delta[m + 1] = c[m] / (m + 1)
+    return c, delta
 
 
 class JanssenEnd:
@@ -175,15 +214,17 @@ class JanssenEnd:
     (``param`` = R_c, the surface's P = 0) or 'closed' (``param`` = h_top)."""
 
     def __init__(self, cell, kind, param, limit_w=math.inf, limit_r=math.inf):
-        kappa, h0 = cell.pressure
+        pressure, h0 = cell.pressure, cell.surcharge
+        closed_form = heads.is_closed_form(pressure)
         top = cell.H + h0
         self.kind, self.top = kind, top
         # an open series end has P(0) = 0: h0 = 0 (a load below TINY_LOAD is taken as none)
-        self._pk = (kappa, 0.0) if kind == "open" else (kappa, h0)
+        self._pk = (pressure[0], 0.0) if closed_form and kind == "open" else pressure
         if kind == "open":
             R_c = float(param)
-            a = open_coefficients(R_c, kappa)
-            da = open_coefficients(complex(R_c, _STEP), kappa).imag / _STEP
+            law = pressure[0] if closed_form else pressure
+            a = open_coefficients(R_c, law)
+            da = open_coefficients(complex(R_c, _STEP), law).imag / _STEP
             x = HANDOVER["open"] * R_c
             while abs(a[-1]) * x ** (a.size - 1) > LAST_TERM * R_c or x >= limit_w:
                 x *= 0.5
@@ -196,9 +237,14 @@ class JanssenEnd:
             self.length = x
         else:
             u0 = top - float(param)
-            c, delta = apex_coefficients(u0, kappa, h0)
-            dc, ddelta = (v.imag / _STEP for v in apex_coefficients(complex(u0, _STEP), kappa, h0))
-            scale = 1.0 / abs(heads.janssen_terms(u0, kappa, h0)[1]) if kappa else u0
+            if closed_form:
+                c, delta = apex_coefficients(u0, pressure[0], h0)
+                dc, ddelta = (v.imag / _STEP for v in apex_coefficients(complex(u0, _STEP), pressure[0], h0))
+            else:
+                c, delta = apex_coefficients_of(u0, pressure.taylor(u0, USER_TERMS))
+                u0c = complex(u0, _STEP)
+                dc, ddelta = (v.imag / _STEP for v in apex_coefficients_of(u0c, pressure.taylor(u0c, USER_TERMS)))
+            scale = 1.0 / abs(heads.terms(u0, pressure)[1])
             x = HANDOVER["closed"] * scale
             while (abs(c[-1]) * x ** (c.size - 1) > LAST_TERM * max(abs(c[1]) * x, 1e-300)
                    or u0 + _poly(delta, x) >= limit_w or x >= limit_r):
@@ -221,14 +267,13 @@ class JanssenEnd:
 
     def dissipation(self, x):
         """D / mu from the free end to the series variable x: Gauss-Legendre on the series."""
-        kappa, h0 = self._pk
         s = 0.5 * x * (_NODES + 1.0)
         if self.kind == "open":
             r, q = _poly(self.a, s), _dpoly(self.a, s)
-            integrand = r * r * heads.janssen_head(s, kappa, h0) * np.sqrt(1 + q * q)
+            integrand = r * r * heads.head(s, self._pk) * np.sqrt(1 + q * q)
         else:
             u, v = self.u0 + _poly(self.delta, s), _poly(self.c, s)
-            integrand = s * s * heads.janssen_head(u, kappa, h0) * np.sqrt(1 + v * v)
+            integrand = s * s * heads.head(u, self._pk) * np.sqrt(1 + v * v)
         return float(0.5 * x * np.dot(_WEIGHTS, integrand))
 
     def piece(self, tau):
