@@ -194,3 +194,34 @@ def test_the_open_branch_walk_in_one_call_is_the_walk_shot_by_shot(p):
         one_by_one.append(loaded_branches.BranchSample(float(q), shot.ended == "foot", shot.foot_head, shot.slope))
     assert together == one_by_one
     assert sum(s.landed for s in together) > 40 and any(s.slope > 0 for s in together if s.landed)
+
+
+def test_kernels_cached_before_a_callee_changed_are_dropped(tmp_path, monkeypatch):
+    """numba keys its cache by compiled.py alone; the kernels compile in the generated right-hand
+    sides and the head terms, so a cache folder stamped for other callee sources loses its kernels."""
+    monkeypatch.setattr(compiled, "_cache_folders", lambda: [str(tmp_path / "a"), str(tmp_path / "b")])
+    stale, fresh = tmp_path / "a", tmp_path / "b"
+    stale.mkdir()
+    fresh.mkdir()
+    (stale / "compiled._descend-1.py311.nbi").write_text("old")
+    (stale / "compiled.callees.sha256").write_text("not the sources of now\n")
+    (fresh / "compiled._descend-1.py311.nbi").write_text("current")
+    (fresh / "compiled.callees.sha256").write_text(compiled._callee_stamp() + "\n")
+    (stale / "janssen_ends._open_coefficients-1.py311.nbi").write_text("not a kernel of compiled.py")
+    compiled._drop_stale_kernels()
+    assert not (stale / "compiled._descend-1.py311.nbi").exists()
+    assert (stale / "janssen_ends._open_coefficients-1.py311.nbi").exists()
+    assert (stale / "compiled.callees.sha256").read_text().strip() == compiled._callee_stamp()
+    assert (fresh / "compiled._descend-1.py311.nbi").read_text() == "current"
+
+
+def test_the_callee_stamp_follows_the_callee_sources(tmp_path, monkeypatch):
+    import types
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("x = 1\n")
+    b.write_text("y = 2\n")
+    monkeypatch.setattr(compiled, "CALLEE_MODULES", (types.SimpleNamespace(__file__=str(a)),
+                                                     types.SimpleNamespace(__file__=str(b))))
+    before = compiled._callee_stamp()
+    b.write_text("y = 3\n")
+    assert compiled._callee_stamp() != before

@@ -72,7 +72,7 @@ def test_figures_command_writes_png_pdf_and_index(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     from eulag.tools import figures
-    assert len(figures.CAPTIONS) == 14
+    assert len(figures.CAPTIONS) == 15
     for name in figures.CAPTIONS:
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         assert (tmp_path / f"{name}.pdf").read_bytes()[:4] == b"%PDF"

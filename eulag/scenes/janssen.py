@@ -46,9 +46,9 @@ def _stable(H, kind, p, lam):
     return _minima(float(H), float(p), float(lam)).get(kind)
 
 
-def _edge(kind, p, lam, inside, outside):
+def _edge(kind, p, lam, inside, outside, xtol=FOLD_XTOL):
     """Bisect between an H with a stable band of ``kind`` and one without."""
-    while abs(outside - inside) > FOLD_XTOL * inside:
+    while abs(outside - inside) > xtol * inside:
         mid = 0.5 * (inside + outside)
         if _stable(mid, kind, p, lam) is not None:
             inside = mid
@@ -57,9 +57,11 @@ def _edge(kind, p, lam, inside, outside):
     return inside
 
 
-def janssen_transition(Rs: float = 1.0, janssen_length: float = math.inf, surcharge: float = 0.0) -> Transition:
+def janssen_transition(Rs: float = 1.0, janssen_length: float = math.inf, surcharge: float = 0.0,
+                       fold_xtol: float = FOLD_XTOL) -> Transition:
     """H1 < H_star < H2 of the cell (Rs, surcharge) under Janssen's pressure of length
-    ``janssen_length`` (the unit of Rs; a :class:`~eulag.scenes.branches.Transition`, scaled to Rs)."""
+    ``janssen_length`` (the unit of Rs; a :class:`~eulag.scenes.branches.Transition`, scaled to Rs).
+    ``fold_xtol``: the folds' relative width (H_star is root-found to 1e-14 whatever it is)."""
     Rs = check_Rs(Rs)
     h0 = check_surcharge(surcharge, Rs)
     lam = check_janssen(janssen_length, Rs)
@@ -76,8 +78,8 @@ def janssen_transition(Rs: float = 1.0, janssen_length: float = math.inf, surcha
         raise SolveError(f"no open-closed transition found over H/Rs in [{SCAN[0]:g}, {SCAN[-1]:g}] at "
                          f"lambda/Rs = {lam_u:.12g}, h0/Rs = {p:.12g}")
     i2, i1 = ends[0], starts[0] - 1
-    H2 = _edge("open", p, lam_u, SCAN[i2 - 1], SCAN[i2])
-    H1 = _edge("closed", p, lam_u, SCAN[i1 + 1], SCAN[i1])
+    H2 = _edge("open", p, lam_u, SCAN[i2 - 1], SCAN[i2], fold_xtol)
+    H1 = _edge("closed", p, lam_u, SCAN[i1 + 1], SCAN[i1], fold_xtol)
     if not H1 < H2:
         raise SolveError(f"H1 = {H1:.12g} is not below H2 = {H2:.12g} at lambda/Rs = {lam_u:.12g}")
     band_H1, band_H2 = _stable(H1, "closed", p, lam_u), _stable(H2, "open", p, lam_u)
@@ -119,3 +121,48 @@ def shifts(lengths: Sequence[float], heights: Sequence[float], surcharge: float 
         if progress is not None:
             progress(i + 1, len(lengths))
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Deviation:
+    """The least band at (H, lambda) against the hydrostatic cell's at the same H (R_s = 1): its
+    ``kind`` and the hydrostatic one's; ``deviation`` |R_c - R_c,hydro| for two open bands,
+    |h_top - h_top,hydro| for two cupolas, None where the kinds differ."""
+    H: float
+    janssen_length: float
+    kind: str
+    hydrostatic_kind: str
+    deviation: Optional[float]
+
+
+def deviation_map(heights: Sequence[float], lengths: Sequence[float], surcharge: float = 0.0,
+                  progress: Optional[object] = None) -> list:
+    """:class:`Deviation` over the grid (every H for each lambda, the unit of R_s): where the
+    paper's neglect of Janssen's effect moves the band, and by how much."""
+    plain = [solvers.solve(H, surcharge=surcharge) for H in heights]
+    out = []
+    for i, lam in enumerate(lengths):
+        for H, ref in zip(heights, plain):
+            band = solvers.solve(H, surcharge=surcharge, janssen_length=lam)
+            if band.kind != ref.kind:
+                dev = None
+            else:
+                dev = abs(band.R_c - ref.R_c) if band.kind == "open" else abs(band.h_top - ref.h_top)
+            out.append(Deviation(float(H), float(lam), band.kind, ref.kind, dev))
+        if progress is not None:
+            progress(i + 1, len(lengths))
+    return out
+
+
+def star_shift_length(fraction: float = 0.01, surcharge: float = 0.0, lo: float = 0.25, hi: float = 100.0) -> float:
+    """The Janssen length (the unit of R_s) below which H_star moves by more than ``fraction`` of the
+    hydrostatic cell's: the root of |H_star(lambda)/H_star - 1| = fraction in log lambda (the shift
+    grows as lambda falls)."""
+    from eulag.scenes import branches
+    base = branches.transition(1.0, surcharge).H_star
+    # the folds only bracket H_star here: to 1e-6, H_star itself to 1e-14
+    shift = lambda log_lam: abs(janssen_transition(1.0, math.exp(log_lam), surcharge, fold_xtol=1e-6).H_star
+                                / base - 1) - fraction
+    if shift(math.log(lo)) < 0 or shift(math.log(hi)) > 0:
+        raise SolveError(f"H_star's shift does not cross {fraction:g} between lambda/Rs = {lo:g} and {hi:g}")
+    return math.exp(brentq(shift, math.log(lo), math.log(hi), xtol=1e-5, rtol=1e-8))

@@ -498,6 +498,43 @@ def _fresh_index(folder, name):
     return False
 
 
+#: The modules whose functions the kernels compile in besides this one: numba keys its cache by
+#: this file alone, so kernels cached before one of them changed would run their old code.
+CALLEE_MODULES = (_rhs, heads)
+
+
+def _callee_stamp():
+    import hashlib
+    digest = hashlib.sha256()
+    for module in CALLEE_MODULES:
+        with open(module.__file__, "rb") as f:
+            digest.update(f.read())
+    return digest.hexdigest()
+
+
+def _drop_stale_kernels():
+    """Delete this module's cached kernels from every cache folder whose stamp of the callee modules
+    is not theirs now, and stamp the folders (numba then compiles afresh, once)."""
+    stamp = _callee_stamp()
+    for folder in _cache_folders():
+        marker = os.path.join(folder, "compiled.callees.sha256")
+        try:
+            with open(marker) as f:
+                if f.read().strip() == stamp:
+                    continue
+        except OSError:
+            pass
+        if not os.path.isdir(folder):
+            continue
+        try:
+            for path in glob.glob(os.path.join(folder, "compiled.*.nb[ic]")):
+                os.remove(path)
+            with open(marker, "w") as f:
+                f.write(stamp + "\n")
+        except OSError:                    # a read-only folder holds no kernels numba wrote for us
+            pass
+
+
 def _cached():
     """Whether numba's on-disk cache holds both kernels for this source, this numba and this Python,
     in the folder numba will look in first that has them (never announcing a compilation that
@@ -528,6 +565,7 @@ def load():
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
+    _drop_stale_kernels()
     if not _cached() and not QUIET:
         _notice(f"eulag: compiling the numba kernels once (about {COMPILE_SECONDS} s; cached on disk for later "
                 "runs; `eulag warm` does it ahead)")

@@ -260,7 +260,7 @@ def build_parser():
         "series), phase_diagram and loaded_heights (a loaded surface), refraction, deflection, "
         "layer_map and layer_phase (two-layer cells, with the root-found boundaries also as CSV), "
         "couette (Fenistein's split-bottom Couette cell, with its diagrams' CSV), measurements (a "
-        "table against the model), torque (T(H) in N m, branches and H* marked): 14 figures, each as PNG "
+        "table against the model), torque (T(H) in N m, branches and H* marked), janssen (how far Janssen's pressure moves the bands and the transition, with janssen_map.csv): 15 figures, each as PNG "
         "and PDF, with captions in index.md."))
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default figures)")
     p.set_defaults(run=run_figures)

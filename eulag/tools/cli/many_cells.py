@@ -265,6 +265,7 @@ def run_warm(args):
     import eulag
     eulag.solve(0.5, layers=((0.25, 2.0),))          # the scan and accurate shots
     eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell
+    eulag.solve(1.0, janssen_length=0.5)             # Janssen's head and its free ends' series
     print(f"numba kernels ready in {time.perf_counter() - t0:.1f} s (cached in {compiled.cache_folder()})")
     return 0
 
