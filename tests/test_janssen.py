@@ -371,3 +371,22 @@ def test_a_fit_recovers_a_janssen_length():
     lam, err = result.params["janssen_length"], result.errors["janssen_length"]
     assert 0 < err < 0.02
     assert abs(lam - 0.6) < 3 * err
+
+
+@pytest.mark.parametrize("kw, words", [(dict(H=4.5, janssen_length=0.25), "saturated over the depth"),
+                                       (dict(H=0.45, janssen_length=0.5, surcharge=1.0), "does not grow with depth")])
+def test_a_janssen_cell_without_a_resolved_band_says_why(kw, words):
+    with pytest.raises(eulag.SolveError, match=words):
+        eulag.solve(**kw)
+
+
+def test_a_deep_janssen_cupola_flattens_onto_the_floor_at_lambda_over_three():
+    """Deep under Janssen's pressure the head is lambda: the cupola tends to the disk on the floor,
+    D -> lambda/3 (uniform pressure, the integral of r**2 dr), its apex falling as e^(-H/lambda)."""
+    tops = []
+    for H in (2.5, 3.0):
+        band = eulag.solve(H, janssen_length=0.25)
+        assert band.kind == "closed"
+        assert band.dissipation == pytest.approx(0.25 / 3, rel=1e-4)
+        tops.append(band.h_top)
+    assert tops[0] / tops[1] == pytest.approx(math.exp(0.5 / 0.25), rel=0.05)

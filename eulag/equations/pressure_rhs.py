@@ -15,24 +15,24 @@ def _hydrostatic(pk):
     return is_closed_form(pk) and pk[0] == 0.0
 
 
-def rhs(pk):
-    """d/ds of (r, w, phi, D) for solve_ivp in a cell of pressure ``pk`` ((kappa, h0) or a law)."""
+def _for(pk, hydrostatic, with_heads):
+    """``hydrostatic`` itself in a hydrostatic cell, else f(s, y) = with_heads(s, y, P, g, dg)."""
     if _hydrostatic(pk):
-        return _rhs.arc_rhs
+        return hydrostatic
 
     def f(s, y):
-        return _rhs.arc_rhs_heads(s, y, *terms(y[1], pk))
+        return with_heads(s, y, *terms(y[1], pk))
     return f
+
+
+def rhs(pk):
+    """d/ds of (r, w, phi, D) for solve_ivp in a cell of pressure ``pk`` ((kappa, h0) or a law)."""
+    return _for(pk, _rhs.arc_rhs, _rhs.arc_rhs_heads)
 
 
 def rhs_variational(pk):
     """d/ds of (r, w, phi, D, dr, dw, dphi) for solve_ivp in a cell of pressure ``pk``."""
-    if _hydrostatic(pk):
-        return _rhs.arc_rhs_variational
-
-    def f(s, y):
-        return _rhs.arc_rhs_heads_variational(s, y, *terms(y[1], pk))
-    return f
+    return _for(pk, _rhs.arc_rhs_variational, _rhs.arc_rhs_heads_variational)
 
 
 def rhs_variational_many(y, pk):

@@ -39,7 +39,7 @@ class Pressure:
         self.expression, self.values = expression, values
 
 
-def as_pressure(pressure, Rs=1.0):
+def as_pressure(pressure):
     """The :class:`UserPressure` of the API's ``pressure=`` (a :class:`Pressure` or a bare SymPy
     expression), checked; a ValueError naming ``pressure`` otherwise."""
     if isinstance(pressure, UserPressure):

@@ -53,7 +53,7 @@ class ReverseShooting:
                                         cached=layered_candidates.cache_info().hits > hits)
             if not bands:
                 return MethodResult(Status.NO_BRANCH, message=f"no stable or deflected {kind} band "
-                                    f"({found.stats.shots} shots)", stats=stats)
+                                    f"({found.stats.shots} shots){_pressure_hint(cell)}", stats=stats)
             return _success(bands[:1], stats)
         if cell.is_plain:
             return self._plain_minimum(cell, kind, rtol, t0)
@@ -152,6 +152,20 @@ class ReverseShooting:
         if not bands:
             return MethodResult(Status.NOT_CONVERGED, message="no extremal found", stats=stats)
         return _success(bands, stats)
+
+
+def _pressure_hint(cell):
+    """Why a Janssen cell may have no band the search resolves (empty for other cells)."""
+    if not cell.has_janssen:
+        return ""
+    lam = cell.janssen_length
+    if cell.surcharge >= lam:
+        return (f"; with the load h0 = {cell.surcharge:.6g} >= lambda = {lam:.6g} Janssen's pressure does not grow "
+                "with depth, and past the open band's fold no band leaves the floor")
+    if cell.H / lam > 12:
+        return (f"; Janssen's pressure is saturated over the depth (H/lambda = {cell.H / lam:.6g}): a cupola lies "
+                "flat on the floor, its apex below about 1e-8 R_s at H/lambda = 17")
+    return ""
 
 
 #: Free-end shots per kind in a layered cell's scan: clustered to the ends, evenly spaced, and

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-from typing import Optional
+from typing import Any, Optional
 
 from eulag.model import heads
 
@@ -216,7 +216,7 @@ class Cell:
     inner_radius: float = 0.0
     wall_friction: Optional[float] = None
     janssen_length: Optional[float] = None
-    pressure_law: Optional[object] = None
+    pressure_law: Optional[Any] = None      # eulag.equations.user_pressure.UserPressure
 
     def __post_init__(self):
         H = check_positive("H", self.H)

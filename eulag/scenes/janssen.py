@@ -6,14 +6,15 @@ is the highest H with a stable open band; H1 the lowest with a stable cupola (th
 closed branch, or under a load the junction where its apex reaches the surface); both by
 bisection on whether the certified search (:func:`eulag.extremals`) finds that stable band,
 which near a fold finds the close pair it ends in.  H_star is the root of D_open - D_closed
-between them.  :func:`shifts` gives R_c, h_top, H1, H_star and H2 against lambda.
+between them.  :func:`deviation_map` says how far the least band moves from the hydrostatic one, and
+:func:`star_shift_length` below which Janssen length H_star moves by more than a given fraction.
 """
 from __future__ import annotations
 
 import dataclasses
 import functools
 import math
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 from eulag.methods import solvers
 from eulag.model import Cell, SolveError, check_Rs, check_surcharge
@@ -96,38 +97,10 @@ def janssen_transition(Rs: float = 1.0, janssen_length: float = math.inf, surcha
 
 
 @dataclasses.dataclass(frozen=True)
-class Shift:
-    """One Janssen length's bands and transition against the hydrostatic cell's (R_s = 1):
-    ``R_c`` and ``h_top`` at the heights asked for (None where that kind is not the least band),
-    ``transition`` (H1, H_star, H2)."""
-    janssen_length: float
-    heights: tuple
-    R_c: tuple
-    h_top: tuple
-    transition: Transition
-
-
-def shifts(lengths: Sequence[float], heights: Sequence[float], surcharge: float = 0.0,
-           progress: Optional[object] = None) -> list:
-    """:class:`Shift` for each Janssen length (inf: the hydrostatic cell) at the filling heights
-    (units of R_s)."""
-    from eulag.scenes import branches
-    out = []
-    for i, lam in enumerate(lengths):
-        bands = [solvers.solve(H, surcharge=surcharge, janssen_length=lam) for H in heights]
-        tr = branches.transition(1.0, surcharge) if math.isinf(lam) else janssen_transition(1.0, lam, surcharge)
-        out.append(Shift(float(lam), tuple(heights), tuple(b.R_c if b.kind == "open" else None for b in bands),
-                         tuple(b.h_top if b.kind == "closed" else None for b in bands), tr))
-        if progress is not None:
-            progress(i + 1, len(lengths))
-    return out
-
-
-@dataclasses.dataclass(frozen=True)
 class Deviation:
     """The least band at (H, lambda) against the hydrostatic cell's at the same H (R_s = 1): its
-    ``kind`` and the hydrostatic one's; ``deviation`` |R_c - R_c,hydro| for two open bands,
-    |h_top - h_top,hydro| for two cupolas, None where the kinds differ."""
+    ``kind`` and the hydrostatic one's; ``deviation`` ``abs(R_c - R_c_hydro)`` for two open bands,
+    ``abs(h_top - h_top_hydro)`` for two cupolas, None where the kinds differ."""
     H: float
     janssen_length: float
     kind: str
@@ -136,7 +109,7 @@ class Deviation:
 
 
 def deviation_map(heights: Sequence[float], lengths: Sequence[float], surcharge: float = 0.0,
-                  progress: Optional[object] = None) -> list:
+                  progress: Optional[Callable[[int, int], None]] = None) -> list:
     """:class:`Deviation` over the grid (every H for each lambda, the unit of R_s): where the
     paper's neglect of Janssen's effect moves the band, and by how much."""
     plain = [solvers.solve(H, surcharge=surcharge) for H in heights]
@@ -156,7 +129,7 @@ def deviation_map(heights: Sequence[float], lengths: Sequence[float], surcharge:
 
 def star_shift_length(fraction: float = 0.01, surcharge: float = 0.0, lo: float = 0.25, hi: float = 100.0) -> float:
     """The Janssen length (the unit of R_s) below which H_star moves by more than ``fraction`` of the
-    hydrostatic cell's: the root of |H_star(lambda)/H_star - 1| = fraction in log lambda (the shift
+    hydrostatic cell's: the root of ``abs(H_star(lambda)/H_star - 1) = fraction`` in log lambda (the shift
     grows as lambda falls)."""
     from eulag.scenes import branches
     base = branches.transition(1.0, surcharge).H_star

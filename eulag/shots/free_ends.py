@@ -125,7 +125,11 @@ class FreeEndShot:
                 y0 = surface_start(param, h0)
                 self.pieces_top = ()
             elif not cell.is_hydrostatic:                      # singular end: this cell's own series
-                end = JanssenEnd(cell, "open", param, limit_w=0.5 * corners[0][0] if corners else bottom)
+                try:
+                    end = JanssenEnd(cell, "open", param, limit_w=0.5 * corners[0][0] if corners else bottom)
+                except ArithmeticError:
+                    self.ended = "lost"
+                    return
                 y0 = end.state
                 self.pieces_top = ((end.length, end.piece),)
             else:                                          # singular end: the regular series

@@ -6,11 +6,11 @@ computed here for its cell, by the recursions that regularity fixes (the ends ar
 singular points, :func:`eulag.equations.pressure.surface_indicial_polynomial` and
 :func:`~eulag.equations.pressure.apex_indicial_polynomial`):
 
-- **the surface** (P(0) = 0): the band as a graph r(w), w r_ww = (1 + q**2)(2 w/r - q G) with
-  G = w P'/P = 1 + O(w) and q = r_w.  The regular solution has r_w(0) = 0 and its w**(n+1)
-  coefficient is (the rest of order n)/(n + 1)**2;
-- **the apex** (r = 0, head u_0): the cupola as a graph u(rho), rho u'' + 2 u' (1 + u'**2) =
-  rho (1 + u'**2) g(u), whose rho**k coefficient of u' is (the rest of order k)/(k + 2).
+- the surface (P(0) = 0): the band as a graph r(w), ``w r_ww = (1 + q**2)(2 w/r - q G)`` with
+  ``G = w P'/P = 1 + O(w)`` and ``q = r_w``.  The regular solution has ``r_w(0) = 0`` and its
+  ``w**(n+1)`` coefficient is (the rest of order n)/``(n + 1)**2``;
+- the apex (r = 0, head u_0): the cupola as a graph u(rho), ``rho u'' + 2 u' (1 + u'**2) =
+  rho (1 + u'**2) g(u)``, whose ``rho**k`` coefficient of u' is (the rest of order k)/(k + 2).
 
 The family's Jacobi field (d/dR_c at fixed w, d/dh_top at fixed rho) is the complex-step
 derivative of the same recursion (exact to rounding); the dissipation along the series piece is
@@ -244,7 +244,9 @@ class JanssenEnd:
                 c, delta = apex_coefficients_of(u0, pressure.taylor(u0, USER_TERMS))
                 u0c = complex(u0, _STEP)
                 dc, ddelta = (v.imag / _STEP for v in apex_coefficients_of(u0c, pressure.taylor(u0c, USER_TERMS)))
-            scale = 1.0 / abs(heads.terms(u0, pressure)[1])
+            g0 = abs(heads.terms(u0, pressure)[1])
+            # the apex's own length, P/P' (u0 where the head does not change: then as a dilation)
+            scale = 1.0 / g0 if 0.0 < g0 < math.inf and u0 * g0 > 1e-3 else u0
             x = HANDOVER["closed"] * scale
             while (abs(c[-1]) * x ** (c.size - 1) > LAST_TERM * max(abs(c[1]) * x, 1e-300)
                    or u0 + _poly(delta, x) >= limit_w or x >= limit_r):
@@ -258,6 +260,8 @@ class JanssenEnd:
             # d/dh_top = -d/du0 at fixed rho: dphi/dv = -1/(1 + v**2)
             self.state = np.array([x, u, phi, self.dissipation(x), 0.0, -du, dv / (1 + v * v)])
             self.length = x
+        if not np.all(np.isfinite(self.state)):
+            raise ArithmeticError(f"the {kind} series has no finite handover state")
 
     def point(self, s):
         """(r, w) on the series at its variable s (w for the open end, rho for the apex)."""
