@@ -524,9 +524,10 @@ def _drop_stale_kernels():
                     continue
         except OSError:
             pass
-        if not os.path.isdir(folder):
-            continue
         try:
+            # a folder without the stamp holds kernels of an older eulag (this one stamps a folder
+            # before numba writes to it, making it where it is not there yet)
+            os.makedirs(folder, exist_ok=True)
             for path in glob.glob(os.path.join(folder, "compiled.*.nb[ic]")):
                 os.remove(path)
             with open(marker, "w") as f:
