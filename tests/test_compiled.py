@@ -207,10 +207,10 @@ def test_kernels_cached_before_a_callee_changed_are_dropped(tmp_path, monkeypatc
     (stale / "compiled.callees.sha256").write_text("not the sources of now\n")
     (fresh / "compiled._descend-1.py311.nbi").write_text("current")
     (fresh / "compiled.callees.sha256").write_text(compiled._callee_stamp() + "\n")
-    (stale / "janssen_ends._open_coefficients-1.py311.nbi").write_text("not a kernel of compiled.py")
+    (stale / "pressure_ends._open_coefficients-1.py311.nbi").write_text("not a kernel of compiled.py")
     compiled._drop_stale_kernels()
     assert not (stale / "compiled._descend-1.py311.nbi").exists()
-    assert (stale / "janssen_ends._open_coefficients-1.py311.nbi").exists()
+    assert (stale / "pressure_ends._open_coefficients-1.py311.nbi").exists()
     assert (stale / "compiled.callees.sha256").read_text().strip() == compiled._callee_stamp()
     assert (fresh / "compiled._descend-1.py311.nbi").read_text() == "current"
 

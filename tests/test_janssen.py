@@ -12,7 +12,7 @@ import eulag
 from eulag.equations import _rhs, pressure
 from eulag.methods import reverse
 from eulag.model import heads
-from eulag.shots import compiled, janssen_ends
+from eulag.shots import compiled, pressure_ends
 
 
 def _janssen(z, lam, h0=0.0):
@@ -48,7 +48,7 @@ def test_the_generated_head_form_is_the_hydrostatic_one_for_P_w():
 
 
 def _open_residual(a, kappa, w):
-    r, q = janssen_ends._poly(a, w), janssen_ends._dpoly(a, w)
+    r, q = pressure_ends._poly(a, w), pressure_ends._dpoly(a, w)
     k = np.arange(2, a.size)
     r_ww = np.polyval((k * (k - 1) * a[2:])[::-1], w)
     _, g, _ = heads.janssen_terms(w, kappa, 0.0)
@@ -57,36 +57,36 @@ def _open_residual(a, kappa, w):
 
 def test_the_surface_series_solves_the_equation_and_is_the_plain_one_without_janssen():
     for R_c, kappa in [(0.9, 2.0), (0.6, 4.0), (1.0, 1e-3)]:
-        a = janssen_ends.open_coefficients(R_c, kappa)
+        a = pressure_ends.open_coefficients(R_c, kappa)
         assert a[1] == 0.0                                  # regular: r'(H) = 0 on a free surface
         for w in (0.05, 0.1, 0.2 * R_c):
             assert abs(_open_residual(a, kappa, w)) < 1e-12
-    a = janssen_ends.open_coefficients(1.0, 0.0)
+    a = pressure_ends.open_coefficients(1.0, 0.0)
     for x in (0.1, 0.3):
-        assert janssen_ends._poly(a, x) - 1.0 == pytest.approx(_rhs.open_series(x)[0], rel=1e-13)
+        assert pressure_ends._poly(a, x) - 1.0 == pytest.approx(_rhs.open_series(x)[0], rel=1e-13)
 
 
 def test_the_apex_series_solves_the_equation_and_is_the_plain_one_without_janssen():
     for u0, kappa, h0 in [(0.8, 1.5, 0.2), (0.3, 4.0, 0.0), (1.2, 0.5, 0.9)]:
-        c, delta = janssen_ends.apex_coefficients(u0, kappa, h0)
+        c, delta = pressure_ends.apex_coefficients(u0, kappa, h0)
         for rho in (0.05, 0.15):
-            v = janssen_ends._poly(c, rho)
-            v_r = janssen_ends._dpoly(c, rho)
-            _, g, _ = heads.janssen_terms(u0 + janssen_ends._poly(delta, rho), kappa, h0)
+            v = pressure_ends._poly(c, rho)
+            v_r = pressure_ends._dpoly(c, rho)
+            _, g, _ = heads.janssen_terms(u0 + pressure_ends._poly(delta, rho), kappa, h0)
             assert abs(v_r - (1 + v * v) * (g - 2 * v / rho)) < 1e-12
-    c, delta = janssen_ends.apex_coefficients(1.0, 0.0, 0.0)
-    assert janssen_ends._poly(delta, 0.5) == pytest.approx(_rhs.closed_series(0.5)[0], rel=1e-13)
+    c, delta = pressure_ends.apex_coefficients(1.0, 0.0, 0.0)
+    assert pressure_ends._poly(delta, 0.5) == pytest.approx(_rhs.closed_series(0.5)[0], rel=1e-13)
 
 
 def test_the_series_jacobi_field_is_the_derivative_along_the_family():
     """The complex step against central differences of the recursion."""
     d = 1e-6
-    a = janssen_ends.open_coefficients(complex(0.9, 1e-30), 2.0).imag / 1e-30
-    fd = (janssen_ends.open_coefficients(0.9 + d, 2.0) - janssen_ends.open_coefficients(0.9 - d, 2.0)) / (2 * d)
+    a = pressure_ends.open_coefficients(complex(0.9, 1e-30), 2.0).imag / 1e-30
+    fd = (pressure_ends.open_coefficients(0.9 + d, 2.0) - pressure_ends.open_coefficients(0.9 - d, 2.0)) / (2 * d)
     assert np.allclose(a[:12], fd[:12], rtol=1e-7, atol=1e-9)
-    c = janssen_ends.apex_coefficients(complex(0.8, 1e-30), 1.5, 0.2)[0].imag / 1e-30
-    fd = (janssen_ends.apex_coefficients(0.8 + d, 1.5, 0.2)[0]
-          - janssen_ends.apex_coefficients(0.8 - d, 1.5, 0.2)[0]) / (2 * d)
+    c = pressure_ends.apex_coefficients(complex(0.8, 1e-30), 1.5, 0.2)[0].imag / 1e-30
+    fd = (pressure_ends.apex_coefficients(0.8 + d, 1.5, 0.2)[0]
+          - pressure_ends.apex_coefficients(0.8 - d, 1.5, 0.2)[0]) / (2 * d)
     assert np.allclose(c[:12], fd[:12], rtol=1e-7, atol=1e-9)
 
 

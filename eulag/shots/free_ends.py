@@ -18,7 +18,7 @@ import numpy as np
 
 from eulag.equations import _rhs
 from eulag.shots import refraction
-from eulag.shots.janssen_ends import JanssenEnd
+from eulag.shots.pressure_ends import PressureEnd
 from eulag.shots.common import PiecewiseCurve, _LazyCurve, brentq, make_band
 from eulag.shots.refraction import TINY_LOAD, foot_slope, stop_cos_and_slope
 from eulag.shots.root_finding import _param_grid, bracketed_roots
@@ -126,7 +126,7 @@ class FreeEndShot:
                 self.pieces_top = ()
             elif not cell.is_hydrostatic:                      # singular end: this cell's own series
                 try:
-                    end = JanssenEnd(cell, "open", param, limit_w=0.5 * corners[0][0] if corners else bottom)
+                    end = PressureEnd(cell, "open", param, limit_w=0.5 * corners[0][0] if corners else bottom)
                 except ArithmeticError:
                     self.ended = "lost"
                     return
@@ -151,7 +151,7 @@ class FreeEndShot:
             below = [iface[0] for iface in corners if iface[0] > u0]
             if not cell.is_hydrostatic:                    # the apex series of this cell's pressure
                 try:
-                    end = JanssenEnd(cell, "closed", param, limit_w=below[0] if below else bottom,
+                    end = PressureEnd(cell, "closed", param, limit_w=below[0] if below else bottom,
                                      limit_r=1.0 if self.to_radius else math.inf)
                 except ArithmeticError:                    # the apex lies on the floor or an interface
                     self.ended = "lost"

@@ -1,8 +1,10 @@
-"""The free ends under Janssen's pressure: power series at the surface and at the apex.
+"""The free ends under a pressure other than the hydrostatic one (Janssen's, or a pressure of the
+user's own): power series at the surface and at the apex.
 
 The hydrostatic free ends are dilations of one scale-free series each
-(:mod:`eulag.shots.free_ends`); Janssen's length breaks the dilation, so each end's series is
-computed here for its cell, by the recursions that regularity fixes (the ends are regular
+(:mod:`eulag.shots.free_ends`); a Janssen length (or any other length in the pressure) breaks the
+dilation, so each end's series is computed here for its cell, by the recursions that regularity
+fixes (the ends are regular
 singular points, :func:`eulag.equations.pressure.surface_indicial_polynomial` and
 :func:`~eulag.equations.pressure.apex_indicial_polynomial`):
 
@@ -207,8 +209,8 @@ def apex_coefficients_of(u0, p, n=USER_TERMS):
     return c, delta
 
 
-class JanssenEnd:
-    """A free end's series for one cell and parameter: ``state`` (7,) at the handover (r, w, phi,
+class PressureEnd:
+    """A free end's series for one cell of a non-hydrostatic pressure and one parameter: ``state`` (7,) at the handover (r, w, phi,
     D, dr, dw, dphi) with the family's Jacobi field, ``length`` the piece's rough length and
     ``piece(tau)`` -> (r, h), tau from the handover (0) to the free end (1).  ``kind`` 'open'
     (``param`` = R_c, the surface's P = 0) or 'closed' (``param`` = h_top)."""
