@@ -390,3 +390,71 @@ def test_a_deep_janssen_cupola_flattens_onto_the_floor_at_lambda_over_three():
         assert band.dissipation == pytest.approx(0.25 / 3, rel=1e-4)
         tops.append(band.h_top)
     assert tops[0] / tops[1] == pytest.approx(math.exp(0.5 / 0.25), rel=0.05)
+
+
+# ----------------------------------------------------------------- every extremal, independently
+
+def _g(w, lam):
+    """P'/P of Janssen's unloaded head, written anew: 1/(lambda (e^(w/lambda) - 1))."""
+    return 1.0 / (lam * math.expm1(w / lam))
+
+
+def _independent_foot(y0, H, lam):
+    """r - R_s where a band started at y0 = (r, w, phi) reaches the floor: scipy's DOP853 on the
+    arc-length equations written here (none of eulag's shots, series or right-hand sides)."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(s, y):
+        r, w, phi = y
+        return [math.cos(phi), -math.sin(phi), -math.cos(phi) * _g(w, lam) - 2 * math.sin(phi) / r]
+    floor = lambda s, y: y[1] - H
+    floor.terminal, floor.direction = True, 1
+    axis = lambda s, y: y[0] - 1e-9
+    axis.terminal = True
+    surface = lambda s, y: y[1] - 1e-12
+    surface.terminal, surface.direction = True, -1
+    sol = solve_ivp(rhs, (0, 20), y0, rtol=1e-11, atol=1e-13, events=[floor, axis, surface], method="DOP853")
+    return sol.y_events[0][0][0] - 1.0 if sol.t_events[0].size else math.nan
+
+
+def _independent_extremals(H, lam, n):
+    """Roots of the foot residual on grids of R_c and h_top, the ends started a step off their
+    regular singular points by the leading terms alone (r = R_c + z**2/(2 R_c); u = u0 + g rho**2/6)."""
+    from scipy.optimize import brentq
+    z, rho = 1e-5, 1e-5
+
+    def open_foot(R_c):
+        return _independent_foot([R_c + z * z / (2 * R_c), z, math.atan2(-1.0, z / R_c)], H, lam)
+
+    def closed_foot(h_top):
+        u0 = H - h_top
+        g0 = _g(u0, lam)
+        return _independent_foot([rho, u0 + g0 * rho * rho / 6, math.atan2(-g0 * rho / 3, 1.0)], H, lam)
+    found = {}
+    for kind, f, grid in (("open", open_foot, np.linspace(0.02, 1.2, n)),
+                          ("closed", closed_foot, np.linspace(1e-4, 0.999 * H, n))):
+        values = [f(p) for p in grid]
+        found[kind] = [brentq(f, a, b, xtol=1e-13) for a, b, fa, fb in zip(grid[:-1], grid[1:], values[:-1], values[1:])
+                       if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0]
+    return found
+
+
+def _check_every_extremal(H, lam, n):
+    mine = eulag.extremals(H, janssen_length=lam)
+    found = _independent_extremals(H, lam, n)
+    for kind, key in (("open", "R_c"), ("closed", "h_top")):
+        ours = sorted(getattr(b, key) for b in mine if b.kind == kind)
+        assert len(ours) == len(found[kind]), (kind, ours, found[kind])
+        assert np.allclose(ours, sorted(found[kind]), rtol=0, atol=1e-8)
+    return len(mine)
+
+
+def test_every_extremal_of_a_janssen_cell_is_found_by_an_independent_enumeration():
+    """Inside the hysteresis window at lambda = R_s/2: an open minimum, an open saddle and a cupola."""
+    assert _check_every_extremal(0.64, 0.5, 150) == 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("H, lam", [(0.6, 0.5), (0.3, 0.25), (1.0, 1.0), (0.68, 1.0), (0.55, 0.25), (1.5, 0.5)])
+def test_every_extremal_of_janssen_cells_is_found_by_an_independent_enumeration(H, lam):
+    _check_every_extremal(H, lam, 600)
