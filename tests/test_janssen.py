@@ -318,7 +318,9 @@ def test_the_janssen_transition_is_where_its_minima_end_and_dissipate_equally():
     assert tr.H_star / plain.H_star - 1 == pytest.approx(-0.1363, abs=5e-4)
 
 
+@pytest.mark.slow
 def test_a_long_janssen_length_moves_the_transition_at_first_order():
+    """(Slow: two Janssen transitions; the default run checks the bands' first order, above.)"""
     plain = eulag.transition(1.0)
     moved = [eulag.transition(1.0, janssen_length=lam) for lam in (1e3, 1e4)]
     for name in ("H1", "H_star", "H2"):

@@ -38,7 +38,8 @@ def janssen_head(w, kappa, h0):
     """P at the geometric head w (kappa = 0: w itself)."""
     if kappa == 0.0:
         return w
-    return janssen_terms(w, kappa, h0)[0]
+    z = w - h0
+    return h0 * np.exp(-kappa * z) - np.expm1(-kappa * z) / kappa
 
 
 def head_slope(w, kappa, h0):
