@@ -22,6 +22,7 @@ import numpy as np
 
 from eulag.data import predict as prediction
 from eulag.data.measurements import Measurements, Source, read
+from eulag.model.cell import check_janssen
 from eulag.model.results import STANDARD_GRAVITY, _positive
 
 
@@ -131,11 +132,6 @@ def cell_record(spec) -> dict:
             "janssen_length": spec.janssen_length}
 
 
-def _janssen(janssen_length):
-    """None for the hydrostatic head (None or inf), else the length (Cell checks it)."""
-    return None if janssen_length is None or janssen_length == math.inf else janssen_length
-
-
 def chi2_p_value(chi2: float, dof: int) -> float:
     """P(chi-squared with ``dof`` degrees of freedom >= chi2)."""
     from scipy.stats import chi2 as distribution
@@ -171,8 +167,9 @@ def compare(data: Source, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(),
     Comparison
     """
     prediction.check_branch(branch)
-    spec = prediction.CellSpec(prediction.check_spec_Rs(Rs), surcharge, tuple(tuple(x) for x in layers),
-                               inner_radius, wall_friction, _janssen(janssen_length))
+    Rs = prediction.check_spec_Rs(Rs)
+    spec = prediction.CellSpec(Rs, surcharge, tuple(tuple(x) for x in layers), inner_radius, wall_friction,
+                               check_janssen(janssen_length, Rs))
     spec.check()
     prediction.check_branch(branch, spec)
     table = read(data)

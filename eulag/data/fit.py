@@ -43,7 +43,7 @@ from eulag.data.compare import (
 from eulag.model.results import STANDARD_GRAVITY
 from eulag.data.measurements import Source, read
 from eulag.model import SolveError
-from eulag.model.cell import JANSSEN_MIN
+from eulag.model.cell import JANSSEN_MIN, check_janssen
 
 _NAME = re.compile(r"^(wall_friction|surcharge|split_radius|friction|janssen_length|layer_mu_(\d+)|layer_height_(\d+))$")
 #: Richardson's base step, as a fraction of a parameter's scale.
@@ -337,8 +337,8 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     layers = tuple(tuple(x) for x in layers)
     if wall_friction is None and inner_radius:
         wall_friction = 1.0
-    spec = prediction.CellSpec(prediction.check_spec_Rs(Rs), surcharge, layers, inner_radius, wall_friction,
-                               None if janssen_length is None or janssen_length == math.inf else janssen_length)
+    Rs = prediction.check_spec_Rs(Rs)
+    spec = prediction.CellSpec(Rs, surcharge, layers, inner_radius, wall_friction, check_janssen(janssen_length, Rs))
     names = check_free(free, spec)
     prediction.check_branch(branch, spec)
     table = read(data)

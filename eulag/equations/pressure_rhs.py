@@ -6,18 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from eulag.equations import _rhs
-from eulag.model.heads import HYDROSTATIC, is_closed_form, terms
+from eulag.model.heads import HYDROSTATIC, is_hydrostatic, terms
 
 __all__ = ["HYDROSTATIC", "rhs", "rhs_variational", "rhs_variational_many"]
 
 
-def _hydrostatic(pk):
-    return is_closed_form(pk) and pk[0] == 0.0
-
-
 def _for(pk, hydrostatic, with_heads):
     """``hydrostatic`` itself in a hydrostatic cell, else f(s, y) = with_heads(s, y, P, g, dg)."""
-    if _hydrostatic(pk):
+    if is_hydrostatic(pk):
         return hydrostatic
 
     def f(s, y):
@@ -37,6 +33,6 @@ def rhs_variational(pk):
 
 def rhs_variational_many(y, pk):
     """The variational system for the columns of ``y`` (7, m) in a cell of pressure ``pk``."""
-    if _hydrostatic(pk):
+    if is_hydrostatic(pk):
         return _rhs.arc_rhs_variational_many(y)
     return _rhs.arc_rhs_heads_variational_many(y, *terms(np.asarray(y[1], dtype=float), pk))

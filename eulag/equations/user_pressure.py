@@ -66,7 +66,8 @@ class UserPressure:
         if not isinstance(expression, sp.Expr):
             raise ValueError(f"pressure must be a SymPy expression in the depth z (or eulag.Pressure(expression, "
                              f"**values)), not {expression!r}")
-        return cls(_key(expression, values), _generate(_key(expression, values)))
+        key = _key(expression, values)
+        return cls(key, _generate(key))
 
     def scaled(self, f):
         """The same law for the cell with every length times f."""

@@ -320,11 +320,7 @@ class Cell:
         total = 0.0
         for a, b in zip(edges, edges[1:]):
             # integral of (H + h0 - h) over [a, b], in heads (no cancellation near the surface)
-            wa, wb = self.head(a), self.head(b)
-            if self.is_hydrostatic:
-                total += self.wall_mu(0.5 * (a + b)) * 0.5 * (wa - wb) * (wa + wb)
-            else:
-                total += self.wall_mu(0.5 * (a + b)) * heads.integral(wb, wa, self.pressure)
+            total += self.wall_mu(0.5 * (a + b)) * heads.integral(self.head(b), self.head(a), self.pressure)
         return self.inner_radius ** 2 * total
 
     @property

@@ -1,4 +1,4 @@
-"""The pressure head where a shot stands: hydrostatic, or Janssen's.
+"""The pressure head where a shot stands: hydrostatic, Janssen's, or a pressure law of the user's own.
 
 The shots keep the hydrostatic system's geometric coordinate w = H + h0 - h (so the floor,
 the interfaces and the wall keep their heads); the pressure enters the equations only through
@@ -68,7 +68,7 @@ def janssen_head_integral(w_from, w_to, kappa, h0):
     """The integral of P dw from w_from to w_to (dw = dz = -dh): the slip along a wall, the
     torque's load term (kappa = 0: (w_to**2 - w_from**2)/2)."""
     if kappa == 0.0:
-        return 0.5 * (w_to**2 - w_from**2)
+        return 0.5 * (w_to - w_from) * (w_to + w_from)      # factored: no cancellation near w_from = w_to
     z_from, z_to = w_from - h0, w_to - h0
     # P = h0 e^(-kappa z) + (1 - e^(-kappa z))/kappa
     load = h0 * (np.exp(-kappa * z_from) * -np.expm1(-kappa * (z_to - z_from))) / kappa
@@ -85,6 +85,11 @@ def is_closed_form(pressure):
     """The pressure is the hydrostatic or Janssen's head (the pair (kappa, h0)): the compiled
     kernels take it."""
     return isinstance(pressure, tuple)
+
+
+def is_hydrostatic(pressure):
+    """The pressure is the hydrostatic head P = w (kappa = 0)."""
+    return is_closed_form(pressure) and pressure[0] == 0.0
 
 
 def terms(w, pressure):

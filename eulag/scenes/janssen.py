@@ -17,7 +17,7 @@ import math
 from typing import Callable, Optional, Sequence
 
 from eulag.methods import solvers
-from eulag.model import Cell, SolveError, check_Rs, check_surcharge
+from eulag.model import SolveError, check_Rs, check_surcharge
 from eulag.model.cell import check_janssen
 from eulag.scenes.branches import Transition
 from eulag.shots.common import brentq
@@ -70,7 +70,6 @@ def janssen_transition(Rs: float = 1.0, janssen_length: float = math.inf, surcha
         raise ValueError("janssen_length: give a finite Janssen length (the hydrostatic transition is "
                          "eulag.transition)")
     p, lam_u = h0 / Rs, lam / Rs
-    Cell(1.0, 1.0, p, janssen_length=lam_u)                   # bad input fails before any work
     has = {kind: [_stable(H, kind, p, lam_u) is not None for H in SCAN] for kind in ("open", "closed")}
     # H2 in the first scan interval where the stable open band ends, H1 in the one where the cupola starts
     ends = [i for i in range(1, len(SCAN)) if has["open"][i - 1] and not has["open"][i]]

@@ -169,7 +169,7 @@ def torque_curve(H, Rs: float = 1.0, *, surcharge: float = 0.0, layers=(), inner
         if progress is not None:
             progress(i + 1, heights.size)
     marks, at_star, below, above, kinds = _transition(Rs, surcharge, layers, inner_radius, wall_friction, to_torque,
-                                                      unit, janssen_length)
+                                                      unit, cell.janssen_length)
     return TorqueCurve(tuple(rows), marks, at_star, below, above, kinds, float(Rs), float(surcharge), layers,
                        float(inner_radius), wall_friction, rho, mu, unit, g, cell.janssen_length)
 
@@ -177,11 +177,11 @@ def torque_curve(H, Rs: float = 1.0, *, surcharge: float = 0.0, layers=(), inner
 
 def _transition(Rs, surcharge, layers, inner_radius, wall_friction, to_torque, unit, janssen_length=None):
     """The transition's heights, T at H* (N m), and the slopes dT/dH (N m per m) of the branches
-    below and above H*, with their kinds; Nones where the cell has no such transition."""
+    below and above H*, with their kinds; Nones where the cell has no such transition
+    (``janssen_length`` as a cell holds it: None for the hydrostatic head)."""
     if layers:
         return {}, None, None, None, None           # a layered filling has its own events (eulag.transition)
-    janssen = janssen_length is not None and janssen_length != math.inf
-    if janssen and inner_radius:
+    if janssen_length is not None and inner_radius:
         return {}, None, None, None, None           # no Janssen transition of a Couette cell (eulag.transition)
     from eulag.scenes import branches
     tr = branches.transition(Rs, surcharge, inner_radius=inner_radius, wall_friction=wall_friction,

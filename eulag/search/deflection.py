@@ -112,7 +112,7 @@ def upper_boundary_excess(y, w_k, mu_b, mu_a, pressure=heads.HYDROSTATIC):
     r, w, phi, _, dr, dw, dphi = (float(v) for v in y[:7])
     p = math.cos(phi) / math.sin(phi)                       # r' = dr/dh of the graph r(h)
     q = 1.0 + p * p
-    if heads.is_closed_form(pressure) and pressure[0] == 0.0:
+    if heads.is_hydrostatic(pressure):
         r_pp = _rhs.open_graph_regular(w, r, -p) + p / w     # r'' = r_ww, with r_w = -p (generated)
         head, head_k = w, w_k
     else:                                                  # r'' = (1 + p**2)(2/r + g p), g = P'/P

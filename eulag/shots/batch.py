@@ -25,7 +25,6 @@ import dataclasses
 import numpy as np
 
 from eulag.equations import pressure_rhs
-from eulag.model import heads
 from eulag.shots import compiled
 from eulag.shots.refraction import foot_slope, interfaces, jump, stop_cos_and_slope, surface_head, wall_radius
 
@@ -63,7 +62,7 @@ class Batch:
     critical_at: np.ndarray
     nfev: int
     steps: int
-    pressure: tuple = pressure_rhs.HYDROSTATIC     # the cell's (kappa, h0), for the curvature at an interface
+    pressure: object = pressure_rhs.HYDROSTATIC    # the cell's pressure, for the curvature at an interface
 
     def foot_residual(self):
         """r - R_s at the floor (NaN where a shot did not land)."""
@@ -128,7 +127,7 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     above = np.full((len(corners_list), 7, m), np.nan)
     surface_w, inner = surface_head(cell), wall_radius(cell)
     pk = cell.pressure
-    if compiled.enabled() and heads.is_closed_form(pk):   # the same algorithm, compiled
+    if compiled.takes(pk):                                # the same algorithm, compiled
         flags = np.zeros(m, dtype=bool) if start_on_interface is None else np.asarray(start_on_interface, dtype=bool)
         ended, y, dissipation, above, critical_at, _, nfev, steps, _ = compiled.descend(
             y, mu_start * np.ones(m), rtol, to_radius, flags, w_iface, mu_b_iface, mu_a_iface, bottom,

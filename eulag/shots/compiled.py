@@ -61,6 +61,13 @@ DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
 DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
 
 
+def takes(pressure):
+    """Whether a compiled kernel runs for a cell of this pressure: numba runs (:func:`enabled`) and the
+    pressure is the hydrostatic or Janssen's head, which the kernels carry (a user's law runs the
+    numpy path)."""
+    return enabled() and heads.is_closed_form(pressure)
+
+
 def _rhs_into(y, out, pk):
     """The variational arc system at y into ``out`` for the pressure pk = (kappa, h0): the
     hydrostatic one where kappa = 0, else with Janssen's head terms (eulag.model.heads)."""

@@ -285,8 +285,3 @@ class PressureEnd:
     def piece(self, tau):
         r, w = self.point(self.x * (1.0 - np.asarray(tau, dtype=float)))
         return r, self.top - w
-
-    def foot(self, bottom):
-        """An open band that lies all on the series down to the floor (w = bottom): (r_foot, its
-        derivative along the family at fixed w, D/mu)."""
-        return _poly(self.a, bottom), _poly(self.da, bottom), self.dissipation(bottom)

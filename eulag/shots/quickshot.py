@@ -19,7 +19,6 @@ import numpy as np
 from scipy.integrate import ode
 
 from eulag.equations import pressure_rhs
-from eulag.model import heads
 from eulag.shots import compiled, refraction
 from eulag.shots.refraction import interfaces, surface_head, wall_radius
 
@@ -103,7 +102,7 @@ def land(cell, y0, rtol, mu_start, stop_at=None, to_radius=False):
     Snell's law with the Jacobi field's saltation (:func:`eulag.shots.refraction._jump`).  Where numba is
     installed the compiled shot (:class:`eulag.shots.compiled.Shot`) takes it."""
     bottom = cell.H + cell.surcharge
-    if compiled.enabled() and heads.is_closed_form(cell.pressure):
+    if compiled.takes(cell.pressure):
         shot, = compiled.shots(interfaces(cell), bottom, surface_head(cell), wall_radius(cell), y0, mu_start, rtol,
                                to_radius=to_radius, stop_at=stop_at, pk=cell.pressure)
         y = list(shot.y)

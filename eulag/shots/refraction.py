@@ -31,7 +31,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from eulag.equations import pressure_rhs
-from eulag.model import Crossing, heads
+from eulag.model import Crossing
 from eulag.shots import compiled
 from eulag.shots.common import stacked_dense_output
 
@@ -179,7 +179,7 @@ def descend(cell, y0, rtol, dense=True, stop_at=None, to_radius=False, mu_start=
     bottom = top
     below = [iface for iface in interfaces(cell) if iface[0] > y0[1] * (1 + 1e-15)]
     mu = cell.mu(top - y0[1]) if mu_start is None else mu_start
-    if compiled.enabled() and heads.is_closed_form(cell.pressure):
+    if compiled.takes(cell.pressure):
         return _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius)
     out = Descent()
     # D = sum over layers of mu (D_end - D_start) = mu_last D_end + sum over corners of
