@@ -132,3 +132,59 @@ def test_the_numpy_path_reads_the_same_profile(scene, monkeypatch):
         heights = np.linspace(0.0, 0.8 * band.h_top, 30) if heights is None else heights
         radii.append(band.radius(heights))
     np.testing.assert_allclose(radii[0], radii[1], rtol=1e-11, atol=0)
+
+
+@pytest.mark.parametrize("Rs", [1.0, 95.0])
+@pytest.mark.parametrize("H, load", [(0.31, 0.5), (0.05, 0.01), (1.1, 0.3), (1.5, 0.5)])
+def test_a_loaded_solves_band_is_read_from_its_last_graph_shot(H, load, Rs, monkeypatch):
+    """eulag.solve finds a loaded cell's band by Newton on graph shots; its profile is those shots'
+    last one's steps (nothing shot again: a FreeEndShot here would fail the test), and it is the
+    band an independent re-integration from its foot finds."""
+    from eulag.shots import compiled, free_ends
+    if not compiled.enabled():
+        pytest.skip("the numpy path's graph shots keep no steps (its profile is shot again)")
+    band = eulag.solve(H * Rs, Rs=Rs, surcharge=load * Rs)
+    assert band.stats.method == "reverse (graph)"
+
+    def no_shot(*args, **kwargs):
+        raise AssertionError("the profile was shot again")
+    monkeypatch.setattr(free_ends.FreeEndShot, "__post_init__", no_shot)
+    heights = np.linspace(0.0, 0.8 * band.h_top, 41)[1:]
+    np.testing.assert_allclose(band.radius(heights), reintegrated(band, heights), rtol=1e-10)
+    # the samples run from the foot to the free end, the heights rising along the curve
+    assert (band.r[0], band.h[0]) == (band.Rs, 0.0) and band.h[-1] == band.h_top
+    r, h = band.point(np.linspace(0.0, 1.0, 4001))
+    assert np.all(np.diff(h) >= 0) and abs(r[-1] - (band.R_c if band.kind == "open" else 0.0)) < 1e-9 * Rs
+    # t is close to the arc-length fraction (each step's share its chord)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(r), np.diff(h)))])
+    assert np.max(np.abs(arc / arc[-1] - np.linspace(0.0, 1.0, 4001))) < 2e-3
+
+
+@pytest.mark.parametrize("kind", ["open", "closed"])
+def test_the_scale_free_table_is_the_shots_dense_output(kind):
+    """The cached scale-free shot's steps rewritten as monomials (what a plain band's samples read)
+    give its DOP853 dense output, checked against scipy's own interpolant."""
+    from eulag.shots.scale_free import scale_free_shot
+    shot = scale_free_shot(kind)
+    nodes = np.asarray(shot.sol.ts)
+    s = (nodes[:-1, None] + np.diff(nodes)[:, None] * np.array([0.0, 0.1, 0.37, 0.5, 0.81, 1.0])).ravel()
+    expected = shot.sol(s)[:2]                                  # six points on every step
+    got = np.array(shot.table()(s))
+    assert np.all(np.abs(got - expected) <= 2e-15 * np.maximum(1.0, np.abs(expected)))
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_samples_are_the_dense_profile(scene):
+    """band.h and band.r (read from the band's pieces, the compiled steps of its layers as one table)
+    lie on the dense profile that band.radius reads, on every scene."""
+    H, kwargs, kind = SCENES[scene]
+    for band in eulag.extremals(H, **kwargs) + [eulag.solve(H, **kwargs)]:
+        h, r = band.h, band.r
+        assert h.size == eulag.model.cell.PROFILE_POINTS
+        t = np.linspace(0.0, 1.0, h.size)
+        rr, hh = band._dense().point(t[1:-1])
+        np.testing.assert_allclose(r[1:-1], rr, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(h[1:-1], hh, rtol=0, atol=1e-12)
+        if band.kind in ("open", "closed") and not band.segments:
+            inside = (h > 0) & (h < 0.8 * band.h_top)
+            np.testing.assert_allclose(band.radius(h[inside]), r[inside], rtol=1e-12)

@@ -873,6 +873,10 @@ def generated_source(terms=SERIES_TERMS):
         "Regular cupola at the axis, x = rho/u_0: ((u - u_0)/u_0, du/drho, D/u_0**4 from the apex).",
         [("delta", u_delta, 2), ("slope", u_slope, 1), ("dissipation", cdiss, 3)],
     )
+    # the shape alone, for reading a band's profile (a third of the work of the full series)
+    lines += emit_series("open_series_shape", "(r - R_c)/R_c of :func:`open_series` alone.", [("delta", delta, 2)])
+    lines += emit_series("closed_series_shape", "(u - u_0)/u_0 of :func:`closed_series` alone.",
+                         [("delta", u_delta, 2)])
     return "\n".join(lines) + "\n"
 
 

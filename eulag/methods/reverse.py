@@ -11,7 +11,7 @@ from eulag.model import MethodResult, SolverStats, Status
 from eulag.search import candidates
 from eulag.shots.common import DEFAULT_RTOL, KINDS, _LazyCurve, _success, make_band
 from eulag.shots.free_ends import FreeEndShot, _RootFinder
-from eulag.shots.graph_shots import fast_minimum, small_height_deficit
+from eulag.shots.graph_shots import fast_minimum, graph_curve, small_height_deficit
 from eulag.shots.loaded_branches import _plain_cell, stable_branch_root
 from eulag.shots.scale_free import ScaleFreeShot, band_on_shot, family_bands
 
@@ -80,14 +80,17 @@ class ReverseShooting:
             guess = plain.bands[0].h_top
         found = None
         if self.graph_fast_path:
-            found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess, finder.count_many)
+            found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess, finder.count_many,
+                                 dense=True)
         if found is not None:
-            param, D, _, _ = found
+            param, D, _, _, steps = found
             stats = SolverStats(self.name + " (graph)", finder.shots, finder.nfev, time.perf_counter() - t0)
-            exact = lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve
+            if steps is not None:     # read from the last shot's steps when first drawn
+                curve = _LazyCurve(lambda: graph_curve(cell, kind, steps[1], steps[0]))
+            else:                     # the numpy path's graph shots keep no steps: shot again when drawn
+                curve = _LazyCurve(lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve)
             R_c, h_top = (param, cell.H) if kind == "open" else (0.0, param)
-            return _success([make_band(cell, kind, R_c, h_top, D, 1.0 - R_c, 0, _LazyCurve(exact), stats)],
-                            stats)
+            return _success([make_band(cell, kind, R_c, h_top, D, 1.0 - R_c, 0, curve, stats)], stats)
         if kind == "open" and self.use_fold_table and not knew:
             past = self._past_open_fold(cell, finder, t0)
             if past is not None:

@@ -14,7 +14,8 @@ quintic is compared with the odd samples, whose error is 64 times this grid's). 
 
 A piece that a compiled dense shot made comes as polynomials on its steps (the integrator's
 continuous extension, with the accuracy of the step): they are used as they are, and nothing is
-sampled.  A stretch along an interface is a straight piece, exact in the quintic; a wall contact is a
+sampled.  A loaded cell's band found by Newton on graph shots is read from the last shot's steps
+the same way (:func:`eulag.shots.graph_shots.graph_curve`).  A stretch along an interface is a straight piece, exact in the quintic; a wall contact is a
 piece's end, exact by construction.  The pieces' own accuracy (the shots' tolerance) is kept: the
 interpolation adds at most about :data:`TOLERANCE` relative to it.
 """

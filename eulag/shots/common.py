@@ -33,24 +33,88 @@ def _success(bands, stats):
 
 # ----------------------------------------------------------------- building bands
 
+class StepsTable:
+    """tau -> (r, h), tau in [0, 1], from polynomials on intervals: ``left`` (each interval's start in
+    tau, increasing), ``dt`` (its length), ``coefficients`` (2, degree + 1, intervals) the monomial
+    coefficients of r and of h in v = (tau - left)/dt, lowest first: one lookup, one gather, one
+    Horner.  ``intervals`` is what a band's dense profile reads (:class:`eulag.model.profile.Profile`)."""
+
+    def __init__(self, left, dt, coefficients):
+        self.left, self.dt, self.coefficients = left, dt, np.ascontiguousarray(coefficients)
+        self._last = left.size - 1
+
+    @property
+    def intervals(self):
+        return self.left, self.dt, self.coefficients[0].T, self.coefficients[1].T
+
+    def __call__(self, tau):
+        tau = np.asarray(tau, dtype=float)
+        flat = np.atleast_1d(tau).ravel()
+        i = np.searchsorted(self.left, flat, side="right") - 1
+        np.clip(i, 0, self._last, out=i)
+        v = (flat - self.left[i]) / self.dt[i]
+        c = self.coefficients.take(i, axis=2)
+        y = c[:, -1] * v
+        for p in range(c.shape[1] - 2, 0, -1):
+            y += c[:, p]
+            y *= v
+        y += c[:, 0]
+        return y[0].reshape(tau.shape), y[1].reshape(tau.shape)
+
+
+def _merged(members):
+    """One StepsTable over [0, 1] for consecutive pieces given as polynomials on their intervals,
+    ``members`` [(t_a, t_b, piece)] in their own share (t_a, t_b) of [0, 1]."""
+    if len(members) == 1 and isinstance(members[0][2], StepsTable) and members[0][:2] == (0.0, 1.0):
+        return members[0][2]
+    left, dt, coefficients = [], [], []
+    for t_a, t_b, f in members:
+        piece_left, piece_dt, c_r, c_h = f.intervals
+        left.append(t_a + (t_b - t_a) * piece_left)
+        dt.append((t_b - t_a) * piece_dt)
+        coefficients.append(np.stack([c_r.T, c_h.T]))
+    return StepsTable(np.concatenate(left), np.concatenate(dt), np.concatenate(coefficients, axis=2))
+
+
 class PiecewiseCurve:
-    """curve(t), t in [0, 1] from bottom to top end; pieces weighted by approximate length."""
+    """curve(t), t in [0, 1] from bottom to top end; pieces weighted by approximate length.
+    Consecutive pieces made of polynomials on intervals (a compiled shot's steps) are read as one
+    table (:class:`StepsTable`)."""
 
     def __init__(self, pieces):
         self.pieces = pieces                       # [(length, f(tau) -> (r, h))]
         lengths = np.array([p[0] for p in pieces], dtype=float)
         self.edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
+        # what is evaluated: [(t_a, t_b, f)], runs of step pieces merged into one table
+        units, run = [], []
+        for i, (_, f) in enumerate(pieces):
+            if getattr(f, "intervals", None) is not None:
+                run.append((self.edges[i], self.edges[i + 1], f))
+                continue
+            if run:
+                units.append((run[0][0], run[-1][1], run))
+                run = []
+            units.append((self.edges[i], self.edges[i + 1], f))
+        if run:
+            units.append((run[0][0], run[-1][1], run))
+        self._units = [(a, b, _merged([((ta - a) / (b - a), (tb - a) / (b - a), g) for ta, tb, g in f])
+                        if isinstance(f, list) else f) for a, b, f in units]
+        self._starts = np.array([u[0] for u in self._units])
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
         flat = np.atleast_1d(t)
+        if len(self._units) == 1:
+            a, b, f = self._units[0]
+            r, h = f((flat - a) / (b - a))
+            return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
         r = np.empty_like(flat)
         h = np.empty_like(flat)
-        j = np.clip(np.searchsorted(self.edges, flat, side="right") - 1, 0, len(self.pieces) - 1)
-        for i, (_, f) in enumerate(self.pieces):
+        j = np.searchsorted(self._starts, flat, side="right") - 1
+        np.clip(j, 0, len(self._units) - 1, out=j)
+        for i, (a, b, f) in enumerate(self._units):
             m = j == i
-            if np.any(m):
-                a, b = self.edges[i], self.edges[i + 1]
+            if m.any():
                 r[m], h[m] = f((flat[m] - a) / (b - a))
         return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
 
@@ -67,22 +131,26 @@ def stacked_dense_output(sol, components=(0, 1)):
     comps = list(components)
     t_old = np.array([p.t_old for p in parts])
     h = np.array([p.h for p in parts])
-    F = np.stack([p.F[:, comps] for p in parts])
+    F = np.stack([p.F[::-1][:, comps] for p in parts])          # as Dop853DenseOutput applies them
     y_old = np.stack([p.y_old[comps] for p in parts])
     ts = np.asarray(sol.ts, dtype=float)
     ascending = ts[-1] >= ts[0]
     edges = ts if ascending else ts[::-1]
+    last = len(parts) - 1
 
     def evaluate(s):
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        seg = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, len(parts) - 1)
+        seg = np.searchsorted(edges, s, side="right") - 1
+        np.clip(seg, 0, last, out=seg)
         if not ascending:
-            seg = len(parts) - 1 - seg
+            seg = last - seg
         x = ((s - t_old[seg]) / h[seg])[:, None]
-        y = np.zeros((s.size, len(comps)))
-        for n, q in enumerate(reversed(range(F.shape[1]))):     # as Dop853DenseOutput, vectorised over steps
-            y += F[seg, q]
-            y *= x if n % 2 == 0 else 1 - x
+        x_back = 1.0 - x
+        stages = F[seg]                                      # one gather; the steps' stages vectorised
+        y = stages[:, 0] * x
+        for q in range(1, stages.shape[1]):
+            y += stages[:, q]
+            y *= x if q % 2 == 0 else x_back
         return (y + y_old[seg]).T
     return evaluate
 

@@ -374,10 +374,21 @@ def _graph_rhs(which, x, y, out):
         _cupola_into(x, y, out)
 
 
-def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
+#: A dense graph shot's trace row: x, y[0] at the end of a step, the step's length in x (0 in the
+#: first row, the start), its seven stages' dy[0]/dx (:data:`GRAPH_TRACE_WIDTH` columns).
+GRAPH_TRACE_WIDTH = 10
+
+
+def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E, trace):
     """Dormand-Prince 5(4) from a to b on a graph form (no events): (end state, sign changes of the
-    Jacobi field y[3] at the steps, nfev, reached b)."""
+    Jacobi field y[3] at the steps, nfev, reached b, rows of ``trace`` written: its accepted steps,
+    see :data:`GRAPH_TRACE_WIDTH`, if it has room for them, else none)."""
     n = y0.size
+    rows = trace.shape[0]
+    n_trace = 0
+    if rows > 0:
+        trace[0, 0], trace[0, 1], trace[0, 2] = a, y0[0], 0.0
+        n_trace = 1
     y, f, tmp, y_new, f_new = y0.copy(), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     K = np.empty((7, n))
     atol = rtol * 1e-3
@@ -387,7 +398,7 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
     last_sign, changes = (1 if y[3] > 0 else (-1 if y[3] < 0 else 0)), 0
     for _ in range(max_steps):
         if (b - x) * (b - a) <= 0:
-            return y, changes, nfev, True
+            return y, changes, nfev, True, n_trace
         if (x + h - b) * (b - a) > 0:
             h = b - x
         for i in range(n):
@@ -424,18 +435,26 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E):
         if norm > 1.0:
             h *= min(factor, 0.5)
             if abs(h) < 1e-14 * max(1.0, abs(x)):
-                return y, changes, nfev, False
+                return y, changes, nfev, False, 0
             continue
         x += h
         for i in range(n):
             y[i], f[i] = y_new[i], f_new[i]
+        if n_trace > 0:
+            if n_trace < rows:
+                trace[n_trace, 0], trace[n_trace, 1], trace[n_trace, 2] = x, y[0], h
+                for q in range(7):
+                    trace[n_trace, 3 + q] = K[q, 0]
+                n_trace += 1
+            else:
+                n_trace = 0                  # no room for every step: no trace rather than a part of one
         sign = 1 if y[3] > 0 else (-1 if y[3] < 0 else 0)
         if sign != 0:
             if last_sign != 0 and sign != last_sign:
                 changes += 1
             last_sign = sign
         h *= factor
-    return y, changes, nfev, False
+    return y, changes, nfev, False, 0
 
 
 _hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_heads_variational_into
@@ -590,13 +609,26 @@ def load():
     return time.perf_counter() - t0
 
 
-def graph_integrate(which, y0, a, b, rtol):
+#: Rows of a dense graph shot's trace (at its tolerance a band takes a few hundred steps).
+GRAPH_TRACE_ROWS = 2048
+_NO_GRAPH_TRACE = np.empty((0, GRAPH_TRACE_WIDTH))
+
+
+def graph_integrate(which, y0, a, b, rtol, dense=False):
     """The compiled graph shot ('depth': the band r(w); 'cupola': u(rho)) from a to b: (end state,
-    Jacobi-field sign changes, nfev), or None where it failed (the step shrank to nothing)."""
+    Jacobi-field sign changes, nfev), or None where it failed (the step shrank to nothing); ``dense``:
+    (end state, sign changes, nfev, its steps, rows of :data:`GRAPH_TRACE_WIDTH`, or None where
+    they did not fit in :data:`GRAPH_TRACE_ROWS`)."""
     load()
-    y, changes, nfev, ok = _graph_compiled(0 if which == "depth" else 1, np.array(y0, dtype=float), float(a),
-                                           float(b), float(rtol), MAX_STEPS_ACCURATE, DP_A, DP_B, DP_E)
-    return (y, int(changes), int(nfev)) if ok else None
+    trace = np.empty((GRAPH_TRACE_ROWS, GRAPH_TRACE_WIDTH)) if dense else _NO_GRAPH_TRACE
+    y, changes, nfev, ok, n_trace = _graph_compiled(
+        0 if which == "depth" else 1, np.array(y0, dtype=float), float(a), float(b), float(rtol),
+        MAX_STEPS_ACCURATE, DP_A, DP_B, DP_E, trace)
+    if not ok:
+        return None
+    if dense:
+        return y, int(changes), int(nfev), trace[:n_trace].copy() if n_trace > 1 else None
+    return y, int(changes), int(nfev)
 
 
 def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_iface, bottom,

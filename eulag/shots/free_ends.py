@@ -47,8 +47,7 @@ def regular_start(kind, x):
 def series_point(kind, x):
     """Scale-free (r, w) of the regular band at series parameter x (vectorised)."""
     x = np.asarray(x, dtype=float)
-    series = _rhs.open_series if kind == "open" else _rhs.closed_series
-    delta = series(x)[0]
+    delta = (_rhs.open_series_shape if kind == "open" else _rhs.closed_series_shape)(x)
     return (1.0 + delta, x) if kind == "open" else (x, 1.0 + delta)
 
 

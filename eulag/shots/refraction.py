@@ -33,7 +33,7 @@ from scipy.integrate import solve_ivp
 from eulag.equations import pressure_rhs
 from eulag.model import Crossing
 from eulag.shots import compiled
-from eulag.shots.common import stacked_dense_output
+from eulag.shots.common import StepsTable, stacked_dense_output
 
 #: Shots stop when r falls to this (the axis): no band of a layered cell ends there on the way down.
 AXIS_RADIUS = 1e-12
@@ -304,7 +304,7 @@ def trace_pieces(trace, top):
     return pieces
 
 
-class StepsPiece:
+class StepsPiece(StepsTable):
     """One layer of a compiled dense shot as tau -> (r, h), tau in [0, 1] from the bottom: its steps'
     continuous extensions.  ``intervals`` = (tau at each interval's start, its length in tau, the
     monomial coefficients in v in [0, 1] of r and of h on it), tau increasing."""
@@ -326,19 +326,9 @@ class StepsPiece:
         c_h[:, 0] += top
         span = sigma0[-1] - sigma0[0]
         order = slice(None, None, -1)                          # bottom first
-        self.intervals = ((sigma0[-1] - sigma0[1:])[order] / span, (step / span)[order], c_r[order], c_h[order])
+        super().__init__((sigma0[-1] - sigma0[1:])[order] / span, (step / span)[order],
+                         np.stack([c_r[order].T, c_h[order].T]))
         self.length = float(np.sum(np.hypot(np.diff(rows[:, 1]), np.diff(rows[:, 2]))))
-
-    def __call__(self, tau):
-        tau = np.asarray(tau, dtype=float)
-        left, dt, c_r, c_h = self.intervals
-        flat = np.atleast_1d(tau).ravel()
-        i = np.clip(np.searchsorted(left, flat, side="right") - 1, 0, left.size - 1)
-        v = (flat - left[i]) / dt[i]
-        rr, hh = c_r[i, 4], c_h[i, 4]
-        for p in (3, 2, 1, 0):
-            rr, hh = rr * v + c_r[i, p], hh * v + c_h[i, p]
-        return rr.reshape(tau.shape), hh.reshape(tau.shape)
 
 
 def _graph_of(y, top, shape):

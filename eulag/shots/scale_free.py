@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from eulag.equations import _rhs
 from eulag.model import SolveError
-from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, brentq, make_band, stacked_dense_output
+from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, StepsTable, brentq, make_band, stacked_dense_output
 from eulag.shots.free_ends import SERIES_HANDOVER, _series_piece, regular_start, series_point
 
 #: Scale-free shots stop when r reaches this: bands with R_c (or apex depth)
@@ -164,6 +164,26 @@ class ScaleFreeShot:
             y *= x if n % 2 == 0 else 1 - x
         return (y + y_old[seg]).T
 
+    def table(self):
+        """(r, w) of the dense output as a :class:`StepsTable` over the arc length, each step's
+        interpolant rewritten once as monomials in its fraction x: what a band's samples read
+        (a third fewer array operations than the interpolant's own nested form)."""
+        if not hasattr(self, "_table"):
+            parts = self.sol.interpolants
+            F = np.stack([p.F[::-1, :2] for p in parts])                 # as Dop853DenseOutput applies them
+            degree = F.shape[1]
+            c = np.zeros((len(parts), degree + 1, 2))                   # monomials in x, lowest first
+            for q in range(degree):                                      # c = (c + F_q) * (x or 1 - x)
+                c[:, 0] += F[:, q]
+                shifted = np.zeros_like(c)
+                shifted[:, 1:] = c[:, :-1]
+                c = shifted if q % 2 == 0 else c - shifted
+            c[:, 0] += np.stack([p.y_old[:2] for p in parts])
+            t_old = np.array([p.t_old for p in parts])
+            h = np.array([p.h for p in parts])
+            self._table = StepsTable(t_old, h, c.transpose(2, 1, 0))     # the steps ascend in s
+        return self._table
+
     def stacked(self, s):
         """(r, w) of the dense output at arc lengths s, all at once (:func:`stacked_dense_output`)."""
         if not hasattr(self, "_rw"):
@@ -198,8 +218,7 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
         r_u, w_u, _, diss = shot.state_at(s)
         delta = r_u - 1.0 if kind == "open" else w_u - 1.0
         lam = 1.0 / r_u
-        ode = lambda tau, s=s: (lambda y: (lam * y[0].reshape(np.shape(tau)), k - lam * y[1].reshape(np.shape(tau))))(
-            shot.stacked(s * (1.0 - np.asarray(tau))))
+        ode = _ScaledPiece(shot.table(), s, lam, k)
         pieces = [(s, ode), (SERIES_HANDOVER[kind], _series_piece(kind, SERIES_HANDOVER[kind], 0.0, lam, k))]
         index = shot.morse_index(s)
     if kind == "open":
@@ -207,6 +226,18 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
     else:
         R_c, h_top, deficit = 0.0, delta * lam, 1.0
     return make_band(cell, kind, R_c, h_top, diss * lam**4, deficit, index, PiecewiseCurve(pieces), stats)
+
+
+class _ScaledPiece:
+    """tau -> (r, h) of a plain band on the scale-free shot, from arc length s (its foot) up to 0,
+    scaled by lam, h = k - lam w; read from the shot's table (:meth:`ScaleFreeShot.table`)."""
+
+    def __init__(self, table, s, lam, k):
+        self.table, self.s, self.lam, self.k = table, s, lam, k
+
+    def __call__(self, tau):
+        r, w = self.table(self.s * (1.0 - np.asarray(tau, dtype=float)))
+        return self.lam * r, self.k - self.lam * w
 
 
 def family_bands(cell, kind, shot, stats):

@@ -102,7 +102,8 @@ def run(quick=False, log=print, examples=None):
              f"{'ratio':>7s} {'largest |r - before|':>21s}"]
     worst_radius = worst_first = 0.0
     for H, kwargs in SCENES.values():                          # numba's kernels loaded, numpy warm
-        eulag.solve(1.1 * H, **kwargs).radius(np.linspace(0.0, 0.5 * H, 10))
+        warm = eulag.solve(1.1 * H, **kwargs)
+        warm.h, warm.radius(np.linspace(0.0, 0.5 * H, 10))      # the reading's code run once, on another cell
     for name, (H, kwargs) in SCENES.items():
         H = H * (1 + 1e-3 * rng.uniform(0.5, 1.0))           # a cell this process has not solved
         t_solve, band = _timed(lambda: eulag.solve(H, **kwargs))
