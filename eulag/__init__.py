@@ -6,6 +6,8 @@ Public API::
     bands = eulag.extremals(H, Rs=1.0, surcharge=0.0)                      # every extremal
     band  = eulag.solve(eulag.Cell(H, Rs, surcharge))                      # the same from a Cell
     tr    = eulag.transition(Rs=1.0, surcharge=0.0)                        # H1, H_star, H2
+    run   = eulag.Continuation()                                           # a run of nearby cells:
+    band  = eulag.solve(cell, continuation=run)                            # each search from the last
 
 The pipeline, one subpackage a stage (lower stages never import higher ones):
 
@@ -38,7 +40,7 @@ from eulag.model import (
     Status,
 )
 
-__all__ = ["solve", "extremals", "transition", "compare", "fit", "bulk_from_surface", "read_measurements", "Pressure", "Cell", "Band", "Transition", "SolverStats", "SolveError",
+__all__ = ["solve", "extremals", "Continuation", "transition", "compare", "fit", "bulk_from_surface", "read_measurements", "Pressure", "Cell", "Band", "Transition", "SolverStats", "SolveError",
            "IncompleteSearchWarning",
            "MethodResult", "Status", "METHODS", "RATIO_MIN", "RATIO_MAX"]
 __version__ = "0.3.0"
@@ -46,6 +48,7 @@ __version__ = "0.3.0"
 # The solvers are imported on first use (PEP 562): scipy.integrate alone costs most of a second,
 # which a command that only checks its input or prints its help should not pay.
 _LAZY = {"solve": "methods.solvers", "extremals": "methods.solvers", "METHODS": "methods.solvers",
+         "Continuation": "methods.continuation",
          "transition": "scenes.branches", "Transition": "scenes.branches",
          "compare": "data.compare", "fit": "data.fit", "bulk_from_surface": "data.surface_bulk",
          "read_measurements": "data.measurements", "Pressure": "equations.user_pressure"}

@@ -510,7 +510,8 @@ def test_the_refinement_rounds_bring_a_hidden_pair_to_light():
     fine = np.linspace(0.38, 0.62, 240001)
     assert np.count_nonzero(np.diff(np.sign(F(fine)))) == 2
     family = {"open": candidates.Family("open")}
-    run = lambda requests: {key: [(p, F(p), dF(p)) for p in params] for key, params in requests.items()}
+    run = lambda requests: {key: (np.asarray(params), F(np.asarray(params)), dF(np.asarray(params)))
+                            for key, params in requests.items()}
     candidates._refine(family, {"open": np.array([-0.34, -0.1, 0.14, 0.38, 0.62, 0.86, 1.1])}, run)
     p, v, d = family["open"].params, family["open"].value, family["open"].slope
     inside = [i for i in range(p.size - 1) if 0.38 <= p[i] and p[i + 1] <= 0.62]

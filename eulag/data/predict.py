@@ -25,6 +25,7 @@ from typing import Optional
 import numpy as np
 
 from eulag.methods import solvers
+from eulag.methods.continuation import Continuation
 from eulag.model import Band, Cell, SolveError
 
 BRANCHES = ("global", "open", "closed", "wall", "filling", "emptying")
@@ -85,21 +86,23 @@ def _position(band):
 
 def _follow(spec, heights, start, rtol):
     """{H: band} along the filling or emptying protocol from ``start`` through ``heights`` (in the
-    order met): the global band at the start, then the branch followed step by step."""
+    order met): the global band at the start, then the branch followed step by step (each step's
+    search continuing from the one before, :class:`eulag.Continuation`)."""
     steps = [float(start)]
     for H in heights:
         n = math.ceil(abs(H - steps[-1]) / (PROTOCOL_STEP * spec.Rs))
         steps += [float(x) for x in np.linspace(steps[-1], H, n + 1)[1:]]
     wanted = {float(H) for H in heights}
-    band = solvers.solve(spec.at(steps[0]), rtol=rtol)
+    run = Continuation()
+    band = solvers.solve(spec.at(steps[0]), rtol=rtol, continuation=run)
     out = {steps[0]: band} if steps[0] in wanted else {}
     for H in steps[1:]:
-        stable = [b for b in solvers.extremals(spec.at(H), rtol=rtol) if b.stable]
+        stable = [b for b in solvers.extremals(spec.at(H), rtol=rtol, continuation=run) if b.stable]
         same = [b for b in stable if b.kind == band.kind]
         if same:                                   # stay on the branch while it exists
             band = min(same, key=lambda b: abs(_position(b) - _position(band)))
         else:                                      # its end: the least-dissipation stable band there
-            band = stable[0] if stable else solvers.solve(spec.at(H), rtol=rtol)
+            band = stable[0] if stable else solvers.solve(spec.at(H), rtol=rtol, continuation=run)
         if H in wanted:
             out[H] = band
     return out

@@ -39,18 +39,30 @@ class ReverseShooting:
     #: Decide open cells clearly past their load's open fold on the process's fold table (open_fold).
     use_fold_table = True
 
+    #: A run of nearby cells' searches (eulag.methods.continuation.Continuation), or None: each cell alone.
+    continuation = None
+
+    def _layered(self, cell, rtol):
+        """(every candidate of a layered, Couette or non-hydrostatic unit cell, read again?): from the
+        per-process cache, or warm from the continuation's last search."""
+        if self.continuation is not None:
+            search = (lambda c, r, warm: _plain_couette_candidates(c, r, warm)) if (
+                cell.has_wall and cell.without_wall().is_plain) else None
+            return self.continuation.candidates(cell, rtol, search)
+        hits = layered_candidates.cache_info().hits
+        found = layered_candidates(cell, rtol)
+        return found, layered_candidates.cache_info().hits > hits
+
     def minimum(self, cell, kind, rtol):
         t0 = time.perf_counter()
         if cell.has_friction_layers or cell.has_wall or not cell.is_hydrostatic:
             # No fold structure to start Newton from: every candidate of the kind, least D first
             # (deflected bands included; the least of them all is the global minimum).
-            hits = layered_candidates.cache_info().hits
-            found = layered_candidates(cell, max(rtol, self.loaded_rtol))
+            found, again = self._layered(cell, max(rtol, self.loaded_rtol))
             # constrained minimisers (deflected, or pinned at a corner of the cylinder) have no index
             bands = [b for b in found.bands if b.kind == kind and b.morse_index in (0, None)]
             # the other kind's minimum of the same solve reads the same search: cached, not counted twice
-            stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0,
-                                        cached=layered_candidates.cache_info().hits > hits)
+            stats = dataclasses.replace(found.stats, seconds=time.perf_counter() - t0, cached=again)
             if not bands:
                 return MethodResult(Status.NO_BRANCH, message=f"no stable or deflected {kind} band "
                                     f"({found.stats.shots} shots){_pressure_hint(cell)}", stats=stats)
@@ -141,7 +153,7 @@ class ReverseShooting:
             # A loaded cell is a layered cell with no interface: the same certified scan of both
             # free-end families (the per-shot scan below lost the open pair within 3e-3 below the
             # fold H2, and cost 2-3 times as much).
-            return layered_candidates(cell, max(rtol, self.loaded_rtol))
+            return self._layered(cell, max(rtol, self.loaded_rtol))[0]
         t0 = time.perf_counter()
         bands, shots, nfev = [], 0, 0
         for kind in KINDS:
@@ -184,20 +196,27 @@ def layered_candidates(cell, rtol):
     return candidates.layered_candidates(cell, rtol)
 
 
-def _plain_couette_candidates(cell, rtol):
+def _with_samples(band, source):
+    """``band`` (a copy of ``source`` with other fields) keeping the samples ``source`` has read."""
+    band._samples.update(source._samples)
+    return band
+
+
+def _plain_couette_candidates(cell, rtol, warm=None):
     """A plain cell with an inner cylinder: its open bands are the plain cell's that stay off the
-    cylinder (R_c > R_i, from the cached family), and only the wall family is scanned."""
+    cylinder (R_c > R_i, from the cached family), and only the wall family is scanned (warm from a
+    nearby cell's search ``warm``, :func:`eulag.search.candidates.layered_candidates`)."""
     t0 = time.perf_counter()
     inner = cell.inner_radius
     plain = FamilyMethod().extremals(cell.without_wall(), DEFAULT_RTOL)
-    opens = [dataclasses.replace(b, cell=cell) for b in plain.bands
+    opens = [_with_samples(dataclasses.replace(b, cell=cell), b) for b in plain.bands
              if b.kind == "open" and b.R_c > inner and b.r.min() >= inner]
-    walls = candidates.layered_candidates(cell, rtol, kinds=("wall",))
+    walls = candidates.layered_candidates(cell, rtol, kinds=("wall",), warm=warm)
     shots = plain.stats.shots + walls.stats.shots
     # the plain cell's shots may come from the per-process cache; the wall family's never do
-    stats = SolverStats("reverse", shots, plain.stats.nfev + walls.stats.nfev, time.perf_counter() - t0)
-    bands = [dataclasses.replace(b, stats=stats) for b in opens + list(walls.bands)]
+    stats = SolverStats(walls.stats.method, shots, plain.stats.nfev + walls.stats.nfev, time.perf_counter() - t0)
+    bands = [_with_samples(dataclasses.replace(b, stats=stats), b) for b in opens + list(walls.bands)]
     if not bands:
         return MethodResult(Status.NOT_CONVERGED, message=f"no open or wall band found ({shots} shots)",
-                            stats=stats)
-    return _success(bands, stats)
+                            stats=stats, search=walls.search)
+    return dataclasses.replace(_success(bands, stats), search=walls.search)

@@ -15,6 +15,7 @@ import warnings
 from typing import Optional, Protocol, Sequence, Tuple, Union, runtime_checkable
 
 from eulag.methods import family, forward, reverse
+from eulag.methods.continuation import Continuation, check_continuation
 from eulag.model import Band, Cell, IncompleteSearchWarning, MethodResult, SolveError, Status, as_cell, check_rtol
 from eulag.shots import common
 
@@ -100,7 +101,7 @@ def get_method(method, cell=None):
 
 
 def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol, janssen_length=None,
-             pressure=None):
+             pressure=None, continuation=None):
     law = None
     if pressure is not None:
         from eulag.equations.user_pressure import as_pressure
@@ -113,6 +114,8 @@ def _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol
     if not cell.is_hydrostatic and solver.name != "reverse":
         what = "Janssen's pressure (janssen_length)" if cell.has_janssen else "a pressure of your own (pressure)"
         raise ValueError(f"method {solver.name!r} does not handle {what}; the default, 'reverse', does")
+    if check_continuation(continuation) is not None and isinstance(solver, reverse.ReverseShooting):
+        solver.continuation = continuation         # this call's method object, made for it
     return cell, cell.unit(), solver, check_rtol(rtol, solver.default_rtol)
 
 
@@ -132,7 +135,7 @@ def _raise(solver, cell, rtol, results):
 def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
               inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
               rtol: Optional[float] = None, janssen_length: Optional[float] = None,
-              pressure: Optional[object] = None) -> list[Band]:
+              pressure: Optional[object] = None, continuation: Optional[Continuation] = None) -> list[Band]:
     """Every extremal band of the cell, sorted by dissipation.
 
     Parameters
@@ -172,6 +175,12 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
         (``eulag.Pressure(expression, **values)`` gives its other symbols' values): derived and
         generated at run time, solved by ``reverse`` on the numpy path.  Positive on 0 < z <= H;
         P(0) is the surface's load (no ``surcharge`` beside it).
+    continuation : eulag.Continuation, optional
+        One object for a run of cells that change a little from one to the next (a sweep, a map's
+        row, a fit's evaluations): a layered, loaded, Couette or Janssen cell's certified search
+        starts from the run's last one, where that cell is near (each parameter within 5 % of its
+        scale), and runs cold where its certificate does not hold (:mod:`eulag.methods.continuation`).
+        The answers are an independent solve's to the solve's tolerance.
 
     Returns
     -------
@@ -188,7 +197,7 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
         When the method finds no extremal or does not handle the cell.
     """
     cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol,
-                                        janssen_length, pressure)
+                                        janssen_length, pressure, continuation)
     result = solver.extremals(unit, rtol)
     if not result.success or not result.bands:
         _raise(solver, cell, rtol, [("extremals", result)])
@@ -199,7 +208,7 @@ def extremals(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0,
 def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, layers: Layers = (),
           inner_radius: float = 0.0, wall_friction: Optional[float] = None, method: Optional[str] = None,
           rtol: Optional[float] = None, janssen_length: Optional[float] = None,
-          pressure: Optional[object] = None) -> Band:
+          pressure: Optional[object] = None, continuation: Optional[Continuation] = None) -> Band:
     """The band of least dissipation in the cell.
 
     It is a local minimum, so only the stable band of each kind is computed
@@ -219,13 +228,15 @@ def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, lay
     """
     t0 = time.perf_counter()
     cell, unit, solver, rtol = _prepare(H, Rs, surcharge, layers, inner_radius, wall_friction, method, rtol,
-                                        janssen_length, pressure)
+                                        janssen_length, pressure, continuation)
     results = [(kind, solver.minimum(unit, kind, rtol)) for kind in possible_minima(unit)]
     minima = [r.bands[0] for _, r in results if r.success and r.bands]
     if not minima:
         _raise(solver, cell, rtol, results)
     best = min(minima, key=lambda b: b.dissipation)
-    best = dataclasses.replace(best, stats=_whole_solve(best.stats, [r for _, r in results], t0))
+    whole = dataclasses.replace(best, stats=_whole_solve(best.stats, [r for _, r in results], t0))
+    whole._samples.update(best._samples)          # what the search read of it (a Couette cell's samples)
+    best = whole
     return _scaled(_mark_incomplete([best], solver, unit), cell)[0]
 
 

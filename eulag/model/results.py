@@ -14,6 +14,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from eulag.model.cell import PROFILE_POINTS, Cell, check_Rs
+
+#: The curve parameters of a band's samples (read-only: every band reads the same array).
+_SAMPLE_T = np.linspace(0.0, 1.0, PROFILE_POINTS)
+_SAMPLE_T.flags.writeable = False
 from eulag.model.profile import Profile
 
 
@@ -85,6 +89,8 @@ class MethodResult:
     bands: tuple = ()
     message: str = ""
     stats: Optional[SolverStats] = None
+    #: what a search leaves for a nearby cell's (eulag.search.candidates.SearchRecord), or None
+    search: Optional[object] = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def success(self) -> bool:
@@ -186,9 +192,9 @@ class Band:
             # the samples straight from the pieces (one evaluation each); radius() and point() build
             # the dense profile when first asked, and agree with these to its tolerance, 1e-13
             dense = self._samples.get("dense")
-            t = np.linspace(0.0, 1.0, PROFILE_POINTS)
-            r, h = dense.point(t) if dense is not None else self._curve(t)
-            r, h = r * self.Rs, h * self.Rs
+            r, h = dense.point(_SAMPLE_T) if dense is not None else self._curve(_SAMPLE_T)
+            if self.Rs != 1.0:
+                r, h = r * self.Rs, h * self.Rs
             r[0], h[0] = self.Rs, 0.0
             r[-1], h[-1] = {"open": (self.R_c, self.H), "wall": (self.R_c, self.h_top)}.get(
                 self.kind, (0.0, self.h_top))

@@ -339,18 +339,29 @@ def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, sur
 
     Returns rows (m, f, behaviour, band), contrast-major; on ``executor`` (any
     concurrent.futures.Executor) if given, in the same order with the same numbers.
-    ``progress(done, total)`` counts cells."""
-    cells = [(float(m), float(f)) for m in contrasts for f in fractions]
+    ``progress(done, total)`` counts cells.  Each contrast's row of cells is one run
+    (:class:`eulag.Continuation`): a cell's search starts from its neighbour's in the row, where its
+    certificate holds (the answers are independent solves', to the solve's tolerance)."""
+    fractions = [float(f) for f in fractions]
+    rows = [float(m) for m in contrasts]
     Cell(H, Rs, surcharge)                                  # bad input fails here, before any work
-    work = functools.partial(_layer_cell, H=H, Rs=Rs, surcharge=surcharge, portable=executor is not None)
-    return parallel.map_in_order(work, cells, executor, progress)
+    work = functools.partial(_layer_row, fractions=fractions, H=H, Rs=Rs, surcharge=surcharge,
+                             portable=executor is not None)
+    n = len(fractions)
+    count = (lambda done, total: progress(done * n, total * n)) if progress else None
+    return [cell for row in parallel.map_in_order(work, rows, executor, count) for cell in row]
 
 
-def _layer_cell(cell, H, Rs, surcharge, portable):
+def _layer_row(m, fractions, H, Rs, surcharge, portable):
+    """One contrast's cells of a layer map, each search continuing from the one before."""
     from eulag.methods import solvers
-    m, f = cell
-    band = solvers.solve(Cell(H, Rs, surcharge, layers=((f * H, m),)))
-    return (m, f, band_behaviour(band), parallel.portable(band) if portable else band)
+    from eulag.methods.continuation import Continuation
+    run = Continuation()
+    out = []
+    for f in fractions:
+        band = solvers.solve(Cell(H, Rs, surcharge, layers=((f * H, m),)), continuation=run)
+        out.append((m, f, band_behaviour(band), parallel.portable(band) if portable else band))
+    return out
 
 
 def layer_map_boundaries(H, rows, Rs=1.0, surcharge=0.0, progress=None):

@@ -184,7 +184,7 @@ class _Scan:
 
     def run(self, requests):
         """Shoot the requested scan points: {family name or (name, k): params}; returns the new
-        (family key -> (params, value, slope)) for every family, upper pieces included."""
+        {family key: (params, value, slope)}, arrays, for every family, upper pieces included."""
         cell, top = self.cell, self.cell.H + self.cell.surcharge
         columns, owners, mus, flags, out = [], [], [], [], {}
         for key, params in requests.items():
@@ -226,22 +226,27 @@ class _Scan:
             self.nfev += b.nfev
             res, slope = b.foot_residual(), b.foot_slope()
             uppers = {j: b.interface_cos(j) for j in self.deflecting}
-            for i, (key, p) in enumerate(owners):
-                self._put(out, key, p, res[i], slope[i])
+            params = np.array([p for _, p in owners])
+            groups = {}
+            for i, (key, _) in enumerate(owners):
+                groups.setdefault(key, []).append(i)
+            for key, idx in groups.items():
+                idx = np.array(idx)
+                p = params[idx]
+                self._put(out, key, p, res[idx], slope[idx])
                 if isinstance(key, tuple) and key[0] == "lower":
                     # the same shot is a middle piece for every stretch below, met at its critical angle
                     for j in self.below(key[1]):
                         _, _, mu_b, mu_a = self.corners[j]
-                        c, dc = uppers[j][0][i], uppers[j][1][i]
-                        self._put(out, ("middle", key[1], j), p, c - mu_b / mu_a, dc)
+                        self._put(out, ("middle", key[1], j), p, uppers[j][0][idx] - mu_b / mu_a, uppers[j][1][idx])
                 if key in self.kinds:
                     for j in self.deflecting:
                         w_j, h_j, mu_b, mu_a = self.corners[j]
-                        if key != "open" and p <= h_j:
-                            continue                   # the apex (or contact) lies below the interface
-                        c, dc = uppers[j][0][i], uppers[j][1][i]
-                        self._put(out, ("upper-" + key, j), p, c - mu_b / mu_a, dc)
-        return out
+                        # a cupola's apex (or a contact) below the interface does not meet it
+                        keep = np.ones(p.size, dtype=bool) if key == "open" else p > h_j
+                        self._put(out, ("upper-" + key, j), p[keep], uppers[j][0][idx][keep] - mu_b / mu_a,
+                                  uppers[j][1][idx][keep])
+        return {key: tuple(np.concatenate(part) for part in zip(*rows)) for key, rows in out.items()}
 
     def below(self, k):
         """The interfaces below interface k that can hold a stretch."""
@@ -249,7 +254,10 @@ class _Scan:
 
     @staticmethod
     def _put(out, key, p, value, slope):
-        out.setdefault(key, []).append((p, value, slope))
+        """Rows (params, F, F') for the family ``key``: arrays, or one row as three numbers."""
+        out.setdefault(key, []).append((np.atleast_1d(np.asarray(p, dtype=float)),
+                                        np.atleast_1d(np.asarray(value, dtype=float)),
+                                        np.atleast_1d(np.asarray(slope, dtype=float))))
 
 
 def family_starts(cell, kind, params, corners):
@@ -296,17 +304,26 @@ def family_starts(cell, kind, params, corners):
     return starts, rest
 
 
-def _uncertain(fam, breaks=()):
+def _uncertain(fam, breaks=(), floor=None):
     """Midpoints of the intervals between landed neighbours without a sign change that the slope
-    bound cannot clear (see the module's docstring), and of those where F' is not finite."""
+    bound cannot clear (see the module's docstring), and of those where F' is not finite.
+    ``floor``: the same family's scan in a nearby cell (a warm search), whose curvature bound on
+    each of these intervals is taken where it is the larger (:func:`_curvature_floor`)."""
     p, F, d = fam.params, fam.value, fam.slope
     if p.size < 2:
         return []
     with np.errstate(all="ignore"):
         width = np.diff(p)
         dd = np.abs(np.diff(d)) / width
+        if floor is not None:
+            # a warm scan's coarser grid: the jump of F' across a kink is no curvature (the cold
+            # grid's intervals next to a kink are too short for it to matter)
+            for b in breaks:
+                dd[(p[:-1] < b) & (p[1:] > b)] = np.nan
         dd_pad = np.concatenate([[np.nan], dd, [np.nan]])
         K = 2.0 * np.fmax.reduce(np.vstack([dd_pad[:-2], dd_pad[1:-1], dd_pad[2:]]), axis=0)
+        if floor is not None:
+            K = np.fmax(K, _curvature_floor(floor, p))
         same = np.isfinite(F[:-1]) & np.isfinite(F[1:]) & (F[:-1] * F[1:] > 0)
         same &= width > 1e-12 * np.maximum(1.0, np.abs(p[:-1]))
         for b in breaks:                                  # F has a kink there: no slope bound across it
@@ -320,34 +337,106 @@ def _uncertain(fam, breaks=()):
     return list(0.5 * (p[:-1] + p[1:])[unclear])
 
 
-def _edges(fam):
-    """Interior points of each interval where a landed shot neighbours one that went astray."""
+def _curvature_floor(near, p):
+    """The curvature bound of a nearby cell's scan of the same family on each interval of the grid
+    ``p``: twice the largest divided difference of its F' over the intervals of its own, denser grid
+    that meet this interval or its two neighbours (NaN where it has none).  ``near``: (its params,
+    the divided differences of its F' on them, NaN where they count for nothing: :func:`_near_curvature`)."""
+    q, dd = near
+    if q.size < 2:
+        return np.full(p.size - 1, np.nan)
+    # the near intervals from the one holding each of our nodes to the one holding the next
+    start = np.clip(np.searchsorted(q, p, side="right") - 1, 0, dd.size - 1)
+    span = np.fmax.reduceat(dd, start[:-1]) if start.size > 1 else dd[start[:1]]
+    span = np.fmax(span, dd[start[1:]])
+    pad = np.concatenate([[np.nan], span, [np.nan]])
+    return 2.0 * np.fmax.reduce(np.vstack([pad[:-2], pad[1:-1], pad[2:]]), axis=0)
+
+
+def _near_curvature(near, kinks, ends):
+    """A nearby cell's family ``near`` as :func:`_curvature_floor` reads it: its params and the
+    divided differences of its F', none from next to its ``kinks``, the edges of its landed ranges
+    and the ``ends`` of its range that moved, which move with the cell (a warm grid is as dense as
+    the cold one there)."""
+    q, d = near.params, near.slope
+    if q is None or q.size < 2:
+        return np.zeros(0), np.zeros(0)
+    with np.errstate(all="ignore"):
+        dd = np.abs(np.diff(d)) / np.diff(q)
+    dd = np.where(np.isfinite(dd), dd, np.nan)
+    window = FEATURE_WINDOW * (q[-1] - q[0])
+    for b in list(kinks) + _edge_points(near) + list(ends):
+        dd[(q[1:] >= b - window) & (q[:-1] <= b + window)] = np.nan
+    return q, dd
+
+
+def _edge_points(fam):
+    """Where the family's landed ranges end: the midpoints between a landed shot and one astray."""
+    if fam.params is None:
+        return []
+    ok = fam.landed
+    i = np.nonzero(ok[:-1] != ok[1:])[0]
+    return list(0.5 * (fam.params[i] + fam.params[i + 1]))
+
+
+def _edges(fam, spacing=None):
+    """Interior points of each interval where a landed shot neighbours one that went astray.
+    ``spacing`` (a warm search): the cold grid's spacing at a parameter; an interval already as
+    narrow as the cold search makes it (EDGE_ROUNDS rounds of EDGE_POINTS) asks for none."""
     ok = fam.landed
     pts = []
     for i in np.nonzero(ok[:-1] != ok[1:])[0]:
         a, b = fam.params[i], fam.params[i + 1]
+        if spacing is not None and b - a <= spacing(a) * (EDGE_POINTS + 1.0) ** -EDGE_ROUNDS:
+            continue
         if b - a > 1e-13 * max(1.0, abs(a)):
             pts += list(a + (b - a) * np.arange(1, EDGE_POINTS + 1) / (EDGE_POINTS + 1))
     return pts
 
 
-def _refine(families, requests, run, breaks=()):
+def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIFY_ROUNDS, spacing=None):
     """Shoot ``requests`` ({family key: params}) with ``run`` (which returns {key: [(param, F, F')]}
     for every family its shots feed), then, round by round, more points towards the edges of the
-    landed ranges (EDGE_ROUNDS) and where the slope bound cannot rule a root out (CERTIFY_ROUNDS).
-    ``breaks``: the interface heights, where a cupola's or a contact's F has a kink."""
-    for round_ in range(1 + max(EDGE_ROUNDS, CERTIFY_ROUNDS)):
-        for key, rows in run(requests).items():
-            arr = np.array(rows, dtype=float)
-            families[key].add(arr[:, 0], arr[:, 1], arr[:, 2])
-        if round_ == max(EDGE_ROUNDS, CERTIFY_ROUNDS):
+    landed ranges (EDGE_ROUNDS) and where the slope bound cannot rule a root out (``certify_rounds``).
+    ``breaks``: the interface heights, where a cupola's or a contact's F has a kink.  ``near``: a
+    nearby cell's families (a warm search), whose curvature bounds count too, and ``spacing``
+    {key: the cold grid's spacing at a parameter} (:func:`_edges`).  Returns whether the slope bound
+    clears every interval in the end (the certificate a warm search needs)."""
+    last = max(EDGE_ROUNDS, certify_rounds)
+
+    prepared = {}
+
+    def floor(key):
+        """The nearby cell's scan of this family as _curvature_floor reads it, or None."""
+        if near is None or key not in near.families:
+            return None
+        fam = near.families[key]
+        tops = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
+        # the ends of its range where they moved (ours are this search's first and last points)
+        ends = []
+        if fam.params is not None and fam.params.size and families[key].params is not None:
+            for mine, theirs in ((families[key].params[0], fam.params[0]), (families[key].params[-1], fam.params[-1])):
+                if abs(mine - theirs) > 1e-12 * max(1.0, abs(mine)):
+                    ends += [mine, theirs]
+        if (key, tuple(ends)) not in prepared:
+            prepared[key, tuple(ends)] = _near_curvature(fam, near.breaks if tops else (), ends)
+        return prepared[key, tuple(ends)]
+    unclear = {}                                  # each family's intervals the bound could not clear
+    for round_ in range(1 + last):
+        changed = run(requests)
+        for key, (params, value, slope) in changed.items():
+            families[key].add(params, value, slope)
+        if round_ == last:
             break
-        # new points: towards edges, and where the slope bound cannot rule a root out
+        # new points: towards edges, and where the slope bound cannot rule a root out (a family no
+        # shot of the last round fed asks for nothing new: what it asked for was shot, and fed it)
         requests = {}
-        for key, fam in families.items():
+        for key in changed:
+            fam = families[key]
             tops_family = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
-            pts = ((_edges(fam) if round_ < EDGE_ROUNDS else [])
-                   + (_uncertain(fam, breaks if tops_family else ()) if round_ < CERTIFY_ROUNDS else []))
+            unclear[key] = _uncertain(fam, breaks if tops_family else (), floor(key)) if round_ < certify_rounds else []
+            pts = (_edges(fam, None if spacing is None else spacing[_source(key)]) if round_ < EDGE_ROUNDS
+                   else []) + unclear[key]
             if pts:
                 # the upper pieces are free-end shots: their new points are shot as such
                 shoot_as = key
@@ -357,16 +446,101 @@ def _refine(families, requests, run, breaks=()):
                     shoot_as = ("lower", key[1])
                 requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
         if not requests:
-            break
+            return near is None or not any(unclear.values())
+    return near is None or not any(
+        _uncertain(fam, breaks if fam.name in ("closed", "upper-closed", "wall", "upper-wall") else (), floor(key))
+        for key, fam in families.items())
 
 
-def layered_candidates(cell, rtol, kinds=None):
-    """Every extremal of a layered (or Couette) unit cell, refracted at each interface, and every band
-    deflected along an interface, least D first, as a MethodResult whose stats count every shot.
-    ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`)."""
-    t0 = time.perf_counter()
-    scan = _Scan(cell)
-    kinds = scan.kinds if kinds is None else tuple(kinds)
+@dataclasses.dataclass
+class SearchRecord:
+    """What a search leaves for the next one, in a nearby cell (:func:`is_near`): its unit cell, the
+    kinds it scanned, every family's scan (params, F, F') and the roots it polished."""
+    cell: object
+    kinds: tuple
+    families: dict
+    found: dict
+    breaks: tuple = ()         # the interface heights, where its cupolas' and contacts' F has a kink
+
+
+#: How far a nearby cell's search may be to start a warm one: each of the cell's parameters within
+#: this fraction of its scale (H; an interface's height and the load's head by H + h0; a friction, the
+#: wall's, 1/lambda relatively; the inner radius by 1 - R_i).
+NEAR = 0.05
+#: A warm search's grid: the cold grid's construction with this fraction of its points, and the
+#: nearby cell's roots; its rounds of bisection where the slope bound cannot clear an interval.
+WARM_FRACTION, WARM_ROUNDS = 1 / 3, 6
+#: Around a family's kinks (the interfaces, for cupolas and contacts), the edges of its landed ranges
+#: and the ends of its parameter range, within this fraction of that range, a warm search shoots the
+#: cold grid's points and borrows no curvature: they move with the cell, and the curvature can grow
+#: without bound at them.
+FEATURE_WINDOW = 0.02
+
+
+def is_near(record, cell, kinds):
+    """Whether the search ``record`` (a SearchRecord) can start a warm search of ``cell`` for ``kinds``:
+    the same kinds, scene and structure of layers, every parameter within :data:`NEAR` of its scale."""
+    a = record.cell if record is not None else None
+    if a is None or tuple(record.kinds) != tuple(kinds) or len(a.layers) != len(cell.layers):
+        return False
+    if (a.has_wall, a.surcharge > 0, a.is_hydrostatic, a.pressure_law is None) != (
+            cell.has_wall, cell.surcharge > 0, cell.is_hydrostatic, cell.pressure_law is None):
+        return False
+    if cell.pressure_law is not None and cell.pressure_law is not a.pressure_law:
+        return False
+    top = cell.H + cell.surcharge
+    close = [abs(cell.H - a.H) <= NEAR * cell.H, abs(cell.surcharge - a.surcharge) <= NEAR * top]
+    for (h_b, mu_b), (h_a, mu_a) in zip(cell.layers, a.layers):
+        close += [abs(h_b - h_a) <= NEAR * top, abs(mu_b - mu_a) <= NEAR * mu_b]
+    if cell.has_wall:
+        close += [abs(cell.inner_radius - a.inner_radius) <= NEAR * (1.0 - cell.inner_radius),
+                  abs(cell.wall_friction - a.wall_friction) <= NEAR * cell.wall_friction]
+    if cell.has_janssen or a.has_janssen:
+        inv = lambda c: 1.0 / c.janssen_length if c.has_janssen else 0.0
+        close.append(abs(inv(cell) - inv(a)) <= NEAR * max(inv(cell), inv(a)))
+    return all(close)
+
+
+def _cold_grid(cell, scan, kinds, fraction=1.0):
+    """Each requested family's scan points (free-end kinds, the pieces below stretches, the corner
+    angles), the cold search's, or built alike with ``fraction`` of their points (a warm search)."""
+    n = lambda k: max(4, int(round(k * fraction)))
+    # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
+    # layer's span of heights is scanned on its own, clustered to both of its ends.
+    heights = [0.0] + sorted(c[1] for c in scan.corners) + [cell.H]
+    tops = _param_grid("closed", cell, n(24), n(30))
+    for lo, hi in zip(heights, heights[1:]):
+        tops = np.union1d(tops, _grid_ends(lo, hi, n(24)))
+    inner = cell.inner_radius                  # open bands and stretches reach no further in
+    radii = inner + (1.0 - inner) * np.union1d(_param_grid("open", cell, n(24), n(30)), _grid_ends(0.0, 1.0, n(44)))
+    requests = {kind: (radii if kind == "open" else tops) for kind in kinds}
+    for k in scan.deflecting:
+        requests[("lower", k)] = inner + (1.0 - inner) * _grid_ends(0.0, 1.0, n(44))
+    if "wall" in kinds:
+        for k, (lo, hi) in scan.pinning.items():
+            requests[("corner", k)] = _grid_ends(lo, hi, n(24))
+    return requests, heights
+
+
+def _spacing(grid):
+    """The spacing of a grid at a parameter: of its interval that holds it (its nearest at the ends)."""
+    gaps = np.diff(grid)
+    return lambda x: float(gaps[min(max(int(np.searchsorted(grid, x)) - 1, 0), gaps.size - 1)])
+
+
+def _source(key):
+    """The requested family whose shots give the family ``key`` (an upper piece's are free-end
+    shots of its kind, a middle piece's the lower piece's of its stretch)."""
+    if isinstance(key, tuple) and key[0].startswith("upper-"):
+        return key[0][len("upper-"):]
+    if isinstance(key, tuple) and key[0] == "middle":
+        return ("lower", key[1])
+    return key
+
+
+def _scanned(cell, scan, kinds, warm):
+    """Every family's scan, refined and certified (:func:`_refine`), warm from the SearchRecord
+    ``warm`` or cold (None); None where a warm scan is not certified."""
     families = {kind: Family(kind) for kind in kinds}
     for k in scan.deflecting:
         families[("lower", k)] = Family("lower", k)
@@ -374,22 +548,71 @@ def layered_candidates(cell, rtol, kinds=None):
             families[("middle", k, j)] = Family("middle", k)
         for kind in scan.kinds:
             families[("upper-" + kind, k)] = Family("upper-" + kind, k)
-    # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
-    # layer's span of heights is scanned on its own, clustered to both of its ends.
-    heights = [0.0] + sorted(c[1] for c in scan.corners) + [cell.H]
-    tops = _param_grid("closed", cell, 24, 30)
-    for lo, hi in zip(heights, heights[1:]):
-        tops = np.union1d(tops, _grid_ends(lo, hi, 24))
-    inner = cell.inner_radius                  # open bands and stretches reach no further in
-    radii = inner + (1.0 - inner) * np.union1d(_param_grid("open", cell, 24, 30), _grid_ends(0.0, 1.0))
-    requests = {kind: (radii if kind == "open" else tops) for kind in kinds}
-    for k in scan.deflecting:
-        requests[("lower", k)] = inner + (1.0 - inner) * _grid_ends(0.0, 1.0)
     if "wall" in kinds:
-        for k, (lo, hi) in scan.pinning.items():
+        for k in scan.pinning:
             families[("corner", k)] = Family("corner", k)
-            requests[("corner", k)] = _grid_ends(lo, hi, 24)
-    _refine(families, requests, scan.run, heights[1:-1])
+    requests, heights = _cold_grid(cell, scan, kinds, WARM_FRACTION if warm is not None else 1.0)
+    if warm is not None:
+        if set(warm.families) != set(families):
+            return None
+        cold, _ = _cold_grid(cell, scan, kinds)
+        spacing = {key: _spacing(grid) for key, grid in cold.items()}
+        for key, fam in warm.families.items():
+            source = _source(key)
+            if source not in requests:
+                continue
+            # the nearby cell's roots, in the family that shoots them, and the cold grid's points
+            # next to its (and this cell's) kinks and next to the edges of its landed ranges
+            tops = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
+            grid = cold[source]
+            window = FEATURE_WINDOW * (grid[-1] - grid[0])
+            # (at an interface the warm grid is clustered as the cold one, to both sides: an edge
+            # there, where a cupola's apex meets the interface, needs no more than the edge rounds)
+            kinks = list(warm.breaks) + list(heights[1:-1]) if tops else []
+            features = [e for e in _edge_points(fam) if all(abs(e - b) > window for b in kinks)]
+            if key == source and fam.params is not None and fam.params.size:   # the ends of its range, if they moved
+                for mine, theirs in ((grid[0], fam.params[0]), (grid[-1], fam.params[-1])):
+                    if abs(mine - theirs) > 1e-12 * max(1.0, abs(mine)):
+                        features += [mine, theirs]
+            near_feature = np.zeros(grid.size, dtype=bool)
+            for b in features:
+                near_feature |= np.abs(grid - b) <= window
+            # and its own points that the edge rounds put next to each edge (the last two rounds')
+            close = np.zeros(fam.params.size, dtype=bool)
+            for b in _edge_points(fam):
+                close |= np.abs(fam.params - b) <= spacing[source](b) * (EDGE_POINTS + 1.0) ** (2 - EDGE_ROUNDS)
+            requests[source] = np.union1d(requests[source], np.concatenate(
+                [warm.found.get(key, []), grid[near_feature], fam.params[close]]))
+        certified = _refine(families, requests, scan.run, heights[1:-1], warm, WARM_ROUNDS, spacing)
+        if not certified:
+            return None
+    else:
+        _refine(families, requests, scan.run, heights[1:-1])
+    return families
+
+
+def layered_candidates(cell, rtol, kinds=None, warm=None):
+    """Every extremal of a layered (or Couette) unit cell, refracted at each interface, and every band
+    deflected along an interface, least D first, as a MethodResult whose stats count every shot.
+    ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`).
+
+    ``warm``: the SearchRecord of a nearby cell's search (:func:`is_near`; ignored otherwise).  The
+    scan then starts from :data:`WARM_FRACTION` of the cold grid and that cell's roots, and the slope
+    bound on each interval takes the larger of this scan's curvature and that cell's denser one; the
+    warm scan stands only if the bound clears every interval within :data:`WARM_ROUNDS` rounds, else
+    the cold search is run (the warm attempt's shots counted too).  The result's ``search`` is this
+    search's SearchRecord, for the next cell."""
+    t0 = time.perf_counter()
+    scan = _Scan(cell)
+    kinds = scan.kinds if kinds is None else tuple(kinds)
+    warmed = warm is not None and is_near(warm, cell, kinds)
+    families = None
+    if warmed:
+        families = _scanned(cell, scan, kinds, warm)
+        warmed = families is not None
+    if families is None:                                # cold (after a warm scan not certified: both counted)
+        families = _scanned(cell, scan, kinds, None)
+
     accurate = [0, 0]                                   # shots, nfev
 
     def count(n):
@@ -481,16 +704,18 @@ def layered_candidates(cell, rtol, kinds=None):
     for k, found_lowers in lowers.items():
         for low in found_lowers:
             chains([k], low, [])
-    stats = SolverStats("reverse", scan.shots + accurate[0], scan.nfev + accurate[1], time.perf_counter() - t0)
+    stats = SolverStats("reverse (warm)" if warmed else "reverse", scan.shots + accurate[0], scan.nfev + accurate[1],
+                        time.perf_counter() - t0)
     out = [shot.band(stats) for shot in refracted]
     for path, low, pieces, up in deflected:
         band = assemble(cell, [scan.corners[k] for k in path], low, pieces, up, rtol, stats)
         if band is not None:
             out.append(band)
+    record = SearchRecord(cell, kinds, families, found, tuple(sorted(c[1] for c in scan.corners)))
     if not out:
         return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
-                            f"({stats.shots} shots)", stats=stats)
-    return MethodResult(Status.SUCCESS, tuple(sorted(out, key=lambda b: b.dissipation)), "", stats)
+                            f"({stats.shots} shots)", stats=stats, search=record)
+    return MethodResult(Status.SUCCESS, tuple(sorted(out, key=lambda b: b.dissipation)), "", stats, search=record)
 
 
 def _root_at_edge(quick, landed, astray, F, slope):

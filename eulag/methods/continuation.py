@@ -1,0 +1,63 @@
+"""A run of nearby cells, each search starting from the last one's (sweeps, maps, fits).
+
+``eulag.solve(cell, continuation=run)`` (and ``eulag.extremals``), with one :class:`Continuation`
+``run`` for a run of cells that change a little from one to the next, start each layered, loaded,
+Couette or Janssen cell's certified search from the previous cell's
+(:func:`eulag.search.candidates.layered_candidates` with ``warm``): a third of the cold grid, the
+previous cell's roots, the cold grid next to what moves with the cell (interfaces, the edges of
+the landed ranges, the ends of a range), and each interval's curvature bound the larger of this
+scan's and the previous cell's denser one.  Where that bound does not clear every interval, or the
+cells are not near (:func:`eulag.search.candidates.is_near`), the cold search runs: the answers are
+an independent solve's, to the solve's tolerance (tested against cold searches along walks in
+every scene).  Plain cells keep their cached scale-free family (nothing to continue).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from eulag.search import candidates
+
+
+class Continuation:
+    """The last search of a run of cells; ``warm`` and ``cold`` count the searches that started
+    from the one before and those that ran the cold grid (a warm scan not certified counts in both:
+    its shots are in that solve's stats)."""
+
+    def __init__(self):
+        self.record = None
+        self.warm = self.cold = 0
+        self._last = None                     # ((cell, rtol), result): the other kind's minimum reads it
+
+    def candidates(self, cell, rtol, search=None):
+        """(the MethodResult of every candidate of the unit cell, whether it was read again): the
+        search ``search(cell, rtol, warm=record)`` (default: the layered candidates), warm where the
+        last cell's record is near."""
+        if self._last is not None and self._last[0] == (cell, rtol):
+            return self._last[1], True
+        search = search or candidates.layered_candidates
+        result = search(cell, rtol, warm=self.record)
+        warmed = result.stats is not None and result.stats.method.endswith("(warm)")
+        tried = self.record is not None and result.search is not None and candidates.is_near(
+            self.record, cell, result.search.kinds)
+        self.warm += warmed
+        self.cold += not warmed or (tried and not warmed)
+        if result.search is not None:
+            self.record = result.search
+        self._last = ((cell, rtol), result)
+        return result, False
+
+    def __repr__(self):
+        return f"Continuation(warm={self.warm}, cold={self.cold})"
+
+
+def check_continuation(continuation):
+    """None or a Continuation; ValueError naming ``continuation`` otherwise."""
+    if continuation is not None and not isinstance(continuation, Continuation):
+        raise ValueError(f"continuation must be an eulag.Continuation (one per run of nearby cells), "
+                         f"not {continuation!r}")
+    return continuation
+
+
+def stats_read_again(result):
+    """The stats of a result read again in the same solve (not counted twice)."""
+    return dataclasses.replace(result.stats, cached=True)
