@@ -76,6 +76,10 @@ def _merged(members):
     return StepsTable(np.concatenate(left), np.concatenate(dt), np.concatenate(coefficients, axis=2))
 
 
+_WHOLE = np.array([0.0, 1.0])
+_WHOLE.flags.writeable = False
+
+
 class PiecewiseCurve:
     """curve(t), t in [0, 1] from bottom to top end; pieces weighted by approximate length.
     Consecutive pieces made of polynomials on intervals (a compiled shot's steps) are read as one
@@ -83,6 +87,10 @@ class PiecewiseCurve:
 
     def __init__(self, pieces):
         self.pieces = pieces                       # [(length, f(tau) -> (r, h))]
+        if len(pieces) == 1 and (isinstance(pieces[0][1], StepsTable) or not hasattr(pieces[0][1], "intervals")):
+            self.edges, self._starts = _WHOLE, _WHOLE[:1]
+            self._units = [(0.0, 1.0, pieces[0][1])]
+            return
         lengths = np.array([p[0] for p in pieces], dtype=float)
         self.edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
         # what is evaluated: [(t_a, t_b, f)], runs of step pieces merged into one table
@@ -110,6 +118,13 @@ class PiecewiseCurve:
             return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
         r = np.empty_like(flat)
         h = np.empty_like(flat)
+        if flat.ndim == 1 and flat.size > 1 and flat[0] <= flat[-1] and np.all(flat[1:] >= flat[:-1]):
+            # t in order (a band's samples): each unit takes a slice, found by one lookup
+            cut = np.searchsorted(flat, self._starts[1:], side="left")
+            for (a, b, f), lo, hi in zip(self._units, np.concatenate([[0], cut]), np.concatenate([cut, [flat.size]])):
+                if hi > lo:
+                    r[lo:hi], h[lo:hi] = f((flat[lo:hi] - a) / (b - a))
+            return r.reshape(t.shape), h.reshape(t.shape)
         j = np.searchsorted(self._starts, flat, side="right") - 1
         np.clip(j, 0, len(self._units) - 1, out=j)
         for i, (a, b, f) in enumerate(self._units):
