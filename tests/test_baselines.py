@@ -54,9 +54,19 @@ def test_the_scene_report_judges_each_target_from_its_rows():
     slow = [("a", "open", 0.004, 1e-14, 0.03, 1e-13, 7.5), ("b", "closed", 0.06, 1e-14, 0.02, 1e-13, 0.3)]
     three = [("c", "open", 0.02, math.nan, math.nan, math.nan, math.nan)]
     loaded = [("d", "open", 0.001, 1e-13, 0.02, 1e-12, 20.0)]
-    good = "\n".join(scene_bench.report(fast, three, loaded, (60.0, 10000, (100, 100), 2)))
+    good = "\n".join(scene_bench.report(fast, three, loaded, (60.0, 10000, (100, 100), 2, 3e-14),
+                                        couette=[0.001, 0.0015, 0.003], cold_map=70.0))
     assert "median 6.00 ms (target <= 10), largest 8.00 ms (<= 50): met" in good
     assert "median 5.0x, least 2.5x over 2 cells (target >= 3x): met" in good
-    assert "on 2 workers: 60.0 s (target <= 120 s for 100 x 100): met" in good
-    bad = "\n".join(scene_bench.report(slow, three, loaded, (130.0, 10000, (100, 100), 2)))
+    assert "continuing: 60.0 s (target <= 120 s for 100 x 100): met" in good
+    assert "independent serial solves: largest difference 3.0e-14" in good
+    # issue 33's rows: each judged from the same rows
+    assert "every cell: least 2.5x: NOT met" in good
+    assert "three-layer median <= 6 ms: 20.00 ms: NOT met" in good
+    assert "log-head solve_bvp on every cell: least 20.0x: met" in good
+    assert "Couette median <= 2 ms over 3 cells: 1.50 ms (largest 3.00): met" in good
+    assert "layer map <= 10 s on 2 workers: 60.0 s, 70.0 s with every cell searched cold: NOT met" in good
+    bad = "\n".join(scene_bench.report(slow, three, loaded, (130.0, 10000, (100, 100), 2, 0.0)))
     assert "largest 60.00 ms (<= 50): NOT met" in bad and "120 s for 100 x 100): NOT met" in bad
+    fast_map = "\n".join(scene_bench.report(slow, three, loaded, (9.0, 10000, (100, 100), 2, 0.0)))
+    assert "layer map <= 10 s on 2 workers: 9.0 s: met" in fast_map

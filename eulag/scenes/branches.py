@@ -333,7 +333,7 @@ def exact_linspace(a, b, n):
     return [float(f"{x:.12g}") for x in np.linspace(a, b, n)]
 
 
-def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, surcharge=0.0):
+def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, surcharge=0.0, continue_rows=True):
     """The least-dissipation band of the two-layer cell (H, Rs, surcharge, layers=((f H, m),)) for
     every contrast m = mu_2/mu_1 and interface height fraction f = h_1/H.
 
@@ -341,22 +341,23 @@ def layer_map(H, contrasts, fractions, Rs=1.0, progress=None, executor=None, sur
     concurrent.futures.Executor) if given, in the same order with the same numbers.
     ``progress(done, total)`` counts cells.  Each contrast's row of cells is one run
     (:class:`eulag.Continuation`): a cell's search starts from its neighbour's in the row, where its
-    certificate holds (the answers are independent solves', to the solve's tolerance)."""
+    certificate holds (the answers are independent solves', to the solve's tolerance);
+    ``continue_rows=False`` searches every cell cold (what the bench compares with)."""
     fractions = [float(f) for f in fractions]
     rows = [float(m) for m in contrasts]
     Cell(H, Rs, surcharge)                                  # bad input fails here, before any work
     work = functools.partial(_layer_row, fractions=fractions, H=H, Rs=Rs, surcharge=surcharge,
-                             portable=executor is not None)
+                             portable=executor is not None, warm=bool(continue_rows))
     n = len(fractions)
     count = (lambda done, total: progress(done * n, total * n)) if progress else None
     return [cell for row in parallel.map_in_order(work, rows, executor, count) for cell in row]
 
 
-def _layer_row(m, fractions, H, Rs, surcharge, portable):
-    """One contrast's cells of a layer map, each search continuing from the one before."""
+def _layer_row(m, fractions, H, Rs, surcharge, portable, warm=True):
+    """One contrast's cells of a layer map, each search continuing from the one before (``warm``)."""
     from eulag.methods import solvers
     from eulag.methods.continuation import Continuation
-    run = Continuation()
+    run = Continuation() if warm else None
     out = []
     for f in fractions:
         band = solvers.solve(Cell(H, Rs, surcharge, layers=((f * H, m),)), continuation=run)

@@ -87,22 +87,33 @@ class PiecewiseCurve:
 
     def __init__(self, pieces):
         self.pieces = pieces                       # [(length, f(tau) -> (r, h))]
+        self._units = None                         # made on the first evaluation: a solve reads none
+
+    @property
+    def edges(self):
+        """The pieces' shares of t: [0, ..., 1]."""
+        if self._units is None:
+            self._layout()
+        return self._edges
+
+    def _layout(self):
+        pieces = self.pieces
         if len(pieces) == 1 and (isinstance(pieces[0][1], StepsTable) or not hasattr(pieces[0][1], "intervals")):
-            self.edges, self._starts = _WHOLE, _WHOLE[:1]
+            self._edges, self._starts = _WHOLE, _WHOLE[:1]
             self._units = [(0.0, 1.0, pieces[0][1])]
             return
         lengths = np.array([p[0] for p in pieces], dtype=float)
-        self.edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
+        edges = self._edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
         # what is evaluated: [(t_a, t_b, f)], runs of step pieces merged into one table
         units, run = [], []
         for i, (_, f) in enumerate(pieces):
             if getattr(f, "intervals", None) is not None:
-                run.append((self.edges[i], self.edges[i + 1], f))
+                run.append((edges[i], edges[i + 1], f))
                 continue
             if run:
                 units.append((run[0][0], run[-1][1], run))
                 run = []
-            units.append((self.edges[i], self.edges[i + 1], f))
+            units.append((edges[i], edges[i + 1], f))
         if run:
             units.append((run[0][0], run[-1][1], run))
         self._units = [(a, b, _merged([((ta - a) / (b - a), (tb - a) / (b - a), g) for ta, tb, g in f])
@@ -110,6 +121,8 @@ class PiecewiseCurve:
         self._starts = np.array([u[0] for u in self._units])
 
     def __call__(self, t):
+        if self._units is None:
+            self._layout()
         t = np.asarray(t, dtype=float)
         flat = np.atleast_1d(t)
         if len(self._units) == 1:

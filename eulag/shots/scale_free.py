@@ -100,16 +100,19 @@ class ScaleFreeShot:
         s, ratio = self._breaks
         g = ratio[None, :] - ks[:, None]
         ki, si = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
-        t = np.array([self._refine(ks[n], s[i], s[i + 1], g[n, i]) for i, n in zip(si, ki)])
+        t = np.array([self._refine(ks[n], s[i], s[i + 1], g[n, i], g[n, i + 1]) for i, n in zip(si, ki)])
         exact = np.nonzero(g == 0.0)
         ki = np.concatenate([ki, exact[0]])
         t = np.concatenate([t, s[exact[1]]])
         return ki, t
 
-    def _refine(self, k, a, b, ga):
-        """Root of w/r - k on [a, b] (one sign change): Newton with bisection as the safeguard."""
+    def _refine(self, k, a, b, ga, gb):
+        """Root of w/r - k on [a, b] (one sign change, ga and gb its values at the ends): Newton from
+        the secant, with bisection as the safeguard."""
         sa = math.copysign(1.0, ga)
-        t = 0.5 * (a + b)
+        t = a - ga * (b - a) / (gb - ga)
+        if not a < t < b:
+            t = 0.5 * (a + b)
         for _ in range(60):
             r, w, phi, _ = self.state_at(t)
             g = w / r - k
@@ -124,6 +127,8 @@ class ScaleFreeShot:
             new = t - step
             if not a < new < b:
                 new = 0.5 * (a + b)
+            elif abs(step) <= 1e-9 * max(1.0, abs(t)):
+                return new               # quadratic convergence: new is off by about step**2 g''/g'
             if abs(new - t) <= 4e-16 * max(1.0, abs(t)) or b - a <= 4e-16 * max(1.0, abs(t)):
                 return new
             t = new

@@ -74,6 +74,8 @@ MAP_SETTINGS = {
 }
 OUTCOMES = ("converged", "wrong extremal", "reported failure", "wrong, unreported")
 TARGETS = (1e-6, 1e-8, 1e-10)
+#: Issue 33's target for the plain cell's warm solve against the tuned solve_bvp.
+TARGET_PLAIN_RATIO = 50.0
 
 
 @dataclasses.dataclass
@@ -439,6 +441,10 @@ def _work_precision_section(out, quick):
             continue
         lines.append(f"  {label:34s} eulag {te * 1e3:8.3f} ms (error {ee:.1e})   solve_bvp {tb * 1e3:8.3f} ms "
                      f"(error {eb:.1e})   ratio {ratio:6.1f}x")
+    plain = [r[5] for r in ratios_rows if r[0].startswith("plain") and not math.isnan(r[5])]
+    if plain:
+        lines.append(f"  issue 33's target, plain >= {TARGET_PLAIN_RATIO:g}x the tuned solve_bvp on every cell: least "
+                     f"{min(plain):.1f}x: {'met' if min(plain) >= TARGET_PLAIN_RATIO else 'NOT met'}")
     lines += ["", "Direct methods are charted without their self-check (the map keeps it)."]
     return lines
 

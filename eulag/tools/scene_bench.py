@@ -39,6 +39,13 @@ THREE_LAYER = ((0.57, 0.0, ((0.11, 1.6), (0.23, 0.55), (0.37, 1.3))),
 #: Loaded cells (H/R_s, h0/R_s): least band open in the first three, a cupola in the rest.
 LOADED = ((0.3, 0.5), (0.4, 2.0), (0.25, 0.05), (0.6, 1.0), (0.7, 0.2), (0.9, 3.0))
 
+#: Couette cells (H/R_s, R_i/R_s, mu_w): plain ones (only the wall family scanned) and one with a layer.
+COUETTE = ((0.3, 0.6, 0.5), (0.5, 0.6, 0.5), (0.8, 65 / 85, 0.6), (0.5, 0.4, 0.3), (1.0, 0.5, 0.8),
+           (0.6, 0.7, 0.4))
+#: Issue 33's targets (answers at the speed of a solve).
+TARGET_TWO_RATIO_EVERY, TARGET_THREE_MEDIAN_33, TARGET_COUETTE_MEDIAN = 10.0, 6e-3, 2e-3
+TARGET_LOADED_RATIO_EVERY, TARGET_MAP_SECONDS_33 = 15.0, 10.0
+
 #: Issue 16's targets.
 TARGET_TWO_MEDIAN, TARGET_TWO_MAX, TARGET_TWO_RATIO = 10e-3, 50e-3, 3.0
 TARGET_THREE_MEDIAN, TARGET_LOADED_RATIO, TARGET_LOADED_ERROR = 25e-3, 10.0, 1e-10
@@ -137,21 +144,38 @@ def loaded_rows(cells, repeats, log=print):
     return rows, (table[0], table[1], cold)
 
 
-def layer_map_seconds(n_mu, n_height, workers, H=0.5):
-    """Seconds of an n_mu x n_height layer map (eulag layer-map) on ``workers`` processes, fresh."""
+def couette_seconds(cells=COUETTE, repeats=5):
+    """The best of ``repeats`` fresh solves of each Couette cell (the layered candidates' cache cleared)."""
+    solvers.solve(0.5, inner_radius=0.6, wall_friction=0.5)                # warm
+    return [_best(lambda: solvers.solve(Cell(x, inner_radius=ri, wall_friction=mw)), repeats,
+                  reverse.layered_candidates.cache_clear)[0] for x, ri, mw in cells]
+
+
+def layer_map_seconds(n_mu, n_height, workers, H=0.5, continue_rows=True):
+    """Seconds of an n_mu x n_height layer map (eulag layer-map) on ``workers`` processes, fresh
+    (``continue_rows=False``: every cell searched cold), and a sample of its cells against
+    independent serial solves: (seconds, cells, largest difference in R_c, h_top and D)."""
+    contrasts, fractions = np.geomspace(0.25, 4.0, n_mu), np.linspace(0.1, 0.9, n_height)
     t0 = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
-        rows = branches.layer_map(H, np.geomspace(0.25, 4.0, n_mu), np.linspace(0.1, 0.9, n_height), executor=pool)
-    return time.perf_counter() - t0, len(rows)
+        rows = branches.layer_map(H, contrasts, fractions, executor=pool, continue_rows=continue_rows)
+    seconds = time.perf_counter() - t0
+    worst = 0.0
+    for m, f, _, band in rows[::max(1, len(rows) // 25)]:
+        alone = solvers.solve(Cell(H, layers=((f * H, m),)))
+        worst = max(worst, abs(band.R_c - alone.R_c), abs(band.h_top - alone.h_top),
+                    abs(band.dissipation - alone.dissipation) / alone.dissipation)
+    return seconds, len(rows), worst
 
 
 def _verdict(ok):
     return "met" if ok else "NOT met"
 
 
-def report(two, three, loaded, map_run, fold=None):
+def report(two, three, loaded, map_run, fold=None, couette=None, cold_map=None):
     """The summary's lines: the tables and each target with its verdict (``fold``: the fold table's
-    cost from :func:`loaded_rows`)."""
+    cost from :func:`loaded_rows`; ``couette``: the Couette cells' seconds; ``cold_map``: the same
+    layer map with every cell searched cold)."""
     lines = ["Scenes: eulag.solve (warm, fresh cells) against a careful solve_bvp user of the least band's kind",
              "(eulag.tools.baselines: segments per layer, interior conditions, S term, analytic Jacobians, several",
              "guesses, least D kept; tol 1e-9 layered, 1e-8 loaded), best of repeats; errors against mpmath.",
@@ -183,11 +207,32 @@ def report(two, three, loaded, map_run, fold=None):
                      + (f"{min(cold) * 1e3:.1f}-{max(cold) * 1e3:.1f} ms" if cold else "none timed")
                      + f", {open_fold.STENCIL} nodes computed)")
     if map_run is not None:
-        seconds, n, shape, workers = map_run
-        lines.append(f"  layer map {shape[0]} x {shape[1]} ({n} cells) on {workers} workers: {seconds:.1f} s "
-                     f"(target <= {TARGET_MAP_SECONDS:g} s for 100 x 100): "
+        seconds, n, shape, workers, worst = map_run
+        lines.append(f"  layer map {shape[0]} x {shape[1]} ({n} cells) on {workers} workers, each row's searches "
+                     f"continuing: {seconds:.1f} s (target <= {TARGET_MAP_SECONDS:g} s for 100 x 100): "
                      + (_verdict(seconds <= TARGET_MAP_SECONDS) if shape == (100, 100) else
                         "not the target's size (a quick run)"))
+        lines.append(f"    a sample of {len(range(0, n, max(1, n // 25)))} of its cells against independent serial "
+                     f"solves: largest difference {worst:.1e} (R_c, h_top; D relative)")
+    rl_ok = rl.min() >= TARGET_LOADED_RATIO_EVERY
+    lines += ["", "Targets of issue 33 (answers at the speed of a solve):",
+              f"  two-layer >= {TARGET_TWO_RATIO_EVERY:g}x the careful solve_bvp on every cell: least {r2.min():.1f}x: "
+              f"{_verdict(r2.min() >= TARGET_TWO_RATIO_EVERY)}",
+              f"  three-layer median <= {TARGET_THREE_MEDIAN_33 * 1e3:g} ms: {np.median(t3) * 1e3:.2f} ms: "
+              f"{_verdict(np.median(t3) <= TARGET_THREE_MEDIAN_33)}",
+              f"  loaded >= {TARGET_LOADED_RATIO_EVERY:g}x the log-head solve_bvp on every cell: least {rl.min():.1f}x: "
+              f"{_verdict(rl_ok)}"]
+    if couette is not None:
+        lines.append(f"  Couette median <= {TARGET_COUETTE_MEDIAN * 1e3:g} ms over {len(couette)} cells: "
+                     f"{np.median(couette) * 1e3:.2f} ms (largest {max(couette) * 1e3:.2f}): "
+                     f"{_verdict(np.median(couette) <= TARGET_COUETTE_MEDIAN)}")
+    if map_run is not None:
+        seconds, n, shape, workers, _ = map_run
+        line = (f"  the 100 x 100 layer map <= {TARGET_MAP_SECONDS_33:g} s on 2 workers: {seconds:.1f} s"
+                + (f", {cold_map:.1f} s with every cell searched cold" if cold_map is not None else "") + ": "
+                + (_verdict(seconds <= TARGET_MAP_SECONDS_33) if shape == (100, 100) else
+                   "not the target's size (a quick run)"))
+        lines.append(line)
     return lines
 
 
@@ -203,7 +248,13 @@ def run(quick=False, log=print):
     three_rows = layered_rows(three, repeats, log)
     log(f"loaded cells ({len(loaded)})")
     loaded_rows_, fold = loaded_rows(loaded, repeats, log)
+    log(f"Couette cells ({len(COUETTE)})")
+    couette = couette_seconds(COUETTE[::2] if quick else COUETTE, repeats)
     shape = (10, 10) if quick else (100, 100)
     log(f"layer map {shape[0]} x {shape[1]} on 2 workers")
-    seconds, n = layer_map_seconds(*shape, workers=2)
-    return report(two_rows, three_rows, loaded_rows_, (seconds, n, shape, 2), fold)
+    seconds, n, worst = layer_map_seconds(*shape, workers=2)
+    cold = None
+    if not quick:
+        log("the same layer map, every cell searched cold")
+        cold = layer_map_seconds(*shape, workers=2, continue_rows=False)[0]
+    return report(two_rows, three_rows, loaded_rows_, (seconds, n, shape, 2, worst), fold, couette, cold)
