@@ -167,7 +167,9 @@ def test_free_end_piece_off_the_cached_family():
 
 
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.35, 1.0, 0.5, ((0.1, 1.3),)),
-                                  Cell(0.45, 1.0, 0.41, ((0.09, 1.7), (0.21, 0.8), (0.33, 1.25)))])
+                                  Cell(0.45, 1.0, 0.41, ((0.09, 1.7), (0.21, 0.8), (0.33, 1.25))),
+                                  Cell(0.6, inner_radius=0.55, wall_friction=0.4),
+                                  Cell(0.5, 1.0, 0.2, ((0.25, 1.5),), inner_radius=0.5, wall_friction=0.7)])
 def test_the_scans_start_states_are_the_free_end_shots(cell):
     """free_ends.start_states sets a scan's free ends without a shot object each: where it sets one
     it is FreeEndShot's, bit for bit, over every free end a scan can ask for (junction, interfaces,
@@ -175,8 +177,8 @@ def test_the_scans_start_states_are_the_free_end_shots(cell):
     top = cell.H + cell.surcharge
     heads = [c[0] for c in refraction.interfaces(cell)]
     near = [top - w + d for w in heads + [top, cell.surcharge] for d in (-1e-9, 0.0, 1e-9, -0.01, 0.01)]
-    for kind, params in (("open", np.linspace(0.01, 0.999, 60)),
-                         ("closed", np.concatenate([np.linspace(-0.01, cell.H + 0.01, 80), near]))):
+    tops = np.concatenate([np.linspace(-0.01, cell.H + 0.01, 80), near])
+    for kind, params in (("open", np.linspace(0.01, 0.999, 60)), ("wall" if cell.has_wall else "closed", tops)):
         got = free_ends.start_states(cell, kind, params)
         assert [p for p, _ in got] == [float(p) for p in params]
         set_here = 0

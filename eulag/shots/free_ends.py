@@ -270,11 +270,14 @@ def apex_start(u0, st):
 def start_states(cell, kind, params):
     """The start states ``FreeEndShot(cell, kind, p, integrate=False).y0`` of a scan's free ends,
     without a shot object each, where the end needs no case of its own: a loaded surface's regular
-    open end, and a cupola whose series hands over at :data:`SERIES_HANDOVER` above any interface
-    and above the floor.  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
+    open end, a wall band's contact inside the cell's height, and a cupola whose series hands over
+    at :data:`SERIES_HANDOVER` above any interface and above the floor.  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
         return [(float(p), surface_start(float(p), h0)) for p in params]
+    if kind == "wall":                     # FreeEndShot's contact on the cylinder at the junction angle
+        return [(float(p), [cell.inner_radius, top - float(p), -math.asin(contact_cos(cell, float(p))), 0.0, 0.0,
+                            -1.0, 0.0] if 0.0 < p < cell.H else None) for p in params]
     if kind != "closed" or not cell.is_hydrostatic:   # Janssen's apex is no dilation: FreeEndShot's series
         return [(float(p), None) for p in params]
     st = regular_start("closed", SERIES_HANDOVER["closed"])
