@@ -13,15 +13,13 @@ every scene).  Plain cells keep their cached scale-free family (nothing to conti
 """
 from __future__ import annotations
 
-import dataclasses
-
 from eulag.search import candidates
 
 
 class Continuation:
-    """The last search of a run of cells; ``warm`` and ``cold`` count the searches that started
-    from the one before and those that ran the cold grid (a warm scan not certified counts in both:
-    its shots are in that solve's stats)."""
+    """The last search of a run of cells; ``warm`` counts the searches that started from the one
+    before and stood, ``cold`` those that ran the cold grid (among them a warm scan whose
+    certificate did not hold: its shots are in that solve's stats too)."""
 
     def __init__(self):
         self.record = None
@@ -37,10 +35,8 @@ class Continuation:
         search = search or candidates.layered_candidates
         result = search(cell, rtol, warm=self.record)
         warmed = result.stats is not None and result.stats.method.endswith("(warm)")
-        tried = self.record is not None and result.search is not None and candidates.is_near(
-            self.record, cell, result.search.kinds)
         self.warm += warmed
-        self.cold += not warmed or (tried and not warmed)
+        self.cold += not warmed
         if result.search is not None:
             self.record = result.search
         self._last = ((cell, rtol), result)
@@ -56,8 +52,3 @@ def check_continuation(continuation):
         raise ValueError(f"continuation must be an eulag.Continuation (one per run of nearby cells), "
                          f"not {continuation!r}")
     return continuation
-
-
-def stats_read_again(result):
-    """The stats of a result read again in the same solve (not counted twice)."""
-    return dataclasses.replace(result.stats, cached=True)
