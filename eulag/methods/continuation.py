@@ -13,8 +13,6 @@ every scene).  Plain cells keep their cached scale-free family (nothing to conti
 """
 from __future__ import annotations
 
-from eulag.search import candidates
-
 
 class Continuation:
     """The last search of a run of cells; ``warm`` counts the searches that started from the one
@@ -26,13 +24,11 @@ class Continuation:
         self.warm = self.cold = 0
         self._last = None                     # ((cell, rtol), result): the other kind's minimum reads it
 
-    def candidates(self, cell, rtol, search=None):
+    def candidates(self, cell, rtol, search):
         """(the MethodResult of every candidate of the unit cell, whether it was read again): the
-        search ``search(cell, rtol, warm=record)`` (default: the layered candidates), warm where the
-        last cell's record is near."""
+        search ``search(cell, rtol, warm=record)``, warm where the last cell's record is near."""
         if self._last is not None and self._last[0] == (cell, rtol):
             return self._last[1], True
-        search = search or candidates.layered_candidates
         result = search(cell, rtol, warm=self.record)
         warmed = result.stats is not None and result.stats.method.endswith("(warm)")
         self.warm += warmed

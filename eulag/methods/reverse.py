@@ -46,9 +46,7 @@ class ReverseShooting:
         """(every candidate of a layered, Couette or non-hydrostatic unit cell, read again?): from the
         per-process cache, or warm from the continuation's last search."""
         if self.continuation is not None:
-            search = (lambda c, r, warm: _plain_couette_candidates(c, r, warm)) if (
-                cell.has_wall and cell.without_wall().is_plain) else None
-            return self.continuation.candidates(cell, rtol, search)
+            return self.continuation.candidates(cell, rtol, _candidates)
         hits = layered_candidates.cache_info().hits
         found = layered_candidates(cell, rtol)
         return found, layered_candidates.cache_info().hits > hits
@@ -191,15 +189,15 @@ def _pressure_hint(cell):
 def layered_candidates(cell, rtol):
     """Every candidate of a layered or Couette unit cell (:func:`eulag.search.candidates.layered_candidates`),
     kept for the other kind's minimum of the same solve."""
+    return _candidates(cell, rtol)
+
+
+def _candidates(cell, rtol, warm=None):
+    """Every candidate of a layered or Couette unit cell, the search warm from ``warm`` (a nearby
+    cell's SearchRecord, :func:`eulag.search.candidates.layered_candidates`) where it can be."""
     if cell.has_wall and cell.without_wall().is_plain:
-        return _plain_couette_candidates(cell, rtol)
-    return candidates.layered_candidates(cell, rtol)
-
-
-def _with_samples(band, source):
-    """``band`` (a copy of ``source`` with other fields) keeping the samples ``source`` has read."""
-    band._samples.update(source._samples)
-    return band
+        return _plain_couette_candidates(cell, rtol, warm)
+    return candidates.layered_candidates(cell, rtol, warm=warm)
 
 
 def _plain_couette_candidates(cell, rtol, warm=None):
@@ -209,13 +207,13 @@ def _plain_couette_candidates(cell, rtol, warm=None):
     t0 = time.perf_counter()
     inner = cell.inner_radius
     plain = FamilyMethod().extremals(cell.without_wall(), DEFAULT_RTOL)
-    opens = [_with_samples(dataclasses.replace(b, cell=cell), b) for b in plain.bands
+    opens = [b._replaced(cell=cell) for b in plain.bands
              if b.kind == "open" and b.R_c > inner and b.r.min() >= inner]
     walls = candidates.layered_candidates(cell, rtol, kinds=("wall",), warm=warm)
     shots = plain.stats.shots + walls.stats.shots
     # the plain cell's shots may come from the per-process cache; the wall family's never do
     stats = SolverStats(walls.stats.method, shots, plain.stats.nfev + walls.stats.nfev, time.perf_counter() - t0)
-    bands = [_with_samples(dataclasses.replace(b, stats=stats), b) for b in opens + list(walls.bands)]
+    bands = [b._replaced(stats=stats) for b in opens + list(walls.bands)]
     if not bands:
         return MethodResult(Status.NOT_CONVERGED, message=f"no open or wall band found ({shots} shots)",
                             stats=stats, search=walls.search)

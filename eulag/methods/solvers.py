@@ -234,9 +234,8 @@ def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, lay
     if not minima:
         _raise(solver, cell, rtol, results)
     best = min(minima, key=lambda b: b.dissipation)
-    whole = dataclasses.replace(best, stats=_whole_solve(best.stats, [r for _, r in results], t0))
-    whole._samples.update(best._samples)          # what the search read of it (a Couette cell's samples)
-    best = whole
+    # (what the search read of it stays: a Couette cell's samples)
+    best = best._replaced(stats=_whole_solve(best.stats, [r for _, r in results], t0))
     return _scaled(_mark_incomplete([best], solver, unit), cell)[0]
 
 

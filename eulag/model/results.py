@@ -179,6 +179,13 @@ class Band:
     # The samples h, r are made on first use: a solve that only needs R_c does not pay for them.
     _samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
+    def _replaced(self, **changes):
+        """A copy with other fields that leave the band itself as it is (its cell object, its stats),
+        keeping what has been read of its profile."""
+        band = dataclasses.replace(self, **changes)
+        band._samples.update(self._samples)
+        return band
+
     def _dense(self):
         """The band's dense profile (:class:`eulag.model.profile.Profile`), built once from its pieces."""
         dense = self._samples.get("dense")

@@ -142,6 +142,11 @@ class Family:
     def landed(self):
         return np.isfinite(self.value)
 
+    @property
+    def kinked(self):
+        """Whether F has a kink at each interface: the parameter is a height (an apex, a contact)."""
+        return self.name in ("closed", "upper-closed", "wall", "upper-wall")
+
 
 class _Scan:
     """The cell's scan: every family's shots, batched, and what they cost."""
@@ -370,6 +375,14 @@ def _near_curvature(near, kinks, ends):
     return q, dd
 
 
+def _moved_ends(ours, theirs):
+    """The ends of two grids of one family's parameter that differ: [ours, theirs] for each."""
+    if ours is None or theirs is None or not (ours.size and theirs.size):
+        return []
+    return [x for mine, other in ((ours[0], theirs[0]), (ours[-1], theirs[-1]))
+            if abs(mine - other) > 1e-12 * max(1.0, abs(mine)) for x in (mine, other)]
+
+
 def _edge_points(fam):
     """Where the family's landed ranges end: the midpoints between a landed shot and one astray."""
     if fam.params is None:
@@ -411,16 +424,11 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
         if near is None or key not in near.families:
             return None
         fam = near.families[key]
-        tops = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
         # the ends of its range where they moved (ours are this search's first and last points)
-        ends = []
-        if fam.params is not None and fam.params.size and families[key].params is not None:
-            for mine, theirs in ((families[key].params[0], fam.params[0]), (families[key].params[-1], fam.params[-1])):
-                if abs(mine - theirs) > 1e-12 * max(1.0, abs(mine)):
-                    ends += [mine, theirs]
-        if (key, tuple(ends)) not in prepared:
-            prepared[key, tuple(ends)] = _near_curvature(fam, near.breaks if tops else (), ends)
-        return prepared[key, tuple(ends)]
+        ends = tuple(_moved_ends(families[key].params, fam.params))
+        if (key, ends) not in prepared:
+            prepared[key, ends] = _near_curvature(fam, near.breaks if fam.kinked else (), ends)
+        return prepared[key, ends]
     unclear = {}                                  # each family's intervals the bound could not clear
     for round_ in range(1 + last):
         changed = run(requests)
@@ -433,8 +441,7 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
         requests = {}
         for key in changed:
             fam = families[key]
-            tops_family = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
-            unclear[key] = _uncertain(fam, breaks if tops_family else (), floor(key)) if round_ < certify_rounds else []
+            unclear[key] = _uncertain(fam, breaks if fam.kinked else (), floor(key)) if round_ < certify_rounds else []
             pts = (_edges(fam, None if spacing is None else spacing[_source(key)]) if round_ < EDGE_ROUNDS
                    else []) + unclear[key]
             if pts:
@@ -447,9 +454,8 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
                 requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
         if not requests:
             return near is None or not any(unclear.values())
-    return near is None or not any(
-        _uncertain(fam, breaks if fam.name in ("closed", "upper-closed", "wall", "upper-wall") else (), floor(key))
-        for key, fam in families.items())
+    return near is None or not any(_uncertain(fam, breaks if fam.kinked else (), floor(key))
+                                   for key, fam in families.items())
 
 
 @dataclasses.dataclass
@@ -563,17 +569,14 @@ def _scanned(cell, scan, kinds, warm):
                 continue
             # the nearby cell's roots, in the family that shoots them, and the cold grid's points
             # next to its (and this cell's) kinks and next to the edges of its landed ranges
-            tops = fam.name in ("closed", "upper-closed", "wall", "upper-wall")
             grid = cold[source]
             window = FEATURE_WINDOW * (grid[-1] - grid[0])
             # (at an interface the warm grid is clustered as the cold one, to both sides: an edge
             # there, where a cupola's apex meets the interface, needs no more than the edge rounds)
-            kinks = list(warm.breaks) + list(heights[1:-1]) if tops else []
+            kinks = list(warm.breaks) + list(heights[1:-1]) if fam.kinked else []
             features = [e for e in _edge_points(fam) if all(abs(e - b) > window for b in kinks)]
-            if key == source and fam.params is not None and fam.params.size:   # the ends of its range, if they moved
-                for mine, theirs in ((grid[0], fam.params[0]), (grid[-1], fam.params[-1])):
-                    if abs(mine - theirs) > 1e-12 * max(1.0, abs(mine)):
-                        features += [mine, theirs]
+            if key == source:                          # the ends of its range, if they moved
+                features += _moved_ends(grid, fam.params)
             near_feature = np.zeros(grid.size, dtype=bool)
             for b in features:
                 near_feature |= np.abs(grid - b) <= window

@@ -15,7 +15,7 @@ from eulag.equations import _rhs
 from eulag.shots import compiled
 from eulag.shots.common import PiecewiseCurve, StepsTable
 from eulag.shots.free_ends import SERIES_HANDOVER, _series_piece
-from eulag.shots.refraction import _DP_DENSE, _REVERSED, TINY_LOAD
+from eulag.shots.refraction import TINY_LOAD, step_polynomials
 
 #: The compiled graph shot's tolerance, as a multiple of the one asked for (see _graph_integrate).
 GRAPH_RTOL_COMPILED = 0.01
@@ -102,12 +102,8 @@ def graph_curve(cell, kind, param, trace):
     x_end, y_end, step = steps[:, 0], steps[:, 1], steps[:, 2]
     y_old = trace[:-1, 1]
     n = step.size
-    # in v = 1 - theta (theta the step's fraction from its start): read from the step's lower end
-    c = np.empty((n, 5))
-    c[:, 0] = y_old
-    c[:, 1:] = step[:, None] * (steps[:, 3:10] @ _DP_DENSE)
-    dependent = c @ _REVERSED
-    independent = np.zeros((n, 5))
+    dependent = step_polynomials(y_old, step, steps[:, 3:10])
+    independent = np.zeros((n, 5))                           # in v = 1 - theta, from the step's lower end
     independent[:, 0], independent[:, 1] = x_end, -step
     top = cell.H + cell.surcharge
     r, w = (dependent, independent) if kind == "open" else (independent, dependent)

@@ -288,6 +288,16 @@ _DP_DENSE = np.array([
 _REVERSED = np.array([[math.comb(k, j) * (-1) ** j for j in range(5)] for k in range(5)], dtype=float)
 
 
+def step_polynomials(start, step, stages):
+    """Each step's continuous extension of one component as monomial coefficients (steps, 5) in
+    v = 1 - x, read from the step's lower end: ``start`` its value where the step starts, ``step``
+    the step's length, ``stages`` (steps, 7) its seven stages' derivatives of the component."""
+    c = np.empty((step.size, 5))
+    c[:, 0] = start
+    c[:, 1:] = step[:, None] * (stages @ _DP_DENSE)
+    return c @ _REVERSED
+
+
 def trace_pieces(trace, top):
     """PiecewiseCurve pieces (bottom first) of a compiled dense shot's steps, one a layer: each its
     steps' continuous extensions (quartic, the accuracy of the step), kept for the band's profile
@@ -315,13 +325,8 @@ class StepsPiece(StepsTable):
         start = rows[:-1][keep]
         step, K = step[keep], rows[1:][keep]
         sigma0 = rows[0, 0] + np.concatenate([[0.0], np.cumsum(step)])
-        coeffs = []
-        for old, stages in ((start[:, 1], K[:, 4:11]), (start[:, 2], K[:, 11:18])):
-            c = np.zeros((step.size, 5))
-            c[:, 0] = old
-            c[:, 1:] = step[:, None] * (stages @ _DP_DENSE)
-            coeffs.append(c @ _REVERSED)                       # in v = 1 - x: from the step's lower end
-        c_r, c_w = coeffs
+        c_r, c_w = (step_polynomials(old, step, stages)
+                    for old, stages in ((start[:, 1], K[:, 4:11]), (start[:, 2], K[:, 11:18])))
         c_h = -c_w
         c_h[:, 0] += top
         span = sigma0[-1] - sigma0[0]

@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from eulag.equations import _rhs
 from eulag.model import SolveError
-from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, StepsTable, brentq, make_band, stacked_dense_output
+from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, StepsTable, brentq, make_band
 from eulag.shots.free_ends import SERIES_HANDOVER, _series_piece, regular_start, series_point
 
 #: Scale-free shots stop when r reaches this: bands with R_c (or apex depth)
@@ -188,12 +188,6 @@ class ScaleFreeShot:
             h = np.array([p.h for p in parts])
             self._table = StepsTable(t_old, h, c.transpose(2, 1, 0))     # the steps ascend in s
         return self._table
-
-    def stacked(self, s):
-        """(r, w) of the dense output at arc lengths s, all at once (:func:`stacked_dense_output`)."""
-        if not hasattr(self, "_rw"):
-            self._rw = stacked_dense_output(self.sol)
-        return self._rw(s)
 
     def morse_index(self, s):
         """Folds strictly between the singular end and arc length s."""
