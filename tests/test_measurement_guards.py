@@ -111,8 +111,9 @@ def test_a_parameter_flat_at_its_optimum_but_moving_elsewhere_is_not_called_unid
     flat = lambda t: np.array([0.5, 1.0])
     theta, scales = np.array([0.1]), np.array([1.0])
     assert not np.any(fitting.sensitivities(moving, theta, scales, box))        # flat at the optimum
-    assert fitting._moves_elsewhere(moving, theta, 0, scales, box, spec)
-    assert not fitting._moves_elsewhere(flat, theta, 0, scales, box, spec)
+    # _moves_elsewhere takes the model near each theta it looks at (the fit's follows the bands there)
+    assert fitting._moves_elsewhere(lambda at: moving, theta, 0, scales, box, spec)
+    assert not fitting._moves_elsewhere(lambda at: flat, theta, 0, scales, box, spec)
 
 
 # ----------------------------------------------------------------- tables as spreadsheets write them

@@ -145,7 +145,8 @@ class FitResult:
     {name: rho}}), ``chi2``, ``dof``, ``p_value`` (None without sigmas), ``rows`` (:class:`Row`, the
     residuals at the optimum with the kind each was matched to), ``unidentified`` ([{name, reason}]),
     ``profiles`` ({name: {values, chi2, interval}}), ``sensitivities`` ({name: [d r_model/d theta per
-    row]}), ``sigma_given``, ``evaluations`` (model evaluations), ``seconds``."""
+    row]}), ``sigma_given``, ``evaluations`` (model evaluations, ``followed_evaluations`` of them
+    the sensitivities' that followed the bands of the evaluation they differ from), ``seconds``."""
     params: dict
     errors: dict
     correlation: dict
@@ -170,6 +171,7 @@ class FitResult:
     #: the cell fitted (its fixed parameters; the fitted ones are in ``params``) and the material
     spec: Optional[prediction.CellSpec] = None
     material: Optional[Material] = None
+    followed_evaluations: int = 0
 
     @property
     def note(self) -> str:
@@ -190,7 +192,7 @@ class FitResult:
                 "material": None if self.material is None else dataclasses.asdict(self.material),
                 "torque_rows": [dataclasses.asdict(r) for r in self.torque_rows], "eulag": _version(),
                 "sigma_given": self.sigma_given, "note": self.note, "evaluations": self.evaluations,
-                "seconds": self.seconds}
+                "followed_evaluations": self.followed_evaluations, "seconds": self.seconds}
 
 
 def _all_heights(table):
@@ -209,18 +211,46 @@ class _Model:
                                      (T.sigma if T.sigma is not None else np.ones(len(T))) if T is not None
                                      else np.zeros(0)])
         self.friction = names.index("friction") if "friction" in names else None
-        self.evaluations = 0
+        self.evaluations = self.followed = 0
+        self.searched_in_followed = 0                  # cells of followed evaluations that were searched after all
+        self._last = None                              # (theta, {H: Continuation}) of the last full evaluation
 
-    def radii(self, theta):
-        """The model's value at every row (radii, then torques) and the kind of band each was matched to."""
+    def radii(self, theta, follow=None):
+        """The model's value at every row (radii, then torques) and the kind of band each was matched to.
+        ``follow``: the runs of a full evaluation at a nearby theta (:meth:`runs_at`), whose least bands
+        are followed into this evaluation's cells with no search (a sensitivity's evaluation)."""
         self.evaluations += 1
         spec = with_values(self.spec, self.names, theta)
         heights = self.table.torques.H if self.table.torques is not None else ()
+        if follow is not None:
+            runs = {H: run.follower() for H, run in follow.items()}
+            self.followed += 1
+        else:                  # each height's search recorded (the protocols make their own runs)
+            runs = None if self.branch in ("filling", "emptying") else {}
         radii, kinds, found = prediction.predict(spec, self.table.H, self.table.h, self.branch, self.rtol,
-                                                 extra_heights=heights)
+                                                 extra_heights=heights, runs=runs)
+        if follow is None and runs is not None:
+            self._last = (np.array(theta, dtype=float), runs)
+        elif follow is not None:
+            self.searched_in_followed += sum(run.cold for run in runs.values())
         mu = None if self.friction is None else float(theta[self.friction])
         torques, torque_kinds = model_torques(self.table, found, self.mat, mu)
         return np.concatenate([radii, torques]), list(kinds) + list(torque_kinds)
+
+    def runs_at(self, theta):
+        """The runs of the full evaluation at ``theta`` (the last one's where it was there, else one
+        made now), or None (the protocols: each evaluation searches)."""
+        if self.branch in ("filling", "emptying"):
+            return None
+        if self._last is None or not np.array_equal(self._last[0], theta):
+            self.radii(theta)
+        return self._last[1]
+
+    def near(self, theta):
+        """r_model at thetas near ``theta`` as the sensitivities need them: each band the full
+        evaluation's at ``theta`` followed along its branch (:class:`eulag.methods.continuation.Following`)."""
+        runs = self.runs_at(theta)
+        return lambda t: self.radii(t, follow=runs)[0]
 
     def residuals(self, theta):
         try:
@@ -374,12 +404,9 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     # each parameter's scale: its size, or a tenth of its range where it is near 0
     scales = np.array([max(abs(x), 0.1 * (hi - lo)) for (lo, hi), x in zip(box, start)])
 
-    def radii_only(theta):
-        return model.radii(theta)[0]
-
     def jacobian(theta):
         try:
-            return -sensitivities(radii_only, theta, scales, box) / model.sigma[:, None]
+            return -sensitivities(model.near(theta), theta, scales, box) / model.sigma[:, None]
         except (SolveError, ValueError):
             return np.zeros((table.rows, len(names)))
     say("local stage: least squares with Richardson sensitivities")
@@ -387,7 +414,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     solution = least_squares(model.residuals, start, jac=jacobian, bounds=(lower, upper), x_scale=scales,
                              xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=60)
     theta = solution.x.copy()
-    sens = sensitivities(radii_only, theta, scales, box)
+    sens = sensitivities(model.near(theta), theta, scales, box)
     radii, kinds = model.radii(theta)
     residual = (model.data - radii) / model.sigma
     # a parameter on its bound is reported there (lmfit's rule): the data would take it further out
@@ -412,7 +439,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
     unidentified = []
     for j, name in enumerate(names):
         reason = _unidentified_reason(spec, name, table, sens[:, j], scales[j])
-        if reason.startswith("no modelled radius") and _moves_elsewhere(radii_only, theta, j, scales, box, spec):
+        if reason.startswith("no modelled radius") and _moves_elsewhere(model.near, theta, j, scales, box, spec):
             reason = ""
         if reason:
             unidentified.append({"name": name, "reason": reason})
@@ -484,7 +511,7 @@ def fit(data: Source, free, *, Rs: float = 1.0, surcharge: float = 0.0, layers=(
                      {names[j]: sens[:, j].tolist() for j in range(len(names))}, sigma_given,
                      model.evaluations, time.perf_counter() - t0, branch,
                      {k: v for k, v in at_bound.items() if k in params}, {n: list(b) for n, b in zip(names, box)},
-                     torque_rows, spec, mat)
+                     torque_rows, spec, mat, model.followed)
 
 
 def _version():
@@ -505,7 +532,7 @@ def _unidentified_reason(spec, name, table, column, scale):
     return ""
 
 
-def _moves_elsewhere(model_radii, theta, j, scales, box, spec):
+def _moves_elsewhere(near, theta, j, scales, box, spec):
     """Whether parameter j moves some modelled radius somewhere in its bounds other than at the
     optimum (at the middle and at both quarters): "unidentified" is said only where it moves none."""
     lo, hi = box[j]
@@ -513,7 +540,7 @@ def _moves_elsewhere(model_radii, theta, j, scales, box, spec):
         t = np.array(theta, dtype=float)
         t[j] = x
         try:
-            column = sensitivities(model_radii, t, scales, box)[:, j]
+            column = sensitivities(near(t), t, scales, box)[:, j]
         except (SolveError, ValueError):
             continue
         if np.max(np.abs(column)) * scales[j] > 1e-9 * spec.Rs:

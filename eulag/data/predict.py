@@ -72,9 +72,9 @@ def check_branch(branch: str, spec: Optional["CellSpec"] = None) -> str:
     return branch
 
 
-def stable_band(cell: Cell, kind: str, rtol: Optional[float] = None) -> Band:
+def stable_band(cell: Cell, kind: str, rtol: Optional[float] = None, continuation=None) -> Band:
     """The stable band of ``kind`` in ``cell`` (the least-dissipation one where there are several)."""
-    minima = [b for b in solvers.extremals(cell, rtol=rtol) if b.kind == kind and b.stable]
+    minima = [b for b in solvers.extremals(cell, rtol=rtol, continuation=continuation) if b.kind == kind and b.stable]
     if not minima:
         raise SolveError(f"no stable {kind} band in the cell {cell.describe()}")
     return minima[0]
@@ -108,9 +108,13 @@ def _follow(spec, heights, start, rtol):
     return out
 
 
-def bands(spec: CellSpec, heights, branch: str = "global", rtol: Optional[float] = None, progress=None) -> dict:
+def bands(spec: CellSpec, heights, branch: str = "global", rtol: Optional[float] = None, progress=None,
+          runs: Optional[dict] = None) -> dict:
     """{H: the band of ``branch``} at each of the measured filling heights (``progress(done, total)``
-    after each, where the branch is solved height by height)."""
+    after each, where the branch is solved height by height).  ``runs``: {H: eulag.Continuation},
+    each height's solve made through its run (one made and put there where it is missing, which
+    records the search for a later :meth:`~eulag.Continuation.follower`); not for the filling and
+    emptying protocols, which make their own."""
     check_branch(branch)
     heights = sorted({float(H) for H in heights})
     if branch == "filling":
@@ -119,7 +123,9 @@ def bands(spec: CellSpec, heights, branch: str = "global", rtol: Optional[float]
         return _follow(spec, heights[::-1], max(EMPTYING_START * spec.Rs, heights[-1]), rtol)
     out = {}
     for i, H in enumerate(heights):
-        out[H] = solvers.solve(spec.at(H), rtol=rtol) if branch == "global" else stable_band(spec.at(H), branch, rtol)
+        run = None if runs is None else runs.setdefault(H, Continuation())
+        out[H] = (solvers.solve(spec.at(H), rtol=rtol, continuation=run) if branch == "global"
+                  else stable_band(spec.at(H), branch, rtol, run))
         if progress is not None:
             progress(i + 1, len(heights))
     return out
@@ -150,11 +156,12 @@ def check_spec_Rs(Rs) -> float:
 
 
 def predict(spec: CellSpec, H, h, branch: str = "global", rtol: Optional[float] = None, extra_heights=(),
-            progress=None):
+            progress=None, runs: Optional[dict] = None):
     """(model radius at each row, the kind of band each row was compared with, {H: band}); the bands
-    are found at the rows' heights and at ``extra_heights`` (a table's torque rows)."""
+    are found at the rows' heights and at ``extra_heights`` (a table's torque rows), through
+    ``runs`` (:func:`bands`)."""
     H, h = np.asarray(H, dtype=float), np.asarray(h, dtype=float)
-    found = bands(spec, np.concatenate([H, np.asarray(extra_heights, dtype=float)]), branch, rtol, progress)
+    found = bands(spec, np.concatenate([H, np.asarray(extra_heights, dtype=float)]), branch, rtol, progress, runs)
     radii = np.empty(H.shape)
     for height, band in found.items():
         rows = H == height

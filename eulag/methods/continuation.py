@@ -41,6 +41,41 @@ class Continuation:
     def __repr__(self):
         return f"Continuation(warm={self.warm}, cold={self.cold})"
 
+    def follower(self):
+        """A run that follows this run's last search into nearby cells (:class:`Following`)."""
+        return Following(self.record)
+
+
+class Following(Continuation):
+    """Nearby cells whose bands are the last search's least band of each kind followed into them,
+    every root of their pieces polished by Newton from that search's, with no search
+    (:func:`eulag.search.candidates.followed_candidates`): a band along its branch, as a derivative
+    needs (a fit's sensitivities), at a fraction of a search's cost.  A band born between the two
+    cells is not seen, so this is not for a cell's own answer.  Where a root is not followed (a
+    fold, a shot astray, cells not near) the cell is searched cold.  ``followed`` and ``cold``
+    count the cells."""
+
+    def __init__(self, record):
+        super().__init__()
+        self.base = record
+        self.followed = 0
+
+    def candidates(self, cell, rtol, search):
+        if self._last is not None and self._last[0] == (cell, rtol):
+            return self._last[1], True
+        result = search(cell, rtol, follow=self.base)
+        followed = result.stats is not None and result.stats.method.endswith("(followed)")
+        self.followed += followed
+        self.cold += not followed
+        self._last = ((cell, rtol), result)
+        return result, False
+
+    def follower(self):
+        return Following(self.base)
+
+    def __repr__(self):
+        return f"Following(followed={self.followed}, cold={self.cold})"
+
 
 def check_continuation(continuation):
     """None or a Continuation; ValueError naming ``continuation`` otherwise."""

@@ -192,24 +192,26 @@ def layered_candidates(cell, rtol):
     return _candidates(cell, rtol)
 
 
-def _candidates(cell, rtol, warm=None):
+def _candidates(cell, rtol, warm=None, follow=None):
     """Every candidate of a layered or Couette unit cell, the search warm from ``warm`` (a nearby
-    cell's SearchRecord, :func:`eulag.search.candidates.layered_candidates`) where it can be."""
+    cell's SearchRecord, :func:`eulag.search.candidates.layered_candidates`) where it can be, or
+    ``follow``'s least bands followed into this cell with no search where they can be."""
     if cell.has_wall and cell.without_wall().is_plain:
-        return _plain_couette_candidates(cell, rtol, warm)
-    return candidates.layered_candidates(cell, rtol, warm=warm)
+        return _plain_couette_candidates(cell, rtol, warm, follow)
+    return candidates.layered_candidates(cell, rtol, warm=warm, follow=follow)
 
 
-def _plain_couette_candidates(cell, rtol, warm=None):
+def _plain_couette_candidates(cell, rtol, warm=None, follow=None):
     """A plain cell with an inner cylinder: its open bands are the plain cell's that stay off the
     cylinder (R_c > R_i, from the cached family), and only the wall family is scanned (warm from a
-    nearby cell's search ``warm``, :func:`eulag.search.candidates.layered_candidates`)."""
+    nearby cell's search ``warm``, or its least band followed from ``follow``:
+    :func:`eulag.search.candidates.layered_candidates`)."""
     t0 = time.perf_counter()
     inner = cell.inner_radius
     plain = FamilyMethod().extremals(cell.without_wall(), DEFAULT_RTOL)
     opens = [b._replaced(cell=cell) for b in plain.bands
              if b.kind == "open" and b.R_c > inner and b.r.min() >= inner]
-    walls = candidates.layered_candidates(cell, rtol, kinds=("wall",), warm=warm)
+    walls = candidates.layered_candidates(cell, rtol, kinds=("wall",), warm=warm, follow=follow)
     shots = plain.stats.shots + walls.stats.shots
     # the plain cell's shots may come from the per-process cache; the wall family's never do
     stats = SolverStats(walls.stats.method, shots, plain.stats.nfev + walls.stats.nfev, time.perf_counter() - t0)

@@ -467,6 +467,9 @@ class SearchRecord:
     families: dict
     found: dict
     breaks: tuple = ()         # the interface heights, where its cupolas' and contacts' F has a kink
+    #: {kind: origin} of each kind's least band a minimum may return (index 0, or constrained): the
+    #: ((family key, root), ...) of its pieces, bottom first (:func:`followed_candidates`)
+    least: dict = dataclasses.field(default_factory=dict)
 
 
 #: How far a nearby cell's search may be to start a warm one: each of the cell's parameters within
@@ -544,9 +547,8 @@ def _source(key):
     return key
 
 
-def _scanned(cell, scan, kinds, warm):
-    """Every family's scan, refined and certified (:func:`_refine`), warm from the SearchRecord
-    ``warm`` or cold (None); None where a warm scan is not certified."""
+def _families(scan, kinds):
+    """{key: an empty Family} of every family the cell's scan for ``kinds`` has."""
     families = {kind: Family(kind) for kind in kinds}
     for k in scan.deflecting:
         families[("lower", k)] = Family("lower", k)
@@ -557,6 +559,13 @@ def _scanned(cell, scan, kinds, warm):
     if "wall" in kinds:
         for k in scan.pinning:
             families[("corner", k)] = Family("corner", k)
+    return families
+
+
+def _scanned(cell, scan, kinds, warm):
+    """Every family's scan, refined and certified (:func:`_refine`), warm from the SearchRecord
+    ``warm`` or cold (None); None where a warm scan is not certified."""
+    families = _families(scan, kinds)
     requests, heights = _cold_grid(cell, scan, kinds, WARM_FRACTION if warm is not None else 1.0)
     if warm is not None:
         if set(warm.families) != set(families):
@@ -594,7 +603,80 @@ def _scanned(cell, scan, kinds, warm):
     return families
 
 
-def layered_candidates(cell, rtol, kinds=None, warm=None):
+#: Newton steps a followed root may take (its polish's own stop: the step below 1e-14 relative).
+FOLLOW_STEPS = 12
+
+
+def _followed_root(quick, r0, fam):
+    """The root of F (``quick(p)`` -> (F, F') in this cell) that continues the root ``r0`` of a nearby
+    cell's scanned family ``fam``: Newton from r0, every iterate between r0's second scan neighbours
+    and F' of one sign all the way (no fold between: the same root, not a neighbour); None
+    otherwise, or where a shot does not land or Newton does not converge in FOLLOW_STEPS steps."""
+    p = fam.params
+    i = int(np.searchsorted(p, r0))
+    lo, hi = p[max(i - 2, 0)], p[min(i + 1, p.size - 1)]
+    t, rising = float(r0), None
+    for _ in range(FOLLOW_STEPS):
+        got = quick(t)
+        if got is None:
+            return None
+        f, d = got
+        if f == 0.0:
+            return t
+        if not (math.isfinite(f) and math.isfinite(d)) or d == 0.0 or (rising is not None and (d > 0) != rising):
+            return None
+        rising = d > 0
+        new = t - f / d
+        if not lo < new < hi:
+            return None
+        if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+            return new
+        t = new
+    return None
+
+
+def followed_candidates(cell, rtol, record, kinds=None):
+    """Each kind's least band of a nearby cell's search ``record`` (a SearchRecord, :func:`is_near`)
+    followed into ``cell``: every root of its pieces polished by Newton from the nearby one in
+    this cell (:func:`_followed_root`), and the band made of them as the search makes it.  The
+    derivative of a band along its branch, at no search's cost (a fit's sensitivities): no scan,
+    so a band born between the two cells is not seen (nor one where the nearby cell had none).
+    Returns (the MethodResult, or None where the record is not near or a root is not followed;
+    the shots, nfev spent)."""
+    t0 = time.perf_counter()
+    scan = _Scan(cell)
+    kinds = scan.kinds if kinds is None else tuple(kinds)
+    spent = [0, 0]
+
+    def count(n):
+        spent[0] += 1
+        spent[1] += n
+    if not (record is not None and is_near(record, cell, kinds) and set(_families(scan, kinds)) == set(record.families)):
+        return None, spent
+    moved = {}                                          # (key, the nearby root): this cell's root
+    for origin in record.least.values():
+        for key, r0 in origin:
+            if (key, r0) not in moved:
+                root = _followed_root(_quick(cell, key, scan, rtol, count), r0, record.families[key])
+                if root is None:
+                    return None, spent
+                moved[key, r0] = root
+    found = {}
+    for (key, _), root in moved.items():
+        found.setdefault(key, []).append(root)
+    stats = lambda: SolverStats("reverse (followed)", spent[0], spent[1], time.perf_counter() - t0)
+    made = {origin: band for band, origin in _made_bands(cell, scan, kinds, found, rtol, count, stats)}
+    bands = []
+    for origin in record.least.values():
+        band = made.get(tuple((key, moved[key, r0]) for key, r0 in origin))
+        if band is None:                                # its pieces no longer make it
+            return None, spent
+        bands.append(band)
+    bands.sort(key=lambda b: b.dissipation)              # none where the nearby cell had none
+    return MethodResult(Status.SUCCESS, tuple(bands), "", stats() if not bands else bands[0].stats), spent
+
+
+def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
     """Every extremal of a layered (or Couette) unit cell, refracted at each interface, and every band
     deflected along an interface, least D first, as a MethodResult whose stats count every shot.
     ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`).
@@ -604,8 +686,17 @@ def layered_candidates(cell, rtol, kinds=None, warm=None):
     bound on each interval takes the larger of this scan's curvature and that cell's denser one; the
     warm scan stands only if the bound clears every interval within :data:`WARM_ROUNDS` rounds, else
     the cold search is run (the warm attempt's shots counted too).  The result's ``search`` is this
-    search's SearchRecord, for the next cell."""
+    search's SearchRecord, for the next cell.
+
+    ``follow``: the SearchRecord of a nearby cell whose least bands are followed into this one
+    (:func:`followed_candidates`), with no search; where one cannot be, the cold search runs (the
+    attempt's shots counted too)."""
     t0 = time.perf_counter()
+    spent = [0, 0]
+    if follow is not None:
+        followed, spent = followed_candidates(cell, rtol, follow, kinds)
+        if followed is not None:
+            return followed
     scan = _Scan(cell)
     kinds = scan.kinds if kinds is None else tuple(kinds)
     warmed = warm is not None and is_near(warm, cell, kinds)
@@ -616,7 +707,7 @@ def layered_candidates(cell, rtol, kinds=None, warm=None):
     if families is None:                                # cold (after a warm scan not certified: both counted)
         families = _scanned(cell, scan, kinds, None)
 
-    accurate = [0, 0]                                   # shots, nfev
+    accurate = list(spent)                              # shots, nfev (of a follow that did not stand, too)
 
     def count(n):
         accurate[0] += 1
@@ -655,23 +746,46 @@ def layered_candidates(cell, rtol, kinds=None, warm=None):
         # two brackets astride one root (a scan point within the scan's error of it) give it twice
         roots = sorted(roots)
         found[key] = [r for i, r in enumerate(roots) if i == 0 or r - roots[i - 1] > 1e-10 * max(1.0, abs(r))]
+    stats = lambda: SolverStats("reverse (warm)" if warmed else "reverse", scan.shots + accurate[0],
+                                scan.nfev + accurate[1], time.perf_counter() - t0)
+    made = _made_bands(cell, scan, kinds, found, rtol, count, stats)
+    made.sort(key=lambda m: m[0].dissipation)
+    # each kind's least band that a minimum may return (constrained minimisers have no index)
+    least = {}
+    for band, origin in made:
+        if band.morse_index in (0, None):
+            least.setdefault(band.kind, origin)
+    record = SearchRecord(cell, kinds, families, found, tuple(sorted(c[1] for c in scan.corners)), least)
+    out = tuple(band for band, _ in made)
+    if not out:
+        return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
+                            f"({scan.shots + accurate[0]} shots)", stats=stats(), search=record)
+    return MethodResult(Status.SUCCESS, out, "", out[0].stats, search=record)
+
+
+def _made_bands(cell, scan, kinds, found, rtol, count, stats):
+    """[(band, origin)] of every candidate made from the roots ``found`` ({family key: roots}), each
+    band shot once more by the shots that make its profile; ``origin``: the ((family key, root), ...)
+    of its pieces, bottom first.  ``count(nfev)`` counts each shot; ``stats()`` gives the search's
+    stats once every shot is made, for every band."""
     refracted = []
     for kind in kinds:
-        for root in found[kind]:
+        for root in found.get(kind, []):
             shot = FreeEndShot(cell, kind, float(root), rtol, dense=False)
             count(shot.nfev)
             if shot.ended == "foot" and abs(shot.residual) < 1e-9:
-                refracted.append(shot)
-    for key in (key for key in families if isinstance(key, tuple) and key[0] == "corner"):
+                refracted.append((shot, ((kind, root),)))
+    for key in (key for key in found if isinstance(key, tuple) and key[0] == "corner"):
         w_k, h_k, mu_b, _ = scan.corners[key[1]]
         for root in found[key]:
             shot = FreeEndShot(cell, "wall", h_k, rtol, dense=False, contact_phi=float(root), mu_start=mu_b)
             count(shot.nfev)
             if shot.ended == "foot" and abs(shot.residual) < 1e-9:
-                refracted.append(shot)
-    # the pieces of deflected bands: below the first stretch, between two, above the last
+                refracted.append((shot, ((key, root),)))
+    # the pieces of deflected bands: below the first stretch, between two, above the last, each with
+    # its origin
     lowers, middles, uppers = {}, {}, {}             # by interface k; middles by (k above, j below)
-    for key in families:
+    for key in found:
         if not (isinstance(key, tuple) and key[0] in ("lower", "middle")):
             continue
         w_k, _, mu_b, _ = scan.corners[key[1]]
@@ -680,7 +794,8 @@ def layered_candidates(cell, rtol, kinds=None, warm=None):
             piece = LowerShot(cell, w_k, mu_b, float(r_a), rtol, stop_at=stop_at)
             count(piece.nfev)
             if piece.landed:
-                (lowers.setdefault(key[1], []) if key[0] == "lower" else middles.setdefault(key[1:], [])).append(piece)
+                (lowers.setdefault(key[1], []) if key[0] == "lower" else middles.setdefault(key[1:], [])).append(
+                    (piece, (key, r_a)))
     reached = set(lowers) | {k for k, _ in middles}      # the stretches some chain reaches
     for k in scan.deflecting:
         w_k, _, mu_b, mu_a = scan.corners[k]
@@ -688,11 +803,12 @@ def layered_candidates(cell, rtol, kinds=None, warm=None):
         if k not in reached:
             continue
         for kind in scan.kinds:
-            for root in found[("upper-" + kind, k)]:
+            key = ("upper-" + kind, k)
+            for root in found.get(key, []):
                 up = FreeEndShot(cell, kind, float(root), rtol, dense=False, stop_at=w_k)
                 count(up.nfev)
                 if up.ended == "interface" and abs(up.residual - mu_b / mu_a) < 1e-11:
-                    uppers[k].append(up)
+                    uppers[k].append((up, (key, root)))
     deflected = []                                      # (interfaces of the stretches, lower, middles, upper)
 
     def chains(path, lower, pieces):
@@ -707,18 +823,14 @@ def layered_candidates(cell, rtol, kinds=None, warm=None):
     for k, found_lowers in lowers.items():
         for low in found_lowers:
             chains([k], low, [])
-    stats = SolverStats("reverse (warm)" if warmed else "reverse", scan.shots + accurate[0], scan.nfev + accurate[1],
-                        time.perf_counter() - t0)
-    out = [shot.band(stats) for shot in refracted]
+    done = stats()                                      # every shot is made: one stats for every band
+    made = [(shot.band(done), origin) for shot, origin in refracted]
     for path, low, pieces, up in deflected:
-        band = assemble(cell, [scan.corners[k] for k in path], low, pieces, up, rtol, stats)
+        band = assemble(cell, [scan.corners[k] for k in path], low[0], [m[0] for m in pieces],
+                        None if up is None else up[0], rtol, done)
         if band is not None:
-            out.append(band)
-    record = SearchRecord(cell, kinds, families, found, tuple(sorted(c[1] for c in scan.corners)))
-    if not out:
-        return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "
-                            f"({stats.shots} shots)", stats=stats, search=record)
-    return MethodResult(Status.SUCCESS, tuple(sorted(out, key=lambda b: b.dissipation)), "", stats, search=record)
+            made.append((band, (low[1],) + tuple(m[1] for m in pieces) + (() if up is None else (up[1],))))
+    return made
 
 
 def _root_at_edge(quick, landed, astray, F, slope):
