@@ -1,6 +1,7 @@
 """Every method behind the one protocol, on the same problems, and how each reports failure."""
 import math
 
+import numpy as np
 import pytest
 
 import eulag
@@ -211,3 +212,22 @@ def test_the_loaded_open_minimum_exists_exactly_up_to_the_fold(p):
         assert got.success == exists, (p, dx, got.describe())
         if exists:
             assert got.bands[0].morse_index == 0
+
+
+@pytest.mark.parametrize("kind, ks", [("open", np.linspace(0.002, 0.76, 1500)),
+                                      ("closed", np.geomspace(0.6, 50.0, 1500))])
+def test_the_stable_crossing_is_the_first_of_all_crossings_below_the_fold(kind, ks):
+    """The plain minimum's one bisection of the nodes before the first fold finds, to the bit, the
+    first crossing below that fold of the search for every crossing (and none where it has none)."""
+    from eulag.shots.scale_free import scale_free_shot
+    shot = scale_free_shot(kind)
+    fold = shot.folds[0]
+    r, w = shot.sol(fold)[:2]
+    sign = 1.0 if kind == "open" else -1.0               # the branch reaches H2 from below, H1 from above
+    found = 0
+    for k in np.concatenate([ks, w / r - sign * np.geomspace(1e-13, 1e-3, 11)]):   # and just short of the fold
+        every = [s for s in shot.crossings(k) if s < fold]
+        got = shot.first_crossing(k)
+        assert got == (every[0] if every else None), k
+        found += got is not None
+    assert found > 100                                   # the grid crosses the stable branch

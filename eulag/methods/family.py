@@ -8,7 +8,6 @@ w = k r (k = H/R_s).
 """
 from __future__ import annotations
 
-import math
 import time
 
 from eulag.model import MethodResult, SolverStats, Status
@@ -51,9 +50,8 @@ class FamilyMethod:
         x = ScaleFreeShot.series_crossing(kind, k)
         if x is not None:
             return _success([band_on_shot(kind, shot, cell, x=x, stats=stats())], stats())
-        first_fold = shot.folds[0] if shot.folds.size else math.inf
-        found = [s for s in shot.crossings(k) if s < first_fold]
-        if not found:
+        found = shot.first_crossing(k)
+        if found is None:
             return MethodResult(Status.NO_BRANCH, message=f"the {kind} branch folds back before H/Rs = {k:g}",
                                 stats=stats())
-        return _success([band_on_shot(kind, shot, cell, s=found[0], stats=stats())], stats())
+        return _success([band_on_shot(kind, shot, cell, s=found, stats=stats())], stats())

@@ -93,11 +93,7 @@ class ScaleFreeShot:
         d(w/r)/ds), safeguarded by the bracket.
         """
         ks = np.asarray(ks, dtype=float)
-        if not hasattr(self, "_breaks"):
-            s = np.union1d(self.s, self.folds)
-            y = self.sol(s)
-            self._breaks = (s, y[1] / y[0])
-        s, ratio = self._breaks
+        s, ratio = self._ratio_on_breaks()
         g = ratio[None, :] - ks[:, None]
         ki, si = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0)
         t = np.array([self._refine(ks[n], s[i], s[i + 1], g[n, i], g[n, i + 1]) for i, n in zip(si, ki)])
@@ -105,6 +101,34 @@ class ScaleFreeShot:
         ki = np.concatenate([ki, exact[0]])
         t = np.concatenate([t, s[exact[1]]])
         return ki, t
+
+    def _ratio_on_breaks(self):
+        """(the step nodes and the folds, w/r at each): w/r is monotone between two of them."""
+        if not hasattr(self, "_breaks"):
+            s = np.union1d(self.s, self.folds)
+            y = self.sol(s)
+            self._breaks = (s, y[1] / y[0])
+        return self._breaks
+
+    def first_crossing(self, k):
+        """The arc length of the crossing w = k r before the first fold, or None: the first of
+        :meth:`crossings` below the first fold, to the bit.  w/r is monotone up to that fold, so the
+        crossing is one bisection of its nodes away (a stable band's solve needs no other)."""
+        if not hasattr(self, "_before_fold"):
+            s, ratio = self._ratio_on_breaks()
+            end = int(np.searchsorted(s, self.folds[0])) + 1 if self.folds.size else s.size
+            sign = 1.0 if ratio[end - 1] >= ratio[0] else -1.0
+            self._before_fold = (s[:end].tolist(), ratio[:end].tolist(), (sign * ratio[:end]).tolist(), sign)
+        s, ratio, ascending, sign = self._before_fold
+        i = bisect.bisect_left(ascending, sign * k)
+        if i < len(s) and ratio[i] == k:
+            found = s[i]
+        elif 0 < i < len(s):
+            found = self._refine(k, s[i - 1], s[i], ratio[i - 1] - k, ratio[i] - k)
+        else:
+            return None
+        first_fold = self.folds[0] if self.folds.size else math.inf
+        return found if found < first_fold else None
 
     def _refine(self, k, a, b, ga, gb):
         """Root of w/r - k on [a, b] (one sign change, ga and gb its values at the ends): Newton from
