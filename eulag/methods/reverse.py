@@ -95,8 +95,9 @@ class ReverseShooting:
         if found is not None:
             param, D, _, _, steps = found
             stats = SolverStats(self.name + " (graph)", finder.shots, finder.nfev, time.perf_counter() - t0)
-            if steps is not None:     # read from the last shot's steps (a few array operations)
-                curve = graph_curve(cell, kind, steps[1], steps[0])
+            if steps is not None:     # read from the last shot's steps when drawn (a few array operations:
+                # the other kind's band, which the solve does not return, is never drawn)
+                curve = _LazyCurve(lambda: graph_curve(cell, kind, steps[1], steps[0]))
             else:                     # the numpy path's graph shots keep no steps: shot again when drawn
                 curve = _LazyCurve(lambda: FreeEndShot(cell, kind, param, max(rtol, self.loaded_rtol)).band(stats)._curve)
             R_c, h_top = (param, cell.H) if kind == "open" else (0.0, param)

@@ -726,9 +726,13 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
             got = quick(p[i])
             if got is not None:
                 F[i], slope[i] = got
-        for i in range(p.size - 1):
-            if not (ok[i] and ok[i + 1]):
-                continue
+        # the intervals that can hold a root: a zero, a sign change, or F' turning towards zero
+        # (what _may_turn_through_zero asks first), every other one skipped at once
+        with np.errstate(invalid="ignore"):
+            sign = np.sign(F[:-1])
+            turning = (sign * slope[:-1] < 0) & (sign * slope[1:] > 0) & (F[:-1] * F[1:] > 0)
+            maybe = ok[:-1] & ok[1:] & ((F[:-1] == 0.0) | (F[:-1] * F[1:] < 0) | turning)
+        for i in np.nonzero(maybe)[0].tolist():
             if F[i] == 0.0:
                 roots.append(p[i])
             elif F[i] * F[i + 1] < 0:
