@@ -165,3 +165,21 @@ def test_the_fits_followed_sensitivities_are_its_searched_differences(name):
     searched = fitting.sensitivities(lambda t: model.radii(t)[0], theta, scales, box)
     assert np.all(np.abs(searched) > 0)                                 # every row moves with every parameter
     assert np.max(np.abs(followed - searched) / np.abs(searched)) < 1e-6
+
+
+def test_a_fit_with_followed_sensitivities_is_the_fit_with_searched_ones(monkeypatch):
+    """The values agree to 1e-7 relative and the errors to 1e-4 with the same fit whose
+    sensitivities search every cell (the code before the bands were followed)."""
+    rows = []
+    for i, H in enumerate((0.38, 0.51, 0.64)):
+        band = eulag.solve(H, layers=((0.22, 0.7),))
+        for j, f in enumerate((0.25, 0.55, 0.8)):
+            rows.append((H, f * H, float(band.radius(f * H)) + 0.002 * math.sin(3 * i + j), 0.002))
+    fitted = eulag.fit(rows, ["layer_mu_1"], layers=((0.22, 1.0),))
+    assert fitted.followed_evaluations > 0 and fitted.as_dict()["followed_evaluations"] == fitted.followed_evaluations
+    monkeypatch.setattr(fitting._Model, "near", lambda self, theta: (lambda t: self.radii(t)[0]))
+    searched = eulag.fit(rows, ["layer_mu_1"], layers=((0.22, 1.0),))
+    assert searched.followed_evaluations == 0
+    value, ref = fitted.params["layer_mu_1"], searched.params["layer_mu_1"]
+    assert abs(value - ref) < 1e-7 * abs(ref) and abs(value - 0.7) < 0.05
+    assert abs(fitted.errors["layer_mu_1"] - searched.errors["layer_mu_1"]) < 1e-4 * searched.errors["layer_mu_1"]

@@ -152,7 +152,8 @@ def run(quick=False, log=print, examples=None):
         log(f"fit of {name}")
         t_fit, fitted = _timed(lambda: eulag.fit(path, free, **cell))
         fit_times[name] = (t_fit, fitted)
-        lines.append(f"  fit {name}: {t_fit:.2f} s ({fitted.evaluations} model evaluations; {free[0]} = "
+        lines.append(f"  fit {name}: {t_fit:.2f} s ({fitted.evaluations} model evaluations, "
+                     f"{fitted.followed_evaluations} followed; {free[0]} = "
                      f"{fitted.params[free[0]]:.10g} +- {fitted.errors[free[0]]:.3g})")
     if not quick:
         log("a two-parameter fit (a layer's friction and height) of 32 rows at 8 filling heights")
@@ -160,7 +161,8 @@ def run(quick=False, log=print, examples=None):
         t_two, fitted = _timed(lambda: eulag.fit(rows, ["layer_mu_1", "layer_height_1"], layers=((0.3, 1.0),)))
         fit_times["two parameters (32 rows, 8 heights)"] = (t_two, fitted)
         lines.append(f"  fit of layer_mu_1 and layer_height_1 to 32 rows at 8 heights: {t_two:.2f} s "
-                     f"({fitted.evaluations} model evaluations; mu_2 = {fitted.params['layer_mu_1']:.6g} +- "
+                     f"({fitted.evaluations} model evaluations, {fitted.followed_evaluations} followed; "
+                     f"mu_2 = {fitted.params['layer_mu_1']:.6g} +- "
                      f"{fitted.errors['layer_mu_1']:.2g}, h_1 = {fitted.params['layer_height_1']:.6g} +- "
                      f"{fitted.errors['layer_height_1']:.2g}; truth 0.6 and 0.25)")
     verdict = lambda ok: "met" if ok else "NOT met"

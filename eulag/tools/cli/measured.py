@@ -237,7 +237,8 @@ def run_fit(args):
         print()
     else:
         print(f"fit of {', '.join(free)} to {_count(table.rows, 'row')} against the {args.branch} band "
-              f"({result.evaluations} model evaluations, {result.seconds:.1f} s; lengths in the unit of --Rs)")
+              f"({result.evaluations} model evaluations, {result.followed_evaluations} of them the sensitivities' "
+              f"following the bands, {result.seconds:.1f} s; lengths in the unit of --Rs)")
         for name, value in result.params.items():
             lo, hi = result.profiles[name]["interval"]
             side = result.at_bound.get(name)
