@@ -63,17 +63,13 @@ class StepsTable:
 
 
 def _merged(members):
-    """One StepsTable over [0, 1] for consecutive pieces given as polynomials on their intervals,
-    ``members`` [(t_a, t_b, piece)] in their own share (t_a, t_b) of [0, 1]."""
+    """One StepsTable over [0, 1] for consecutive StepsTables, ``members`` [(t_a, t_b, piece)] in
+    their own share (t_a, t_b) of [0, 1]."""
     if len(members) == 1 and isinstance(members[0][2], StepsTable) and members[0][:2] == (0.0, 1.0):
         return members[0][2]
-    left, dt, coefficients = [], [], []
-    for t_a, t_b, f in members:
-        piece_left, piece_dt, c_r, c_h = f.intervals
-        left.append(t_a + (t_b - t_a) * piece_left)
-        dt.append((t_b - t_a) * piece_dt)
-        coefficients.append(np.stack([c_r.T, c_h.T]))
-    return StepsTable(np.concatenate(left), np.concatenate(dt), np.concatenate(coefficients, axis=2))
+    return StepsTable(np.concatenate([t_a + (t_b - t_a) * f.left for t_a, t_b, f in members]),
+                      np.concatenate([(t_b - t_a) * f.dt for t_a, t_b, f in members]),
+                      np.concatenate([f.coefficients for _, _, f in members], axis=2))
 
 
 _WHOLE = np.array([0.0, 1.0])
@@ -98,7 +94,7 @@ class PiecewiseCurve:
 
     def _layout(self):
         pieces = self.pieces
-        if len(pieces) == 1 and (isinstance(pieces[0][1], StepsTable) or not hasattr(pieces[0][1], "intervals")):
+        if len(pieces) == 1:
             self._edges, self._starts = _WHOLE, _WHOLE[:1]
             self._units = [(0.0, 1.0, pieces[0][1])]
             return
@@ -107,7 +103,7 @@ class PiecewiseCurve:
         # what is evaluated: [(t_a, t_b, f)], runs of step pieces merged into one table
         units, run = [], []
         for i, (_, f) in enumerate(pieces):
-            if getattr(f, "intervals", None) is not None:
+            if isinstance(f, StepsTable):
                 run.append((edges[i], edges[i + 1], f))
                 continue
             if run:
@@ -133,8 +129,8 @@ class PiecewiseCurve:
         h = np.empty_like(flat)
         if flat.ndim == 1 and flat.size > 1 and flat[0] <= flat[-1] and np.all(flat[1:] >= flat[:-1]):
             # t in order (a band's samples): each unit takes a slice, found by one lookup
-            cut = np.searchsorted(flat, self._starts[1:], side="left")
-            for (a, b, f), lo, hi in zip(self._units, np.concatenate([[0], cut]), np.concatenate([cut, [flat.size]])):
+            cut = [0] + np.searchsorted(flat, self._starts[1:], side="left").tolist() + [flat.size]
+            for (a, b, f), lo, hi in zip(self._units, cut, cut[1:]):
                 if hi > lo:
                     r[lo:hi], h[lo:hi] = f((flat[lo:hi] - a) / (b - a))
             return r.reshape(t.shape), h.reshape(t.shape)
