@@ -196,11 +196,12 @@ class _Scan:
             name, k = key if isinstance(key, tuple) else (key, -1)
             if name in self.kinds:
                 starts, direct = self.free_end_starts(name, params)
+                above = {c[0]: c[3] for c in reversed(self.corners)}     # an interface's w: mu above it
                 for p, y0, on in starts:
                     columns.append(y0)
                     owners.append((name, p))
                     # on an interface the shot starts in the layer above it
-                    mus.append(next(c[3] for c in self.corners if c[0] == y0[1]) if on else cell.mu(top - y0[1]))
+                    mus.append(above[y0[1]] if on else cell.mu(top - y0[1]))
                     flags.append(on)
                 for shot in direct:
                     self.shots += 1
@@ -298,10 +299,10 @@ def family_starts(cell, kind, params, corners):
             yy = shot.states_on_steps(i, t)
             t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
         yy = shot.states_on_steps(i, t)
-        for j, n in enumerate(idx):
-            L = lam[n]
-            starts.append((float(params[n]), [L * yy[0, j], w_first[n], yy[2, j], L**4 * yy[3, j],
-                                              sign * yy[0, j], sign * target[n], 0.0], True))
+        L = lam[idx]
+        rows = np.stack([L * yy[0], w_first[idx], yy[2], L**4 * yy[3], sign * yy[0], sign * target[idx],
+                         np.zeros(idx.size)], axis=1).tolist()
+        starts += [(p, row, True) for p, row in zip(params[idx].tolist(), rows)]
     for n in np.nonzero(use & on_series)[0]:               # open bands reaching the interface on the series
         L = lam[n]
         st = regular_start("open", target[n])
