@@ -100,7 +100,7 @@ from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish
 from eulag.shots import batch, quickshot, refraction
 from eulag.shots.common import cell_kinds
-from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, regular_start, start_states
+from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, start_states
 from eulag.shots.root_finding import _param_grid
 from eulag.shots.scale_free import scale_free_shot
 
@@ -303,10 +303,15 @@ def family_starts(cell, kind, params, corners):
         rows = np.stack([L * yy[0], w_first[idx], yy[2], L**4 * yy[3], sign * yy[0], sign * target[idx],
                          np.zeros(idx.size)], axis=1).tolist()
         starts += [(p, row, True) for p, row in zip(params[idx].tolist(), rows)]
-    for n in np.nonzero(use & on_series)[0]:               # open bands reaching the interface on the series
-        L = lam[n]
-        st = regular_start("open", target[n])
-        starts.append((float(params[n]), [L * st[0], w_first[n], st[2], L**4 * st[3], st[0], target[n], 0.0], True))
+    idx = np.nonzero(use & on_series)[0]                   # open bands reaching the interface on the series
+    if idx.size:                                           # (regular_start's state, for all of them at once)
+        x = target[idx]
+        delta, slope, diss = _rhs.open_series(x)
+        L = lam[idx]
+        phi = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
+        rows = np.stack([L * (1.0 + delta), w_first[idx], phi, L**4 * diss, 1.0 + delta, x,
+                         np.zeros(idx.size)], axis=1).tolist()
+        starts += [(p, row, True) for p, row in zip(params[idx].tolist(), rows)]
     return starts, rest
 
 

@@ -187,10 +187,12 @@ class ScaleFreeShot:
         t_old, h, F, y_old = self._stacked
         seg = np.asarray(i) - 1
         x = ((np.asarray(t) - t_old[seg]) / h[seg])[:, None]
+        x_back = 1 - x
+        stages = F[seg]                                          # one gather; the stages are its views
         y = np.zeros((x.shape[0], y_old.shape[1]))
         for n, q in enumerate(reversed(range(F.shape[1]))):     # as Dop853DenseOutput, vectorised over steps
-            y += F[seg, q]
-            y *= x if n % 2 == 0 else 1 - x
+            y += stages[:, q]
+            y *= x if n % 2 == 0 else x_back
         return (y + y_old[seg]).T
 
     def table(self):
