@@ -26,6 +26,7 @@ CELLS = {
     "three layers under a load": dict(H=0.61, surcharge=0.17, layers=((0.13, 0.7), (0.29, 1.9), (0.41, 0.8))),
     "Couette, a wall band": dict(H=0.8, inner_radius=65 / 85, wall_friction=0.6),
     "Couette with a layer": dict(H=0.5, layers=((0.25, 1.5),), inner_radius=0.5, wall_friction=0.7),
+    "Couette, a constrained wall band least": dict(H=0.5, layers=((0.2, 2.0),), inner_radius=0.7, wall_friction=0.9),
     "Janssen's pressure with a layer": dict(H=0.6, janssen_length=0.8, layers=((0.2, 1.3),)),
 }
 
@@ -43,11 +44,11 @@ def nudged(args, eps):
     return out
 
 
-def least_of_each_kind(bands):
-    """{kind: the least band a minimum may return}."""
+def least_of_each_kind(bands, indices=(0, None)):
+    """{kind: the least band a minimum may return} (``indices``: of those Morse indices)."""
     out = {}
     for b in bands:
-        if b.morse_index in (0, None):
+        if b.morse_index in indices:
             out.setdefault(b.kind, b)
     return out
 
@@ -62,16 +63,19 @@ def test_a_followed_band_is_the_band_a_search_finds(scene, eps):
     assert followed.stats.method.endswith("(followed)")
     # every shot counted, and a small share of a search's
     assert 0 < followed.stats.shots <= searched.stats.shots / 8 or (followed.stats.shots == 0 and not base.search.least)
-    got, want = least_of_each_kind(followed.bands), least_of_each_kind(searched.bands)
-    assert set(got) == set(want) == set(base.search.least)
-    for kind, band in got.items():
-        ref = want[kind]
-        assert (len(band.segments), len(band.crossings)) == (len(ref.segments), len(ref.crossings))
-        assert abs(band.R_c - ref.R_c) < 1e-10 and abs(band.h_top - ref.h_top) < 1e-10
-        assert abs(band.dissipation - ref.dissipation) < 1e-10 * ref.dissipation
-        # and its profile: the radius at heights inside it
-        h = np.linspace(0.05, 0.95, 7) * (band.H if kind == "open" else band.h_top)
-        assert np.max(np.abs(band.radius(h) - ref.radius(h))) < 1e-9
+    assert {kind for kind, _ in base.search.least} == set(least_of_each_kind(searched.bands))
+    # each kind's least band a minimum may return, and its least stable one (a stable branch's)
+    for indices in ((0, None), (0,)):
+        got, want = least_of_each_kind(followed.bands, indices), least_of_each_kind(searched.bands, indices)
+        assert set(got) == set(want)
+        for kind, band in got.items():
+            ref = want[kind]
+            assert (len(band.segments), len(band.crossings)) == (len(ref.segments), len(ref.crossings))
+            assert abs(band.R_c - ref.R_c) < 1e-10 and abs(band.h_top - ref.h_top) < 1e-10
+            assert abs(band.dissipation - ref.dissipation) < 1e-10 * ref.dissipation
+            # and its profile: the radius at heights inside it
+            h = np.linspace(0.05, 0.95, 7) * (band.H if kind == "open" else band.h_top)
+            assert np.max(np.abs(band.radius(h) - ref.radius(h))) < 1e-9
 
 
 def test_solve_through_a_follower_gives_the_searched_band():
@@ -103,7 +107,7 @@ def test_past_a_fold_the_band_is_not_followed_and_the_cell_is_searched():
     layers = ((0.3, 0.95),)
     fold = _open_fold(layers)
     base = reverse._candidates(Cell(fold - 2e-4, layers=layers), RTOL)
-    assert "open" in base.search.least
+    assert ("open", "least") in base.search.least
     past = Cell(fold + 1e-4, layers=layers)
     got, spent = candidates.followed_candidates(past, RTOL, base.search)
     assert got is None and spent[0] > 0                   # tried, and its shots counted

@@ -473,7 +473,8 @@ class SearchRecord:
     families: dict
     found: dict
     breaks: tuple = ()         # the interface heights, where its cupolas' and contacts' F has a kink
-    #: {kind: origin} of each kind's least band a minimum may return (index 0, or constrained): the
+    #: {(kind, 'least' or 'stable'): origin} of each kind's least band a minimum may return (index 0,
+    #: or constrained) and of its least stable one (index 0: what a stable branch is): the
     #: ((family key, root), ...) of its pieces, bottom first (:func:`followed_candidates`)
     least: dict = dataclasses.field(default_factory=dict)
 
@@ -642,8 +643,8 @@ def _followed_root(quick, r0, fam):
 
 
 def followed_candidates(cell, rtol, record, kinds=None):
-    """Each kind's least band of a nearby cell's search ``record`` (a SearchRecord, :func:`is_near`)
-    followed into ``cell``: every root of its pieces polished by Newton from the nearby one in
+    """Each kind's least band and least stable band of a nearby cell's search ``record`` (a
+    SearchRecord, :func:`is_near`) followed into ``cell``: every root of its pieces polished by Newton from the nearby one in
     this cell (:func:`_followed_root`), and the band made of them as the search makes it.  The
     derivative of a band along its branch, at no search's cost (a fit's sensitivities): no scan,
     so a band born between the two cells is not seen (nor one where the nearby cell had none).
@@ -660,7 +661,8 @@ def followed_candidates(cell, rtol, record, kinds=None):
     if not (record is not None and is_near(record, cell, kinds) and set(_families(scan, kinds)) == set(record.families)):
         return None, spent
     moved = {}                                          # (key, the nearby root): this cell's root
-    for origin in record.least.values():
+    origins = list(dict.fromkeys(record.least.values()))     # each band once
+    for origin in origins:
         for key, r0 in origin:
             if (key, r0) not in moved:
                 root = _followed_root(_quick(cell, key, scan, rtol, count), r0, record.families[key])
@@ -673,7 +675,7 @@ def followed_candidates(cell, rtol, record, kinds=None):
     stats = lambda: SolverStats("reverse (followed)", spent[0], spent[1], time.perf_counter() - t0)
     made = {origin: band for band, origin in _made_bands(cell, scan, kinds, found, rtol, count, stats)}
     bands = []
-    for origin in record.least.values():
+    for origin in origins:
         band = made.get(tuple((key, moved[key, r0]) for key, r0 in origin))
         if band is None:                                # its pieces no longer make it
             return None, spent
@@ -760,11 +762,14 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
                                 scan.nfev + accurate[1], time.perf_counter() - t0)
     made = _made_bands(cell, scan, kinds, found, rtol, count, stats)
     made.sort(key=lambda m: m[0].dissipation)
-    # each kind's least band that a minimum may return (constrained minimisers have no index)
+    # each kind's least band that a minimum may return (constrained minimisers have no index), and
+    # its least stable one
     least = {}
     for band, origin in made:
         if band.morse_index in (0, None):
-            least.setdefault(band.kind, origin)
+            least.setdefault((band.kind, "least"), origin)
+        if band.morse_index == 0:
+            least.setdefault((band.kind, "stable"), origin)
     record = SearchRecord(cell, kinds, families, found, tuple(sorted(c[1] for c in scan.corners)), least)
     out = tuple(band for band, _ in made)
     if not out:
