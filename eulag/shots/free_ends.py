@@ -271,7 +271,8 @@ def start_states(cell, kind, params):
     """The start states ``FreeEndShot(cell, kind, p, integrate=False).y0`` of a scan's free ends,
     without a shot object each, where the end needs no case of its own: a loaded surface's regular
     open end, a wall band's contact inside the cell's height, and a cupola whose series hands over
-    at :data:`SERIES_HANDOVER` above any interface and above the floor.  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
+    above the floor (at :data:`SERIES_HANDOVER`, or shortened to end above the first interface
+    below its apex).  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
         return [(float(p), surface_start(float(p), h0)) for p in params]
@@ -287,9 +288,12 @@ def start_states(cell, kind, params):
         p = float(p)
         u0 = top - p
         below = next((w for w in heads if w > u0), None)
-        if not (u0 >= h0 and u0 > 0 and p > 0) or (below is not None and u0 * st[1] >= below) or (
-                below is None and u0 * st[1] >= top):
-            out.append((p, None))            # the junction, astray, a shortened series, all series
+        if not (u0 >= h0 and u0 > 0 and p > 0) or (below is None and u0 * st[1] >= top):
+            out.append((p, None))            # the junction, astray, all series
+        elif below is not None and u0 * st[1] >= below:
+            # the series ends above the first interface below the apex, as FreeEndShot ends it
+            x0 = _series_reaching(0.5 * (below / u0 - 1.0), SERIES_HANDOVER["closed"])
+            out.append((p, apex_start(u0, regular_start("closed", x0))))
         else:
             out.append((p, apex_start(u0, st)))
     return out
