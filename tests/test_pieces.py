@@ -187,7 +187,19 @@ def test_the_scans_start_states_are_the_free_end_shots(cell):
                 ref = free_ends.FreeEndShot(cell, kind, p, 1e-6, dense=False, integrate=False).y0
                 assert ref is not None and list(y0) == list(ref), (kind, p)
                 set_here += 1
-        assert set_here > len(params) / 2 or (kind == "open" and cell.surcharge == 0)
+        assert set_here > len(params) / 2 or (kind == "open" and cell.surcharge == 0 and not cell.is_hydrostatic)
+    # and a cupola that is all series to the floor is FreeEndShot's answer, bit for bit, wherever it is one
+    answered = 0
+    for p in tops:
+        ref = free_ends.FreeEndShot(cell, "closed", float(p), 1e-6, dense=False, integrate=False)
+        got = free_ends.cupola_on_series(cell, float(p))
+        all_series = ref.y0 is None and getattr(ref, "ended", None) == "foot"
+        if got is not None:
+            assert all_series and got == (ref.residual, ref.slope), p
+            answered += 1
+        elif all_series:                                # only the junction with the load is left to it
+            assert abs(top - p - cell.surcharge) <= 1e-11 * top, p
+    assert answered > 0 or cell.has_wall
 
 
 def _bands(cell):

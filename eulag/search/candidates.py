@@ -87,6 +87,7 @@ the slip it replaces.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import time
@@ -100,10 +101,12 @@ from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish
 from eulag.shots import batch, quickshot, refraction
 from eulag.shots.common import cell_kinds
-from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, start_states
+from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series, start_states
 from eulag.shots.root_finding import _param_grid
 from eulag.shots.scale_free import scale_free_shot
 
+#: A scan point answered without a shot (a cupola all series to the floor), as a FreeEndShot reads.
+_SeriesEnd = collections.namedtuple("_SeriesEnd", "param ended residual slope")
 #: The scan's tolerance: it needs signs and slopes (the roots are polished at the solve's rtol).
 SCAN_RTOL = 1e-6
 #: Rounds of points towards each edge of a landed range, and points in each round.
@@ -179,6 +182,10 @@ class _Scan:
             rest = params
         for p, y0 in start_states(self.cell, kind, rest):
             if y0 is None:
+                on_series = cupola_on_series(self.cell, p) if kind == "closed" else None
+                if on_series is not None:              # a cupola all series to the floor: answered here
+                    direct.append(_SeriesEnd(p, "foot", *on_series))
+                    continue
                 shot = FreeEndShot(self.cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
                 y0 = shot.y0
                 if y0 is None:
@@ -885,10 +892,13 @@ def _quick(cell, key, scan, rtol, count):
     top = cell.H + cell.surcharge
 
     def free_end(kind, p, stop_at=None):
-        shot = FreeEndShot(cell, kind, float(p), rtol, dense=False, integrate=False)
-        if shot.y0 is None:
-            return shot
-        return quickshot.land(cell, shot.y0, rtol, cell.mu(top - shot.y0[1]), stop_at=stop_at)
+        y0 = start_states(cell, kind, [p])[0][1]          # FreeEndShot's start, without the object
+        if y0 is None:                                     # the cases of its own: FreeEndShot decides
+            shot = FreeEndShot(cell, kind, float(p), rtol, dense=False, integrate=False)
+            if shot.y0 is None:
+                return shot
+            y0 = shot.y0
+        return quickshot.land(cell, y0, rtol, cell.mu(top - y0[1]), stop_at=stop_at)
 
     def quick(p):
         if name in scan.kinds:

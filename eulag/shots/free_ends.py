@@ -270,12 +270,24 @@ def apex_start(u0, st):
 def start_states(cell, kind, params):
     """The start states ``FreeEndShot(cell, kind, p, integrate=False).y0`` of a scan's free ends,
     without a shot object each, where the end needs no case of its own: a loaded surface's regular
-    open end, a wall band's contact inside the cell's height, and a cupola whose series hands over
+    open end, an unloaded one on the regular series, a wall band's contact inside the cell's height, and a cupola whose series hands over
     above the floor (at :data:`SERIES_HANDOVER`, or shortened to end above the first interface
     below its apex).  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
         return [(float(p), surface_start(float(p), h0)) for p in params]
+    if kind == "open" and cell.is_hydrostatic:     # the regular series, handed over above the first interface
+        heads = [iface[0] for iface in refraction.interfaces(cell)]
+        out = []
+        for p in params:
+            p = float(p)
+            x0 = min(SERIES_HANDOVER["open"], 0.5 * heads[0] / p) if heads else SERIES_HANDOVER["open"]
+            if x0 * p >= top:                      # all series: FreeEndShot answers it
+                out.append((p, None))
+                continue
+            st = regular_start("open", x0)
+            out.append((p, [p * st[0], p * st[1], st[2], p**4 * st[3], st[0], st[1], 0.0]))
+        return out
     if kind == "wall":                     # FreeEndShot's contact on the cylinder at the junction angle
         return [(float(p), [cell.inner_radius, top - float(p), -math.asin(contact_cos(cell, float(p))), 0.0, 0.0,
                             -1.0, 0.0] if 0.0 < p < cell.H else None) for p in params]
@@ -297,6 +309,25 @@ def start_states(cell, kind, params):
         else:
             out.append((p, apex_start(u0, st)))
     return out
+
+
+def cupola_on_series(cell, h_top):
+    """(residual, slope) of ``FreeEndShot(cell, 'closed', h_top)`` where the whole cupola is series
+    down to the floor (its apex below every interface, within the series' reach of the floor), at
+    once and without the object; None where it is not (or the cell's pressure is not hydrostatic)."""
+    h0, top = cell.surcharge, cell.H + cell.surcharge
+    u0 = top - h_top
+    if not cell.is_hydrostatic or not (u0 >= h0 and u0 > 0 and h_top > 0):
+        return None
+    if any(iface[0] > u0 for iface in refraction.interfaces(cell)):
+        return None
+    x0 = SERIES_HANDOVER["closed"]
+    if not u0 * regular_start("closed", x0)[1] >= top:
+        return None
+    # as FreeEndShot._series_only: the floor is where (u - u_0)/u_0 = h_top/u_0
+    x = _series_reaching(h_top / u0, x0)
+    delta, slope, _ = _rhs.closed_series(x)
+    return u0 * x - 1.0, (-(x - (1.0 + delta) / slope) if slope else math.nan)
 
 
 def contact_cos(cell, h_w):
