@@ -89,6 +89,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import functools
 import math
 import time
 from typing import Optional
@@ -117,9 +118,16 @@ CERTIFY_ROUNDS = 3
 
 def _grid_ends(lo, hi, n=44):
     """Clustered (logistically) to both ends of (lo, hi), with as many more evenly spaced."""
+    return lo + (hi - lo) * _grid_fractions(n)
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_fractions(n):
+    """The fractions of :func:`_grid_ends` (read-only, shared)."""
     z = np.linspace(-12.0, 12.0, n // 2)
     frac = np.union1d(1.0 / (1.0 + np.exp(-z)), np.linspace(0.0, 1.0, n - n // 2 + 2)[1:-1])
-    return lo + (hi - lo) * frac
+    frac.flags.writeable = False
+    return frac
 
 
 @dataclasses.dataclass
@@ -322,6 +330,11 @@ def family_starts(cell, kind, params, corners):
     return starts, rest
 
 
+#: Where on an interval (as fractions of it) the slope bound is read.
+_FRACTIONS = np.linspace(0.0, 1.0, 17)[:, None]
+_FRACTIONS.flags.writeable = False
+
+
 def _uncertain(fam, breaks=(), floor=None):
     """Midpoints of the intervals between landed neighbours without a sign change that the slope
     bound cannot clear (see the module's docstring), and of those where F' is not finite.
@@ -347,7 +360,7 @@ def _uncertain(fam, breaks=(), floor=None):
         for b in breaks:                                  # F has a kink there: no slope bound across it
             same &= ~((p[:-1] < b) & (p[1:] > b))
         sign = np.sign(F[:-1])
-        x = np.linspace(0.0, 1.0, 17)[:, None] * width
+        x = _FRACTIONS * width
         lower_a = sign * F[:-1] + sign * d[:-1] * x - 0.5 * K * x * x
         lower_b = sign * F[1:] - sign * d[1:] * (width - x) - 0.5 * K * (width - x) ** 2
         bound = np.min(np.maximum(lower_a, lower_b), axis=0)

@@ -255,6 +255,11 @@ class FreeEndShot:
         return dataclasses.replace(band, crossings=self.crossings) if self.crossings else band
 
 
+#: The scale-free cupola's state where its series hands over (read-only: shared by every scan).
+_CUPOLA_HANDOVER = regular_start("closed", SERIES_HANDOVER["closed"])
+_CUPOLA_HANDOVER.flags.writeable = False
+
+
 def surface_start(R_c, h0):
     """The regular open end on a loaded surface: (R_c, w = h0), vertical (r' = 0, phi = -pi/2), D = 0,
     with the family's Jacobi field d/dR_c = (1, 0, 0) and its normal part 0."""
@@ -293,7 +298,7 @@ def start_states(cell, kind, params):
                             -1.0, 0.0] if 0.0 < p < cell.H else None) for p in params]
     if kind != "closed" or not cell.is_hydrostatic:   # Janssen's apex is no dilation: FreeEndShot's series
         return [(float(p), None) for p in params]
-    st = regular_start("closed", SERIES_HANDOVER["closed"])
+    st = _CUPOLA_HANDOVER
     heads = [iface[0] for iface in refraction.interfaces(cell)]
     out = []
     for p in params:
@@ -322,7 +327,7 @@ def cupola_on_series(cell, h_top):
     if any(iface[0] > u0 for iface in refraction.interfaces(cell)):
         return None
     x0 = SERIES_HANDOVER["closed"]
-    if not u0 * regular_start("closed", x0)[1] >= top:
+    if not u0 * _CUPOLA_HANDOVER[1] >= top:
         return None
     # as FreeEndShot._series_only: the floor is where (u - u_0)/u_0 = h_top/u_0
     x = _series_reaching(h_top / u0, x0)

@@ -9,6 +9,7 @@ brackets near the edges and where the samples say a close pair of roots may hide
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -17,11 +18,19 @@ import numpy as np
 def _param_grid(kind, cell, n, uniform=0):
     """Scan values of the free-end parameter, clustered (logistically) towards both ends of its
     range, with ``uniform`` more evenly spaced over the middle."""
+    frac = _fractions(n, uniform)
+    return frac if kind == "open" else cell.H * frac       # R_c in (0, 1); h_top in (0, H)
+
+
+@functools.lru_cache(maxsize=16)
+def _fractions(n, uniform):
+    """The fractions of :func:`_param_grid`'s range (read-only, shared)."""
     z = np.linspace(-18.0, 18.0, n)
     frac = 1.0 / (1.0 + np.exp(-z))
     if uniform:
         frac = np.union1d(frac, np.linspace(0.0, 1.0, uniform + 2)[1:-1])
-    return frac if kind == "open" else cell.H * frac       # R_c in (0, 1); h_top in (0, H)
+    frac.flags.writeable = False
+    return frac
 
 
 def bracketed_roots(shoot, grid, landed="foot", edges=0):
