@@ -14,47 +14,18 @@ from eulag.data.predict import CellSpec
 from eulag.methods import reverse
 from eulag.model import Cell
 from eulag.search import candidates
+from eulag.tools import following_bench
 
 RTOL = 1e-12
 
-#: Cells of every scene that follows (none of them symmetric in what moves), least bands open,
-#: cupolas, lids and wall bands among them.
-CELLS = {
-    "two layers, refracted open": dict(H=0.5, layers=((0.25, 0.6),)),
-    "two layers, a lid and an open band": dict(H=0.43, layers=((0.17, 2.3),)),
-    "two layers, a cupola": dict(H=0.9, layers=((0.45, 0.5),)),
-    "three layers under a load": dict(H=0.61, surcharge=0.17, layers=((0.13, 0.7), (0.29, 1.9), (0.41, 0.8))),
-    "Couette, a wall band": dict(H=0.8, inner_radius=65 / 85, wall_friction=0.6),
-    "Couette with a layer": dict(H=0.5, layers=((0.25, 1.5),), inner_radius=0.5, wall_friction=0.7),
-    "Couette, a constrained wall band least": dict(H=0.5, layers=((0.2, 2.0),), inner_radius=0.7, wall_friction=0.9),
-    "Janssen's pressure with a layer": dict(H=0.6, janssen_length=0.8, layers=((0.2, 1.3),)),
-}
-
-
-def nudged(args, eps):
-    """The cell ``args`` with every parameter moved by about ``eps`` of its scale, each differently."""
-    out = dict(args, H=args["H"] * (1 + eps))
-    out["layers"] = tuple((h + 0.5 * eps * args["H"], mu * (1 - 0.7 * eps)) for h, mu in args.get("layers", ()))
-    if "wall_friction" in args:
-        out["wall_friction"] = args["wall_friction"] * (1 + 0.6 * eps)
-    if "surcharge" in args:
-        out["surcharge"] = args["surcharge"] * (1 - 0.4 * eps)
-    if "janssen_length" in args:
-        out["janssen_length"] = args["janssen_length"] * (1 + 0.9 * eps)
-    return out
-
-
-def least_of_each_kind(bands, indices=(0, None)):
-    """{kind: the least band a minimum may return} (``indices``: of those Morse indices)."""
-    out = {}
-    for b in bands:
-        if b.morse_index in indices:
-            out.setdefault(b.kind, b)
-    return out
+#: The benchmark's cells, and a Couette cell whose least wall band is constrained (no index).
+CELLS = dict(following_bench.CELLS, **{
+    "Couette, a constrained wall band least": dict(H=0.5, layers=((0.2, 2.0),), inner_radius=0.7, wall_friction=0.9)})
+nudged, least_of_each_kind = following_bench.nudged, following_bench.least_of_each_kind
 
 
 @pytest.mark.parametrize("scene", CELLS)
-@pytest.mark.parametrize("eps", [1e-3, -5e-4])           # a fit's sensitivity steps, h and h/2
+@pytest.mark.parametrize("eps", following_bench.STEPS)      # a fit's sensitivity steps, h and -h/2
 def test_a_followed_band_is_the_band_a_search_finds(scene, eps):
     base = reverse._candidates(Cell(**CELLS[scene]), RTOL)
     cell = Cell(**nudged(CELLS[scene], eps))
@@ -187,3 +158,13 @@ def test_a_fit_with_followed_sensitivities_is_the_fit_with_searched_ones(monkeyp
     value, ref = fitted.params["layer_mu_1"], searched.params["layer_mu_1"]
     assert abs(value - ref) < 1e-7 * abs(ref) and abs(value - 0.7) < 0.05
     assert abs(fitted.errors["layer_mu_1"] - searched.errors["layer_mu_1"]) < 1e-4 * searched.errors["layer_mu_1"]
+
+
+def test_the_following_benchmarks_rows_say_what_was_measured():
+    found = following_bench.rows(repeats=1)
+    assert [r[0] for r in found] == [f"{label} ({eps:+g})" for label in following_bench.CELLS
+                                     for eps in following_bench.STEPS]
+    for label, t_search, t_follow, n_search, n_follow, diff in found:
+        assert t_search > 0 and t_follow > 0, label
+        assert 0 < n_follow < n_search / 8, label           # every shot counted, few of a search's
+        assert diff < 1e-10, label

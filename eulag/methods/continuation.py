@@ -29,14 +29,19 @@ class Continuation:
         search ``search(cell, rtol, warm=record)``, warm where the last cell's record is near."""
         if self._last is not None and self._last[0] == (cell, rtol):
             return self._last[1], True
+        result = self._search(cell, rtol, search)
+        self._last = ((cell, rtol), result)
+        return result, False
+
+    def _search(self, cell, rtol, search):
+        """This run's search of a new cell, counted."""
         result = search(cell, rtol, warm=self.record)
         warmed = result.stats is not None and result.stats.method.endswith("(warm)")
         self.warm += warmed
         self.cold += not warmed
         if result.search is not None:
             self.record = result.search
-        self._last = ((cell, rtol), result)
-        return result, False
+        return result
 
     def __repr__(self):
         return f"Continuation(warm={self.warm}, cold={self.cold})"
@@ -60,15 +65,12 @@ class Following(Continuation):
         self.base = record
         self.followed = 0
 
-    def candidates(self, cell, rtol, search):
-        if self._last is not None and self._last[0] == (cell, rtol):
-            return self._last[1], True
+    def _search(self, cell, rtol, search):
         result = search(cell, rtol, follow=self.base)
         followed = result.stats is not None and result.stats.method.endswith("(followed)")
         self.followed += followed
         self.cold += not followed
-        self._last = ((cell, rtol), result)
-        return result, False
+        return result
 
     def follower(self):
         return Following(self.base)
