@@ -664,8 +664,9 @@ def _followed_root(quick, r0, fam):
 
 def followed_candidates(cell, rtol, record, kinds=None):
     """Each kind's least band and least stable band of a nearby cell's search ``record`` (a
-    SearchRecord, :func:`is_near`) followed into ``cell``: every root of its pieces polished by Newton from the nearby one in
-    this cell (:func:`_followed_root`), and the band made of them as the search makes it.  The
+    SearchRecord, :func:`is_near`) followed into ``cell``: every root of its pieces polished by
+    Newton from the nearby one in this cell (:func:`_followed_root`), and the band made of them as
+    the search makes it.  The
     derivative of a band along its branch, at no search's cost (a fit's sensitivities): no scan,
     so a band born between the two cells is not seen (nor one where the nearby cell had none).
     Returns (the MethodResult, or None where the record is not near or a root is not followed;
@@ -678,7 +679,7 @@ def followed_candidates(cell, rtol, record, kinds=None):
     def count(n):
         spent[0] += 1
         spent[1] += n
-    if not (record is not None and is_near(record, cell, kinds) and set(_families(scan, kinds)) == set(record.families)):
+    if record is None or not is_near(record, cell, kinds) or set(_families(scan, kinds)) != set(record.families):
         return None, spent
     moved = {}                                          # (key, the nearby root): this cell's root
     origins = list(dict.fromkeys(record.least.values()))     # each band once

@@ -275,9 +275,10 @@ def apex_start(u0, st):
 def start_states(cell, kind, params):
     """The start states ``FreeEndShot(cell, kind, p, integrate=False).y0`` of a scan's free ends,
     without a shot object each, where the end needs no case of its own: a loaded surface's regular
-    open end, an unloaded one on the regular series, a wall band's contact inside the cell's height, and a cupola whose series hands over
-    above the floor (at :data:`SERIES_HANDOVER`, or shortened to end above the first interface
-    below its apex).  [(param, y0 or None where FreeEndShot must decide)], in the params' order."""
+    open end, an unloaded one on the regular series, a wall band's contact inside the cell's
+    height, and a cupola whose series hands over above the floor (at :data:`SERIES_HANDOVER`, or
+    shortened to end above the first interface below its apex).  [(param, y0 or None where
+    FreeEndShot must decide)], in the params' order."""
     h0, top = cell.surcharge, cell.H + cell.surcharge
     if kind == "open" and h0 > TINY_LOAD:
         return [(float(p), surface_start(float(p), h0)) for p in params]
