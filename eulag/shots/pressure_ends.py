@@ -21,6 +21,7 @@ leading one (the handover is halved until it is).
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -168,11 +169,18 @@ def open_coefficients(R_c, pressure, n=TERMS):
     (1 - e^(-kappa w))/kappa for ``pressure`` a number kappa, else a law's (its surface_taylor).
     R_c may be complex (the complex step)."""
     if isinstance(pressure, (int, float)):
-        p = janssen_surface_taylor(float(pressure), n)
+        G = _janssen_surface_G(float(pressure), n)
     else:                                             # the law's coefficients: USER_TERMS of them
         n = min(n, USER_TERMS)
-        p = pressure.surface_taylor(n)
-    return _bind()[0](R_c, surface_G(p), n)
+        G = surface_G(pressure.surface_taylor(n))
+    return _bind()[0](R_c, G, n)
+
+
+@functools.lru_cache(maxsize=64)
+def _janssen_surface_G(kappa, n):
+    """G of Janssen's head at the surface: the same for every R_c of a cell (and of a scan), so made
+    once (shared: its readers do not write it)."""
+    return surface_G(janssen_surface_taylor(kappa, n))
 
 
 def apex_coefficients(u0, kappa, h0, n=TERMS):
