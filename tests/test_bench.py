@@ -85,3 +85,11 @@ def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced
         assert ratio > 10 and before > again     # and much faster
     assert any(line.startswith("  band.radius at 100 heights") for line in lines)
     assert any("compare of 10,000 rows" in line for line in lines)
+    # the compiled floor: a row for every scene that runs a kernel, the solve no faster than its kernels
+    start = next(i for i, line in enumerate(lines) if line.startswith("The compiled floor")) + 2
+    floor = lines[start:start + len(reading_bench.FLOOR_SCENES)]
+    assert [line[2:36].strip() for line in floor] == list(reading_bench.FLOOR_SCENES)
+    for line in floor:
+        solve_ms, kernels_ms, calls, ratio = line[36:].split()
+        assert float(kernels_ms) > 0 and int(calls) >= 1
+        assert abs(float(ratio.rstrip("x")) - float(solve_ms) / float(kernels_ms)) < 0.06 and float(ratio.rstrip("x")) >= 1

@@ -19,6 +19,10 @@ import numpy as np
 SCENES = {"plain": (0.5, {}), "two layers (0.25, mu2 = 0.5)": (0.5, dict(layers=((0.25, 0.5),))),
           "loaded (h0 = 0.5)": (0.3, dict(surcharge=0.5)),
           "Couette (R_i = 0.6, mu_w = 0.5)": (0.5, dict(inner_radius=0.6, wall_friction=0.5))}
+#: The scenes whose solve is also timed against its compiled floor (the plain cell runs no kernel).
+FLOOR_SCENES = dict(((name, cell) for name, cell in SCENES.items() if cell[1]), **{
+    "three layers (0.11, 0.23, 0.37)": (0.57, dict(layers=((0.11, 1.6), (0.23, 0.55), (0.37, 1.3)))),
+    "Janssen (lambda = R_s/2)": (0.6, dict(janssen_length=0.5))})
 TARGET_RADIUS_100, TARGET_FIRST_H, TARGET_COMPARE = 0.2e-3, 0.1e-3, 3.0
 TARGET_FITS = {"couette_wall_friction": 0.8, "two_layer_mu2": 1.2, "two parameters (32 rows, 8 heights)": 6.0}
 FITS = {"couette_wall_friction": (["wall_friction"], dict(Rs=85.0, inner_radius=65.0)),
@@ -121,9 +125,8 @@ def run(quick=False, log=print, examples=None):
     lines += ["", "The compiled floor (each scene's fresh solve against the time inside the compiled kernels; least of 5):",
               f"  {'scene':34s} {'solve ms':>9s} {'kernels ms':>11s} {'calls':>6s} {'ratio':>6s}"]
     worst_floor = 0.0
-    for name, (H, kwargs) in SCENES.items():
-        if not kwargs:
-            continue                                   # the plain cell runs no kernel (its scale-free path)
+    for name, (H, kwargs) in FLOOR_SCENES.items():
+        eulag.solve(1.1 * H, **kwargs)                 # its kernels loaded, on another cell
         offset = rng.uniform(0.1, 0.9)
         t_all, t_kernels, calls = compiled_floor(lambda i: eulag.solve(H * (1 + 1e-3 * (offset + i)), **kwargs))
         worst_floor = max(worst_floor, t_all / t_kernels)
