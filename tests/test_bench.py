@@ -91,5 +91,7 @@ def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced
     assert [line[2:36].strip() for line in floor] == list(reading_bench.FLOOR_SCENES)
     for line in floor:
         solve_ms, kernels_ms, calls, ratio = line[36:].split()
-        assert float(kernels_ms) > 0 and int(calls) >= 1
-        assert abs(float(ratio.rstrip("x")) - float(solve_ms) / float(kernels_ms)) < 0.06 and float(ratio.rstrip("x")) >= 1
+        s, k, ratio = float(solve_ms), float(kernels_ms), float(ratio.rstrip("x"))
+        assert k > 0 and int(calls) >= 1 and ratio >= 1
+        # the ratio is the solve's time over its kernels', to the digits printed
+        assert (s - 0.005) / (k + 0.0005) - 0.05 <= ratio <= (s + 0.005) / (k - 0.0005) + 0.05

@@ -715,6 +715,17 @@ def _emit_horner(name, coeffs, xname):
     return f"{name} = {body}"
 
 
+def _emit_horner_in_place(name, coeffs, xname):
+    """Source lines for the same Horner's rule as :func:`_emit_horner`, each step in place (an array
+    is not copied at every step; the same operations in the same order, so the same bits)."""
+    lines = [f"{name} = {coeffs[-1]!r} * {xname}"]
+    for k, c in enumerate(reversed(coeffs[:-1])):
+        lines.append(f"{name} += {c!r}")
+        if k < len(coeffs) - 2:
+            lines.append(f"{name} *= {xname}")
+    return lines
+
+
 def _emit_system(name, args, state, exprs, doc, numpy_arrays=False, into=False):
     """Source lines of a function returning ``exprs`` (common subexpressions shared): plain math, or
     with ``numpy_arrays`` numpy functions on arrays, returning one stacked array, or with ``into``
@@ -851,13 +862,16 @@ def generated_source(terms=SERIES_TERMS):
     u_slope = sp.expand(sp.diff(u_ser, rho).subs(rho, x * u_0))
     cdiss = sp.expand((dc_ser / u_0**4).subs(rho, x * u_0))
 
-    def emit_series(fname, doc, parts):
+    def emit_series(fname, doc, parts, in_place=False):
         out = ["", "", f"def {fname}(x):", f'    """{doc}"""', "    x2 = x * x"]
         for var, expr, shift in parts:
             # expr = x**shift * (even polynomial in x)
             even = sp.expand(expr / x**shift)
             coeffs = _horner_coefficients(even, x)
-            out.append("    " + _emit_horner(var, coeffs, "x2"))
+            if in_place:
+                out += ["    " + line for line in _emit_horner_in_place(var, coeffs, "x2")]
+            else:
+                out.append("    " + _emit_horner(var, coeffs, "x2"))
             if shift:
                 out.append(f"    {var} *= x{'' if shift == 1 else ' ** ' + str(shift)}")
         out.append("    return " + ", ".join(v for v, _, _ in parts))
@@ -873,10 +887,12 @@ def generated_source(terms=SERIES_TERMS):
         "Regular cupola at the axis, x = rho/u_0: ((u - u_0)/u_0, du/drho, D/u_0**4 from the apex).",
         [("delta", u_delta, 2), ("slope", u_slope, 1), ("dissipation", cdiss, 3)],
     )
-    # the shape alone, for reading a band's profile (a third of the work of the full series)
-    lines += emit_series("open_series_shape", "(r - R_c)/R_c of :func:`open_series` alone.", [("delta", delta, 2)])
+    # the shape alone, for reading a band's profile (a third of the work of the full series; on
+    # arrays of samples, so Horner's steps in place)
+    lines += emit_series("open_series_shape", "(r - R_c)/R_c of :func:`open_series` alone.", [("delta", delta, 2)],
+                         in_place=True)
     lines += emit_series("closed_series_shape", "(u - u_0)/u_0 of :func:`closed_series` alone.",
-                         [("delta", u_delta, 2)])
+                         [("delta", u_delta, 2)], in_place=True)
     return "\n".join(lines) + "\n"
 
 

@@ -156,7 +156,7 @@ class Profile:
         """(r, h) at curve parameters t in [0, 1] (arrays of t's shape)."""
         t = np.asarray(t, dtype=float)
         flat_t = np.atleast_1d(t).ravel()
-        i = np.clip(np.searchsorted(self._t, flat_t, side="right") - 1, 0, self._t.size - 1)
+        i = np.minimum(np.maximum(np.searchsorted(self._t, flat_t, side="right") - 1, 0), self._t.size - 1)
         v = (flat_t - self._t[i]) / self._dt[i]
         r, h = _horner(self._cr[i], v), _horner(self._ch[i], v)
         return r.reshape(t.shape), h.reshape(t.shape)
@@ -165,7 +165,7 @@ class Profile:
         """(dr/dt, dh/dt) at curve parameters t in [0, 1] (arrays of t's shape)."""
         t = np.asarray(t, dtype=float)
         flat_t = np.atleast_1d(t).ravel()
-        i = np.clip(np.searchsorted(self._t, flat_t, side="right") - 1, 0, self._t.size - 1)
+        i = np.minimum(np.maximum(np.searchsorted(self._t, flat_t, side="right") - 1, 0), self._t.size - 1)
         v = (flat_t - self._t[i]) / self._dt[i]
         r, h = _horner_slope(self._cr[i], v) / self._dt[i], _horner_slope(self._ch[i], v) / self._dt[i]
         return r.reshape(t.shape), h.reshape(t.shape)
@@ -180,13 +180,13 @@ class Profile:
         h = np.asarray(h, dtype=float)
         rising = self._rising
         lo, hi = self._h_lo[rising], self._h_hi[rising]
-        j = np.clip(np.searchsorted(hi, h, side="left"), 0, rising.size - 1)
+        j = np.minimum(np.searchsorted(hi, h, side="left"), rising.size - 1)   # (never below 0)
         i = rising[j]
         c = self._ch[i]
         a, b = np.zeros(h.size), np.ones(h.size)
         tiny = 4e-16 * np.maximum(1.0, np.abs(h))
         with np.errstate(all="ignore"):
-            v = np.clip((h - lo[j]) / (hi[j] - lo[j]), 0.0, 1.0)
+            v = np.minimum(np.maximum((h - lo[j]) / (hi[j] - lo[j]), 0.0), 1.0)
             for _ in range(60):
                 g = _horner(c, v) - h
                 if np.all(np.abs(g) <= tiny):

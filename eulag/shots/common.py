@@ -51,7 +51,7 @@ class StepsTable:
         tau = np.asarray(tau, dtype=float)
         flat = np.atleast_1d(tau).ravel()
         i = np.searchsorted(self.left, flat, side="right") - 1
-        np.clip(i, 0, self._last, out=i)
+        np.minimum(np.maximum(i, 0, out=i), self._last, out=i)     # np.clip's checks cost more
         v = (flat - self.left[i]) / self.dt[i]
         c = self.coefficients.take(i, axis=2)
         y = c[:, -1] * v
@@ -135,7 +135,7 @@ class PiecewiseCurve:
                     r[lo:hi], h[lo:hi] = f((flat[lo:hi] - a) / (b - a))
             return r.reshape(t.shape), h.reshape(t.shape)
         j = np.searchsorted(self._starts, flat, side="right") - 1
-        np.clip(j, 0, len(self._units) - 1, out=j)
+        np.minimum(np.maximum(j, 0, out=j), len(self._units) - 1, out=j)
         for i, (a, b, f) in enumerate(self._units):
             m = j == i
             if m.any():
@@ -165,7 +165,7 @@ def stacked_dense_output(sol, components=(0, 1)):
     def evaluate(s):
         s = np.atleast_1d(np.asarray(s, dtype=float))
         seg = np.searchsorted(edges, s, side="right") - 1
-        np.clip(seg, 0, last, out=seg)
+        np.minimum(np.maximum(seg, 0, out=seg), last, out=seg)
         if not ascending:
             seg = last - seg
         x = ((s - t_old[seg]) / h[seg])[:, None]

@@ -10,6 +10,7 @@ against its target, named by what it measures.
 """
 from __future__ import annotations
 
+import math
 import pathlib
 import time
 
@@ -24,6 +25,8 @@ FLOOR_SCENES = dict(((name, cell) for name, cell in SCENES.items() if cell[1]), 
     "three layers (0.11, 0.23, 0.37)": (0.57, dict(layers=((0.11, 1.6), (0.23, 0.55), (0.37, 1.3)))),
     "Janssen (lambda = R_s/2)": (0.6, dict(janssen_length=0.5))})
 TARGET_RADIUS_100, TARGET_FIRST_H, TARGET_COMPARE = 0.2e-3, 0.1e-3, 3.0
+#: Fresh bands each scene's first reads are timed on (the least kept: one read of 0.1 ms is noise's).
+FIRST_READS = 5
 TARGET_FITS = {"couette_wall_friction": 0.8, "two_layer_mu2": 1.2, "two parameters (32 rows, 8 heights)": 6.0}
 FITS = {"couette_wall_friction": (["wall_friction"], dict(Rs=85.0, inner_radius=65.0)),
         "two_layer_mu2": (["layer_mu_1"], dict(layers=((0.2, 1.0),)))}
@@ -101,7 +104,8 @@ def run(quick=False, log=print, examples=None):
     """The section's lines for summary.txt."""
     import eulag
     rng = np.random.default_rng(int(time.time() * 1e6) % 2**32)
-    lines = ["Reading a band (fresh cells; times in ms; 'before': a brentq per height on the band's dense curve):",
+    lines = [f"Reading a band (fresh cells, the least of {FIRST_READS}; times in ms; 'before': a brentq per height on "
+             "the band's dense curve):",
              f"  {'scene':34s} {'solve':>8s} {'first h':>8s} {'r(100 h)':>9s} {'again':>8s} {'before':>9s} "
              f"{'ratio':>7s} {'largest |r - before|':>21s}"]
     worst_radius = worst_first = 0.0
@@ -109,12 +113,16 @@ def run(quick=False, log=print, examples=None):
         warm = eulag.solve(1.1 * H, **kwargs)
         warm.h, warm.radius(np.linspace(0.0, 0.5 * H, 10))      # the reading's code run once, on another cell
     for name, (H, kwargs) in SCENES.items():
-        H = H * (1 + 1e-3 * rng.uniform(0.5, 1.0))           # a cell this process has not solved
-        t_solve, band = _timed(lambda: eulag.solve(H, **kwargs))
-        t_first, _ = _timed(lambda: band.h)
-        heights = np.linspace(0.0, 0.98 * band.h_top, 100)
-        fresh = eulag.solve(H * (1 + 1e-9), **kwargs)        # its profile not built yet
-        t_radius_first, _ = _timed(lambda: fresh.radius(heights))
+        # the first reads of FIRST_READS fresh bands (cells this process has not solved), the least
+        t_solve = t_first = t_radius_first = math.inf
+        for i in range(FIRST_READS):
+            H_i = H * (1 + 1e-3 * (i + rng.uniform(0.5, 1.0)))
+            t, band = _timed(lambda: eulag.solve(H_i, **kwargs))
+            t_solve = min(t_solve, t)
+            t_first = min(t_first, _timed(lambda: band.h)[0])
+            heights = np.linspace(0.0, 0.98 * band.h_top, 100)
+            fresh = eulag.solve(H_i * (1 + 1e-9), **kwargs)      # its profile not built yet
+            t_radius_first = min(t_radius_first, _timed(lambda: fresh.radius(heights))[0])
         band.radius(heights[:1])                              # its profile built: the next call reads it
         t_radius, r = _timed(lambda: band.radius(heights))
         t_before, r_before = _timed(lambda: brentq_reading(band, heights))
