@@ -42,13 +42,23 @@ _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(30)
 _POWERS = np.arange(TERMS)
 
 
+def _powers(x, n):
+    """x**k for k < n (x a number, or an array: a row for each of its values)."""
+    return np.asarray(x, dtype=float)[..., None] ** _POWERS[:n]
+
+
 def _poly(a, x):
     """sum a_k x**k (x a number or an array)."""
-    return (np.asarray(x, dtype=float)[..., None] ** _POWERS[:a.size]) @ a
+    return _powers(x, a.size) @ a
 
 
 def _dpoly(a, x):
-    return (np.asarray(x, dtype=float)[..., None] ** _POWERS[:a.size - 1]) @ (_POWERS[1:a.size] * a[1:])
+    return _dpoly_on(_powers(x, a.size - 1), a)
+
+
+def _dpoly_on(powers, a):
+    """:func:`_dpoly` from the powers of x up to a.size - 2 (contiguous: the same product, the same bits)."""
+    return powers @ (_POWERS[1:a.size] * a[1:])
 
 
 # The recursions below run coefficient by coefficient (real, or complex for the complex step),
@@ -239,8 +249,9 @@ class PressureEnd:
             while abs(a[-1]) * x ** (a.size - 1) > LAST_TERM * R_c or x >= limit_w:
                 x *= 0.5
             self.a, self.da, self.x = a, da, x
-            r, q = _poly(a, x), _dpoly(a, x)
-            dr, dq = _poly(da, x), _dpoly(da, x)
+            X = _powers(x, a.size)                     # shared by the four sums (a and da have one size)
+            r, q = X @ a, _dpoly_on(X[:-1], a)
+            dr, dq = X @ da, _dpoly_on(X[:-1], da)
             phi = math.atan2(-1.0, q)
             # the tangent (q, 1)/sqrt(1 + q**2) = (cos phi, -sin phi): dphi/dq = 1/(1 + q**2)
             self.state = np.array([r, x, phi, self.dissipation(x), dr, 0.0, dq / (1 + q * q)])
@@ -264,8 +275,9 @@ class PressureEnd:
                 if x < 1e-12 * scale:
                     raise ArithmeticError("the apex series found no handover inside its limits")
             self.c, self.delta, self.x, self.u0 = c, delta, x, u0
-            v, dv = _poly(c, x), _poly(dc, x)
-            u, du = u0 + _poly(delta, x), 1.0 + _poly(ddelta, x)
+            X = _powers(x, c.size)                     # shared by the four sums (one size)
+            v, dv = X @ c, X @ dc
+            u, du = u0 + X @ delta, 1.0 + X @ ddelta
             phi = math.atan2(-v, 1.0)
             # d/dh_top = -d/du0 at fixed rho: dphi/dv = -1/(1 + v**2)
             self.state = np.array([x, u, phi, self.dissipation(x), 0.0, -du, dv / (1 + v * v)])
@@ -282,11 +294,12 @@ class PressureEnd:
     def dissipation(self, x):
         """D / mu from the free end to the series variable x: Gauss-Legendre on the series."""
         s = 0.5 * x * (_NODES + 1.0)
+        S = _powers(s, self.a.size if self.kind == "open" else self.c.size)
         if self.kind == "open":
-            r, q = _poly(self.a, s), _dpoly(self.a, s)
+            r, q = S @ self.a, _dpoly_on(np.ascontiguousarray(S[:, :-1]), self.a)
             integrand = r * r * heads.head(s, self._pk) * np.sqrt(1 + q * q)
         else:
-            u, v = self.u0 + _poly(self.delta, s), _poly(self.c, s)
+            u, v = self.u0 + S @ self.delta, S @ self.c
             integrand = s * s * heads.head(u, self._pk) * np.sqrt(1 + v * v)
         return float(0.5 * x * np.dot(_WEIGHTS, integrand))
 
