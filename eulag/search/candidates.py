@@ -666,9 +666,9 @@ def followed_candidates(cell, rtol, record, kinds=None):
     """Each kind's least band and least stable band of a nearby cell's search ``record`` (a
     SearchRecord, :func:`is_near`) followed into ``cell``: every root of its pieces polished by
     Newton from the nearby one in this cell (:func:`_followed_root`), and the band made of them as
-    the search makes it.  The
-    derivative of a band along its branch, at no search's cost (a fit's sensitivities): no scan,
-    so a band born between the two cells is not seen (nor one where the nearby cell had none).
+    the search makes it.  The derivative of a band along its branch, at no search's cost (a fit's
+    sensitivities): no scan, so a band born between the two cells is not seen (nor one where the
+    nearby cell had none).
     Returns (the MethodResult, or None where the record is not near or a root is not followed;
     the shots, nfev spent)."""
     t0 = time.perf_counter()

@@ -65,7 +65,7 @@ class StepsTable:
 def _merged(members):
     """One StepsTable over [0, 1] for consecutive StepsTables, ``members`` [(t_a, t_b, piece)] in
     their own share (t_a, t_b) of [0, 1]."""
-    if len(members) == 1 and isinstance(members[0][2], StepsTable) and members[0][:2] == (0.0, 1.0):
+    if len(members) == 1 and members[0][:2] == (0.0, 1.0):
         return members[0][2]
     return StepsTable(np.concatenate([t_a + (t_b - t_a) * f.left for t_a, t_b, f in members]),
                       np.concatenate([(t_b - t_a) * f.dt for t_a, t_b, f in members]),

@@ -32,7 +32,7 @@ def _graph_integrate(rhs, y0, a, b, rtol, dense=False):
     if compiled.enabled():
         which = "depth" if rhs is _rhs.depth_graph_variational else "cupola"
         out = compiled.graph_integrate(which, y0, a, b, rtol * GRAPH_RTOL_COMPILED, dense=dense)
-        if out is None or not math.isfinite(sum(out[0].tolist())) or abs(out[0][1]) > 1e3:
+        if out is None or not all(math.isfinite(v) for v in out[0].tolist()) or abs(out[0][1]) > 1e3:
             return None
         return out
     from scipy.integrate import ode
