@@ -12,7 +12,7 @@ import eulag
 from eulag.equations import _rhs, pressure
 from eulag.methods import reverse
 from eulag.model import heads
-from eulag.shots import compiled, pressure_ends
+from eulag.shots import compiled, free_ends, pressure_ends, refraction
 
 
 def _janssen(z, lam, h0=0.0):
@@ -88,6 +88,38 @@ def test_the_series_jacobi_field_is_the_derivative_along_the_family():
     fd = (pressure_ends.apex_coefficients(0.8 + d, 1.5, 0.2)[0]
           - pressure_ends.apex_coefficients(0.8 - d, 1.5, 0.2)[0]) / (2 * d)
     assert np.allclose(c[:12], fd[:12], rtol=1e-7, atol=1e-9)
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loops need numba")
+@pytest.mark.parametrize("cell", [eulag.Cell(0.6, janssen_length=0.5), eulag.Cell(0.9, janssen_length=1.0),
+                                  eulag.Cell(0.3, janssen_length=0.25, surcharge=0.1),
+                                  eulag.Cell(0.5, janssen_length=0.3, layers=((0.1, 1.6), (0.3, 0.7))),
+                                  eulag.Cell(0.5, janssen_length=0.5, layers=((0.47, 1.3),))])
+def test_a_scans_janssen_ends_set_all_at_once_are_pressure_ends(cell, monkeypatch):
+    """start_states under Janssen's head sets a scan's ends in one compiled loop: each is
+    FreeEndShot's start (PressureEnd's series, its handover halved at interfaces and its
+    quadrature) to rounding, over every end a scan asks for, next to interfaces, the load and the
+    floor included; the rest (an apex above the load, no handover) is left to FreeEndShot."""
+    monkeypatch.setattr(compiled, "ENABLED", True)
+    top = cell.H + cell.surcharge
+    heads_w = [c[0] for c in refraction.interfaces(cell)]
+    near = [top - w + d for w in heads_w + [top, cell.surcharge] for d in (-1e-9, 0.0, 1e-9, -0.01, 0.01)]
+    worst, set_here = 0.0, 0
+    for kind, params in (("open", np.linspace(0.01, 0.999, 60)),
+                         ("closed", np.concatenate([np.linspace(-0.01, cell.H + 0.01, 80), near]))):
+        got = free_ends.start_states(cell, kind, params)
+        assert [p for p, _ in got] == [float(p) for p in params]
+        for p, y0 in got:
+            ref = free_ends.FreeEndShot(cell, kind, p, 1e-6, dense=False, integrate=False).y0
+            if y0 is None:
+                assert ref is None or (kind == "closed" and top - p < cell.surcharge), (kind, p)
+                continue
+            ref = np.array(ref)
+            scale = np.maximum(np.abs(ref), 1e-3 * np.abs(ref).max())
+            worst = max(worst, float(np.max(np.abs(np.array(y0) - ref) / scale)))
+            set_here += 1
+    assert set_here > 120
+    assert worst < 1e-13
 
 
 # ----------------------------------------------------------------- the independent minimiser

@@ -18,6 +18,7 @@ import numpy as np
 
 from eulag.equations import _rhs
 from eulag.shots import refraction
+from eulag.shots import pressure_ends
 from eulag.shots.pressure_ends import PressureEnd
 from eulag.shots.common import PiecewiseCurve, _LazyCurve, brentq, make_band
 from eulag.shots.refraction import TINY_LOAD, foot_slope, stop_cos_and_slope
@@ -297,7 +298,9 @@ def start_states(cell, kind, params):
     if kind == "wall":                     # FreeEndShot's contact on the cylinder at the junction angle
         return [(float(p), [cell.inner_radius, top - float(p), -math.asin(contact_cos(cell, float(p))), 0.0, 0.0,
                             -1.0, 0.0] if 0.0 < p < cell.H else None) for p in params]
-    if kind != "closed" or not cell.is_hydrostatic:   # Janssen's apex is no dilation: FreeEndShot's series
+    if cell.has_janssen and cell.pressure_law is None and kind in ("open", "closed"):
+        return _janssen_starts(cell, kind, params)
+    if kind != "closed" or not cell.is_hydrostatic:   # a law's series: FreeEndShot's, end by end
         return [(float(p), None) for p in params]
     st = _CUPOLA_HANDOVER
     heads = [iface[0] for iface in refraction.interfaces(cell)]
@@ -314,6 +317,31 @@ def start_states(cell, kind, params):
             out.append((p, apex_start(u0, regular_start("closed", x0))))
         else:
             out.append((p, apex_start(u0, st)))
+    return out
+
+
+def _janssen_starts(cell, kind, params):
+    """start_states under Janssen's head: each end's series (:class:`PressureEnd`), all of a scan's
+    at once (:func:`eulag.shots.pressure_ends.janssen_scan_states`; the same to rounding); None
+    where FreeEndShot decides (an apex above the load or next to it, no handover)."""
+    h0, top = cell.surcharge, cell.H + cell.surcharge
+    params = np.asarray(params, dtype=float).ravel()
+    heads_w = np.array([iface[0] for iface in refraction.interfaces(cell)] + [top])
+    if kind == "open":                              # FreeEndShot's limit: half the first interface's head
+        use = np.full(params.size, True)
+        limits = np.full(params.size, 0.5 * heads_w[0] if heads_w.size > 1 else top)
+    else:
+        u0 = top - params
+        use = (u0 >= h0) & (u0 > 0) & (params > 0)      # FreeEndShot's own cases left to it
+        # the series ends above the first interface below the apex (the floor's head if none)
+        limits = heads_w[np.minimum(np.searchsorted(heads_w, u0, side="right"), heads_w.size - 1)]
+    out = [(p, None) for p in params.tolist()]
+    idx = np.nonzero(use)[0]
+    if idx.size:
+        states, ok = pressure_ends.janssen_scan_states(cell, kind, params[idx], limits[idx])
+        for j, row, good in zip(idx.tolist(), states.tolist(), ok.tolist()):
+            if good:
+                out[j] = (out[j][0], row)
     return out
 
 

@@ -158,19 +158,119 @@ def _apex_coefficients(u0, kappa, h0, n):
     return c, delta
 
 
+# A scan's many free ends at once (Janssen's head): each end as PressureEnd sets it (its
+# coefficients, the complex step, the handover and the quadrature), in one loop over the ends, so
+# that a scan pays no Python per end.  The sums run term by term (PressureEnd's are BLAS dot
+# products of its powers: the same to rounding, not to the bit).
+
+def _open_states(R, G, n, kappa, limit_w, nodes, weights, states, ok):
+    """Each open end's handover state (PressureEnd(cell, 'open', R[j]).state) into ``states[j]``."""
+    for j in range(R.size):
+        R_c = R[j]
+        a = _open_coefficients(R_c, G, n)
+        da = _open_coefficients(complex(R_c, _STEP), G, n).imag / _STEP
+        x = HANDOVER_OPEN * R_c
+        while abs(a[n - 1]) * x ** float(n - 1) > LAST_TERM * R_c or x >= limit_w:
+            x *= 0.5
+        r = q = dr = dq = 0.0
+        xk = 1.0
+        for k in range(n):
+            r += xk * a[k]
+            dr += xk * da[k]
+            if k < n - 1:
+                q += xk * ((k + 1) * a[k + 1])
+                dq += xk * ((k + 1) * da[k + 1])
+            xk *= x
+        total = 0.0                                   # D / mu: Gauss-Legendre on the series
+        for i in range(nodes.size):
+            s = 0.5 * x * (nodes[i] + 1.0)
+            rs = qs = 0.0
+            sk = 1.0
+            for k in range(n):
+                rs += sk * a[k]
+                if k < n - 1:
+                    qs += sk * ((k + 1) * a[k + 1])
+                sk *= s
+            head = -math.expm1(-kappa * s) / kappa        # Janssen's P with no load (h0 = 0)
+            total += weights[i] * (rs * rs * head * math.sqrt(1.0 + qs * qs))
+        row = (r, x, math.atan2(-1.0, q), 0.5 * x * total, dr, 0.0, dq / (1.0 + q * q))
+        good = True
+        for i in range(7):
+            states[j, i] = row[i]
+            good = good and math.isfinite(row[i])
+        ok[j] = good
+
+
+def _apex_states(h_tops, kappa, h0, top, limit_w, n, nodes, weights, states, ok):
+    """Each apex's handover state (PressureEnd(cell, 'closed', h_tops[j], limit_w[j]).state) into
+    ``states[j]``; ok[j] False where PressureEnd raises (no handover inside the limits)."""
+    for j in range(h_tops.size):
+        u0 = top - h_tops[j]
+        c, delta = _apex_coefficients(u0, kappa, h0, n)
+        cc, dd = _apex_coefficients(complex(u0, _STEP), kappa, h0, n)
+        z = u0 - h0
+        decay = math.exp(-kappa * z)
+        g0 = abs((1.0 - kappa * h0) * decay / (h0 * decay - math.expm1(-kappa * z) / kappa))
+        scale = 1.0 / g0 if 0.0 < g0 < math.inf and u0 * g0 > 1e-3 else u0
+        x = HANDOVER_CLOSED * scale
+        good = True
+        while True:
+            u = 0.0
+            xk = 1.0
+            for k in range(n):
+                u += xk * delta[k]
+                xk *= x
+            if not (abs(c[n - 1]) * x ** float(n - 1) > LAST_TERM * max(abs(c[1]) * x, 1e-300)
+                    or u0 + u >= limit_w[j]):
+                break
+            x *= 0.5
+            if x < 1e-12 * scale:
+                good = False
+                break
+        v = dv = u = du = 0.0
+        xk = 1.0
+        for k in range(n):
+            v += xk * c[k]
+            dv += xk * (cc[k].imag / _STEP)
+            u += xk * delta[k]
+            du += xk * (dd[k].imag / _STEP)
+            xk *= x
+        total = 0.0
+        for i in range(nodes.size):
+            s = 0.5 * x * (nodes[i] + 1.0)
+            us = vs = 0.0
+            sk = 1.0
+            for k in range(n):
+                us += sk * delta[k]
+                vs += sk * c[k]
+                sk *= s
+            zs = u0 + us - h0                                 # Janssen's P at the head u
+            head = h0 * math.exp(-kappa * zs) - math.expm1(-kappa * zs) / kappa
+            total += weights[i] * (s * s * head * math.sqrt(1.0 + vs * vs))
+        row = (x, u0 + u, math.atan2(-v, 1.0), 0.5 * x * total, 0.0, -(1.0 + du), dv / (1.0 + v * v))
+        for i in range(7):
+            states[j, i] = row[i]
+            good = good and math.isfinite(row[i])
+        ok[j] = good
+
+
+HANDOVER_OPEN, HANDOVER_CLOSED = HANDOVER["open"], HANDOVER["closed"]
 _bound = None
 
 
 def _bind():
-    """The recursions, compiled by numba where the compiled path runs (else plain Python)."""
-    global _bound
+    """The recursions and the scan's loops, compiled by numba where the compiled path runs (else
+    plain Python)."""
+    global _bound, _open_coefficients, _apex_coefficients
     if _bound is None:
         if compiled.enabled():
             import numba
             jit = numba.njit(cache=True)
-            _bound = (jit(_open_coefficients), jit(_apex_coefficients))
+            # the callees first: numba resolves a loop's globals when it compiles it
+            _open_coefficients, _apex_coefficients = jit(_open_coefficients), jit(_apex_coefficients)
+            _bound = (_open_coefficients, _apex_coefficients, jit(_open_states), jit(_apex_states))
         else:
-            _bound = (_open_coefficients, _apex_coefficients)
+            _bound = (_open_coefficients, _apex_coefficients, _open_states, _apex_states)
     return _bound
 
 
@@ -306,3 +406,30 @@ class PressureEnd:
     def piece(self, tau):
         r, w = self.point(self.x * (1.0 - np.asarray(tau, dtype=float)))
         return r, self.top - w
+
+
+def janssen_scan_states(cell, kind, params, limit_w):
+    """The handover states of a scan's free ends under Janssen's head (``kind`` 'open': R_c, the
+    surface unloaded; 'closed': h_top, its apex at or below the load), as PressureEnd sets them (to
+    rounding where the compiled loops run, else PressureEnd's own): (states (m, 7), ok (m,): False
+    where PressureEnd finds no finite handover).  ``limit_w``: the head the series must end above
+    (one for each end; an open end's is the first interface's half, the same for all)."""
+    kappa, h0 = cell.pressure
+    params = np.ascontiguousarray(params, dtype=float)
+    limits = np.ascontiguousarray(limit_w, dtype=float)
+    states, ok = np.full((params.size, 7), np.nan), np.zeros(params.size, dtype=np.bool_)
+    if not compiled.enabled():                       # the numpy path: PressureEnd itself, end by end
+        for j, p in enumerate(params.tolist()):
+            try:
+                states[j] = PressureEnd(cell, kind, p, limit_w=float(limits[j])).state
+                ok[j] = True
+            except ArithmeticError:
+                pass
+        return states, ok
+    bound = _bind()
+    if kind == "open":
+        bound[2](params, _janssen_surface_G(float(kappa), TERMS), TERMS, float(kappa), float(limits[0]),
+                 _NODES, _WEIGHTS, states, ok)
+    else:
+        bound[3](params, float(kappa), float(h0), cell.H + h0, limits, TERMS, _NODES, _WEIGHTS, states, ok)
+    return states, ok

@@ -70,11 +70,13 @@ def two_parameter_rows(rng):
 
 def compiled_floor(solve, repeats=5):
     """(seconds of the whole solve, seconds inside the compiled kernels, kernel calls), the least of
-    ``repeats`` fresh calls of ``solve()``: the kernels are wrapped by a timer for the measurement
+    ``repeats`` fresh calls of ``solve()``: the kernels (the shots, and the series of a pressure
+    other than the hydrostatic one) are wrapped by a timer for the measurement
     (its own cost, a perf_counter pair a call, is in the whole solve's time, not the floor's)."""
-    from eulag.shots import compiled
+    from eulag.shots import compiled, pressure_ends
     compiled.load()
     kernels = {"_descend_compiled": compiled._descend_compiled, "_graph_compiled": compiled._graph_compiled}
+    series = pressure_ends._bind()        # the series' recursions and a scan's ends (Janssen's), compiled
     spent = [0.0, 0]
 
     def timed(kernel):
@@ -89,6 +91,7 @@ def compiled_floor(solve, repeats=5):
     try:
         for name, kernel in kernels.items():
             setattr(compiled, name, timed(kernel))
+        pressure_ends._bound = tuple(timed(kernel) for kernel in series)
         for i in range(repeats):
             spent[:] = [0.0, 0]
             t_all, _ = _timed(lambda i=i: solve(i))
@@ -97,6 +100,7 @@ def compiled_floor(solve, repeats=5):
     finally:
         for name, kernel in kernels.items():
             setattr(compiled, name, kernel)
+        pressure_ends._bound = series
     return best
 
 
