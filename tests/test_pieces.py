@@ -9,7 +9,7 @@ import eulag
 from eulag.methods import reverse
 from eulag.model import Cell
 from eulag.search import candidates
-from eulag.shots import batch, common, free_ends, quickshot, refraction, scale_free
+from eulag.shots import batch, common, compiled, free_ends, quickshot, refraction, scale_free
 
 #: Three layers under a load, heights and frictions with no simple ratios.
 LOADED_THREE = Cell(0.61, 1.0, 0.17, ((0.13, 0.7), (0.29, 1.9), (0.41, 0.8)))
@@ -164,6 +164,26 @@ def test_free_end_piece_off_the_cached_family():
             n_fam = y[4] * np.sin(y[2]) + y[5] * np.cos(y[2])
             n_ref = refraction.normal_variation(ref)
             assert abs(n_fam - n_ref) < 1e-6 * max(1.0, abs(n_ref))
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+@pytest.mark.parametrize("cell", [PLAIN_THREE, Cell(0.5, 1.0, 0.0, ((0.46, 0.7),)), Cell(0.9, 1.0, 0.0, ((0.05, 2.0),))])
+def test_the_compiled_family_starts_are_the_numpy_paths_to_the_bit(cell, monkeypatch):
+    """family_starts reads the cached shot at each interface's head by Newton on its dense output:
+    the compiled loop (compiled.family_at_heads) does the numpy path's operations in its order, so
+    every start is the same to the last bit, open bands and cupolas, first interface near the
+    surface and near the floor, parameters up to the family's end."""
+    corners = refraction.interfaces(cell)
+    read = 0
+    for kind, params in (("open", np.linspace(0.01, 0.999, 97)), ("closed", np.linspace(0.001, 0.999 * cell.H, 89))):
+        got = {}
+        for on in (True, False):
+            monkeypatch.setattr(compiled, "ENABLED", on)
+            got[on] = candidates.family_starts(cell, kind, np.array(params), corners)
+        assert got[True][1] == got[False][1]
+        read += len(got[True][0])
+        assert [(p, list(y), on) for p, y, on in got[True][0]] == [(p, list(y), on) for p, y, on in got[False][0]]
+    assert read > 60
 
 
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, Cell(0.35, 1.0, 0.5, ((0.1, 1.3),)),

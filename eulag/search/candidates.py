@@ -100,7 +100,7 @@ from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
 from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish
-from eulag.shots import batch, quickshot, refraction
+from eulag.shots import batch, compiled, quickshot, refraction
 from eulag.shots.common import cell_kinds
 from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series, start_states
 from eulag.shots.root_finding import _param_grid
@@ -281,6 +281,10 @@ class _Scan:
                                         np.atleast_1d(np.asarray(slope, dtype=float))))
 
 
+#: Newton steps on the cached shot's dense output to the head of an interface (from the linear guess).
+FAMILY_NEWTON = 3
+
+
 def family_starts(cell, kind, params, corners):
     """Free-end pieces of an unloaded layered cell read off the cached scale-free shot: the state on
     the first interface below the free end (from above), with the family's Jacobi field, the
@@ -307,13 +311,16 @@ def family_starts(cell, kind, params, corners):
     starts, rest = [], list(params[~use])
     idx = np.nonzero(use & ~on_series)[0]
     if idx.size:
-        i = np.clip(np.searchsorted(w_nodes, target[idx]), 1, w_nodes.size - 1)
-        a, b = shot.s[i - 1], shot.s[i]
-        t = a + (b - a) * (target[idx] - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
-        for _ in range(3):                                 # Newton on the dense output, w monotone
+        if compiled.enabled():                             # the same operations, compiled
+            yy = compiled.family_at_heads(shot, target[idx], FAMILY_NEWTON)
+        else:
+            i = np.clip(np.searchsorted(w_nodes, target[idx]), 1, w_nodes.size - 1)
+            a, b = shot.s[i - 1], shot.s[i]
+            t = a + (b - a) * (target[idx] - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
+            for _ in range(FAMILY_NEWTON):                 # Newton on the dense output, w monotone
+                yy = shot.states_on_steps(i, t)
+                t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
             yy = shot.states_on_steps(i, t)
-            t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
-        yy = shot.states_on_steps(i, t)
         L = lam[idx]
         rows = np.stack([L * yy[0], w_first[idx], yy[2], L**4 * yy[3], sign * yy[0], sign * target[idx],
                          np.zeros(idx.size)], axis=1).tolist()

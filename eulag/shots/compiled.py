@@ -457,11 +457,53 @@ def _graph_integrate(which, y0, a, b, rtol, max_steps, A, B, E, trace):
     return y, changes, nfev, False, 0
 
 
+def _family_at_heads(t_old, h, F, y_old, s, w_nodes, target, newton, out):
+    """The cached scale-free shot's states where its head w reaches each ``target`` (columns of
+    ``out``): on the step the target lies in, Newton on its DOP853 interpolant (w increases along
+    the shot), ``newton`` steps from the linear guess, each kept inside the step.  The numpy
+    path's operations (:func:`eulag.search.candidates.family_starts`) in the same order: the same
+    bits."""
+    n_nodes, stages, dims = w_nodes.size, F.shape[1], y_old.shape[1]
+    y = np.empty(dims)
+    for j in range(target.size):
+        i = min(max(np.searchsorted(w_nodes, target[j]), 1), n_nodes - 1)
+        a, b, seg = s[i - 1], s[i], i - 1
+        t = a + (b - a) * (target[j] - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
+        for k in range(newton + 1):
+            x = (t - t_old[seg]) / h[seg]
+            x_back = 1 - x
+            for d in range(dims):
+                y[d] = 0.0
+            for n in range(stages):                  # as Dop853DenseOutput
+                m = x if n % 2 == 0 else x_back
+                for d in range(dims):
+                    y[d] = (y[d] + F[seg, stages - 1 - n, d]) * m
+            for d in range(dims):
+                y[d] = y[d] + y_old[seg, d]
+            if k < newton:
+                t = t - (y[1] - target[j]) / (-np.sin(y[2]))
+                t = a if t < a else (b if t > b else t)  # np.clip's (NaN passes)
+        for d in range(dims):
+            out[d, j] = y[d]
+
+
+def family_at_heads(shot, target, newton):
+    """:func:`_family_at_heads` of the cached shot ``shot`` (:class:`eulag.shots.scale_free.ScaleFreeShot`)
+    at the heads ``target`` (m,), scaled: its states (4, m)."""
+    load()
+    t_old, h, F, y_old = shot.stacked()
+    target = np.ascontiguousarray(target, dtype=float)
+    out = np.empty((y_old.shape[1], target.size))
+    _family_compiled(t_old, h, F, y_old, np.ascontiguousarray(shot.s, dtype=float),
+                     np.ascontiguousarray(shot.y[1], dtype=float), target, int(newton), out)
+    return out
+
+
 _hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_heads_variational_into
 _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
-_descend_compiled = _graph_compiled = None
+_descend_compiled = _graph_compiled = _family_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -563,11 +605,11 @@ def _drop_stale_kernels():
 
 
 def _cached():
-    """Whether numba's on-disk cache holds both kernels for this source, this numba and this Python,
+    """Whether numba's on-disk cache holds every kernel for this source, this numba and this Python,
     in the folder numba will look in first that has them (never announcing a compilation that
     will not happen)."""
     return any(_fresh_index(folder, "_descend") and _fresh_index(folder, "_graph_integrate")
-               for folder in _cache_folders())
+               and _fresh_index(folder, "_family_at_heads") for folder in _cache_folders())
 
 
 #: No compile notice (the CLI's --quiet).
@@ -586,7 +628,7 @@ def _notice(text):
 def load():
     """Import numba and bind the kernels (compiling them where numba's cache has none): done on
     the first call that needs a kernel, never at import.  Returns the seconds it took."""
-    global _descend_compiled, _graph_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
+    global _descend_compiled, _graph_compiled, _family_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms
     if _descend_compiled is not None:
@@ -606,6 +648,7 @@ def load():
     _record = jit(_record)
     _depth_into, _cupola_into, _graph_rhs = jit(_depth_into), jit(_cupola_into), jit(_graph_rhs)
     _descend_compiled, _graph_compiled = jit(_descend), jit(_graph_integrate)
+    _family_compiled = jit(_family_at_heads)
     return time.perf_counter() - t0
 
 

@@ -177,14 +177,18 @@ class ScaleFreeShot:
             y0, y1, y2, y3 = (y0 + f0) * m, (y1 + f1) * m, (y2 + f2) * m, (y3 + f3) * m
         return y0 + y_old[0], y1 + y_old[1], y2 + y_old[2], y3 + y_old[3]
 
-    def states_on_steps(self, i, t):
-        """The dense output at arc lengths ``t`` (m,), each t[j] on the step that ends at node i[j]:
-        scipy's DOP853 interpolants evaluated all at once (calling ``sol`` costs a Python call per step)."""
+    def stacked(self):
+        """The DOP853 interpolants' arrays, step by step: (t_old, h, F (steps, stages, 4), y_old)."""
         if not hasattr(self, "_stacked"):
             parts = self.sol.interpolants
             self._stacked = (np.array([p.t_old for p in parts]), np.array([p.h for p in parts]),
                              np.stack([p.F for p in parts]), np.stack([p.y_old for p in parts]))
-        t_old, h, F, y_old = self._stacked
+        return self._stacked
+
+    def states_on_steps(self, i, t):
+        """The dense output at arc lengths ``t`` (m,), each t[j] on the step that ends at node i[j]:
+        scipy's DOP853 interpolants evaluated all at once (calling ``sol`` costs a Python call per step)."""
+        t_old, h, F, y_old = self.stacked()
         seg = np.asarray(i) - 1
         x = ((np.asarray(t) - t_old[seg]) / h[seg])[:, None]
         x_back = 1 - x
