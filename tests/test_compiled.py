@@ -39,8 +39,8 @@ def _scan_columns(cell):
     top = cell.H + cell.surcharge
     for key, params in requests.items():
         if key in scan.kinds:
-            starts, _ = scan.free_end_starts(key, params)
-            for _, y0, on in starts:
+            _, states, on_interface, _ = scan.free_end_starts(key, params)
+            for y0, on in zip(states.tolist(), on_interface.tolist()):
                 columns.append(y0)
                 mus.append(next(c[3] for c in scan.corners if c[0] == y0[1]) if on else cell.mu(top - y0[1]))
                 flags.append(on)

@@ -151,10 +151,9 @@ def test_free_end_piece_off_the_cached_family():
     cell = PLAIN_THREE
     corners = refraction.interfaces(cell)
     for kind, params in (("open", [0.2, 0.6, 0.93]), ("closed", [0.3, 0.45])):
-        starts, rest = candidates.family_starts(cell, kind, np.array(params), corners)
-        assert not rest
-        for p, y, on in starts:
-            assert on
+        (read, states), rest = candidates.family_starts(cell, kind, np.array(params), corners)
+        assert not rest and list(read) == params
+        for p, y in zip(read.tolist(), states):
             stop = free_ends.FreeEndShot(cell, kind, p, 1e-12, dense=False, stop_at=y[1])
             ref = stop.descent.y
             for i in (0, 2):
@@ -181,8 +180,9 @@ def test_the_compiled_family_starts_are_the_numpy_paths_to_the_bit(cell, monkeyp
             monkeypatch.setattr(compiled, "ENABLED", on)
             got[on] = candidates.family_starts(cell, kind, np.array(params), corners)
         assert got[True][1] == got[False][1]
-        read += len(got[True][0])
-        assert [(p, list(y), on) for p, y, on in got[True][0]] == [(p, list(y), on) for p, y, on in got[False][0]]
+        read += got[True][0][0].size
+        assert np.array_equal(got[True][0][0], got[False][0][0])
+        assert got[True][0][1].tobytes() == got[False][0][1].tobytes()
     assert read > 60
 
 

@@ -177,47 +177,53 @@ class _Scan:
         self.shots = self.nfev = 0
 
     def free_end_starts(self, kind, params):
-        """Start states for the batch: (param, state, on an interface?); shots that need no
-        integration (all on the series, or astray from the start) are answered directly.
+        """Start states for the batch: (params (m,), states (m, 7), each on an interface? (m,), and
+        the shots that need no integration, answered directly: all on the series, or astray from the
+        start).
 
         Without a load the free-end piece is a piece of the plain cell's cached scale-free family
         (the head alone enters the equation), so it is read off that shot down to the first
         interface below the free end, and only the pieces below are integrated."""
-        starts, direct, rest = [], [], []
-        if self.cell.surcharge == 0.0 and self.corners and kind != "wall" and self.cell.is_hydrostatic:
-            starts, rest = family_starts(self.cell, kind, np.asarray(params, dtype=float), self.corners)
+        cell = self.cell
+        read, direct, rest_p, rest_y = (np.zeros(0), np.zeros((0, 7))), [], [], []
+        if cell.surcharge == 0.0 and self.corners and kind != "wall" and cell.is_hydrostatic:
+            read, rest = family_starts(cell, kind, np.asarray(params, dtype=float), self.corners)
         else:
             rest = params
-        for p, y0 in start_states(self.cell, kind, rest):
+        for p, y0 in start_states(cell, kind, rest):
             if y0 is None:
-                on_series = cupola_on_series(self.cell, p) if kind == "closed" else None
+                on_series = cupola_on_series(cell, p) if kind == "closed" else None
                 if on_series is not None:              # a cupola all series to the floor: answered here
                     direct.append(_SeriesEnd(p, "foot", *on_series))
                     continue
-                shot = FreeEndShot(self.cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
+                shot = FreeEndShot(cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
                 y0 = shot.y0
                 if y0 is None:
                     direct.append(shot)
                     continue
-            starts.append((p, y0, False))
-        return starts, direct
+            rest_p.append(p)
+            rest_y.append(y0)
+        params_out = np.concatenate([read[0], np.array(rest_p, dtype=float)])
+        states = np.concatenate([read[1], np.array(rest_y, dtype=float).reshape(-1, 7)])
+        on = np.arange(params_out.size) < read[0].size
+        return params_out, states, on, direct
 
     def run(self, requests):
         """Shoot the requested scan points: {family name or (name, k): params}; returns the new
         {family key: (params, value, slope)}, arrays, for every family, upper pieces included."""
         cell, top = self.cell, self.cell.H + self.cell.surcharge
-        columns, owners, mus, flags, out = [], [], [], [], {}
+        w_ifaces = np.array([c[0] for c in self.corners])
+        mu_above = np.array([c[3] for c in self.corners])
+        blocks, out = [], {}                           # (key, params, states (k, 7), mus, on an interface?)
         for key, params in requests.items():
             name, k = key if isinstance(key, tuple) else (key, -1)
             if name in self.kinds:
-                starts, direct = self.free_end_starts(name, params)
-                above = {c[0]: c[3] for c in reversed(self.corners)}     # an interface's w: mu above it
-                for p, y0, on in starts:
-                    columns.append(y0)
-                    owners.append((name, p))
-                    # on an interface the shot starts in the layer above it
-                    mus.append(above[y0[1]] if on else cell.mu(top - y0[1]))
-                    flags.append(on)
+                p, states, on, direct = self.free_end_starts(name, params)
+                # on an interface the shot starts in the layer above it
+                mus = np.array([cell.mu(top - w) for w in states[~on, 1].tolist()])
+                if on.any():
+                    mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
+                blocks.append((key, p, states, mus, on))
                 for shot in direct:
                     self.shots += 1
                     landed = shot.ended == "foot"
@@ -226,34 +232,29 @@ class _Scan:
                     for j in self.deflecting:          # a series-only band meets no interface
                         if name == "open" or shot.param > self.corners[j][1]:
                             self._put(out, ("upper-" + name, j), shot.param, math.nan, math.nan)
-            elif name == "corner":                     # a wall band pinned at interface k
-                w_k, _, mu_b, _ = self.corners[k]
-                for p in params:
-                    columns.append([cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0])
-                    owners.append((key, float(p)))
-                    mus.append(mu_b)
-                    flags.append(False)
+                continue
+            p = np.asarray(params, dtype=float)
+            states = np.zeros((p.size, 7))
+            w_k, _, mu_b, _ = self.corners[k]
+            if name == "corner":                       # a wall band pinned at interface k
+                states[:, 0], states[:, 2], states[:, 6] = cell.inner_radius, p, 1.0
             else:                                      # the piece below a stretch along interface k
-                w_k, _, mu_b, _ = self.corners[k]
-                for p in params:
-                    columns.append([float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0])
-                    owners.append((key, float(p)))
-                    mus.append(mu_b)
-                    flags.append(False)
-        if columns:
-            b = batch.descend_many(cell, np.array(columns).T, np.array(mus), SCAN_RTOL,
-                                   start_on_interface=np.array(flags))
-            self.shots += len(columns)
+                states[:, 0], states[:, 4] = p, 1.0
+            states[:, 1] = w_k
+            blocks.append((key, p, states, np.full(p.size, mu_b), np.zeros(p.size, dtype=bool)))
+        blocks = [block for block in blocks if block[1].size]
+        if blocks:
+            columns = np.concatenate([b[2] for b in blocks]).T
+            b = batch.descend_many(cell, columns, np.concatenate([b[3] for b in blocks]), SCAN_RTOL,
+                                   start_on_interface=np.concatenate([b[4] for b in blocks]))
+            self.shots += columns.shape[1]
             self.nfev += b.nfev
             res, slope = b.foot_residual(), b.foot_slope()
             uppers = {j: b.interface_cos(j) for j in self.deflecting}
-            params = np.array([p for _, p in owners])
-            groups = {}
-            for i, (key, _) in enumerate(owners):
-                groups.setdefault(key, []).append(i)
-            for key, idx in groups.items():
-                idx = np.array(idx)
-                p = params[idx]
+            start = 0
+            for key, p, _, _, _ in blocks:
+                idx = slice(start, start + p.size)
+                start += p.size
                 self._put(out, key, p, res[idx], slope[idx])
                 if isinstance(key, tuple) and key[0] == "lower":
                     # the same shot is a middle piece for every stretch below, met at its critical angle
@@ -289,9 +290,9 @@ def family_starts(cell, kind, params, corners):
     """Free-end pieces of an unloaded layered cell read off the cached scale-free shot: the state on
     the first interface below the free end (from above), with the family's Jacobi field, the
     dilation (dr, dw, dphi) = (r, w, 0) / lambda (negated for cupolas, whose parameter
-    h_top = H - lambda falls as the scale lambda grows).  Returns ([(param, state, True)], params left to
-    integrate from the free end: a cupola with no interface below its apex or whose apex lies
-    just above one, on the series)."""
+    h_top = H - lambda falls as the scale lambda grows).  Returns (their params (k,), their states
+    (k, 7), each starting on its interface; the params left to integrate from the free end: a cupola
+    with no interface below its apex or whose apex lies just above one, on the series)."""
     shot = scale_free_shot(kind)
     w_nodes = shot.y[1]                                    # increasing along the shot (tested)
     x0 = SERIES_HANDOVER[kind]
@@ -308,7 +309,7 @@ def family_starts(cell, kind, params, corners):
         target = w_first / lam                             # the interface in the scale-free band
     on_series = target <= (x0 if kind == "open" else 1.0 + _rhs.closed_series(x0)[0])
     use = np.isfinite(target) & (lam > 0) & (target > 0) & (target < w_nodes[-1]) & ~(on_series & (kind == "closed"))
-    starts, rest = [], list(params[~use])
+    read, states, rest = [], [], list(params[~use])
     idx = np.nonzero(use & ~on_series)[0]
     if idx.size:
         if compiled.enabled():                             # the same operations, compiled
@@ -322,19 +323,21 @@ def family_starts(cell, kind, params, corners):
                 t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
             yy = shot.states_on_steps(i, t)
         L = lam[idx]
-        rows = np.stack([L * yy[0], w_first[idx], yy[2], L**4 * yy[3], sign * yy[0], sign * target[idx],
-                         np.zeros(idx.size)], axis=1).tolist()
-        starts += [(p, row, True) for p, row in zip(params[idx].tolist(), rows)]
+        read.append(params[idx])
+        states.append(np.stack([L * yy[0], w_first[idx], yy[2], L**4 * yy[3], sign * yy[0], sign * target[idx],
+                                np.zeros(idx.size)], axis=1))
     idx = np.nonzero(use & on_series)[0]                   # open bands reaching the interface on the series
     if idx.size:                                           # (regular_start's state, for all of them at once)
         x = target[idx]
         delta, slope, diss = _rhs.open_series(x)
         L = lam[idx]
         phi = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
-        rows = np.stack([L * (1.0 + delta), w_first[idx], phi, L**4 * diss, 1.0 + delta, x,
-                         np.zeros(idx.size)], axis=1).tolist()
-        starts += [(p, row, True) for p, row in zip(params[idx].tolist(), rows)]
-    return starts, rest
+        read.append(params[idx])
+        states.append(np.stack([L * (1.0 + delta), w_first[idx], phi, L**4 * diss, 1.0 + delta, x,
+                                np.zeros(idx.size)], axis=1))
+    if not read:
+        return (np.zeros(0), np.zeros((0, 7))), rest
+    return (np.concatenate(read), np.concatenate(states)), rest
 
 
 #: Where on an interval (as fractions of it) the slope bound is read.
