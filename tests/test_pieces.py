@@ -530,6 +530,43 @@ def test_the_certificate_sends_a_hidden_pair_to_bisection():
     assert 0.5 in candidates._uncertain(family)
 
 
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+def test_the_compiled_slope_bound_flags_the_numpy_forms_intervals(monkeypatch):
+    """eulag.search.slope_bound runs _uncertain's operations interval by interval: on random scans
+    (F of both signs, near zero and NaN where a shot went astray, slopes NaN, repeated points),
+    with and without kinks and a nearby cell's curvature, it flags exactly the numpy form's
+    intervals, and both flag some and clear most."""
+    rng = np.random.default_rng(7)
+    flagged = cleared = 0
+    for trial in range(300):
+        n = int(rng.integers(2, 60))
+        p = np.sort(rng.uniform(0.0, 1.0, n))
+        if trial % 7 == 0:
+            p[n // 2] = p[n // 2 - 1] if n > 2 else p[0]          # a repeated point: zero width
+        x = p - rng.uniform(0.2, 0.8)
+        F = rng.choice([1.0, -1.0]) * (x**2 - rng.uniform(-0.01, 0.02)) + rng.normal(0, 1e-3, n) * (trial % 3 == 0)
+        d = 2 * x * np.sign(F[0]) + rng.normal(0, 0.05, n)
+        if trial % 5 == 0:
+            F[rng.integers(0, n)] = np.nan
+        if trial % 11 == 0:
+            d[rng.integers(0, n)] = np.nan
+        family = candidates.Family("closed" if trial % 2 else "open")
+        family.params, family.value, family.slope = p, F, d
+        breaks = tuple(rng.uniform(0.0, 1.0, int(rng.integers(0, 3))))
+        dense = candidates.Family("closed")
+        q = np.linspace(0.0, 1.0, 200)
+        dense.params, dense.value, dense.slope = q, q**2 + 0.1, 2 * q + rng.normal(0, 0.05, q.size) * (trial % 4 == 1)
+        floor = candidates._near_curvature(dense, breaks, ()) if trial % 2 else None
+        got = {}
+        for on in (True, False):
+            monkeypatch.setattr(compiled, "ENABLED", on)
+            got[on] = candidates._uncertain(family, breaks, floor)
+        assert got[True] == got[False], trial
+        flagged += len(got[True])
+        cleared += n - 1 - len(got[True])
+    assert flagged > 300 and cleared > 2 * flagged
+
+
 def test_the_refinement_rounds_bring_a_hidden_pair_to_light():
     """The search's own refinement loop (eulag.search.candidates._refine) on a synthetic family,
     F = x**3 - s x + c with x = p - 0.4 and s = 3.42e-4 on a scan of step 0.24: its two roots in

@@ -98,6 +98,7 @@ import numpy as np
 
 from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
+from eulag.search import slope_bound
 from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish
 from eulag.shots import batch, compiled, quickshot, refraction
@@ -343,6 +344,8 @@ def family_starts(cell, kind, params, corners):
 #: Where on an interval (as fractions of it) the slope bound is read.
 _FRACTIONS = np.linspace(0.0, 1.0, 17)[:, None]
 _FRACTIONS.flags.writeable = False
+_FRACTIONS_FLAT = np.ascontiguousarray(_FRACTIONS.ravel())
+_NO_FLOOR = np.zeros(0)
 
 
 def _uncertain(fam, breaks=(), floor=None):
@@ -353,6 +356,10 @@ def _uncertain(fam, breaks=(), floor=None):
     p, F, d = fam.params, fam.value, fam.slope
     if p.size < 2:
         return []
+    near_K = _curvature_floor(floor, p) if floor is not None else _NO_FLOOR
+    flagged = slope_bound.unclear(p, F, d, breaks, floor is not None, near_K, _FRACTIONS_FLAT)
+    if flagged is not None:                           # the same operations, compiled
+        return list(0.5 * (p[:-1] + p[1:])[flagged])
     with np.errstate(all="ignore"):
         width = np.diff(p)
         dd = np.abs(np.diff(d)) / width
@@ -364,7 +371,7 @@ def _uncertain(fam, breaks=(), floor=None):
         dd_pad = np.concatenate([[np.nan], dd, [np.nan]])
         K = 2.0 * np.fmax.reduce(np.vstack([dd_pad[:-2], dd_pad[1:-1], dd_pad[2:]]), axis=0)
         if floor is not None:
-            K = np.fmax(K, _curvature_floor(floor, p))
+            K = np.fmax(K, near_K)
         same = np.isfinite(F[:-1]) & np.isfinite(F[1:]) & (F[:-1] * F[1:] > 0)
         same &= width > 1e-12 * np.maximum(1.0, np.abs(p[:-1]))
         for b in breaks:                                  # F has a kink there: no slope bound across it
