@@ -499,6 +499,69 @@ def test_polish_finds_a_root_that_the_scans_error_put_outside_its_bracket():
     assert candidates._polish(far, 0.41, 0.4100001, 1e-8, -1e-8) is None
 
 
+def _near_zero_scan(F, dF, p, error=None):
+    """A scan of (F, dF) at ``p`` (scan values off by ``error``), and an accurate quick that counts."""
+    calls = []
+
+    def quick(q):
+        calls.append(q)
+        return F(q), dF(q)
+    value = F(p) + (0.0 if error is None else error)
+    return quick, calls, value, dF(p), np.ones(p.size, dtype=bool)
+
+
+def _shoot_every_near_zero(quick, p, F, slope, ok):
+    """The rule accurate_near_zero refines: every point within the scan's error of zero shot."""
+    for i in np.nonzero(ok & (np.abs(F) < batch.SCAN_ACCURACY))[0]:
+        F[i], slope[i] = quick(p[i])
+
+
+@pytest.mark.parametrize("r, shots", [(0.30001, 2), (0.2999, 2), (0.29985, 1), (0.30011, 2), (0.30013, 1)])
+def test_a_dense_run_next_to_a_simple_root_is_shot_at_its_sign_change_only(r, shots):
+    """Refinement clustered scan points within the scan's error of a simple root (F monotone):
+    only those of the two around the sign change that are in the run are shot (the root inside
+    the run, between its first or last two points, just before or after it), and the brackets and their accurate
+    values are those of shooting every point."""
+    from eulag.search.polish import accurate_near_zero
+    p = np.concatenate([[0.1, 0.2], 0.3 + 2.9e-5 * np.arange(-4, 5), [0.4, 0.5]])
+    F, dF = (lambda q: 0.96 * (q - r) + 0.3 * (q - r) ** 2), (lambda q: 0.96 + 0.6 * (q - r))
+    quick, calls, value, slope, ok = _near_zero_scan(F, dF, p, error=1e-8)
+    ref_v, ref_s = value.copy(), slope.copy()
+    _shoot_every_near_zero(_near_zero_scan(F, dF, p)[0], p, ref_v, ref_s, ok)
+    assert np.count_nonzero(np.abs(value) < batch.SCAN_ACCURACY) >= 3
+    assert accurate_near_zero(quick, p, value, slope, ok) == shots == len(calls)
+    assert np.array_equal(np.sign(value), np.sign(ref_v))
+    k = int(np.nonzero(np.sign(value[:-1]) != np.sign(value[1:]))[0][0])
+    assert value[k] == ref_v[k] and value[k + 1] == ref_v[k + 1]     # the polish's bracket, the same
+
+
+@pytest.mark.parametrize("case", ["close pair", "wrong sign", "misread twice", "kink", "at an edge"])
+def test_a_dense_run_is_shot_whole_where_one_sign_change_is_not_certain(case):
+    """Every point of the run is shot where F may turn inside it (a close pair: F' changes sign),
+    where a shot's accurate sign at the change is not the scan's, where the scan's signs change
+    more than once, across a kink of F, and where
+    the run has no landed neighbour; the signs are then the accurate ones everywhere."""
+    from eulag.search.polish import accurate_near_zero
+    p = np.concatenate([[0.1, 0.2], 0.3 + 2.9e-5 * np.arange(-4, 5), [0.4, 0.5]])
+    r = 0.30001
+    F, dF = (lambda q: 0.96 * (q - r)), (lambda q: 0.96 + 0.0 * q)
+    error, breaks = None, ()
+    if case == "close pair":                          # two roots 2e-5 apart: F' changes sign between
+        F, dF = (lambda q: 1e4 * (q - r) ** 2 - 1e-6), (lambda q: 2e4 * (q - r))
+    elif case == "wrong sign":                        # the scan misreads the point after the root
+        error = np.where(np.abs(p - 0.300029) < 1e-6, -3e-5, 0.0)
+    elif case == "misread twice":                     # and the one after it: three sign changes
+        error = np.where(np.abs(p - 0.300058) < 1e-6, -6e-5, 0.0)
+    elif case == "kink":
+        breaks = (0.30004,)
+    quick, calls, value, slope, ok = _near_zero_scan(F, dF, p, error)
+    if case == "at an edge":
+        ok[:3] = False                                 # the run begins next to a shot astray
+    run = int(np.count_nonzero(ok & (np.abs(value) < batch.SCAN_ACCURACY)))
+    assert accurate_near_zero(quick, p, value, slope, ok, breaks) == run == len(calls) and run >= 7
+    assert np.array_equal(value[ok], F(p)[ok])
+
+
 def test_the_apex_series_is_handed_over_where_it_reaches_the_gap_asked_for():
     """A cupola's series must end above the first interface below its apex (or at the floor): the
     x where (u - u_0)/u_0 reaches a gap, by Newton, is brentq's root of the same series to 4e-16,

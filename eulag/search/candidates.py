@@ -57,7 +57,8 @@ A root Newton finds beyond its bracket is kept only where accurate values at the
 do not change sign (else it jumped to the close neighbour).  A scan value within the scan's own
 error of zero (:data:`eulag.shots.batch.SCAN_ACCURACY`) is shot again accurately before the signs
 are read: the middle point of a close pair once read +1.5e-7 where F was -1e-7, and the pair was
-lost.  Where a range of landed shots ends (a critical angle, a shot that turns back), the last
+lost (where a dense run of such points lies on a stretch of F that cannot turn, only the two at its
+sign change are, :func:`~eulag.search.polish.accurate_near_zero`: the same brackets).  Where a range of landed shots ends (a critical angle, a shot that turns back), the last
 interval is cut into :data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so
 that a root between the last landed scan point and the edge is bracketed.  At a critical angle F
 runs as F_e + a sqrt(distance to the edge), so a root can lie closer to the edge than that
@@ -100,7 +101,7 @@ from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
 from eulag.search import slope_bound
 from eulag.search.deflection import LowerShot, assemble
-from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish
+from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish, accurate_near_zero
 from eulag.shots import batch, compiled, quickshot, refraction
 from eulag.shots.common import cell_kinds
 from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series, start_states
@@ -761,6 +762,7 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
 
     # polish every bracket of every family, then make its band with the profile's own shots
     found = {}
+    scan_breaks = tuple(sorted(c[1] for c in scan.corners))     # where cupolas' and contacts' F has a kink
     for key, fam in families.items():
         p, F, slope = fam.params, fam.value.copy(), fam.slope.copy()
         ok = fam.landed
@@ -768,10 +770,7 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
         quick = _quick(cell, key, scan, rtol, count)
         # a scan value within the scan's error of zero may have the wrong sign (a close pair's
         # middle point read +1.5e-7 where F is -1e-7, and the pair was lost): shot accurately
-        for i in np.nonzero(ok & (np.abs(F) < batch.SCAN_ACCURACY))[0]:
-            got = quick(p[i])
-            if got is not None:
-                F[i], slope[i] = got
+        accurate_near_zero(quick, p, F, slope, ok, scan_breaks if fam.kinked else ())
         # the intervals that can hold a root: a zero, a sign change, or F' turning towards zero
         # (what _may_turn_through_zero asks first), every other one skipped at once
         with np.errstate(invalid="ignore"):
@@ -808,7 +807,7 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
             least.setdefault((band.kind, "least"), origin)
         if band.morse_index == 0:
             least.setdefault((band.kind, "stable"), origin)
-    record = SearchRecord(cell, kinds, families, found, tuple(sorted(c[1] for c in scan.corners)), least)
+    record = SearchRecord(cell, kinds, families, found, scan_breaks, least)
     out = tuple(band for band, _ in made)
     if not out:
         return MethodResult(Status.NOT_CONVERGED, message=f"no extremal or deflected band found "

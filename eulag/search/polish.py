@@ -18,6 +18,85 @@ from eulag.shots.common import brentq
 from eulag.shots.compiled import hermite_crossing
 
 
+def accurate_near_zero(quick, p, F, slope, ok, breaks=()):
+    """Shoot accurately the scan points whose F lies within the scan's error of zero
+    (:data:`eulag.shots.batch.SCAN_ACCURACY`), whose signs the scan cannot be trusted with, writing
+    (F, F') into ``F`` and ``slope``; returns how many were shot.
+
+    A run of such points next to a root is dense where the refinement clustered the scan, and
+    only two of its points decide anything when F is monotone there: between the run's landed
+    neighbours (whose signs are the scan's to trust) F' keeps one sign, far from zero against its
+    curvature bound (twice the largest divided difference of F' around, as the certificate reads
+    it), and no kink of F lies inside.  Then F has one root there at most, at the scan's one sign
+    change, and only the two points around that change are shot (none where the neighbours agree
+    in sign); if their accurate signs are the scan's, every other point's sign is the scan's too
+    and the brackets, and so the polished roots, are those that shooting every point gives.
+    Otherwise every point of the run is shot."""
+    near = ok & (np.abs(F) < batch.SCAN_ACCURACY)
+    idx = np.nonzero(near)[0]
+    if not idx.size:
+        return 0
+    shot = 0
+
+    def reshoot(i):
+        nonlocal shot
+        shot += 1
+        got = quick(p[i])
+        if got is not None:
+            F[i], slope[i] = got
+        return got
+    for run in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1):
+        i0, i1 = int(run[0]), int(run[-1])
+        change = _one_monotone_change(p, F, slope, ok, i0 - 1, i1 + 1, breaks) if run.size > 2 else None
+        if change is None:
+            for i in run.tolist():
+                reshoot(i)
+            continue
+        done, trusted = set(), True
+        for i in (change, change + 1) if change >= 0 else ():
+            if i0 <= i <= i1:
+                expected = np.sign(F[i])
+                got = reshoot(i)
+                done.add(i)
+                trusted &= got is not None and np.sign(got[0]) == expected
+        if not trusted:
+            for i in run.tolist():
+                if i not in done:
+                    reshoot(i)
+    return shot
+
+
+def _one_monotone_change(p, F, slope, ok, a, b, breaks):
+    """Where F changes sign between the scan points a .. b (index k: between k and k + 1; -1: it
+    does not), if F is monotone on [p[a], p[b]] as :func:`accurate_near_zero` asks and the scan's
+    signs change there once at most; else None."""
+    if a < 0 or b >= p.size or not (ok[a] and ok[b]):
+        return None
+    if any(p[a] < k < p[b] for k in breaks):
+        return None
+    d = slope[a:b + 1]
+    if not np.all(np.isfinite(d)):
+        return None
+    lo, hi = max(a - 1, 0), min(b + 1, p.size - 1)
+    with np.errstate(all="ignore"):
+        dd = np.abs(np.diff(slope[lo:hi + 1])) / np.diff(p[lo:hi + 1])
+    dd = dd[np.isfinite(dd)]
+    if not dd.size:
+        return None
+    K = 2.0 * float(np.max(dd))
+    # F' cannot reach zero between two points: it moves by at most K times their distance (so it
+    # keeps one sign over the span)
+    if not np.all(np.minimum(np.abs(d[:-1]), np.abs(d[1:])) > K * np.diff(p[a:b + 1])):
+        return None
+    if np.min(np.abs(d)) <= 1e-3 * np.max(np.abs(d)):
+        return None
+    signs = np.sign(F[a:b + 1])
+    changes = np.nonzero(signs[:-1] != signs[1:])[0]
+    if changes.size > 1 or np.any(signs == 0):
+        return None
+    return a + int(changes[0]) if changes.size else -1
+
+
 def _may_turn_through_zero(fa, fb, da, db, width):
     """Whether F, of one sign at both ends of a scan interval, may turn back through zero inside it:
     F' changes sign there towards zero, and the cubic Hermite interpolant of (F, F') at the ends
