@@ -598,12 +598,16 @@ def test_the_compiled_slope_bound_flags_the_numpy_forms_intervals(monkeypatch):
     """eulag.search.slope_bound runs _uncertain's operations interval by interval: on random scans
     (F of both signs, near zero and NaN where a shot went astray, slopes NaN, repeated points),
     with and without kinks and a nearby cell's curvature, it flags exactly the numpy form's
-    intervals, and both flag some and clear most."""
+    intervals, and both flag some and clear most; the nearby cell's bound alone is the numpy
+    form's to the bit too."""
     rng = np.random.default_rng(7)
     flagged = cleared = 0
     for trial in range(300):
         n = int(rng.integers(2, 60))
-        p = np.sort(rng.uniform(0.0, 1.0, n))
+        q = np.linspace(0.0, 1.0, 200)                          # a nearby cell's denser grid
+        # a warm grid shares points with it, and may stop short of its end
+        p = np.sort(np.where(rng.random(n) < 0.3, q[rng.integers(0, 200, n)],
+                             rng.uniform(0.0, 1.0 if trial % 3 else 0.7, n)))
         if trial % 7 == 0:
             p[n // 2] = p[n // 2 - 1] if n > 2 else p[0]          # a repeated point: zero width
         x = p - rng.uniform(0.2, 0.8)
@@ -617,14 +621,20 @@ def test_the_compiled_slope_bound_flags_the_numpy_forms_intervals(monkeypatch):
         family.params, family.value, family.slope = p, F, d
         breaks = tuple(rng.uniform(0.0, 1.0, int(rng.integers(0, 3))))
         dense = candidates.Family("closed")
-        q = np.linspace(0.0, 1.0, 200)
-        dense.params, dense.value, dense.slope = q, q**2 + 0.1, 2 * q + rng.normal(0, 0.05, q.size) * (trial % 4 == 1)
+        dense.params, dense.value = q, q**2 + 0.1
+        dense.slope = 2 * q + rng.normal(0, 0.05, q.size) * (trial % 4 == 1) + 40 * (q - 0.8) ** 2 * (q > 0.8)
         floor = candidates._near_curvature(dense, breaks, ()) if trial % 2 else None
         got = {}
         for on in (True, False):
             monkeypatch.setattr(compiled, "ENABLED", on)
             got[on] = candidates._uncertain(family, breaks, floor)
         assert got[True] == got[False], trial
+        if floor is not None and p.size > 1:
+            from eulag.search import slope_bound
+            K = np.empty(p.size - 1)
+            slope_bound._kernel()
+            slope_bound._curvature_floor(floor[0], floor[1], p, K)
+            assert K.tobytes() == candidates._curvature_floor(floor, p).tobytes(), trial
         flagged += len(got[True])
         cleared += n - 1 - len(got[True])
     assert flagged > 300 and cleared > 2 * flagged

@@ -346,7 +346,6 @@ def family_starts(cell, kind, params, corners):
 _FRACTIONS = np.linspace(0.0, 1.0, 17)[:, None]
 _FRACTIONS.flags.writeable = False
 _FRACTIONS_FLAT = np.ascontiguousarray(_FRACTIONS.ravel())
-_NO_FLOOR = np.zeros(0)
 
 
 def _uncertain(fam, breaks=(), floor=None):
@@ -357,8 +356,7 @@ def _uncertain(fam, breaks=(), floor=None):
     p, F, d = fam.params, fam.value, fam.slope
     if p.size < 2:
         return []
-    near_K = _curvature_floor(floor, p) if floor is not None else _NO_FLOOR
-    flagged = slope_bound.unclear(p, F, d, breaks, floor is not None, near_K, _FRACTIONS_FLAT)
+    flagged = slope_bound.unclear(p, F, d, breaks, floor is not None, floor, _FRACTIONS_FLAT)
     if flagged is not None:                           # the same operations, compiled
         return list(0.5 * (p[:-1] + p[1:])[flagged])
     with np.errstate(all="ignore"):
@@ -372,7 +370,7 @@ def _uncertain(fam, breaks=(), floor=None):
         dd_pad = np.concatenate([[np.nan], dd, [np.nan]])
         K = 2.0 * np.fmax.reduce(np.vstack([dd_pad[:-2], dd_pad[1:-1], dd_pad[2:]]), axis=0)
         if floor is not None:
-            K = np.fmax(K, near_K)
+            K = np.fmax(K, _curvature_floor(floor, p))
         same = np.isfinite(F[:-1]) & np.isfinite(F[1:]) & (F[:-1] * F[1:] > 0)
         same &= width > 1e-12 * np.maximum(1.0, np.abs(p[:-1]))
         for b in breaks:                                  # F has a kink there: no slope bound across it

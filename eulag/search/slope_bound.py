@@ -5,7 +5,8 @@ of one sign, whether F can reach zero inside it when ``|F''|`` is at most the cu
 the lower bounds of ``sign F`` from either end, F + F' x - K x**2 / 2, are read at 17 points of the
 interval.  Its numpy form builds a (17, intervals) array for each of them on every call, a few
 hundred calls a solve; :func:`unclear` runs the same operations interval by interval in
-compiled code, in the same order (the same bits: the same intervals are flagged).
+compiled code, in the same order (the same bits: the same intervals are flagged), a nearby cell's
+curvature bound included (a warm search's).
 """
 from __future__ import annotations
 
@@ -23,9 +24,35 @@ def _fmax(a, b):
     return a if a >= b else b
 
 
-def _unclear(p, F, d, breaks, kinked_curvature, K_floor, fractions, out):
-    """out[i]: whether the interval (p[i], p[i+1]) is one the bound cannot clear (see the module)."""
+def _curvature_floor(q, dd, p, out):
+    """out[i]: a nearby cell's curvature bound on the interval (p[i], p[i+1]), as
+    :func:`eulag.search.candidates._curvature_floor` makes it from that cell's params ``q`` and
+    divided differences ``dd`` (np.fmax.reduceat over the near intervals from the one holding each
+    node to the one holding the next, the last to the end of ``dd``, as reduceat does)."""
+    n, m = p.size, dd.size
+    start = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        start[i] = min(max(np.searchsorted(q, p[i], side="right") - 1, 0), m - 1)
+    span = np.empty(n - 1)
+    for i in range(n - 1):
+        a, b = start[i], (start[i + 1] if i < n - 2 else m)
+        v = dd[a]
+        for j in range(a + 1, b):
+            v = _fmax(v, dd[j])
+        span[i] = _fmax(v, dd[start[i + 1]])
+    for i in range(n - 1):
+        left = span[i - 1] if i > 0 else np.nan
+        right = span[i + 1] if i < n - 2 else np.nan
+        out[i] = 2.0 * _fmax(_fmax(left, span[i]), right)
+
+
+def _unclear(p, F, d, breaks, kinked_curvature, q, near_dd, fractions, out):
+    """out[i]: whether the interval (p[i], p[i+1]) is one the bound cannot clear (see the module);
+    (q, near_dd): a nearby cell's scan of the family whose curvature counts too (none if q.size < 2)."""
     n = p.size - 1
+    K_floor = np.empty(n if q.size >= 2 else 0)
+    if q.size >= 2:
+        _curvature_floor(q, near_dd, p, K_floor)
     dd = np.empty(n + 2)
     dd[0] = dd[n + 1] = np.nan
     for i in range(n):
@@ -70,24 +97,31 @@ _bound = None
 
 
 def _kernel():
-    global _bound, _fmax
+    global _bound, _fmax, _curvature_floor
     if _bound is None:
         import numba
         jit = numba.njit(cache=True, error_model="numpy")     # IEEE division, as numpy
         _fmax = jit(_fmax)
+        _curvature_floor = jit(_curvature_floor)
         _bound = jit(_unclear)
     return _bound
 
 
-def unclear(p, F, d, breaks, kinked_curvature, K_floor, fractions):
+def unclear(p, F, d, breaks, kinked_curvature, near, fractions):
     """The intervals of the scan (p, F, F') that the slope bound cannot clear, as a boolean array;
     ``breaks``: the kinks no interval is cleared across, and, where ``kinked_curvature``, where the
-    curvature is not read; ``K_floor``: a nearby cell's curvature bound on each interval (or none);
-    None where the compiled path does not run (the caller's numpy form then does)."""
+    curvature is not read; ``near``: a nearby cell's (params, divided differences of F') whose
+    curvature bound counts too (:func:`eulag.search.candidates._near_curvature`), or None.  None
+    where the compiled path does not run (the caller's numpy form then does)."""
     if not compiled.enabled():
         return None
+    q, near_dd = (_NONE, _NONE) if near is None else near
     out = np.empty(p.size - 1, dtype=np.bool_)
     _kernel()(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(F, dtype=float),
               np.ascontiguousarray(d, dtype=float), np.asarray(breaks, dtype=float).reshape(-1),
-              bool(kinked_curvature), np.ascontiguousarray(K_floor, dtype=float), fractions, out)
+              bool(kinked_curvature), np.ascontiguousarray(q, dtype=float),
+              np.ascontiguousarray(near_dd, dtype=float), fractions, out)
     return out
+
+
+_NONE = np.zeros(0)
