@@ -507,8 +507,9 @@ _descend_compiled = _graph_compiled = _family_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
-#: measured by `eulag warm` with an empty cache; said on stderr before a compilation starts.
-COMPILE_SECONDS = 8
+#: measured by `eulag warm` with an empty cache (14.5 s, 2026-12-24, on a loaded hour); said on stderr
+#: before a compilation starts.
+COMPILE_SECONDS = 15
 
 
 def cache_folder():
