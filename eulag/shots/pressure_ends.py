@@ -163,8 +163,43 @@ def _apex_coefficients(u0, kappa, h0, n):
 # that a scan pays no Python per end.  The sums run term by term (PressureEnd's are BLAS dot
 # products of its powers: the same to rounding, not to the bit).
 
+def _sums(a, b, x):
+    """(sum a_k x**k, sum b_k x**k), term by term (a and b of one size)."""
+    sa = sb = 0.0
+    xk = 1.0
+    for k in range(a.size):
+        sa += xk * a[k]
+        sb += xk * b[k]
+        xk *= x
+    return sa, sb
+
+
+def _quadrature(first, second, x, nodes, weights, kappa, h0, u0, surface):
+    """D / mu from the free end to the series variable x: Gauss-Legendre on the series, whose
+    sums at s are (first, second) = (r, r_w) at the ``surface``, (u - u0, u') at an apex."""
+    total = 0.0
+    for i in range(nodes.size):
+        s = 0.5 * x * (nodes[i] + 1.0)
+        p, q = _sums(first, second, s)
+        if surface:                                    # Janssen's P at w = s, no load at the surface
+            total += weights[i] * (p * p * (-math.expm1(-kappa * s) / kappa) * math.sqrt(1.0 + q * q))
+        else:                                          # Janssen's P at the head u = u0 + p
+            z = u0 + p - h0
+            head = h0 * math.exp(-kappa * z) - math.expm1(-kappa * z) / kappa
+            total += weights[i] * (s * s * head * math.sqrt(1.0 + q * q))
+    return 0.5 * x * total
+
+
+def _store(states, ok, j, row, good):
+    for i in range(7):
+        states[j, i] = row[i]
+        good = good and math.isfinite(row[i])
+    ok[j] = good
+
+
 def _open_states(R, G, n, kappa, limit_w, nodes, weights, states, ok):
     """Each open end's handover state (PressureEnd(cell, 'open', R[j]).state) into ``states[j]``."""
+    k = np.arange(1, n)
     for j in range(R.size):
         R_c = R[j]
         a = _open_coefficients(R_c, G, n)
@@ -172,33 +207,13 @@ def _open_states(R, G, n, kappa, limit_w, nodes, weights, states, ok):
         x = HANDOVER_OPEN * R_c
         while abs(a[n - 1]) * x ** float(n - 1) > LAST_TERM * R_c or x >= limit_w:
             x *= 0.5
-        r = q = dr = dq = 0.0
-        xk = 1.0
-        for k in range(n):
-            r += xk * a[k]
-            dr += xk * da[k]
-            if k < n - 1:
-                q += xk * ((k + 1) * a[k + 1])
-                dq += xk * ((k + 1) * da[k + 1])
-            xk *= x
-        total = 0.0                                   # D / mu: Gauss-Legendre on the series
-        for i in range(nodes.size):
-            s = 0.5 * x * (nodes[i] + 1.0)
-            rs = qs = 0.0
-            sk = 1.0
-            for k in range(n):
-                rs += sk * a[k]
-                if k < n - 1:
-                    qs += sk * ((k + 1) * a[k + 1])
-                sk *= s
-            head = -math.expm1(-kappa * s) / kappa        # Janssen's P with no load (h0 = 0)
-            total += weights[i] * (rs * rs * head * math.sqrt(1.0 + qs * qs))
-        row = (r, x, math.atan2(-1.0, q), 0.5 * x * total, dr, 0.0, dq / (1.0 + q * q))
-        good = True
-        for i in range(7):
-            states[j, i] = row[i]
-            good = good and math.isfinite(row[i])
-        ok[j] = good
+        # r_w's coefficients (k + 1) a_(k+1), a last one zero to keep one size
+        q_a, q_da = np.zeros(n), np.zeros(n)
+        q_a[:n - 1], q_da[:n - 1] = k * a[1:], k * da[1:]
+        r, q = _sums(a, q_a, x)
+        dr, dq = _sums(da, q_da, x)
+        D = _quadrature(a, q_a, x, nodes, weights, kappa, 0.0, 0.0, True)
+        _store(states, ok, j, (r, x, math.atan2(-1.0, q), D, dr, 0.0, dq / (1.0 + q * q)), True)
 
 
 def _apex_states(h_tops, kappa, h0, top, limit_w, n, nodes, weights, states, ok):
@@ -208,6 +223,7 @@ def _apex_states(h_tops, kappa, h0, top, limit_w, n, nodes, weights, states, ok)
         u0 = top - h_tops[j]
         c, delta = _apex_coefficients(u0, kappa, h0, n)
         cc, dd = _apex_coefficients(complex(u0, _STEP), kappa, h0, n)
+        dc, ddelta = cc.imag / _STEP, dd.imag / _STEP
         z = u0 - h0
         decay = math.exp(-kappa * z)
         g0 = abs((1.0 - kappa * h0) * decay / (h0 * decay - math.expm1(-kappa * z) / kappa))
@@ -215,11 +231,7 @@ def _apex_states(h_tops, kappa, h0, top, limit_w, n, nodes, weights, states, ok)
         x = HANDOVER_CLOSED * scale
         good = True
         while True:
-            u = 0.0
-            xk = 1.0
-            for k in range(n):
-                u += xk * delta[k]
-                xk *= x
+            u, v = _sums(delta, c, x)
             if not (abs(c[n - 1]) * x ** float(n - 1) > LAST_TERM * max(abs(c[1]) * x, 1e-300)
                     or u0 + u >= limit_w[j]):
                 break
@@ -227,31 +239,10 @@ def _apex_states(h_tops, kappa, h0, top, limit_w, n, nodes, weights, states, ok)
             if x < 1e-12 * scale:
                 good = False
                 break
-        v = dv = u = du = 0.0
-        xk = 1.0
-        for k in range(n):
-            v += xk * c[k]
-            dv += xk * (cc[k].imag / _STEP)
-            u += xk * delta[k]
-            du += xk * (dd[k].imag / _STEP)
-            xk *= x
-        total = 0.0
-        for i in range(nodes.size):
-            s = 0.5 * x * (nodes[i] + 1.0)
-            us = vs = 0.0
-            sk = 1.0
-            for k in range(n):
-                us += sk * delta[k]
-                vs += sk * c[k]
-                sk *= s
-            zs = u0 + us - h0                                 # Janssen's P at the head u
-            head = h0 * math.exp(-kappa * zs) - math.expm1(-kappa * zs) / kappa
-            total += weights[i] * (s * s * head * math.sqrt(1.0 + vs * vs))
-        row = (x, u0 + u, math.atan2(-v, 1.0), 0.5 * x * total, 0.0, -(1.0 + du), dv / (1.0 + v * v))
-        for i in range(7):
-            states[j, i] = row[i]
-            good = good and math.isfinite(row[i])
-        ok[j] = good
+        u, v = _sums(delta, c, x)
+        du, dv = _sums(ddelta, dc, x)
+        D = _quadrature(delta, c, x, nodes, weights, kappa, h0, u0, False)
+        _store(states, ok, j, (x, u0 + u, math.atan2(-v, 1.0), D, 0.0, -(1.0 + du), dv / (1.0 + v * v)), good)
 
 
 HANDOVER_OPEN, HANDOVER_CLOSED = HANDOVER["open"], HANDOVER["closed"]
@@ -261,13 +252,15 @@ _bound = None
 def _bind():
     """The recursions and the scan's loops, compiled by numba where the compiled path runs (else
     plain Python)."""
-    global _bound, _open_coefficients, _apex_coefficients
+    global _bound, _open_coefficients, _apex_coefficients, _sums, _store, _quadrature
     if _bound is None:
         if compiled.enabled():
             import numba
             jit = numba.njit(cache=True)
             # the callees first: numba resolves a loop's globals when it compiles it
             _open_coefficients, _apex_coefficients = jit(_open_coefficients), jit(_apex_coefficients)
+            _sums, _store = jit(_sums), jit(_store)
+            _quadrature = jit(_quadrature)
             _bound = (_open_coefficients, _apex_coefficients, jit(_open_states), jit(_apex_states))
         else:
             _bound = (_open_coefficients, _apex_coefficients, _open_states, _apex_states)
