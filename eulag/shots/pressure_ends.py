@@ -411,6 +411,8 @@ def janssen_scan_states(cell, kind, params, limit_w):
     params = np.ascontiguousarray(params, dtype=float)
     limits = np.ascontiguousarray(limit_w, dtype=float)
     states, ok = np.full((params.size, 7), np.nan), np.zeros(params.size, dtype=np.bool_)
+    if not params.size:
+        return states, ok
     if not compiled.enabled():                       # the numpy path: PressureEnd itself, end by end
         for j, p in enumerate(params.tolist()):
             try:
