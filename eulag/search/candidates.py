@@ -58,13 +58,14 @@ do not change sign (else it jumped to the close neighbour).  A scan value within
 error of zero (:data:`eulag.shots.batch.SCAN_ACCURACY`) is shot again accurately before the signs
 are read: the middle point of a close pair once read +1.5e-7 where F was -1e-7, and the pair was
 lost (where a dense run of such points lies on a stretch of F that cannot turn, only the two at its
-sign change are, :func:`~eulag.search.polish.accurate_near_zero`: the same brackets).  Where a range of landed shots ends (a critical angle, a shot that turns back), the last
-interval is cut into :data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so
-that a root between the last landed scan point and the edge is bracketed.  At a critical angle F
-runs as F_e + a sqrt(distance to the edge), so a root can lie closer to the edge than that
-(1.4e-6 in a loaded two-layer cell): where the last landed point's F and F', extrapolated to the
-edge linearly or as a square root, change sign, the edge is located by bisection on accurate shots
-and F read there (:func:`_root_at_edge`).
+sign change are, :func:`~eulag.search.polish.accurate_near_zero`: the same brackets).  Where a
+range of landed shots ends (a critical angle, a shot that turns back), the last interval is cut
+into :data:`EDGE_POINTS` + 1 parts :data:`EDGE_ROUNDS` times towards the edge, so that a root
+between the last landed scan point and the edge is bracketed.  At a critical angle F runs as F_e +
+a sqrt(distance to the edge), so a root can lie closer to the edge than that (1.4e-6 in a loaded
+two-layer cell): where the last landed point's F and F', extrapolated to the edge linearly or as a
+square root, change sign, the edge is located by bisection on accurate shots and F read there
+(:func:`_root_at_edge`).
 A new kind of boundary is a new family here: its pieces, its start and its
 landing condition.  The inner cylinder of a Couette cell is one:
 
@@ -246,9 +247,9 @@ class _Scan:
             blocks.append((key, p, states, np.full(p.size, mu_b), np.zeros(p.size, dtype=bool)))
         blocks = [block for block in blocks if block[1].size]
         if blocks:
-            columns = np.concatenate([b[2] for b in blocks]).T
-            b = batch.descend_many(cell, columns, np.concatenate([b[3] for b in blocks]), SCAN_RTOL,
-                                   start_on_interface=np.concatenate([b[4] for b in blocks]))
+            columns = np.concatenate([block[2] for block in blocks]).T
+            b = batch.descend_many(cell, columns, np.concatenate([block[3] for block in blocks]), SCAN_RTOL,
+                                   start_on_interface=np.concatenate([block[4] for block in blocks]))
             self.shots += columns.shape[1]
             self.nfev += b.nfev
             res, slope = b.foot_residual(), b.foot_slope()
