@@ -499,6 +499,57 @@ def test_polish_finds_a_root_that_the_scans_error_put_outside_its_bracket():
     assert candidates._polish(far, 0.41, 0.4100001, 1e-8, -1e-8) is None
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_polish_stops_where_newton_has_converged_and_the_root_is_within_1e_14(seed):
+    """Newton stops one shot early where its steps contract quadratically (or, on its first step,
+    where the scan's slopes bound F''): on 200 random smooth F (roots of every size of F''/F',
+    up to 1e3, brackets from 0.1 to 1e-9 wide) the root is brentq's on the exact F to 1e-14 (relative),
+    and the polish takes fewer shots than running Newton on until a step falls below 1e-14."""
+    rng = np.random.default_rng(seed)
+    saved = 0
+    for _ in range(50):
+        r, c, k = rng.uniform(0.2, 0.8), rng.choice([-1, 1]) * 10.0 ** rng.uniform(-2, 3), rng.uniform(0.3, 3)
+        F = lambda q: k * (q - r) + c * (q - r) ** 2 + 0.3 * c * (q - r) ** 3
+        dF = lambda q: k + 2 * c * (q - r) + 0.9 * c * (q - r) ** 2
+        width = 10.0 ** rng.uniform(-9, -1)
+        a = r - width * rng.uniform(0.05, 0.95)
+        b = a + width
+        if not F(a) * F(b) < 0 or dF(a) * dF(b) <= 0:
+            continue                                       # a bracket of one simple root only
+        calls = []
+
+        def quick(q):
+            calls.append(q)
+            return F(q), dF(q)
+        root = candidates._polish(quick, a, b, F(a), F(b), dF(a), dF(b))
+        exact = common.brentq(F, a, b, xtol=1e-300, rtol=1e-15)
+        assert abs(root - exact) <= 1e-14 * max(1.0, abs(exact)), (r, c, k, width)
+        # Newton run on until its step is below 1e-14, from the same secant
+        t, steps = a - F(a) * (b - a) / (F(b) - F(a)), 0
+        while True:
+            steps += 1
+            new = t - F(t) / dF(t)
+            if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+                break
+            t = new
+        assert len(calls) <= steps
+        saved += steps - len(calls)
+    assert saved >= 20
+
+
+def test_the_turning_test_reads_the_hermite_interpolant_as_hermite_crossing_does():
+    """_may_turn_through_zero's shared basis gives hermite_crossing's values to the bit."""
+    from eulag.search.polish import _HERMITE_BASIS
+    rng = np.random.default_rng(5)
+    theta = np.linspace(0.0, 1.0, 33)
+    h00, h10, h01, h11 = _HERMITE_BASIS
+    for _ in range(500):
+        fa, fb, da, db = rng.normal(size=4) * 10.0 ** rng.uniform(-8, 3, size=4)
+        width = 10.0 ** rng.uniform(-9, 0)
+        value, _ = compiled.hermite_crossing(theta, fa, fb, da, db, width)
+        assert np.array_equal(value, h00 * fa + h10 * width * da + h01 * fb + h11 * width * db)
+
+
 def _near_zero_scan(F, dF, p, error=None):
     """A scan of (F, dF) at ``p`` (scan values off by ``error``), and an accurate quick that counts."""
     calls = []

@@ -102,7 +102,7 @@ from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
 from eulag.search import slope_bound
 from eulag.search.deflection import LowerShot, assemble
-from eulag.search.polish import _close_pair, _may_turn_through_zero, _polish, accurate_near_zero
+from eulag.search.polish import _close_pair, _converged, _may_turn_through_zero, _polish, accurate_near_zero
 from eulag.shots import batch, compiled, quickshot, refraction
 from eulag.shots.common import cell_kinds
 from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series, start_states
@@ -115,8 +115,9 @@ _SeriesEnd = collections.namedtuple("_SeriesEnd", "param ended residual slope")
 SCAN_RTOL = 1e-6
 #: Rounds of points towards each edge of a landed range, and points in each round.
 EDGE_ROUNDS, EDGE_POINTS = 3, 9
-#: Rounds of bisection of intervals that the slope bound cannot clear.
-CERTIFY_ROUNDS = 3
+#: The cold search's grid: this fraction of :func:`_cold_grid`'s full construction, and its rounds
+#: of bisection of the intervals that the slope bound cannot clear.
+COLD_FRACTION, CERTIFY_ROUNDS = 1.0, 3
 
 
 def _grid_ends(lo, hi, n=44):
@@ -554,9 +555,10 @@ def is_near(record, cell, kinds):
     return all(close)
 
 
-def _cold_grid(cell, scan, kinds, fraction=1.0):
+def _cold_grid(cell, scan, kinds, fraction=COLD_FRACTION):
     """Each requested family's scan points (free-end kinds, the pieces below stretches, the corner
-    angles), the cold search's, or built alike with ``fraction`` of their points (a warm search)."""
+    angles), the cold search's, or built alike with another ``fraction`` of the full construction's
+    points (a warm search's)."""
     n = lambda k: max(4, int(round(k * fraction)))
     # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
     # layer's span of heights is scanned on its own, clustered to both of its ends.
@@ -610,7 +612,7 @@ def _scanned(cell, scan, kinds, warm):
     """Every family's scan, refined and certified (:func:`_refine`), warm from the SearchRecord
     ``warm`` or cold (None); None where a warm scan is not certified."""
     families = _families(scan, kinds)
-    requests, heights = _cold_grid(cell, scan, kinds, WARM_FRACTION if warm is not None else 1.0)
+    requests, heights = _cold_grid(cell, scan, kinds, WARM_FRACTION if warm is not None else COLD_FRACTION)
     if warm is not None:
         if set(warm.families) != set(families):
             return None
@@ -659,7 +661,7 @@ def _followed_root(quick, r0, fam):
     p = fam.params
     i = int(np.searchsorted(p, r0))
     lo, hi = p[max(i - 2, 0)], p[min(i + 1, p.size - 1)]
-    t, rising = float(r0), None
+    t, rising, last_step = float(r0), None, None
     for _ in range(FOLLOW_STEPS):
         got = quick(t)
         if got is None:
@@ -673,9 +675,9 @@ def _followed_root(quick, r0, fam):
         new = t - f / d
         if not lo < new < hi:
             return None
-        if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+        if _converged(abs(new - t), t, last_step, None):
             return new
-        t = new
+        last_step, t = abs(new - t), new
     return None
 
 
@@ -728,7 +730,7 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
     ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`).
 
     ``warm``: the SearchRecord of a nearby cell's search (:func:`is_near`; ignored otherwise).  The
-    scan then starts from :data:`WARM_FRACTION` of the cold grid and that cell's roots, and the slope
+    scan then starts from :data:`WARM_FRACTION` of the full grid (the cold one has :data:`COLD_FRACTION`) and that cell's roots, and the slope
     bound on each interval takes the larger of this scan's curvature and that cell's denser one; the
     warm scan stands only if the bound clears every interval within :data:`WARM_ROUNDS` rounds, else
     the cold search is run (the warm attempt's shots counted too).  The result's ``search`` is this
@@ -780,7 +782,7 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
             if F[i] == 0.0:
                 roots.append(p[i])
             elif F[i] * F[i + 1] < 0:
-                root = _polish(quick, p[i], p[i + 1], F[i], F[i + 1])
+                root = _polish(quick, p[i], p[i + 1], F[i], F[i + 1], slope[i], slope[i + 1])
                 if root is not None:
                     roots.append(root)
                 if root is None or not p[i] <= root <= p[i + 1]:

@@ -15,7 +15,6 @@ import numpy as np
 
 from eulag.shots import batch
 from eulag.shots.common import brentq
-from eulag.shots.compiled import hermite_crossing
 
 
 def accurate_near_zero(quick, p, F, slope, ok, breaks=()):
@@ -97,6 +96,21 @@ def _one_monotone_change(p, F, slope, ok, a, b, breaks):
     return a + int(changes[0]) if changes.size else -1
 
 
+def _hermite_basis(theta):
+    """The cubic Hermite basis at fractions ``theta`` of an interval, as
+    :func:`eulag.shots.compiled.hermite_crossing` forms it: the weights of the value at the start,
+    the start's slope (times the width), the value at the end and the end's slope (read-only, shared)."""
+    t2 = theta * theta
+    basis = (2 * t2 * theta - 3 * t2 + 1, t2 * theta - 2 * t2 + theta, -2 * t2 * theta + 3 * t2, t2 * theta - t2)
+    for b in basis:
+        b.flags.writeable = False
+    return basis
+
+
+#: Where :func:`_may_turn_through_zero` reads the interpolant: 33 points of the interval.
+_HERMITE_BASIS = _hermite_basis(np.linspace(0.0, 1.0, 33))
+
+
 def _may_turn_through_zero(fa, fb, da, db, width):
     """Whether F, of one sign at both ends of a scan interval, may turn back through zero inside it:
     F' changes sign there towards zero, and the cubic Hermite interpolant of (F, F') at the ends
@@ -106,8 +120,9 @@ def _may_turn_through_zero(fa, fb, da, db, width):
     sign = 1.0 if fa > 0 else -1.0
     if not (sign * da < 0 < sign * db):             # F' must point to zero at a and away at b
         return False
-    theta = np.linspace(0.0, 1.0, 33)
-    value, _ = hermite_crossing(theta, fa, fb, da, db, width)
+    h00, h10, h01, h11 = _HERMITE_BASIS
+    # hermite_crossing's value, in its order of operations (the same bits), without its slope
+    value = h00 * fa + h10 * width * da + h01 * fb + h11 * width * db
     return float(np.min(sign * value)) < 0.25 * min(abs(fa), abs(fb))
 
 
@@ -145,7 +160,30 @@ def _close_pair(quick, a, b):
     return roots
 
 
-def _polish(quick, a, b, fa, fb):
+#: Newton stops where its iterate lies within this (relative) of the root: the last step was this
+#: small (the next one is far smaller), or, where the steps contract quadratically, the predicted
+#: error of the iterate is (:func:`_converged`), which saves the shot that would only confirm it.
+NEWTON_TOL = 1e-14
+
+
+def _converged(step, t, last_step, contraction):
+    """Whether the Newton iterate after ``step`` (from near ``t``) is within :data:`NEWTON_TOL` of the
+    root.  Near a simple root e_{k+1} = C e_k**2, C = F''/(2F'), so the iterate's error is about
+    C step**2; C comes from the steps themselves (step / last_step**2, where the steps already
+    shrink a hundredfold) or, on the first step, from ``contraction`` (an upper bound of |C| from the
+    scan's slopes across the bracket, with a margin).  Either way the step must already be
+    below 1e-6 (relative), deep in Newton's quadratic regime."""
+    scale = max(1.0, abs(t))
+    if step <= NEWTON_TOL * scale:
+        return True
+    if step > 1e-6 * scale:
+        return False
+    if last_step is not None and last_step > 0.0 and step <= 1e-2 * last_step:
+        return step ** 3 <= NEWTON_TOL * scale * last_step ** 2
+    return contraction is not None and contraction * step ** 2 <= NEWTON_TOL * scale
+
+
+def _polish(quick, a, b, fa, fb, da=None, db=None):
     """The root of F bracketed by the scan in [a, b]: Newton with accurate shots (``quick(p)`` ->
     (F, F'), or None where the shot does not land), from the secant.  The scan's signs carry its
     own error, so a root within that error of a scan point may lie just outside the bracket:
@@ -153,10 +191,14 @@ def _polish(quick, a, b, fa, fb):
     (:data:`eulag.shots.batch.SCAN_ACCURACY`) makes at the accurate slope, at most 1e-3 (a dense scan's
     bracket is narrower than that error), but such a root is kept only where accurate values at
     the bracket's ends show no sign change (else Newton jumped to a close neighbour root, as near a
-    fold); where Newton fails or jumped, bisection on accurate values decides."""
+    fold); where Newton fails or jumped, bisection on accurate values decides.  ``da``, ``db``: the
+    scan's slopes at a and b, whose difference bounds F'' for Newton's first stop (:func:`_converged`)."""
     t = a - fa * (b - a) / (fb - fa)
+    # F'' across the bracket, ten times over (the scan's slopes carry its error)
+    curvature = 10.0 * abs(db - da) / (b - a) if da is not None and db is not None else None
     lo = hi = None
     outside = None        # a root Newton found beyond the bracket: right only if the scan's signs were not
+    last_step = None
     for _ in range(12):
         got = quick(t)
         if got is None:
@@ -175,12 +217,15 @@ def _polish(quick, a, b, fa, fb):
         new = t - f / d if d else math.nan
         if not lo < new < hi:
             break
-        if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
+        step = abs(new - t)
+        contraction = None if curvature is None or not d or not math.isfinite(curvature) else \
+            curvature / (2.0 * abs(d)) + 1.0
+        if _converged(step, t, last_step, contraction):
             if a <= new <= b:
                 return new
             outside = new     # next to a close neighbour root Newton may jump to it: check the ends
             break
-        t = new
+        last_step, t = step, new
     ends = [quick(a), quick(b)]
     if any(e is None for e in ends) or ends[0][0] * ends[1][0] > 0:
         return outside        # accurate ends agree in sign: the scan's were off, the root lies beyond
