@@ -115,9 +115,10 @@ _SeriesEnd = collections.namedtuple("_SeriesEnd", "param ended residual slope")
 SCAN_RTOL = 1e-6
 #: Rounds of points towards each edge of a landed range, and points in each round.
 EDGE_ROUNDS, EDGE_POINTS = 3, 9
-#: The cold search's grid: this fraction of :func:`_cold_grid`'s full construction, and its rounds
-#: of bisection of the intervals that the slope bound cannot clear.
-COLD_FRACTION, CERTIFY_ROUNDS = 1.0, 3
+#: The cold search's grid: this fraction of :func:`_cold_grid`'s full construction (half: the slope
+#: bound refines where it must, and 300 random cells' bands are those of a ten times denser grid,
+#: the slow suite), and its rounds of bisection of the intervals that the bound cannot clear.
+COLD_FRACTION, CERTIFY_ROUNDS = 0.5, 4
 
 
 def _grid_ends(lo, hi, n=44):
