@@ -503,8 +503,9 @@ def test_polish_finds_a_root_that_the_scans_error_put_outside_its_bracket():
 def test_polish_stops_where_newton_has_converged_and_the_root_is_within_1e_14(seed):
     """Newton stops one shot early where its steps contract quadratically (or, on its first step,
     where the scan's slopes bound F''): on 200 random smooth F (roots of every size of F''/F',
-    up to 1e3, brackets from 0.1 to 1e-9 wide) the root is brentq's on the exact F to 1e-14 (relative),
-    and the polish takes fewer shots than running Newton on until a step falls below 1e-14."""
+    up to 1e3, brackets from 0.1 to 1e-9 wide; the first shot from a wide bracket loose, off by
+    1e-9) the root is brentq's on the exact F to 1e-14 (relative), and the polish takes no more
+    accurate shots than running Newton on until a step falls below 1e-14, and fewer in all."""
     rng = np.random.default_rng(seed)
     saved = 0
     for _ in range(50):
@@ -516,12 +517,17 @@ def test_polish_stops_where_newton_has_converged_and_the_root_is_within_1e_14(se
         b = a + width
         if not F(a) * F(b) < 0 or dF(a) * dF(b) <= 0:
             continue                                       # a bracket of one simple root only
-        calls = []
+        calls, loose_calls = [], []
 
-        def quick(q):
+        def quick(q, loose=False):
             calls.append(q)
+            if loose:                                  # a loose shot's error, of its tolerance's size
+                loose_calls.append(q)
+                return F(q) + 1e-9 * rng.uniform(-1, 1), dF(q) * (1 + 1e-9 * rng.uniform(-1, 1))
             return F(q), dF(q)
         root = candidates._polish(quick, a, b, F(a), F(b), dF(a), dF(b))
+        # only Newton's first shot is loose, and only from a wide bracket
+        assert loose_calls == ([calls[0]] if width > 1e-4 else [])
         exact = common.brentq(F, a, b, xtol=1e-300, rtol=1e-15)
         assert abs(root - exact) <= 1e-14 * max(1.0, abs(exact)), (r, c, k, width)
         # Newton run on until its step is below 1e-14, from the same secant
@@ -532,8 +538,9 @@ def test_polish_stops_where_newton_has_converged_and_the_root_is_within_1e_14(se
             if abs(new - t) <= 1e-14 * max(1.0, abs(t)):
                 break
             t = new
-        assert len(calls) <= steps
-        saved += steps - len(calls)
+        # accurate shots: never more than Newton's own (a loose one costs about a third of one)
+        assert len(calls) - len(loose_calls) <= steps
+        saved += steps - (len(calls) - len(loose_calls)) - len(loose_calls) / 3
     assert saved >= 20
 
 

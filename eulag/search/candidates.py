@@ -102,7 +102,7 @@ from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
 from eulag.search import slope_bound
 from eulag.search.deflection import LowerShot, assemble
-from eulag.search.polish import _close_pair, _converged, _may_turn_through_zero, _polish, accurate_near_zero
+from eulag.search.polish import LOOSE_RTOL, _close_pair, _converged, _may_turn_through_zero, _polish, accurate_near_zero
 from eulag.shots import batch, compiled, quickshot, refraction
 from eulag.shots.common import cell_kinds
 from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series, start_states
@@ -919,44 +919,47 @@ def _root_at_edge(quick, landed, astray, F, slope):
 
 
 def _quick(cell, key, scan, rtol, count):
-    """F(p), F'(p) of the family ``key`` from one accurate shot (:func:`eulag.shots.quickshot.land`)."""
+    """F(p), F'(p) of the family ``key`` from one accurate shot (:func:`eulag.shots.quickshot.land`);
+    ``quick(p, loose=True)``: from a shot at :data:`eulag.search.polish.LOOSE_RTOL` (Newton's first
+    step from a wide bracket, whose own error is larger than that shot's)."""
     name, k = (key[0], key[1]) if isinstance(key, tuple) else (key, -1)
     top = cell.H + cell.surcharge
 
-    def free_end(kind, p, stop_at=None):
+    def free_end(kind, p, land_rtol, stop_at=None):
         y0 = start_states(cell, kind, [p])[0][1]          # FreeEndShot's start, without the object
         if y0 is None:                                     # the cases of its own: FreeEndShot decides
             shot = FreeEndShot(cell, kind, float(p), rtol, dense=False, integrate=False)
             if shot.y0 is None:
                 return shot
             y0 = shot.y0
-        return quickshot.land(cell, y0, rtol, cell.mu(top - y0[1]), stop_at=stop_at)
+        return quickshot.land(cell, y0, land_rtol, cell.mu(top - y0[1]), stop_at=stop_at)
 
-    def quick(p):
+    def quick(p, loose=False):
+        tol = max(rtol, LOOSE_RTOL) if loose else rtol
         if name in scan.kinds:
-            got = free_end(name, p)
+            got = free_end(name, p, tol)
             if isinstance(got, FreeEndShot):           # all on the series: no integration
                 return (got.residual, got.slope) if got.ended == "foot" else None
             count(got.nfev)
             return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
         w_k, _, mu_b, mu_a = scan.corners[k]
         if name == "corner":
-            got = quickshot.land(cell, [cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0], rtol, mu_b)
+            got = quickshot.land(cell, [cell.inner_radius, w_k, float(p), 0.0, 0.0, 0.0, 1.0], tol, mu_b)
             count(got.nfev)
             return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
         if name == "lower":
-            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b)
+            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], tol, mu_b)
             count(got.nfev)
             return quickshot.foot_residual_and_slope(got) if got.ended == "foot" else None
         if name == "middle":                           # stopped at the stretch below, at its critical angle
             w_j, _, mu_bj, mu_aj = scan.corners[key[2]]
-            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], rtol, mu_b, stop_at=w_j)
+            got = quickshot.land(cell, [float(p), w_k, 0.0, 0.0, 1.0, 0.0, 0.0], tol, mu_b, stop_at=w_j)
             count(got.nfev)
             if got.ended != "stopped":
                 return None
             c, slope = refraction.stop_cos_and_slope(got.y, cell.pressure)
             return float(c) - mu_bj / mu_aj, float(slope)
-        got = free_end(name[len("upper-"):], p, stop_at=w_k)
+        got = free_end(name[len("upper-"):], p, tol, stop_at=w_k)
         if isinstance(got, FreeEndShot):               # all on the series: it meets no interface
             return None
         count(got.nfev)

@@ -164,6 +164,11 @@ def _close_pair(quick, a, b):
 #: small (the next one is far smaller), or, where the steps contract quadratically, the predicted
 #: error of the iterate is (:func:`_converged`), which saves the shot that would only confirm it.
 NEWTON_TOL = 1e-14
+#: Newton's first shot from a bracket wider than :data:`LOOSE_BRACKET` (relative) is shot at this
+#: tolerance: the secant's own error there (about C width**2 / 4) is larger than this shot's, and
+#: the next, accurate shot's step reaches the root as it would from an accurate first one (a third
+#: of the cost of an accurate shot at the layered solve's rtol 1e-12).
+LOOSE_RTOL, LOOSE_BRACKET = 1e-9, 1e-4
 
 
 def _converged(step, t, last_step, contraction):
@@ -185,7 +190,8 @@ def _converged(step, t, last_step, contraction):
 
 def _polish(quick, a, b, fa, fb, da=None, db=None):
     """The root of F bracketed by the scan in [a, b]: Newton with accurate shots (``quick(p)`` ->
-    (F, F'), or None where the shot does not land), from the secant.  The scan's signs carry its
+    (F, F'), or None where the shot does not land; ``quick(p, loose=True)`` at :data:`LOOSE_RTOL`,
+    Newton's first from a wide bracket), from the secant.  The scan's signs carry its
     own error, so a root within that error of a scan point may lie just outside the bracket:
     Newton may leave it by its width or by the parameter change that the scan's error in F
     (:data:`eulag.shots.batch.SCAN_ACCURACY`) makes at the accurate slope, at most 1e-3 (a dense scan's
@@ -199,12 +205,16 @@ def _polish(quick, a, b, fa, fb, da=None, db=None):
     lo = hi = None
     outside = None        # a root Newton found beyond the bracket: right only if the scan's signs were not
     last_step = None
+    loose = b - a > LOOSE_BRACKET * max(1.0, abs(a))
     for _ in range(12):
-        got = quick(t)
+        got = quick(t, loose=True) if loose else quick(t)
         if got is None:
+            if loose:                                 # astray at the loose tolerance: shoot it accurately
+                loose = False
+                continue
             break
         f, d = got
-        if f == 0.0:
+        if f == 0.0 and not loose:
             if a <= t <= b:
                 return t
             outside = t
@@ -220,12 +230,14 @@ def _polish(quick, a, b, fa, fb, da=None, db=None):
         step = abs(new - t)
         contraction = None if curvature is None or not d or not math.isfinite(curvature) else \
             curvature / (2.0 * abs(d)) + 1.0
-        if _converged(step, t, last_step, contraction):
+        if not loose and _converged(step, t, last_step, contraction):
             if a <= new <= b:
                 return new
             outside = new     # next to a close neighbour root Newton may jump to it: check the ends
             break
-        last_step, t = step, new
+        # (a loose step's size counts as the last one: its error makes the next step no smaller,
+        # so the contraction read from the two overestimates C)
+        last_step, t, loose = step, new, False
     ends = [quick(a), quick(b)]
     if any(e is None for e in ends) or ends[0][0] * ends[1][0] > 0:
         return outside        # accurate ends agree in sign: the scan's were off, the root lies beyond
