@@ -561,11 +561,55 @@ def _near_zero_scan(F, dF, p, error=None):
     """A scan of (F, dF) at ``p`` (scan values off by ``error``), and an accurate quick that counts."""
     calls = []
 
-    def quick(q):
+    def quick(q, loose=False):
         calls.append(q)
         return F(q), dF(q)
     value = F(p) + (0.0 if error is None else error)
     return quick, calls, value, dF(p), np.ones(p.size, dtype=bool)
+
+
+def test_a_loose_shot_lands_within_its_stated_accuracy_of_the_accurate_one():
+    """polish.LOOSE_ACCURACY (1e-8) bounds a loose shot's error in F (measured: 9.2e-11 over the
+    bench's cells), on every family of a loaded three-layer cell, a deflecting two-layer one and a
+    Couette one; its slope agrees to 1e-6."""
+    from eulag.search.polish import LOOSE_ACCURACY
+    compared = 0
+    for cell in (LOADED_THREE, Cell(0.5, layers=((0.25, 2.0),)), Cell(0.5, inner_radius=0.6, wall_friction=0.5)):
+        scan = candidates._Scan(cell)
+        grid, _ = candidates._cold_grid(cell, scan, scan.kinds)
+        for key in candidates._families(scan, scan.kinds):
+            source = candidates._source(key)
+            quick = candidates._quick(cell, key, scan, 1e-12, lambda n: None)
+            for q in grid.get(source, [])[::4]:
+                accurate, loose = quick(q), quick(q, loose=True)
+                if accurate is None or loose is None:
+                    continue
+                compared += 1
+                assert abs(loose[0] - accurate[0]) < 0.1 * LOOSE_ACCURACY, (cell, key, q)
+                assert abs(loose[1] - accurate[1]) < 1e-6 * max(1.0, abs(accurate[1])), (cell, key, q)
+    assert compared >= 100
+
+
+def test_a_point_near_zero_is_shot_accurately_only_within_the_loose_shots_error():
+    """accurate_near_zero shoots each point loose, and again accurately only where the loose F lies
+    within LOOSE_ACCURACY of zero (or the loose shot went astray); the accurate values are kept."""
+    from eulag.search.polish import LOOSE_ACCURACY, accurate_near_zero
+    p = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+    F = np.array([0.3, 2e-5, -3e-9, 4e-5, 0.2])
+    slope = np.ones(5)
+    asked = []
+
+    def quick(q, loose=False):
+        asked.append((q, loose))
+        i = int(np.argmin(np.abs(p - q)))
+        if loose and i == 3:
+            return None                               # astray at the loose tolerance
+        return (F[i] * (1 + 1e-6) if loose else F[i] - 1e-12), 1.0
+    value = F.copy()
+    assert accurate_near_zero(quick, p, value, slope, np.ones(5, dtype=bool)) == 5
+    assert asked == [(0.2, True), (0.3, True), (0.3, False), (0.4, True), (0.4, False)]
+    assert value[1] == 2e-5 * (1 + 1e-6) and value[2] == -3e-9 - 1e-12 and value[3] == 4e-5 - 1e-12
+    assert abs(F[2]) < LOOSE_ACCURACY < abs(F[1])
 
 
 def _shoot_every_near_zero(quick, p, F, slope, ok):
@@ -615,8 +659,10 @@ def test_a_dense_run_is_shot_whole_where_one_sign_change_is_not_certain(case):
     quick, calls, value, slope, ok = _near_zero_scan(F, dF, p, error)
     if case == "at an edge":
         ok[:3] = False                                 # the run begins next to a shot astray
-    run = int(np.count_nonzero(ok & (np.abs(value) < batch.SCAN_ACCURACY)))
-    assert accurate_near_zero(quick, p, value, slope, ok, breaks) == run == len(calls) and run >= 7
+    near = p[ok & (np.abs(value) < batch.SCAN_ACCURACY)]
+    # every point of the run shot (a second time, accurately, where the loose F is within its error of zero)
+    assert accurate_near_zero(quick, p, value, slope, ok, breaks) == len(calls) and near.size >= 7
+    assert sorted(set(calls)) == sorted(near)
     assert np.array_equal(value[ok], F(p)[ok])
 
 

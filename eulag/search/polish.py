@@ -16,11 +16,27 @@ import numpy as np
 from eulag.shots import batch
 from eulag.shots.common import brentq
 
+#: Newton stops where its iterate lies within this (relative) of the root: the last step was this
+#: small (the next one is far smaller), or, where the steps contract quadratically, the predicted
+#: error of the iterate is (:func:`_converged`), which saves the shot that would only confirm it.
+NEWTON_TOL = 1e-14
+#: Newton's first shot from a bracket wider than :data:`LOOSE_BRACKET` (relative) is shot at this
+#: tolerance: the secant's own error there (about C width**2 / 4) is larger than this shot's, and
+#: the next, accurate shot's step reaches the root as it would from an accurate first one (a third
+#: of the cost of an accurate shot at the layered solve's rtol 1e-12).
+LOOSE_RTOL, LOOSE_BRACKET = 1e-9, 1e-4
+#: A loose shot's error in F, with a margin (measured: up to 9.2e-11 over the bench's layered,
+#: Couette and Janssen cells; tested): a scan point within the scan's error of zero is shot loose,
+#: and accurately only where the loose F lies within this of zero.
+LOOSE_ACCURACY = 1e-8
+
 
 def accurate_near_zero(quick, p, F, slope, ok, breaks=()):
-    """Shoot accurately the scan points whose F lies within the scan's error of zero
+    """Shoot again the scan points whose F lies within the scan's error of zero
     (:data:`eulag.shots.batch.SCAN_ACCURACY`), whose signs the scan cannot be trusted with, writing
-    (F, F') into ``F`` and ``slope``; returns how many were shot.
+    (F, F') into ``F`` and ``slope``; returns how many shots were taken.  Each is shot at
+    :data:`LOOSE_RTOL` (``quick(p, loose=True)``), and accurately only where that shot's F lies
+    within its own error of zero (:data:`LOOSE_ACCURACY`) or it did not land.
 
     A run of such points next to a root is dense where the refinement clustered the scan, and
     only two of its points decide anything when F is monotone there: between the run's landed
@@ -40,7 +56,10 @@ def accurate_near_zero(quick, p, F, slope, ok, breaks=()):
     def reshoot(i):
         nonlocal shot
         shot += 1
-        got = quick(p[i])
+        got = quick(p[i], loose=True)
+        if got is None or not abs(got[0]) >= LOOSE_ACCURACY:
+            shot += 1                                 # within the loose shot's own error of zero
+            got = quick(p[i])
         if got is not None:
             F[i], slope[i] = got
         return got
@@ -158,17 +177,6 @@ def _close_pair(quick, a, b):
         except ValueError:
             pass
     return roots
-
-
-#: Newton stops where its iterate lies within this (relative) of the root: the last step was this
-#: small (the next one is far smaller), or, where the steps contract quadratically, the predicted
-#: error of the iterate is (:func:`_converged`), which saves the shot that would only confirm it.
-NEWTON_TOL = 1e-14
-#: Newton's first shot from a bracket wider than :data:`LOOSE_BRACKET` (relative) is shot at this
-#: tolerance: the secant's own error there (about C width**2 / 4) is larger than this shot's, and
-#: the next, accurate shot's step reaches the root as it would from an accurate first one (a third
-#: of the cost of an accurate shot at the layered solve's rtol 1e-12).
-LOOSE_RTOL, LOOSE_BRACKET = 1e-9, 1e-4
 
 
 def _converged(step, t, last_step, contraction):
