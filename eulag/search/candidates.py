@@ -180,6 +180,8 @@ class _Scan:
                 if angles is not None:
                     self.pinning[k] = angles
         self.shots = self.nfev = 0
+        self._w_ifaces = np.array([c[0] for c in self.corners])
+        self._mu_above = np.array([c[3] for c in self.corners])
 
     def free_end_starts(self, kind, params):
         """Start states for the batch: (params (m,), states (m, 7), each on an interface? (m,), and
@@ -208,17 +210,19 @@ class _Scan:
                     continue
             rest_p.append(p)
             rest_y.append(y0)
-        params_out = np.concatenate([read[0], np.array(rest_p, dtype=float)])
-        states = np.concatenate([read[1], np.array(rest_y, dtype=float).reshape(-1, 7)])
-        on = np.arange(params_out.size) < read[0].size
+        params_out, states = read
+        if rest_p:
+            params_out = np.concatenate([params_out, np.array(rest_p, dtype=float)])
+            states = np.concatenate([states, np.array(rest_y, dtype=float).reshape(-1, 7)])
+        on = np.zeros(params_out.size, dtype=bool)
+        on[:read[0].size] = True
         return params_out, states, on, direct
 
     def run(self, requests):
         """Shoot the requested scan points: {family name or (name, k): params}; returns the new
         {family key: (params, value, slope)}, arrays, for every family, upper pieces included."""
         cell, top = self.cell, self.cell.H + self.cell.surcharge
-        w_ifaces = np.array([c[0] for c in self.corners])
-        mu_above = np.array([c[3] for c in self.corners])
+        w_ifaces, mu_above = self._w_ifaces, self._mu_above
         blocks, out = [], {}                           # (key, params, states (k, 7), mus, on an interface?)
         for key, params in requests.items():
             name, k = key if isinstance(key, tuple) else (key, -1)
@@ -273,7 +277,8 @@ class _Scan:
                         keep = np.ones(p.size, dtype=bool) if key == "open" else p > h_j
                         self._put(out, ("upper-" + key, j), p[keep], uppers[j][0][idx][keep] - mu_b / mu_a,
                                   uppers[j][1][idx][keep])
-        return {key: tuple(np.concatenate(part) for part in zip(*rows)) for key, rows in out.items()}
+        return {key: rows[0] if len(rows) == 1 else tuple(np.concatenate(part) for part in zip(*rows))
+                for key, rows in out.items()}
 
     def below(self, k):
         """The interfaces below interface k that can hold a stretch."""
@@ -281,10 +286,10 @@ class _Scan:
 
     @staticmethod
     def _put(out, key, p, value, slope):
-        """Rows (params, F, F') for the family ``key``: arrays, or one row as three numbers."""
-        out.setdefault(key, []).append((np.atleast_1d(np.asarray(p, dtype=float)),
-                                        np.atleast_1d(np.asarray(value, dtype=float)),
-                                        np.atleast_1d(np.asarray(slope, dtype=float))))
+        """Rows (params, F, F') for the family ``key``: float arrays, or one row as three numbers."""
+        if not isinstance(p, np.ndarray):
+            p, value, slope = np.array([p], dtype=float), np.array([value], dtype=float), np.array([slope], dtype=float)
+        out.setdefault(key, []).append((p, value, slope))
 
 
 #: Newton steps on the cached shot's dense output to the head of an interface (from the linear guess).
@@ -300,7 +305,6 @@ def family_starts(cell, kind, params, corners):
     with no interface below its apex or whose apex lies just above one, on the series)."""
     shot = scale_free_shot(kind)
     w_nodes = shot.y[1]                                    # increasing along the shot (tested)
-    x0 = SERIES_HANDOVER[kind]
     w_ifaces = np.array([c[0] for c in corners])
     sign = 1.0 if kind == "open" else -1.0                 # the parameter is R_c = lambda, or h_top = H - lambda
     if kind == "open":
@@ -312,37 +316,50 @@ def family_starts(cell, kind, params, corners):
         w_first = np.where(k < w_ifaces.size, w_ifaces[np.minimum(k, w_ifaces.size - 1)], np.nan)
     with np.errstate(all="ignore"):
         target = w_first / lam                             # the interface in the scale-free band
-    on_series = target <= (x0 if kind == "open" else 1.0 + _rhs.closed_series(x0)[0])
-    use = np.isfinite(target) & (lam > 0) & (target > 0) & (target < w_nodes[-1]) & ~(on_series & (kind == "closed"))
-    read, states, rest = [], [], list(params[~use])
-    idx = np.nonzero(use & ~on_series)[0]
-    if idx.size:
+    on_series = target <= _SERIES_REACH[kind]
+    use = np.isfinite(target) & (lam > 0) & (target > 0) & (target < w_nodes[-1])
+    if kind == "closed":
+        use &= ~on_series
+    read = use & ~on_series
+    series = use & on_series                               # (open bands only)
+    n_read, n_series = int(np.count_nonzero(read)), int(np.count_nonzero(series))
+    rest = params[~use].tolist()
+    if not n_read + n_series:
+        return (np.zeros(0), np.zeros((0, 7))), rest
+    states = np.empty((n_read + n_series, 7))
+    out_params = np.empty(n_read + n_series)
+    if n_read:
+        t_read = target[read]
         if compiled.enabled():                             # the same operations, compiled
-            yy = compiled.family_at_heads(shot, target[idx], FAMILY_NEWTON)
+            yy = compiled.family_at_heads(shot, t_read, FAMILY_NEWTON)
         else:
-            i = np.clip(np.searchsorted(w_nodes, target[idx]), 1, w_nodes.size - 1)
+            i = np.clip(np.searchsorted(w_nodes, t_read), 1, w_nodes.size - 1)
             a, b = shot.s[i - 1], shot.s[i]
-            t = a + (b - a) * (target[idx] - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
+            t = a + (b - a) * (t_read - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
             for _ in range(FAMILY_NEWTON):                 # Newton on the dense output, w monotone
                 yy = shot.states_on_steps(i, t)
-                t = np.clip(t - (yy[1] - target[idx]) / (-np.sin(yy[2])), a, b)
+                t = np.clip(t - (yy[1] - t_read) / (-np.sin(yy[2])), a, b)
             yy = shot.states_on_steps(i, t)
-        L = lam[idx]
-        read.append(params[idx])
-        states.append(np.stack([L * yy[0], w_first[idx], yy[2], L**4 * yy[3], sign * yy[0], sign * target[idx],
-                                np.zeros(idx.size)], axis=1))
-    idx = np.nonzero(use & on_series)[0]                   # open bands reaching the interface on the series
-    if idx.size:                                           # (regular_start's state, for all of them at once)
-        x = target[idx]
+        L = lam[read]
+        rows = states[:n_read]
+        out_params[:n_read] = params[read]
+        rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3] = L * yy[0], w_first[read], yy[2], L**4 * yy[3]
+        rows[:, 4], rows[:, 5], rows[:, 6] = sign * yy[0], sign * t_read, 0.0
+    if n_series:                                           # open bands reaching the interface on the series
+        x = target[series]                                 # (regular_start's state, for all of them at once)
         delta, slope, diss = _rhs.open_series(x)
-        L = lam[idx]
-        phi = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
-        read.append(params[idx])
-        states.append(np.stack([L * (1.0 + delta), w_first[idx], phi, L**4 * diss, 1.0 + delta, x,
-                                np.zeros(idx.size)], axis=1))
-    if not read:
-        return (np.zeros(0), np.zeros((0, 7))), rest
-    return (np.concatenate(read), np.concatenate(states)), rest
+        L = lam[series]
+        rows = states[n_read:]
+        out_params[n_read:] = params[series]
+        rows[:, 0], rows[:, 1], rows[:, 3] = L * (1.0 + delta), w_first[series], L**4 * diss
+        rows[:, 2] = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
+        rows[:, 4], rows[:, 5], rows[:, 6] = 1.0 + delta, x, 0.0
+    return (out_params, states), rest
+
+
+#: Where a free end's series reaches, as a fraction of its head (the family's own shot starts there):
+#: an interface above it is met on the series.
+_SERIES_REACH = {"open": SERIES_HANDOVER["open"], "closed": 1.0 + _rhs.closed_series(SERIES_HANDOVER["closed"])[0]}
 
 
 #: Where on an interval (as fractions of it) the slope bound is read.

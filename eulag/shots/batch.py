@@ -119,12 +119,6 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
     w_iface = np.array([c[0] for c in corners_list] + [np.inf])
     mu_b_iface = np.array([c[2] for c in corners_list] + [1.0])
     mu_a_iface = np.array([c[3] for c in corners_list] + [1.0])
-    nxt = np.searchsorted(w_iface[:-1], y[1] * (1 + 1e-15), side="right")   # first interface below
-    mu = np.array(mu_start, dtype=float) * np.ones(m)
-    corners = np.zeros(m)
-    ended = np.zeros(m, dtype=int)
-    critical_at = -np.ones(m, dtype=int)
-    above = np.full((len(corners_list), 7, m), np.nan)
     surface_w, inner = surface_head(cell), wall_radius(cell)
     pk = cell.pressure
     if compiled.takes(pk):                                # the same algorithm, compiled
@@ -134,6 +128,12 @@ def descend_many(cell, y0, mu_start, rtol=1e-6, to_radius=False, start_on_interf
             surface_w, inner, MAX_STEPS, pk=cell.pressure)
         return Batch(ended=ended, y=y, dissipation=dissipation, above=above, critical_at=critical_at,
                      nfev=int(nfev.sum()), steps=int(steps), pressure=pk)
+    nxt = np.searchsorted(w_iface[:-1], y[1] * (1 + 1e-15), side="right")   # first interface below
+    mu = np.array(mu_start, dtype=float) * np.ones(m)
+    corners = np.zeros(m)
+    ended = np.zeros(m, dtype=int)
+    critical_at = -np.ones(m, dtype=int)
+    above = np.full((len(corners_list), 7, m), np.nan)
     length = 500.0                                      # in sigma: a shot astray is cut off
     atol = rtol * 1e-3
     s = np.zeros(m)
