@@ -165,6 +165,28 @@ def test_free_end_piece_off_the_cached_family():
             assert abs(n_fam - n_ref) < 1e-6 * max(1.0, abs(n_ref))
 
 
+@pytest.mark.parametrize("cell", [PLAIN_THREE, Cell(0.5, 1.0, 0.0, ((0.46, 0.7),)), Cell(0.9, 1.0, 0.0, ((0.3, 2.0),))])
+def test_a_cupola_below_every_interface_is_read_off_the_cached_family_at_the_floor(cell, monkeypatch):
+    """A cupola whose apex lies below every interface is the plain cell's: its landing residual and
+    slope, read off the cached shot at the floor, are the accurate FreeEndShot's to 1e-9 (measured
+    4.4e-11); apexes above an interface, or all series to the floor, are left to the shots; the
+    numpy path reads the same bits."""
+    scan = candidates._Scan(cell)
+    params = np.linspace(0.001, 0.999 * cell.H, 120)
+    (read, F, slope), rest = candidates.family_floor_ends(cell, params, scan._w_ifaces)
+    lowest = min(h for _, h, _, _ in scan.corners)
+    assert read.size >= 5 and np.all(read < lowest) and sorted(read.tolist() + rest) == params.tolist()
+    for q, f, d in zip(read.tolist(), F, slope):
+        shot = free_ends.FreeEndShot(cell, "closed", q, 1e-12, dense=False)
+        assert shot.ended == "foot" and abs(f - shot.residual) < 1e-9 and abs(d - shot.slope) < 1e-8 * max(1.0, abs(shot.slope))
+    for q in rest:                                     # left: above an interface, or all series
+        assert q > lowest * (1 - 1e-9) or free_ends.cupola_on_series(cell, q) is not None
+    if compiled.AVAILABLE:
+        monkeypatch.setattr(compiled, "ENABLED", not compiled.ENABLED)
+        other = candidates.family_floor_ends(cell, params, scan._w_ifaces)
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(other[0], (read, F, slope))) and other[1] == rest
+
+
 @pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
 @pytest.mark.parametrize("cell", [PLAIN_THREE, Cell(0.5, 1.0, 0.0, ((0.46, 0.7),)), Cell(0.9, 1.0, 0.0, ((0.05, 2.0),))])
 def test_the_compiled_family_starts_are_the_numpy_paths_to_the_bit(cell, monkeypatch):

@@ -109,7 +109,8 @@ from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, c
 from eulag.shots.root_finding import _param_grid
 from eulag.shots.scale_free import scale_free_shot
 
-#: A scan point answered without a shot (a cupola all series to the floor), as a FreeEndShot reads.
+#: A scan point answered without integration (a cupola all series to the floor, or one below every
+#: interface read off the cached family at the floor), as a FreeEndShot reads.
 _SeriesEnd = collections.namedtuple("_SeriesEnd", "param ended residual slope")
 #: The scan's tolerance: it needs signs and slopes (the roots are polished at the solve's rtol).
 SCAN_RTOL = 1e-6
@@ -195,6 +196,9 @@ class _Scan:
         read, direct, rest_p, rest_y = (np.zeros(0), np.zeros((0, 7))), [], [], []
         if cell.surcharge == 0.0 and self.corners and kind != "wall" and cell.is_hydrostatic:
             read, rest = family_starts(cell, kind, np.asarray(params, dtype=float), self.corners)
+            if kind == "closed" and rest:
+                floor, rest = family_floor_ends(cell, np.array(rest), self._w_ifaces)
+                direct += [_SeriesEnd(p, "foot", F, slope) for p, F, slope in zip(*floor)]
         else:
             rest = params
         for p, y0 in start_states(cell, kind, rest):
@@ -330,16 +334,8 @@ def family_starts(cell, kind, params, corners):
     out_params = np.empty(n_read + n_series)
     if n_read:
         t_read = target[read]
-        if compiled.enabled():                             # the same operations, compiled
-            yy = compiled.family_at_heads(shot, t_read, FAMILY_NEWTON)
-        else:
-            i = np.clip(np.searchsorted(w_nodes, t_read), 1, w_nodes.size - 1)
-            a, b = shot.s[i - 1], shot.s[i]
-            t = a + (b - a) * (t_read - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
-            for _ in range(FAMILY_NEWTON):                 # Newton on the dense output, w monotone
-                yy = shot.states_on_steps(i, t)
-                t = np.clip(t - (yy[1] - t_read) / (-np.sin(yy[2])), a, b)
-            yy = shot.states_on_steps(i, t)
+        yy = compiled.family_at_heads(shot, t_read, FAMILY_NEWTON) if compiled.enabled() else \
+            _family_newton(shot, t_read)                   # (the same operations, compiled or not)
         L = lam[read]
         rows = states[:n_read]
         out_params[:n_read] = params[read]
@@ -355,6 +351,47 @@ def family_starts(cell, kind, params, corners):
         rows[:, 2] = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
         rows[:, 4], rows[:, 5], rows[:, 6] = 1.0 + delta, x, 0.0
     return (out_params, states), rest
+
+
+def family_floor_ends(cell, params, w_ifaces):
+    """Cupolas of an unloaded layered cell whose apex lies below every interface: each is the plain
+    cell's, a piece of the cached scale-free family down to the floor, so its landing is read off
+    that shot (:func:`family_starts`' Newton, to the floor's head) and needs no integration.
+    Returns ((their params, F = r - R_s at the floor, F' from the dilation), the params left: the
+    apexes above an interface, and those whose cupola is all series to the floor or reaches past
+    the cached shot's end)."""
+    shot = scale_free_shot("closed")
+    w_nodes = shot.y[1]
+    lam = cell.H - params                                  # the head at the apex
+    with np.errstate(all="ignore"):
+        target = cell.H / lam                              # the floor in the scale-free band
+    use = (lam > 0) & (lam > w_ifaces[-1] * (1 + 1e-12)) & (target > _SERIES_REACH["closed"]) & (target < w_nodes[-1])
+    rest = params[~use].tolist()
+    if not use.any():
+        return (np.zeros(0), np.zeros(0), np.zeros(0)), rest
+    t_floor = target[use]
+    if compiled.enabled():                                 # the same operations, compiled
+        yy = compiled.family_at_heads(shot, t_floor, FAMILY_NEWTON)
+    else:
+        yy = _family_newton(shot, t_floor)
+    L = lam[use]
+    y = np.empty((7, t_floor.size))
+    y[0], y[1], y[2], y[3] = L * yy[0], cell.H, yy[2], L**4 * yy[3]
+    y[4], y[5], y[6] = -yy[0], -t_floor, 0.0              # the dilation, negated: h_top = H - lambda
+    return (params[use], y[0] - 1.0, refraction.foot_slope(y)), rest
+
+
+def _family_newton(shot, targets):
+    """The cached shot's states (rows of (7, k)) where its head w reaches ``targets``: Newton on its
+    dense output from the linear guess (the numpy form of :func:`eulag.shots.compiled.family_at_heads`)."""
+    w_nodes = shot.y[1]
+    i = np.clip(np.searchsorted(w_nodes, targets), 1, w_nodes.size - 1)
+    a, b = shot.s[i - 1], shot.s[i]
+    t = a + (b - a) * (targets - w_nodes[i - 1]) / (w_nodes[i] - w_nodes[i - 1])
+    for _ in range(FAMILY_NEWTON):                         # Newton on the dense output, w monotone
+        yy = shot.states_on_steps(i, t)
+        t = np.clip(t - (yy[1] - targets) / (-np.sin(yy[2])), a, b)
+    return shot.states_on_steps(i, t)
 
 
 #: Where a free end's series reaches, as a fraction of its head (the family's own shot starts there):
