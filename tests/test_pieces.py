@@ -244,6 +244,40 @@ def test_the_scans_start_states_are_the_free_end_shots(cell):
     assert answered > 0 or cell.has_wall
 
 
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+def test_the_compiled_cupola_starts_are_pythons_to_the_bit(monkeypatch):
+    """compiled.cupola_starts sets start_states' cupolas in its operations, the C library's pow
+    taken as Python's ``**`` takes it (numba's own powers differ in the last bit): over dense apexes
+    next to every interface of layered and loaded cells, every state is the one-by-one Python
+    path's, bit for bit, and so is every None; where the kernel leaves an apex to Python (brentq),
+    start_states takes Python's answer."""
+    compared = 0
+    for cell in (PLAIN_THREE, LOADED_THREE, Cell(0.5, layers=((0.25, 0.5),)), Cell(0.6, surcharge=0.3)):
+        top = cell.H + cell.surcharge
+        heads = [c[0] for c in refraction.interfaces(cell)]
+        near = [top - w + s * d for w in heads for d in np.geomspace(1e-12, 0.05, 40) for s in (1, -1)]
+        params = np.concatenate([np.linspace(-0.01, cell.H + 0.01, 300), near])
+        got = free_ends.start_states(cell, "closed", params)
+        one = [free_ends._cupola_start(float(p), top, cell.surcharge, heads, free_ends._CUPOLA_HANDOVER)
+               for p in params]
+        assert [(p, None if y is None else list(y)) for p, y in got] == one
+        compared += sum(y is not None for _, y in one)
+    assert compared > 1000
+    # the apexes the kernel leaves to Python
+    original = compiled.cupola_starts
+
+    def leaves_every_other(*args):
+        states, decided = original(*args)
+        decided[::2] = 2
+        return states, decided
+    monkeypatch.setattr(compiled, "cupola_starts", leaves_every_other)
+    cell = PLAIN_THREE
+    params = np.linspace(0.01, 0.99 * cell.H, 50)
+    top, heads = cell.H, [c[0] for c in refraction.interfaces(cell)]
+    assert free_ends.start_states(cell, "closed", params) == [
+        free_ends._cupola_start(float(p), top, 0.0, heads, free_ends._CUPOLA_HANDOVER) for p in params] != []
+
+
 def _bands(cell):
     reverse.layered_candidates.cache_clear()
     return [(b.kind, b.deflected, b.morse_index, b.R_c, b.h_top, b.dissipation) for b in eulag.extremals(cell)]

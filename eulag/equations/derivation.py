@@ -862,8 +862,8 @@ def generated_source(terms=SERIES_TERMS):
     u_slope = sp.expand(sp.diff(u_ser, rho).subs(rho, x * u_0))
     cdiss = sp.expand((dc_ser / u_0**4).subs(rho, x * u_0))
 
-    def emit_series(fname, doc, parts, in_place=False):
-        out = ["", "", f"def {fname}(x):", f'    """{doc}"""', "    x2 = x * x"]
+    def emit_series(fname, doc, parts, in_place=False, powers=()):
+        out = ["", "", f"def {fname}(x{''.join(', ' + p for p in powers)}):", f'    """{doc}"""', "    x2 = x * x"]
         for var, expr, shift in parts:
             # expr = x**shift * (even polynomial in x)
             even = sp.expand(expr / x**shift)
@@ -873,7 +873,8 @@ def generated_source(terms=SERIES_TERMS):
             else:
                 out.append("    " + _emit_horner(var, coeffs, "x2"))
             if shift:
-                out.append(f"    {var} *= x{'' if shift == 1 else ' ** ' + str(shift)}")
+                power = str(shift) if not powers else powers[shift - 2]
+                out.append(f"    {var} *= x{'' if shift == 1 else ' ** ' + power}")
         out.append("    return " + ", ".join(v for v, _, _ in parts))
         return out
 
@@ -886,6 +887,13 @@ def generated_source(terms=SERIES_TERMS):
         "closed_series",
         "Regular cupola at the axis, x = rho/u_0: ((u - u_0)/u_0, du/drho, D/u_0**4 from the apex).",
         [("delta", u_delta, 2), ("slope", u_slope, 1), ("dissipation", cdiss, 3)],
+    )
+    # the same with its powers as arguments: compiled code then calls the C library's pow as Python
+    # does for x ** 2 and x ** 3 (numba would multiply for a constant exponent: other last bits)
+    lines += emit_series(
+        "closed_series_powers",
+        "closed_series with x ** 2 and x ** 3 as x ** two and x ** three (two = 2.0, three = 3.0: the same bits).",
+        [("delta", u_delta, 2), ("slope", u_slope, 1), ("dissipation", cdiss, 3)], powers=("two", "three"),
     )
     # the shape alone, for reading a band's profile (a third of the work of the full series; on
     # arrays of samples, so Horner's steps in place)

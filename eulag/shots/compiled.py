@@ -499,11 +499,72 @@ def family_at_heads(shot, target, newton):
     return out
 
 
+def _series_reaching_powered(gap, x_max, two, three):
+    """eulag.shots.free_ends._series_reaching's Newton, in its operations: x, or NaN where Newton does
+    not settle inside the range (brentq decides that one, in Python)."""
+    x = min(math.sqrt(6.0 * gap), x_max)
+    for _ in range(8):
+        delta, slope, _ = _closed_powers(x, two, three)
+        new = x - (delta - gap) / slope if slope > 0 else math.nan
+        if not 0.0 < new <= x_max:
+            return math.nan
+        if abs(new - x) <= 4e-16 * new:
+            return new
+        x = new
+    return math.nan
+
+
+def _cupola_starts(params, heads, top, h0, x_max, st, powers, out, decided):
+    """The cupolas' start states of eulag.shots.free_ends.start_states, in its operations (the C
+    library's pow through ``powers`` = (2.0, 3.0, 4.0), as Python's ``**``): row j of ``out`` for
+    each apex h_top = params[j]; ``decided[j]`` 0 where set, 1 where FreeEndShot must decide (the
+    junction, astray, all series), 2 where the series' end needs brentq (left to Python)."""
+    two, three, four = powers[0], powers[1], powers[2]
+    for j in range(params.size):
+        p = params[j]
+        u0 = top - p
+        below = math.nan
+        for w in heads:
+            if w > u0:
+                below = w
+                break
+        has_below = not math.isnan(below)
+        if not (u0 >= h0 and u0 > 0 and p > 0) or (not has_below and u0 * st[1] >= top):
+            decided[j] = 1
+            continue
+        s0, s1, s2, s3 = st[0], st[1], st[2], st[3]
+        if has_below and u0 * st[1] >= below:
+            x = _series_reaching_powered(0.5 * (below / u0 - 1.0), x_max, two, three)
+            if math.isnan(x):
+                decided[j] = 2
+                continue
+            delta, slope, diss = _closed_powers(x, two, three)
+            s0, s1, s2, s3 = x, 1.0 + delta, math.atan2(-slope, 1.0), diss
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = u0 * s0, u0 * s1, s2, u0 ** four * s3
+        out[j, 4], out[j, 5], out[j, 6] = -s0, -s1, 0.0
+        decided[j] = 0
+
+
+def cupola_starts(params, heads, top, h0, x_max, st):
+    """:func:`_cupola_starts` for the apexes ``params``: (states (m, 7), decided (m,))."""
+    load()
+    params = np.ascontiguousarray(params, dtype=float)
+    out = np.empty((params.size, 7))
+    decided = np.empty(params.size, dtype=np.int64)
+    _cupola_compiled(params, np.asarray(heads, dtype=float), float(top), float(h0), float(x_max),
+                     np.asarray(st, dtype=float), _POWERS, out, decided)
+    return out, decided
+
+
+#: The exponents the compiled series take as arguments (so that the C library's pow runs, as for
+#: Python's ``x ** 2``; a constant exponent numba would turn into multiplications).
+_POWERS = np.array([2.0, 3.0, 4.0])
+_closed_powers = _rhs.closed_series_powers
 _hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_heads_variational_into
 _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
-_descend_compiled = _graph_compiled = _family_compiled = None
+_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -610,7 +671,8 @@ def _cached():
     in the folder numba will look in first that has them (never announcing a compilation that
     will not happen)."""
     return any(_fresh_index(folder, "_descend") and _fresh_index(folder, "_graph_integrate")
-               and _fresh_index(folder, "_family_at_heads") for folder in _cache_folders())
+               and _fresh_index(folder, "_family_at_heads") and _fresh_index(folder, "_cupola_starts")
+               for folder in _cache_folders())
 
 
 #: No compile notice (the CLI's --quiet).
@@ -631,7 +693,7 @@ def load():
     the first call that needs a kernel, never at import.  Returns the seconds it took."""
     global _descend_compiled, _graph_compiled, _family_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
-    global _hydrostatic_into, _heads_into, _janssen_terms
+    global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -650,6 +712,9 @@ def load():
     _depth_into, _cupola_into, _graph_rhs = jit(_depth_into), jit(_cupola_into), jit(_graph_rhs)
     _descend_compiled, _graph_compiled = jit(_descend), jit(_graph_integrate)
     _family_compiled = jit(_family_at_heads)
+    _closed_powers = jit(_closed_powers)
+    _series_reaching_powered = jit(_series_reaching_powered)
+    _cupola_compiled = jit(_cupola_starts)
     return time.perf_counter() - t0
 
 

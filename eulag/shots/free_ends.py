@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from eulag.equations import _rhs
-from eulag.shots import refraction
+from eulag.shots import compiled, refraction
 from eulag.shots import pressure_ends
 from eulag.shots.pressure_ends import PressureEnd
 from eulag.shots.common import PiecewiseCurve, _LazyCurve, brentq, make_band
@@ -304,20 +304,28 @@ def start_states(cell, kind, params):
         return [(float(p), None) for p in params]
     st = _CUPOLA_HANDOVER
     heads = [iface[0] for iface in refraction.interfaces(cell)]
-    out = []
-    for p in params:
-        p = float(p)
-        u0 = top - p
-        below = next((w for w in heads if w > u0), None)
-        if not (u0 >= h0 and u0 > 0 and p > 0) or (below is None and u0 * st[1] >= top):
-            out.append((p, None))            # the junction, astray, all series
-        elif below is not None and u0 * st[1] >= below:
-            # the series ends above the first interface below the apex, as FreeEndShot ends it
-            x0 = _series_reaching(0.5 * (below / u0 - 1.0), SERIES_HANDOVER["closed"])
-            out.append((p, apex_start(u0, regular_start("closed", x0))))
-        else:
-            out.append((p, apex_start(u0, st)))
-    return out
+    if len(params) >= COMPILED_CUPOLAS and compiled.enabled():     # the same operations, compiled
+        states, decided = compiled.cupola_starts(params, heads, top, h0, SERIES_HANDOVER["closed"], st)
+        return [(float(p), states[j].tolist() if decided[j] == 0 else None) if decided[j] != 2
+                else _cupola_start(float(p), top, h0, heads, st) for j, p in enumerate(params)]
+    return [_cupola_start(float(p), top, h0, heads, st) for p in params]
+
+
+#: From this many cupolas on, start_states sets them in compiled code (fewer: a kernel call costs more).
+COMPILED_CUPOLAS = 4
+
+
+def _cupola_start(p, top, h0, heads, st):
+    """(p, y0 or None) of one cupola in start_states, apex h_top = p."""
+    u0 = top - p
+    below = next((w for w in heads if w > u0), None)
+    if not (u0 >= h0 and u0 > 0 and p > 0) or (below is None and u0 * st[1] >= top):
+        return p, None                       # the junction, astray, all series
+    if below is not None and u0 * st[1] >= below:
+        # the series ends above the first interface below the apex, as FreeEndShot ends it
+        x0 = _series_reaching(0.5 * (below / u0 - 1.0), SERIES_HANDOVER["closed"])
+        return p, apex_start(u0, regular_start("closed", x0))
+    return p, apex_start(u0, st)
 
 
 def _janssen_starts(cell, kind, params):

@@ -70,12 +70,14 @@ def two_parameter_rows(rng):
 
 def compiled_floor(solve, repeats=5):
     """(seconds of the whole solve, seconds inside the compiled kernels, kernel calls), the least of
-    ``repeats`` fresh calls of ``solve()``: the kernels (the shots, and the series of a pressure
-    other than the hydrostatic one) are wrapped by a timer for the measurement
+    ``repeats`` fresh calls of ``solve()``: the kernels (the shots, a layer's starts off the cached
+    family, the cupolas' starts, and the series of a pressure other than the hydrostatic one) are
+    wrapped by a timer for the measurement
     (its own cost, a perf_counter pair a call, is in the whole solve's time, not the floor's)."""
     from eulag.shots import compiled, pressure_ends
     compiled.load()
-    kernels = {"_descend_compiled": compiled._descend_compiled, "_graph_compiled": compiled._graph_compiled}
+    kernels = {name: getattr(compiled, name) for name in
+               ("_descend_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled")}
     series = pressure_ends._bind()        # the series' recursions and a scan's ends (Janssen's), compiled
     spent = [0.0, 0]
 
