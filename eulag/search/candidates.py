@@ -237,14 +237,18 @@ class _Scan:
                 if on.any():
                     mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
                 blocks.append((key, p, states, mus, on))
-                for shot in direct:
-                    self.shots += 1
-                    landed = shot.ended == "foot"
-                    self._put(out, name, shot.param, shot.residual if landed else math.nan,
-                              shot.slope if landed else math.nan)
+                if direct:                             # answered without a shot of the batch
+                    self.shots += len(direct)
+                    landed = np.array([shot.ended == "foot" for shot in direct])
+                    p_d = np.array([shot.param for shot in direct], dtype=float)
+                    F_d = np.array([shot.residual if ok else math.nan for shot, ok in zip(direct, landed)], dtype=float)
+                    S_d = np.array([shot.slope if ok else math.nan for shot, ok in zip(direct, landed)], dtype=float)
+                    self._put(out, name, p_d, F_d, S_d)
                     for j in self.deflecting:          # a series-only band meets no interface
-                        if name == "open" or shot.param > self.corners[j][1]:
-                            self._put(out, ("upper-" + name, j), shot.param, math.nan, math.nan)
+                        meets = p_d if name == "open" else p_d[p_d > self.corners[j][1]]
+                        if meets.size:
+                            self._put(out, ("upper-" + name, j), meets, np.full(meets.size, math.nan),
+                                      np.full(meets.size, math.nan))
                 continue
             p = np.asarray(params, dtype=float)
             states = np.zeros((p.size, 7))
