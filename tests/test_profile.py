@@ -188,3 +188,23 @@ def test_the_samples_are_the_dense_profile(scene):
         if band.kind in ("open", "closed") and not band.segments:
             inside = (h > 0) & (h < 0.8 * band.h_top)
             np.testing.assert_allclose(band.radius(h[inside]), r[inside], rtol=1e-12)
+
+
+def test_a_solve_lays_out_the_band_it_returns_and_a_run_of_cells_none_until_read():
+    """A layered band is laid out from its shot's stored steps: a solve does it for the band it
+    returns (its first band.h reads samples only), a run of cells (a map's) only when a band is
+    read, and then to the same samples, bit for bit; the search's other bands wait until read."""
+    from eulag.methods import reverse
+    from eulag.shots import common
+    cell = dict(layers=((0.25, 0.5),))
+    reverse.layered_candidates.cache_clear()
+    band = eulag.solve(0.5, **cell)
+    assert isinstance(band._curve, common._StoredSteps) and band._curve.curve is not None
+    reverse.layered_candidates.cache_clear()
+    others = [b for b in eulag.extremals(0.7, layers=((0.35, 1.2),)) if isinstance(b._curve, common._StoredSteps)]
+    assert len(others) >= 2 and all(b._curve.curve is None for b in others)
+    reverse.layered_candidates.cache_clear()
+    followed = eulag.solve(0.5, continuation=eulag.Continuation(), **cell)
+    assert followed._curve.curve is None
+    assert followed.h.tobytes() == band.h.tobytes() and followed.r.tobytes() == band.r.tobytes()
+    assert followed._curve.curve is not None

@@ -234,6 +234,8 @@ def solve(H: Union[float, Cell], Rs: float = 1.0, *, surcharge: float = 0.0, lay
     if not minima:
         _raise(solver, cell, rtol, results)
     best = min(minima, key=lambda b: b.dissipation)
+    if continuation is None and isinstance(best._curve, common._StoredSteps):
+        best._curve.resolved()            # the band returned is laid out now (a run of cells reads none)
     # (what the search read of it stays: a Couette cell's samples)
     best = best._replaced(stats=_whole_solve(best.stats, [r for _, r in results], t0))
     return _scaled(_mark_incomplete([best], solver, unit), cell)[0]

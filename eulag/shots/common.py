@@ -208,6 +208,11 @@ class _LazyCurve:
         return self.resolved().parts()
 
 
+class _StoredSteps(_LazyCurve):
+    """The profile of a band whose shot kept its steps: laid out from them when first read (no shot
+    again; a solve lays out the band it returns at once, a search's other bands only when read)."""
+
+
 def brentq(*args, **kwargs):
     """scipy.optimize.brentq, imported on first use (scipy.optimize costs a quarter second to import)."""
     from scipy.optimize import brentq as _brentq

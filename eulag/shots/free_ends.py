@@ -20,7 +20,7 @@ from eulag.equations import _rhs
 from eulag.shots import compiled, refraction
 from eulag.shots import pressure_ends
 from eulag.shots.pressure_ends import PressureEnd
-from eulag.shots.common import PiecewiseCurve, _LazyCurve, brentq, make_band
+from eulag.shots.common import PiecewiseCurve, _LazyCurve, _StoredSteps, brentq, make_band
 from eulag.shots.refraction import TINY_LOAD, foot_slope, stop_cos_and_slope
 from eulag.shots.root_finding import _param_grid, bracketed_roots
 
@@ -238,8 +238,9 @@ class FreeEndShot:
             # shot again, densely, when first drawn (a compiled shot kept its steps: read from them)
             curve = _LazyCurve(lambda: dataclasses.replace(self, dense=True).band(stats)._curve)
         else:
-            pieces = refraction.stage_pieces(self.descent, top_h) if self.descent is not None else []
-            curve = PiecewiseCurve(pieces + list(self.pieces_top))
+            descent, pieces_top = self.descent, list(self.pieces_top)
+            curve = _StoredSteps(lambda: PiecewiseCurve(
+                (refraction.stage_pieces(descent, top_h) if descent is not None else []) + pieces_top))
         if kind == "open":
             R_c, h_top, deficit = self.param, cell.H, 1.0 - self.param
         elif kind == "wall":
