@@ -347,13 +347,16 @@ def family_starts(cell, kind, params, corners):
         rows[:, 4], rows[:, 5], rows[:, 6] = sign * yy[0], sign * t_read, 0.0
     if n_series:                                           # open bands reaching the interface on the series
         x = target[series]                                 # (regular_start's state, for all of them at once)
-        delta, slope, diss = _rhs.open_series(x)
         L = lam[series]
-        rows = states[n_read:]
         out_params[n_read:] = params[series]
-        rows[:, 0], rows[:, 1], rows[:, 3] = L * (1.0 + delta), w_first[series], L**4 * diss
-        rows[:, 2] = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
-        rows[:, 4], rows[:, 5], rows[:, 6] = 1.0 + delta, x, 0.0
+        if compiled.enabled():                             # the same operations, compiled
+            states[n_read:] = compiled.open_series_states(x, L, w_first[series])
+        else:
+            delta, slope, diss = _rhs.open_series(x)
+            rows = states[n_read:]
+            rows[:, 0], rows[:, 1], rows[:, 3] = L * (1.0 + delta), w_first[series], L**4 * diss
+            rows[:, 2] = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
+            rows[:, 4], rows[:, 5], rows[:, 6] = 1.0 + delta, x, 0.0
     return (out_params, states), rest
 
 

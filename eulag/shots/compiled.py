@@ -556,15 +556,34 @@ def cupola_starts(params, heads, top, h0, x_max, st):
     return out, decided
 
 
+def _open_series_states(x, L, L4, w_first, out):
+    """eulag.search.candidates.family_starts' open bands that reach their interface on the series,
+    in its operations (numpy's ``x ** 2`` on arrays multiplies, as numba does; math's atan2): row j
+    of ``out`` the state at x[j] of a band of scale L[j] (L4 = L**4, numpy's) on the head w_first[j]."""
+    for j in range(x.size):
+        delta, slope, diss = _open_series(x[j])
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = L[j] * (1.0 + delta), w_first[j], math.atan2(-1.0, slope), L4[j] * diss
+        out[j, 4], out[j, 5], out[j, 6] = 1.0 + delta, x[j], 0.0
+
+
+def open_series_states(x, L, w_first):
+    """:func:`_open_series_states`: the states (m, 7)."""
+    load()
+    x, L = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(L, dtype=float)
+    out = np.empty((x.size, 7))
+    _open_states_compiled(x, L, L**4, np.ascontiguousarray(w_first, dtype=float), out)
+    return out
+
+
 #: The exponents the compiled series take as arguments (so that the C library's pow runs, as for
 #: Python's ``x ** 2``; a constant exponent numba would turn into multiplications).
 _POWERS = np.array([2.0, 3.0, 4.0])
-_closed_powers = _rhs.closed_series_powers
+_closed_powers, _open_series = _rhs.closed_series_powers, _rhs.open_series
 _hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_heads_variational_into
 _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
-_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = None
+_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _open_states_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -672,7 +691,7 @@ def _cached():
     will not happen)."""
     return any(_fresh_index(folder, "_descend") and _fresh_index(folder, "_graph_integrate")
                and _fresh_index(folder, "_family_at_heads") and _fresh_index(folder, "_cupola_starts")
-               for folder in _cache_folders())
+               and _fresh_index(folder, "_open_series_states") for folder in _cache_folders())
 
 
 #: No compile notice (the CLI's --quiet).
@@ -694,6 +713,7 @@ def load():
     global _descend_compiled, _graph_compiled, _family_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
+    global _open_series, _open_states_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -715,6 +735,8 @@ def load():
     _closed_powers = jit(_closed_powers)
     _series_reaching_powered = jit(_series_reaching_powered)
     _cupola_compiled = jit(_cupola_starts)
+    _open_series = jit(_open_series)
+    _open_states_compiled = jit(_open_series_states)
     return time.perf_counter() - t0
 
 
