@@ -792,11 +792,12 @@ def layered_candidates(cell, rtol, kinds=None, warm=None, follow=None):
     ``kinds``: the free-end kinds to scan (default: all of the cell's, :func:`cell_kinds`).
 
     ``warm``: the SearchRecord of a nearby cell's search (:func:`is_near`; ignored otherwise).  The
-    scan then starts from :data:`WARM_FRACTION` of the full grid (the cold one has :data:`COLD_FRACTION`) and that cell's roots, and the slope
-    bound on each interval takes the larger of this scan's curvature and that cell's denser one; the
-    warm scan stands only if the bound clears every interval within :data:`WARM_ROUNDS` rounds, else
-    the cold search is run (the warm attempt's shots counted too).  The result's ``search`` is this
-    search's SearchRecord, for the next cell.
+    scan then starts from :data:`WARM_FRACTION` of the full grid (the cold one has
+    :data:`COLD_FRACTION`) and that cell's roots, and the slope bound on each interval takes the
+    larger of this scan's curvature and that cell's denser one; the warm scan stands only if the
+    bound clears every interval within :data:`WARM_ROUNDS` rounds, else the cold search is run (the
+    warm attempt's shots counted too).  The result's ``search`` is this search's SearchRecord, for
+    the next cell.
 
     ``follow``: the SearchRecord of a nearby cell whose least bands are followed into this one
     (:func:`followed_candidates`), with no search; where one cannot be, the cold search runs (the

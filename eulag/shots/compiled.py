@@ -562,7 +562,8 @@ def _open_series_states(x, L, L4, w_first, out):
     of ``out`` the state at x[j] of a band of scale L[j] (L4 = L**4, numpy's) on the head w_first[j]."""
     for j in range(x.size):
         delta, slope, diss = _open_series(x[j])
-        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = L[j] * (1.0 + delta), w_first[j], math.atan2(-1.0, slope), L4[j] * diss
+        out[j, 0], out[j, 1], out[j, 3] = L[j] * (1.0 + delta), w_first[j], L4[j] * diss
+        out[j, 2] = math.atan2(-1.0, slope)
         out[j, 4], out[j, 5], out[j, 6] = 1.0 + delta, x[j], 0.0
 
 
