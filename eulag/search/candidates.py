@@ -338,8 +338,7 @@ def family_starts(cell, kind, params, corners):
     out_params = np.empty(n_read + n_series)
     if n_read:
         t_read = target[read]
-        yy = compiled.family_at_heads(shot, t_read, FAMILY_NEWTON) if compiled.enabled() else \
-            _family_newton(shot, t_read)                   # (the same operations, compiled or not)
+        yy = _family_newton(shot, t_read)
         L = lam[read]
         rows = states[:n_read]
         out_params[:n_read] = params[read]
@@ -377,10 +376,7 @@ def family_floor_ends(cell, params, w_ifaces):
     if not use.any():
         return (np.zeros(0), np.zeros(0), np.zeros(0)), rest
     t_floor = target[use]
-    if compiled.enabled():                                 # the same operations, compiled
-        yy = compiled.family_at_heads(shot, t_floor, FAMILY_NEWTON)
-    else:
-        yy = _family_newton(shot, t_floor)
+    yy = _family_newton(shot, t_floor)
     L = lam[use]
     y = np.empty((7, t_floor.size))
     y[0], y[1], y[2], y[3] = L * yy[0], cell.H, yy[2], L**4 * yy[3]
@@ -389,8 +385,11 @@ def family_floor_ends(cell, params, w_ifaces):
 
 
 def _family_newton(shot, targets):
-    """The cached shot's states (rows of (7, k)) where its head w reaches ``targets``: Newton on its
-    dense output from the linear guess (the numpy form of :func:`eulag.shots.compiled.family_at_heads`)."""
+    """The cached shot's states (rows of (4, k)) where its head w reaches ``targets``: Newton on its
+    dense output from the linear guess (:func:`eulag.shots.compiled.family_at_heads` where numba
+    runs: the same operations, the same bits)."""
+    if compiled.enabled():
+        return compiled.family_at_heads(shot, targets, FAMILY_NEWTON)
     w_nodes = shot.y[1]
     i = np.clip(np.searchsorted(w_nodes, targets), 1, w_nodes.size - 1)
     a, b = shot.s[i - 1], shot.s[i]
@@ -982,8 +981,8 @@ def _root_at_edge(quick, landed, astray, F, slope):
 
 def _quick(cell, key, scan, rtol, count):
     """F(p), F'(p) of the family ``key`` from one accurate shot (:func:`eulag.shots.quickshot.land`);
-    ``quick(p, loose=True)``: from a shot at :data:`eulag.search.polish.LOOSE_RTOL` (Newton's first
-    step from a wide bracket, whose own error is larger than that shot's)."""
+    ``quick(p, loose=True)``: from a shot at :data:`eulag.search.polish.LOOSE_RTOL`, where that is
+    accurate enough (Newton's first step from a wide bracket, a sign near zero)."""
     name, k = (key[0], key[1]) if isinstance(key, tuple) else (key, -1)
     top = cell.H + cell.surcharge
 

@@ -588,8 +588,8 @@ _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _ope
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
-#: measured by `eulag warm` with an empty cache in a fresh install (17.8 s, 2026-12-25); said on
-#: stderr before a compilation starts.
+#: measured by `eulag warm` with an empty cache in three fresh installs (17.8, 23.9 and 26.8 s,
+#: 2026-12-25, a busy machine); said on stderr before a compilation starts.
 COMPILE_SECONDS = 18
 
 
