@@ -183,6 +183,9 @@ class _Scan:
         self.shots = self.nfev = 0
         self._w_ifaces = np.array([c[0] for c in self.corners])
         self._mu_above = np.array([c[3] for c in self.corners])
+        # Cell.mu as arrays: the friction from each interface's height up (heights increasing)
+        self._layer_heights = np.array([height for height, _ in cell.layers], dtype=float)
+        self._layer_mus = np.array([1.0] + [friction for _, friction in cell.layers], dtype=float)
 
     def free_end_starts(self, kind, params):
         """Start states for the batch: (params (m,), states (m, 7), each on an interface? (m,), and
@@ -233,7 +236,7 @@ class _Scan:
             if name in self.kinds:
                 p, states, on, direct = self.free_end_starts(name, params)
                 # on an interface the shot starts in the layer above it
-                mus = np.array([cell.mu(top - w) for w in states[~on, 1].tolist()])
+                mus = self._layer_mus[np.searchsorted(self._layer_heights, top - states[~on, 1], side="right")]
                 if on.any():
                     mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
                 blocks.append((key, p, states, mus, on))
