@@ -116,10 +116,11 @@ _SeriesEnd = collections.namedtuple("_SeriesEnd", "param ended residual slope")
 SCAN_RTOL = 1e-6
 #: Rounds of points towards each edge of a landed range, and points in each round.
 EDGE_ROUNDS, EDGE_POINTS = 3, 9
-#: The cold search's grid: this fraction of :func:`_cold_grid`'s full construction (half: the slope
-#: bound refines where it must, and 300 random cells' bands are those of a ten times denser grid,
-#: the slow suite), and its rounds of bisection of the intervals that the bound cannot clear.
-COLD_FRACTION, CERTIFY_ROUNDS = 0.5, 4
+#: The cold search's grid: this fraction of :func:`_cold_grid`'s full construction (a third: the
+#: slope bound refines where it must, and 300 random cells' bands are those of a ten times denser
+#: grid, the slow suite), and its rounds of bisection of the intervals that the bound cannot clear
+#: (five: there the last spacing is 3/32 of the full grid's, finer than its three rounds' 1/8).
+COLD_FRACTION, CERTIFY_ROUNDS = 1 / 3, 5
 
 
 def _grid_ends(lo, hi, n=44):
