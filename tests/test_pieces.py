@@ -636,7 +636,7 @@ def test_a_loose_shot_lands_within_its_stated_accuracy_of_the_accurate_one():
         for key in candidates._families(scan, scan.kinds):
             source = candidates._source(key)
             quick = candidates._quick(cell, key, scan, 1e-12, lambda n: None)
-            for q in grid.get(source, [])[::4]:
+            for q in grid.get(source, [])[::2]:
                 accurate, loose = quick(q), quick(q, loose=True)
                 if accurate is None or loose is None:
                     continue
@@ -751,6 +751,26 @@ def test_the_certificate_sends_a_hidden_pair_to_bisection():
     family = candidates.Family("open")
     family.params, family.value, family.slope = x + 0.5, F, dF
     assert 0.5 in candidates._uncertain(family)
+
+
+@pytest.mark.parametrize("compiled_path", [False, True])
+def test_the_jump_of_the_slope_at_a_kink_is_not_read_as_curvature(compiled_path, monkeypatch):
+    """A cupola family's F has a kink at an interface: here F = c + a |p - 1/2|, straight on both
+    sides, no root, scanned with points clustered at the kink.  The intervals next to it are
+    cleared (their curvature is zero on their side); read as curvature, the jump of F' across the
+    kink (2a over the short interval across it) would keep them unclear, and it grows as that
+    interval shrinks, so bisection never ended.  Without the kink declared it is read so, and they
+    are flagged: the kink is what clears them, nothing else does."""
+    if compiled_path and not compiled.AVAILABLE:
+        pytest.skip("the compiled loop needs numba")
+    monkeypatch.setattr(compiled, "ENABLED", compiled_path)
+    a, c = 1.0, 0.005
+    p = np.array([0.3, 0.45, 0.49, 0.51, 0.55, 0.7])
+    family = candidates.Family("closed")
+    family.params, family.value, family.slope = p, c + a * np.abs(p - 0.5), a * np.sign(p - 0.5)
+    assert candidates._uncertain(family, (0.5,)) == []
+    flagged = candidates._uncertain(family, ())
+    assert 0.47 in [round(x, 12) for x in flagged] and 0.53 in [round(x, 12) for x in flagged]
 
 
 @pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
