@@ -423,17 +423,16 @@ def _uncertain(fam, breaks=(), floor=None):
     p, F, d = fam.params, fam.value, fam.slope
     if p.size < 2:
         return []
-    flagged = slope_bound.unclear(p, F, d, breaks, floor is not None, floor, _FRACTIONS_FLAT)
+    flagged = slope_bound.unclear(p, F, d, breaks, floor, _FRACTIONS_FLAT)
     if flagged is not None:                           # the same operations, compiled
         return list(0.5 * (p[:-1] + p[1:])[flagged])
     with np.errstate(all="ignore"):
         width = np.diff(p)
         dd = np.abs(np.diff(d)) / width
-        if floor is not None:
-            # a warm scan's coarser grid: the jump of F' across a kink is no curvature (the cold
-            # grid's intervals next to a kink are too short for it to matter)
-            for b in breaks:
-                dd[(p[:-1] < b) & (p[1:] > b)] = np.nan
+        # the jump of F' across a kink is no curvature: counted, it grew as the interval across
+        # the kink shrank, and kept its neighbours unclear through every round of bisection
+        for b in breaks:
+            dd[(p[:-1] < b) & (p[1:] > b)] = np.nan
         dd_pad = np.concatenate([[np.nan], dd, [np.nan]])
         K = 2.0 * np.fmax.reduce(np.vstack([dd_pad[:-2], dd_pad[1:-1], dd_pad[2:]]), axis=0)
         if floor is not None:

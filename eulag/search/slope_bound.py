@@ -46,7 +46,7 @@ def _curvature_floor(q, dd, p, out):
         out[i] = 2.0 * _fmax(_fmax(left, span[i]), right)
 
 
-def _unclear(p, F, d, breaks, kinked_curvature, q, near_dd, fractions, out):
+def _unclear(p, F, d, breaks, q, near_dd, fractions, out):
     """out[i]: whether the interval (p[i], p[i+1]) is one the bound cannot clear (see the module);
     (q, near_dd): a nearby cell's scan of the family whose curvature counts too (none if q.size < 2)."""
     n = p.size - 1
@@ -58,11 +58,9 @@ def _unclear(p, F, d, breaks, kinked_curvature, q, near_dd, fractions, out):
     for i in range(n):
         width = p[i + 1] - p[i]
         dd[i + 1] = abs(d[i + 1] - d[i]) / width
-        if kinked_curvature:
-            # a warm scan's coarser grid: the jump of F' across a kink is no curvature
-            for b in breaks:
-                if p[i] < b < p[i + 1]:
-                    dd[i + 1] = np.nan
+        for b in breaks:                   # the jump of F' across a kink is no curvature
+            if p[i] < b < p[i + 1]:
+                dd[i + 1] = np.nan
     for i in range(n):
         out[i] = False
         if not (np.isfinite(F[i]) and np.isfinite(F[i + 1]) and F[i] * F[i + 1] > 0):
@@ -107,11 +105,10 @@ def _kernel():
     return _bound
 
 
-def unclear(p, F, d, breaks, kinked_curvature, near, fractions):
+def unclear(p, F, d, breaks, near, fractions):
     """The intervals of the scan (p, F, F') that the slope bound cannot clear, as a boolean array;
-    ``breaks``: the kinks no interval is cleared across, and, where ``kinked_curvature``, where the
-    curvature is not read; ``near``: a nearby cell's (params, divided differences of F') whose
-    curvature bound counts too (:func:`eulag.search.candidates._near_curvature`), or None.  None
+    ``breaks``: the kinks, where no interval is cleared and the curvature is not read; ``near``: a
+    nearby cell's (params, divided differences of F') whose curvature bound counts too (:func:`eulag.search.candidates._near_curvature`), or None.  None
     where the compiled path does not run (the caller's numpy form then does)."""
     if not compiled.enabled():
         return None
@@ -119,7 +116,7 @@ def unclear(p, F, d, breaks, kinked_curvature, near, fractions):
     out = np.empty(p.size - 1, dtype=np.bool_)
     _kernel()(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(F, dtype=float),
               np.ascontiguousarray(d, dtype=float), np.asarray(breaks, dtype=float).reshape(-1),
-              bool(kinked_curvature), np.ascontiguousarray(q, dtype=float),
+              np.ascontiguousarray(q, dtype=float),
               np.ascontiguousarray(near_dd, dtype=float), fractions, out)
     return out
 
