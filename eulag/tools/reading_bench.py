@@ -163,6 +163,10 @@ def run(quick=False, log=print, examples=None):
     folders = [pathlib.Path(examples)] if examples else [pathlib.Path(__file__).resolve().parents[2] / "examples",
                                                          pathlib.Path.cwd() / "examples"]
     folder = next((f for f in folders if (f / "two_layer_mu2.csv").exists()), folders[0])
+    if not quick and not (folder / "two_layer_mu2.csv").exists():
+        # an installed package has no examples: say so, not leave the two fits' rows out silently
+        lines.append(f"  fits of the examples not run: no examples/ beside the package or in {pathlib.Path.cwd()} "
+                     "(run the bench from a clone's top folder)")
     for name, (free, cell) in FITS.items():
         path = folder / f"{name}.csv"
         if quick or not path.exists():            # the quick run (and an installed package) fit nothing
