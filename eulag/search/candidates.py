@@ -237,7 +237,8 @@ class _Scan:
             if name in self.kinds:
                 p, states, on, direct = self.free_end_starts(name, params)
                 # on an interface the shot starts in the layer above it
-                mus = self._layer_mus[np.searchsorted(self._layer_heights, top - states[~on, 1], side="right")]
+                heights = top - states[~on, 1]
+                mus = self._layer_mus[np.searchsorted(self._layer_heights, heights, side="right")]
                 if on.any():
                     mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
                 blocks.append((key, p, states, mus, on))

@@ -108,8 +108,9 @@ def _kernel():
 def unclear(p, F, d, breaks, near, fractions):
     """The intervals of the scan (p, F, F') that the slope bound cannot clear, as a boolean array;
     ``breaks``: the kinks, where no interval is cleared and the curvature is not read; ``near``: a
-    nearby cell's (params, divided differences of F') whose curvature bound counts too (:func:`eulag.search.candidates._near_curvature`), or None.  None
-    where the compiled path does not run (the caller's numpy form then does)."""
+    nearby cell's (params, divided differences of F') whose curvature bound counts too
+    (:func:`eulag.search.candidates._near_curvature`), or None.  None where the compiled path does
+    not run (the caller's numpy form then does)."""
     if not compiled.enabled():
         return None
     q, near_dd = (_NONE, _NONE) if near is None else near
