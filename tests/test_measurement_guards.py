@@ -244,9 +244,9 @@ def test_the_compile_notice_follows_numbas_own_cache(tmp_path, monkeypatch):
 
     from eulag.shots import compiled
     compiled.load()
-    compiled.graph_integrate("depth", [1.0, 0.0, 0.0, 0.0], 0.1, 0.2, 1e-8)      # both kernels in the cache
-    compiled.descend(np.array([[0.9], [0.2], [-1.5], [0.0], [1.0], [0.0], [0.0]]), np.ones(1), 1e-8, False,
-                     np.zeros(1, dtype=bool), np.array([np.inf]), np.ones(1), np.ones(1), 0.5, 1e-12, 1e-12, 100)
+    import eulag
+    eulag.solve(0.5, layers=((0.25, 2.0),))          # every kernel in the cache, as `eulag warm` does
+    eulag.solve(0.5, surcharge=0.1)
     assert compiled._cached()
     source = compiled.__file__
     before = os.stat(source)
@@ -255,11 +255,15 @@ def test_the_compile_notice_follows_numbas_own_cache(tmp_path, monkeypatch):
         assert compiled._cached()
     finally:
         os.utime(source, (before.st_atime, before.st_mtime))
-    # a folder of its own (NUMBA_CACHE_DIR): found first, judged by its index's stamp and version
+    # a folder of its own (NUMBA_CACHE_DIR): the only one numba then reads, so the kernels cached in
+    # the package's folder do not count; judged by its index's stamp and version
+    in_tree = compiled.cache_folder()
+    assert in_tree == os.path.join(os.path.dirname(source), "__pycache__")
     folder = tmp_path / "cache"
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(folder))
     own = compiled._cache_folders()[0]
-    assert own.startswith(str(folder))
+    assert own.startswith(str(folder)) and compiled.cache_folder() == own
+    assert not compiled._cached()                  # numba will compile there: it is announced
     os.makedirs(own)
     import hashlib
     stamp = hashlib.sha256(open(source, "rb").read()).digest()

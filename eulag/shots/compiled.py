@@ -594,11 +594,21 @@ COMPILE_SECONDS = 18
 
 
 def cache_folder():
-    """Where numba keeps this module's compiled kernels: the first of its cache locators' folders
-    that holds a fresh index (``NUMBA_CACHE_DIR``, the package's ``__pycache__``, the user's cache
-    when site-packages is read-only), else the folder numba would write to."""
+    """The one folder numba's cache reads and writes for this module: the first of its locators
+    that applies (numba.core.caching.CacheImpl takes the first whose folder it can write, and
+    looks nowhere else): ``NUMBA_CACHE_DIR`` where it is set, else the package's ``__pycache__``,
+    else (site-packages read-only) the user's cache."""
+    import tempfile
     folders = _cache_folders()
-    return next((f for f in folders if _fresh_index(f, "_descend")), folders[0])
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return folders[0]
+    in_tree = folders[-2]
+    try:                                    # numba's _InTreeCacheLocator.ensure_cache_path
+        os.makedirs(in_tree, exist_ok=True)
+        tempfile.TemporaryFile(dir=in_tree).close()
+        return in_tree
+    except OSError:
+        return folders[-1]
 
 
 def _cache_folders():
@@ -688,11 +698,11 @@ def _drop_stale_kernels():
 
 def _cached():
     """Whether numba's on-disk cache holds every kernel for this source, this numba and this Python,
-    in the folder numba will look in first that has them (never announcing a compilation that
-    will not happen)."""
-    return any(_fresh_index(folder, "_descend") and _fresh_index(folder, "_graph_integrate")
-               and _fresh_index(folder, "_family_at_heads") and _fresh_index(folder, "_cupola_starts")
-               and _fresh_index(folder, "_open_series_states") for folder in _cache_folders())
+    in the folder numba will read (:func:`cache_folder`: kernels in another folder are not loaded,
+    so a compilation there is announced)."""
+    folder = cache_folder()
+    return all(_fresh_index(folder, name) for name in
+               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_open_series_states"))
 
 
 #: No compile notice (the CLI's --quiet).
