@@ -602,13 +602,13 @@ def cache_folder():
     folders = _cache_folders()
     if os.environ.get("NUMBA_CACHE_DIR"):
         return folders[0]
-    in_tree = folders[-2]
+    in_tree, user_wide = folders
     try:                                    # numba's _InTreeCacheLocator.ensure_cache_path
         os.makedirs(in_tree, exist_ok=True)
         tempfile.TemporaryFile(dir=in_tree).close()
         return in_tree
     except OSError:
-        return folders[-1]
+        return user_wide
 
 
 def _cache_folders():
