@@ -77,13 +77,13 @@ def test_stability_map_counts_a_right_kind_with_wrong_numbers_as_wrong(monkeypat
 def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced():
     from eulag.tools import reading_bench
     lines = reading_bench.run(quick=True, log=lambda text: None)
-    rows = [line.split() for line in lines[2:6]]
-    assert len(rows) == 4
+    rows = [line.split() for line in lines[2:2 + len(reading_bench.SCENES)]]
+    assert [line[2:36].strip() for line in lines[2:2 + len(reading_bench.SCENES)]] == list(reading_bench.SCENES)
     for row in rows:
         again, before, ratio, diff = float(row[-4]), float(row[-3]), float(row[-2].rstrip("x")), float(row[-1])
         assert diff < 1e-12                      # the same radii as the brentq reading
         assert ratio > 10 and before > again     # and much faster
-    assert any(line.startswith("  band.radius at 100 heights") for line in lines)
+    assert sum(line.startswith("  band.radius at 100 heights") for line in lines) == 2   # built, and first call
     assert any("compare of 10,000 rows" in line for line in lines)
     # the compiled floor: a row for every scene that runs a kernel, the solve no faster than its kernels
     start = next(i for i, line in enumerate(lines) if line.startswith("The compiled floor")) + 2

@@ -208,3 +208,57 @@ def test_a_solve_lays_out_the_band_it_returns_and_a_run_of_cells_none_until_read
     assert followed._curve.curve is None
     assert followed.h.tobytes() == band.h.tobytes() and followed.r.tobytes() == band.r.tobytes()
     assert followed._curve.curve is not None
+
+
+#: Cupolas of every scene whose apex is a series piece: plain (the series inside and beyond the
+#: hand-over), loaded (found by graph shots), layered.
+CUPOLAS = {"plain": (1.3, {}), "plain, apex series only": (3.0, {}), "loaded": (0.9, dict(surcharge=3.0)),
+           "two layers": (0.9, dict(layers=((0.45, 0.5),)))}
+
+
+@pytest.mark.parametrize("scene", CUPOLAS)
+def test_a_cupolas_radius_up_to_its_apex_is_the_series_it_ends_on(scene):
+    """Near its apex a cupola is the closed series; its radius there, solved pointwise from the
+    series by brentq (no profile involved), against band.radius up to the apex itself, where
+    r(h) turns (dr/dh grows without bound: an error e in the profile's h shows as e dr/dh in r)."""
+    from eulag.equations import _rhs
+    from eulag.shots.free_ends import series_point
+    H, kwargs = CUPOLAS[scene]
+    band = min((b for b in eulag.extremals(H, **kwargs) if b.kind == "closed"), key=lambda b: b.dissipation)
+    curve = band._curve.resolved() if hasattr(band._curve, "resolved") else band._curve
+    apex = curve.pieces[-1][1]                             # the series piece: r = lam x, h = top - lam w(x)
+    lam, top, x_from = apex.lam, apex.top, apex.x_from
+    assert apex.x_to == 0.0 and top - lam == pytest.approx(band.h_top, abs=1e-14)
+    w = lambda x: float(series_point("closed", x)[1])
+    for k in range(1, 12):
+        h = band.h_top * (1 - 10.0 ** -k)
+        if top - lam * w(x_from) > h:                        # below the series piece
+            continue
+        x = brentq(lambda x: top - lam * w(x) - h, 0.0, x_from, xtol=1e-300, rtol=8.9e-16)
+        delta = _rhs.closed_series_shape                        # w = 1 + delta: dh/dr = -delta'(x)
+        dr_dh = 1e-6 * x / (delta(x * (1 + 1e-6)) - delta(x))
+        assert abs(band.radius(h) - lam * x) <= 1e-12 + 1e-14 * abs(dr_dh), (scene, k)
+    # the apex itself: the band's top end
+    assert abs(band.radius(band.h_top)) <= 1e-12
+
+
+@pytest.mark.parametrize("H", [0.05, 0.43, 1.3, 3.0])
+def test_a_plain_bands_profile_is_its_scale_free_shot_and_series_read_as_they_are(H):
+    """A plain band's dense profile reads the cached scale-free shot's own steps (cut at the band's
+    foot, rewritten from it up, scaled) and the series piece every band of a kind shares (made once,
+    scaled): it is the band's curve, each piece evaluated directly, to rounding (the series' shared
+    quintics to within their tolerance), at H where the band crosses in the series (0.05: open; 3.0:
+    closed) and beyond it."""
+    from eulag.shots.free_ends import SHARED_SERIES_SCALE
+    for band in eulag.extremals(H):
+        dense = band._dense()
+        assert dense.error == 0.0                            # nothing sampled for this band
+        t = np.linspace(0.0, 1.0, 4001)
+        r, h = band._curve(t)
+        rr, hh = dense.point(t)
+        ode = t < band._curve.edges[1] if len(band._curve.pieces) > 1 else np.zeros(t.size, dtype=bool)
+        scale = max(1.0, band.H)
+        assert np.max(np.abs(rr - r)[ode], initial=0.0) <= 4e-15 * scale, (H, band.kind)
+        assert np.max(np.abs(hh - h)[ode], initial=0.0) <= 4e-15 * scale, (H, band.kind)
+        bound = profile.TOLERANCE / SHARED_SERIES_SCALE * SHARED_SERIES_SCALE * scale
+        assert np.max(np.abs(rr - r)) <= bound and np.max(np.abs(hh - h)) <= bound, (H, band.kind)

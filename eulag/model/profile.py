@@ -12,15 +12,24 @@ quintic is compared with the odd samples, whose error is 64 times this grid's). 
   which increase along such a band, and Newton on each interval's quintic h(v), safeguarded by its
   bracket: no root finder calls the integrator, and every height is answered at once.
 
-A piece that a compiled dense shot made comes as polynomials on its steps (the integrator's
-continuous extension, with the accuracy of the step): they are used as they are, and nothing is
-sampled.  A loaded cell's band found by Newton on graph shots is read from the last shot's steps
-the same way (:func:`eulag.shots.graph_shots.graph_curve`).  A stretch along an interface is a straight piece, exact in the quintic; a wall contact is a
-piece's end, exact by construction.  The pieces' own accuracy (the shots' tolerance) is kept: the
-interpolation adds at most about :data:`TOLERANCE` relative to it.
+A piece given as polynomials on intervals (its ``intervals``) is used as it is, and nothing is
+sampled: a compiled dense shot's steps (the integrator's continuous extension, quartic, with the
+accuracy of the step), a loaded cell's last graph shot (:func:`eulag.shots.graph_shots.graph_curve`),
+a plain band's part of the cached scale-free shot (its DOP853 steps, of degree 7, cut at the band's
+foot and scaled: :class:`eulag.shots.scale_free._ScaledPiece`), and the series at a free end, the
+same piece of every band of a kind up to scale, whose quintics are made once per process and scaled
+(:class:`eulag.shots.free_ends._SeriesPiece`).  The intervals of a band keep the highest degree of
+its pieces (the lower ones padded with zeros, which Horner passes through to the same bits).  A
+stretch along an interface is a straight piece, exact in the quintic; a wall contact is a piece's
+end, exact by construction.  The pieces' own accuracy (the shots' tolerance) is kept: the
+interpolation adds at most about :data:`TOLERANCE` relative to it.  The interpolation's maps are
+exact rationals rounded once (:func:`_monomial_maps`): near a cupola's apex, where r(h) turns,
+every error in h shows in r magnified.
 """
 from __future__ import annotations
 
+import fractions
+import functools
 import math
 
 import numpy as np
@@ -34,11 +43,20 @@ _NODES = 6
 
 def _monomial_maps():
     """For each stencil offset o (the stencil's first node at v = o, nodes o .. o + 5, the interval
-    at v in [0, 1]): the matrix taking the six samples to the quintic's monomial coefficients in v."""
+    at v in [0, 1]): the matrix taking the six samples to the quintic's monomial coefficients in v.
+    Made exactly, in rationals (the Lagrange basis expanded), then rounded once: an inverse in
+    floating point errs by 1e-14 in its entries, which a sample of size 1 carries into every value."""
     maps = {}
     for o in range(-5, 1):
-        nodes = np.arange(o, o + _NODES, dtype=float)
-        maps[o] = np.linalg.inv(np.vander(nodes, _NODES, increasing=True))
+        nodes = list(range(o, o + _NODES))
+        columns = []
+        for i, node in enumerate(nodes):
+            poly = [fractions.Fraction(1)]                 # the basis polynomial of this node, lowest first
+            for other in nodes[:i] + nodes[i + 1:]:
+                # times (v - other) / (node - other)
+                poly = [(a - other * b) / (node - other) for a, b in zip([0] + poly, poly + [0])]
+            columns.append(poly)
+        maps[o] = np.array([[float(columns[i][k]) for i in range(_NODES)] for k in range(_NODES)])
     return maps
 
 
@@ -57,9 +75,12 @@ def _coefficients(samples):
     return out
 
 
-def _padded(c):
-    """Monomial coefficients of a lower degree as the quintics' (zeros above)."""
-    out = np.zeros((c.shape[0], _NODES))
+def _padded(c, width):
+    """Monomial coefficients of a lower degree as those of ``width`` (zeros above: Horner then gives
+    the same bits)."""
+    if c.shape[1] == width:
+        return c
+    out = np.zeros((c.shape[0], width))
     out[:, :c.shape[1]] = c
     return out
 
@@ -72,15 +93,29 @@ def _line(ends):
 
 
 def _horner(c, v):
-    out = c[:, 5] * v + c[:, 4]
-    for p in (3, 2, 1, 0):
+    """The polynomials of monomial coefficients c (rows, degree + 1) at v, row by row."""
+    n = c.shape[1] - 1
+    out = c[:, n] * v + c[:, n - 1]
+    for p in range(n - 2, -1, -1):
         out = out * v + c[:, p]
     return out
 
 
+def _horner_rows(c, v):
+    """:func:`_horner` of coefficients given as rows (degree + 1, points), one a power: the same
+    operations, in place."""
+    out = c[-1] * v
+    out += c[-2]
+    for p in range(c.shape[0] - 3, -1, -1):
+        out *= v
+        out += c[p]
+    return out
+
+
 def _horner_slope(c, v):
-    out = 5 * c[:, 5] * v + 4 * c[:, 4]
-    for p in (3, 2, 1):
+    n = c.shape[1] - 1
+    out = n * c[:, n] * v + (n - 1) * c[:, n - 1]
+    for p in range(n - 2, 0, -1):
         out = out * v + p * c[:, p]
     return out
 
@@ -96,15 +131,63 @@ def _samples_and_error(f, a, b, m):
     return r, h, worst / 64.0
 
 
-def _refined(f, scale, a=0.0, b=1.0, depth=0):
+def _refined(f, scale, a=0.0, b=1.0, depth=0, intervals=INTERVALS):
     """[(tau_a, tau_b, r, h, error)] covering [a, b]: a sub-range is halved where its grid of
-    :data:`INTERVALS` does not reach :data:`TOLERANCE` (a band's curvature can grow fast towards an
+    ``intervals`` does not reach :data:`TOLERANCE` (a band's curvature can grow fast towards an
     end, as a loaded band's near the axis), at most :data:`MOST_HALVINGS` times."""
-    r, h, error = _samples_and_error(f, a, b, INTERVALS)
+    r, h, error = _samples_and_error(f, a, b, intervals)
     if error <= TOLERANCE * scale or depth >= MOST_HALVINGS or not math.isfinite(error):
         return [(a, b, r, h, error)]
     mid = 0.5 * (a + b)
-    return _refined(f, scale, a, mid, depth + 1) + _refined(f, scale, mid, b, depth + 1)
+    return (_refined(f, scale, a, mid, depth + 1, intervals)
+            + _refined(f, scale, mid, b, depth + 1, intervals))
+
+
+def sampled_intervals(f, scale, intervals=INTERVALS):
+    """A piece f(tau) -> (r, h) as quintics on intervals of its own tau in [0, 1], refined to
+    :data:`TOLERANCE` times ``scale``: (each interval's start, its length, the monomial coefficients
+    of r and of h (intervals, 6), the sampled heights at each interval's ends, the interpolation's
+    estimated error).  What :class:`Profile` makes of a piece given only as a function, and what a
+    piece shared by many bands keeps, made once (on a finer grid of ``intervals``)."""
+    left, dt, cr, ch, h_lo, h_hi, error = [], [], [], [], [], [], 0.0
+    for tau_a, tau_b, r_s, h_s, err in _refined(f, scale, intervals=intervals):
+        m = r_s.size - 1
+        cr.append(_coefficients(r_s) if m >= _NODES else _line(r_s))
+        ch.append(_coefficients(h_s) if m >= _NODES else _line(h_s))
+        error = max(error, err)
+        left.append(tau_a + (tau_b - tau_a) * np.arange(m) / m)
+        dt.append(np.full(m, (tau_b - tau_a) / m))
+        h_lo.append(h_s[:-1]); h_hi.append(h_s[1:])
+    return tuple(np.concatenate(x) for x in (left, dt, cr, ch, h_lo, h_hi)) + (error,)
+
+
+@functools.lru_cache(maxsize=None)
+def _binomials(n):
+    return np.array([[math.comb(k, j) for j in range(n)] for k in range(n)], dtype=float)
+
+
+def shifted(c, a):
+    """Monomial coefficients (rows, n) of p(a + (1 - a) v) from those of p(u): a polynomial on [a, 1]
+    of its interval read on the whole of a new one."""
+    n = c.shape[1]
+    k, j = np.arange(n)[:, None], np.arange(n)[None, :]
+    return c @ (_binomials(n) * a ** np.maximum(k - j, 0) * (1.0 - a) ** j)
+
+
+def tail(left, step, c_r, c_h, a):
+    """Intervals (start, length, coefficients of r, of h) in tau in [0, 1] of a piece's part from
+    its tau = a to 1, read on [0, 1]: the interval met at a cut there."""
+    i = max(int(np.searchsorted(left, a, side="right")) - 1, 0)
+    v0 = (a - left[i]) / step[i]
+    c_r, c_h = c_r[i:].copy(), c_h[i:].copy()
+    if v0 > 0.0:
+        c_r[0], c_h[0] = shifted(np.stack([c_r[0], c_h[0]]), v0)
+    right = left[i:] + step[i:]
+    start = np.concatenate([[a], left[i + 1:]])
+    scale = 1.0 / (1.0 - a)
+    start = (start - a) * scale
+    start[0] = 0.0
+    return start, (right - np.concatenate([[a], left[i + 1:]])) * scale, c_r, c_h
 
 
 class Profile:
@@ -118,34 +201,35 @@ class Profile:
         for t_a, t_b, f in parts:
             if not t_b > t_a:
                 continue
-            r, h = (np.asarray(a, dtype=float) for a in f(np.array([0.0, 1.0])))
-            if abs(h[1] - h[0]) <= 1e-15 * scale and _is_straight(f, r, h):
-                # a stretch along an interface: exactly one straight interval
-                flat.append((float(h[0]), float(r[0])))
-                grids = [(0.0, 1.0, r, h, 0.0)]
-            elif getattr(f, "intervals", None) is not None:
-                # a piece given as polynomials on its intervals (a compiled dense shot's steps): read as it is
-                left, step, c_r, c_h = f.intervals
-                cr.append(_padded(c_r)); ch.append(_padded(c_h))
-                t_left.append(t_a + (t_b - t_a) * left); dt.append((t_b - t_a) * step)
+            intervals = getattr(f, "intervals", None)
+            if intervals is not None:
+                # a piece given as polynomials on its intervals (a shot's steps, or a piece that many
+                # bands share, made once): read as it is (a stretch is never given so)
+                left, step, c_r, c_h = intervals
                 h_lo.append(c_h[:, 0]); h_hi.append(np.sum(c_h, axis=1))
-                continue
             else:
-                grids = _refined(f, scale)
-            for tau_a, tau_b, r_s, h_s, err in grids:
-                m = r_s.size - 1
-                cr.append(_coefficients(r_s) if m >= _NODES else _line(r_s))
-                ch.append(_coefficients(h_s) if m >= _NODES else _line(h_s))
+                r, h = (np.asarray(a, dtype=float) for a in f(np.array([0.0, 1.0])))
+                if abs(h[1] - h[0]) <= 1e-15 * scale and _is_straight(f, r, h):
+                    # a stretch along an interface: exactly one straight interval
+                    flat.append((float(h[0]), float(r[0])))
+                    cr.append(_line(r)); ch.append(_line(h))
+                    t_left.append(np.array([t_a])); dt.append(np.array([t_b - t_a]))
+                    h_lo.append(h[:1]); h_hi.append(h[1:])
+                    continue
+                left, step, c_r, c_h, lo, hi, err = sampled_intervals(f, scale)
                 self.error = max(self.error, err)
-                a, b = t_a + (t_b - t_a) * tau_a, t_a + (t_b - t_a) * tau_b
-                t_left.append(a + (b - a) * np.arange(m) / m)
-                dt.append(np.full(m, (b - a) / m))
-                h_lo.append(h_s[:-1]); h_hi.append(h_s[1:])
+                h_lo.append(lo); h_hi.append(hi)
+            cr.append(c_r); ch.append(c_h)
+            t_left.append(t_a + (t_b - t_a) * left); dt.append((t_b - t_a) * step)
         self._t = np.concatenate(t_left)
         self._dt = np.concatenate(dt)
-        self._cr = np.concatenate(cr)
-        self._ch = np.concatenate(ch)
+        width = max(c.shape[1] for c in cr)               # the highest degree of any piece
+        self._cr = np.concatenate([_padded(c, width) for c in cr])
+        self._ch = np.concatenate([_padded(c, width) for c in ch])
         self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
+        # what radius() reads: the coefficients as rows, one a power (and h's derivative in v)
+        self._cr_rows, self._ch_rows = np.ascontiguousarray(self._cr.T), np.ascontiguousarray(self._ch.T)
+        self._ch_slope_rows = self._ch_rows[1:] * np.arange(1, width)[:, None]
         #: (height, radius where the band arrives from below) of each stretch along an interface
         self.flat = tuple(flat)
         #: The band is a graph r(h): its heights never fall (they stay level only along its stretches).
@@ -182,23 +266,26 @@ class Profile:
         lo, hi = self._h_lo[rising], self._h_hi[rising]
         j = np.minimum(np.searchsorted(hi, h, side="left"), rising.size - 1)   # (never below 0)
         i = rising[j]
-        c = self._ch[i]
+        c = self._ch_rows.take(i, axis=1)              # (degree + 1, heights): each power a row
+        slope = self._ch_slope_rows.take(i, axis=1)
         a, b = np.zeros(h.size), np.ones(h.size)
         tiny = 4e-16 * np.maximum(1.0, np.abs(h))
         with np.errstate(all="ignore"):
             v = np.minimum(np.maximum((h - lo[j]) / (hi[j] - lo[j]), 0.0), 1.0)
             for _ in range(60):
-                g = _horner(c, v) - h
-                if np.all(np.abs(g) <= tiny):
+                g = _horner_rows(c, v)
+                g -= h
+                done = np.abs(g) <= tiny
+                if done.all():
                     break
                 below = g < 0
                 a = np.where(below, v, a)
                 b = np.where(below, b, v)
-                new = v - g / _horner_slope(c, v)
+                new = v - g / _horner_rows(slope, v)
                 bad = ~((new >= a) & (new <= b))          # NaN too: Newton left the bracket
                 new = np.where(bad, 0.5 * (a + b), new)
-                v = np.where(np.abs(g) <= tiny, v, new)
-        r = _horner(self._cr[i], v)
+                v = np.where(done, v, new)
+        r = _horner_rows(self._cr_rows.take(i, axis=1), v)
         for height, r_from in self.flat:      # the band arrives along the stretch from below
             r = np.where(h == height, r_from, r)
         return r

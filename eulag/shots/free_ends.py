@@ -12,11 +12,13 @@ its own.  The contact and corner angles are the junction conditions derived in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
 
 from eulag.equations import _rhs
+from eulag.model import profile
 from eulag.shots import compiled, refraction
 from eulag.shots import pressure_ends
 from eulag.shots.pressure_ends import PressureEnd
@@ -52,12 +54,60 @@ def series_point(kind, x):
     return (1.0 + delta, x) if kind == "open" else (x, 1.0 + delta)
 
 
+#: A shared series piece serves bands scaled by at most this: its quintics, made to a tenth of the
+#: profile's tolerance, then stay within the tolerance (a larger scale samples its own piece).
+SHARED_SERIES_SCALE = 10.0
+#: Its grid: four times a band's own, so that a band whose series is only the part next to its end
+#: (handed over nearer the end) still reads it finely (the error falls as the sixth power of the
+#: spacing, to rounding: the apex of a cupola, where r(h) turns, amplifies every error in h).
+SHARED_SERIES_INTERVALS = 256
+
+
+class _SeriesPiece:
+    """tau -> (r, h) along the scale-free series from x_from to x_to, scaled by lam, h = top - w.
+
+    The series from the hand-over to the free end is the same piece of every band of a kind, up to
+    its scale and height, so its dense profile is made once per process (:func:`_unit_series`) and
+    each band reads it scaled (``intervals``): no band samples it again."""
+
+    def __init__(self, kind, x_from, x_to, lam, top):
+        self.kind, self.x_from, self.x_to, self.lam, self.top = kind, x_from, x_to, lam, top
+
+    def __call__(self, tau):
+        r_u, w_u = series_point(self.kind, self.x_from + (self.x_to - self.x_from) * np.asarray(tau))
+        return self.lam * r_u, self.top - self.lam * w_u
+
+    @property
+    def intervals(self):
+        """(start, length, coefficients of r, of h) of the shared piece's quintics, scaled to this
+        band (:class:`eulag.model.profile.Profile` reads them), or None where the piece is not the
+        shared one (it is then sampled)."""
+        handover = SERIES_HANDOVER[self.kind]
+        if not (self.x_to == 0.0 and 0.0 < self.x_from <= handover and 0.0 < self.lam <= SHARED_SERIES_SCALE):
+            return None
+        left, step, c_r, c_h = _unit_series(self.kind)
+        if self.x_from < handover:                    # a hand-over nearer the end: the shared piece's part
+            left, step, c_r, c_h = profile.tail(left, step, c_r, c_h, 1.0 - self.x_from / handover)
+        c_h = self.lam * c_h
+        c_h[:, 0] += self.top
+        return left, step, self.lam * c_r, c_h
+
+
+@functools.lru_cache(maxsize=None)
+def _unit_series(kind):
+    """The quintics of the series piece from the hand-over to the free end at lam = 1, top = 0, to a
+    tenth of the profile's tolerance (read-only)."""
+    left, step, c_r, c_h, _, _, _ = profile.sampled_intervals(
+        _SeriesPiece(kind, SERIES_HANDOVER[kind], 0.0, 1.0, 0.0), 1.0 / SHARED_SERIES_SCALE,
+        SHARED_SERIES_INTERVALS)
+    for a in (left, step, c_r, c_h):
+        a.flags.writeable = False
+    return left, step, c_r, c_h
+
+
 def _series_piece(kind, x_from, x_to, lam, top):
     """(r, h) along the scale-free series from x_from to x_to, scaled by lam, h = top - w."""
-    def f(tau):
-        r_u, w_u = series_point(kind, x_from + (x_to - x_from) * np.asarray(tau))
-        return lam * r_u, top - lam * w_u
-    return f
+    return _SeriesPiece(kind, x_from, x_to, lam, top)
 
 
 # ----------------------------------------------------------------- free-end shots (any cell)

@@ -259,7 +259,9 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
 
 class _ScaledPiece:
     """tau -> (r, h) of a plain band on the scale-free shot, from arc length s (its foot) up to 0,
-    scaled by lam, h = k - lam w; read from the shot's table (:meth:`ScaleFreeShot.table`)."""
+    scaled by lam, h = k - lam w; read from the shot's table (:meth:`ScaleFreeShot.table`).
+    Its ``intervals`` are the shot's own steps, cut at the foot and scaled: the band's dense
+    profile reads the integrator's interpolant as it is, and samples nothing."""
 
     def __init__(self, table, s, lam, k):
         self.table, self.s, self.lam, self.k = table, s, lam, k
@@ -267,6 +269,32 @@ class _ScaledPiece:
     def __call__(self, tau):
         r, w = self.table(self.s * (1.0 - np.asarray(tau, dtype=float)))
         return self.lam * r, self.k - self.lam * w
+
+    @property
+    def intervals(self):
+        """(start, length, coefficients of r, of h) in tau, tau increasing from the foot: each
+        step's polynomial rewritten in v = 1 - x (read from the foot up), the step met by the foot
+        cut there."""
+        table, s = self.table, self.s
+        n = max(int(np.searchsorted(table.left, s, side="left")), 1)    # the steps that start below s
+        left, full = table.left[:n], table.dt[:n]
+        c = table.coefficients[:, :, :n].copy()                        # (r and w, degree + 1, steps)
+        cut = (s - left[-1]) / full[-1]                                 # the foot's fraction of its step
+        c[:, :, -1] *= cut ** np.arange(c.shape[1])
+        step = full.copy()
+        step[-1] = s - left[-1]
+        c = np.einsum("akn,kj->ajn", c, _reversal(c.shape[1]))[:, :, ::-1]   # bottom first
+        start = (1.0 - (left + step) / s)[::-1]
+        start[0] = 0.0
+        c_r, c_h = self.lam * c[0].T, -self.lam * c[1].T
+        c_h[:, 0] += self.k
+        return start, (step / s)[::-1], np.ascontiguousarray(c_r), np.ascontiguousarray(c_h)
+
+
+@functools.lru_cache(maxsize=None)
+def _reversal(width):
+    """Monomial coefficients in x to those in v = 1 - x, of polynomials with ``width`` coefficients."""
+    return np.array([[math.comb(k, j) * (-1) ** j for j in range(width)] for k in range(width)], dtype=float)
 
 
 def family_bands(cell, kind, shot, stats):

@@ -17,7 +17,8 @@ import time
 import numpy as np
 
 #: The scenes: name -> (H, cell keyword arguments).
-SCENES = {"plain": (0.5, {}), "two layers (0.25, mu2 = 0.5)": (0.5, dict(layers=((0.25, 0.5),))),
+SCENES = {"plain": (0.5, {}), "plain cupola": (1.2, {}),
+          "two layers (0.25, mu2 = 0.5)": (0.5, dict(layers=((0.25, 0.5),))),
           "loaded (h0 = 0.5)": (0.3, dict(surcharge=0.5)),
           "Couette (R_i = 0.6, mu_w = 0.5)": (0.5, dict(inner_radius=0.6, wall_friction=0.5))}
 #: The scenes whose solve is also timed against its compiled floor (the plain cell runs no kernel).
@@ -115,10 +116,10 @@ def run(quick=False, log=print, examples=None):
              "the band's dense curve):",
              f"  {'scene':34s} {'solve':>8s} {'first h':>8s} {'r(100 h)':>9s} {'again':>8s} {'before':>9s} "
              f"{'ratio':>7s} {'largest |r - before|':>21s}"]
-    worst_radius = worst_first = 0.0
+    worst_radius = worst_first = worst_radius_first = 0.0
     for H, kwargs in SCENES.values():                          # numba's kernels loaded, numpy warm
         warm = eulag.solve(1.1 * H, **kwargs)
-        warm.h, warm.radius(np.linspace(0.0, 0.5 * H, 10))      # the reading's code run once, on another cell
+        warm.h, warm.radius(np.linspace(0.0, 0.5 * warm.h_top, 10))    # the reading's code run once, on another cell
     for name, (H, kwargs) in SCENES.items():
         # the first reads of FIRST_READS fresh bands (cells this process has not solved), the least
         t_solve = t_first = t_radius_first = math.inf
@@ -134,6 +135,7 @@ def run(quick=False, log=print, examples=None):
         t_radius, r = _timed(lambda: band.radius(heights))
         t_before, r_before = _timed(lambda: brentq_reading(band, heights))
         worst_radius, worst_first = max(worst_radius, t_radius), max(worst_first, t_first)
+        worst_radius_first = max(worst_radius_first, t_radius_first)
         lines.append(f"  {name:34s} {t_solve * 1e3:8.2f} {t_first * 1e3:8.2f} {t_radius_first * 1e3:9.2f} "
                      f"{t_radius * 1e3:8.3f} {t_before * 1e3:9.2f} {t_before / t_radius:6.0f}x "
                      f"{np.max(np.abs(r - r_before)):21.1e}")
@@ -193,6 +195,9 @@ def run(quick=False, log=print, examples=None):
               f"{verdict(worst_floor <= 2.5)}",
               f"  band.radius at 100 heights, largest over the scenes once the profile is built: "
               f"{worst_radius * 1e3:.3f} ms (target <= {TARGET_RADIUS_100 * 1e3:g}): {verdict(worst_radius <= TARGET_RADIUS_100)}",
+              f"  band.radius at 100 heights, largest over the scenes on a band's first call (its profile built "
+              f"in it): {worst_radius_first * 1e3:.3f} ms (target <= {TARGET_RADIUS_100 * 1e3:g}): "
+              f"{verdict(worst_radius_first <= TARGET_RADIUS_100)}",
               f"  the first band.h, largest over the scenes: {worst_first * 1e3:.2f} ms (target <= "
               f"{TARGET_FIRST_H * 1e3:g}): {verdict(worst_first <= TARGET_FIRST_H)}"]
     if not quick:
