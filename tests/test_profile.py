@@ -262,3 +262,30 @@ def test_a_plain_bands_profile_is_its_scale_free_shot_and_series_read_as_they_ar
         assert np.max(np.abs(hh - h)[ode], initial=0.0) <= 4e-15 * scale, (H, band.kind)
         bound = profile.TOLERANCE / SHARED_SERIES_SCALE * SHARED_SERIES_SCALE * scale
         assert np.max(np.abs(rr - r)) <= bound and np.max(np.abs(hh - h)) <= bound, (H, band.kind)
+
+
+def test_a_deflected_bands_profile_is_read_from_its_pieces_stored_steps(monkeypatch):
+    """A deflected band's pieces were shot by the compiled shots, which keep their steps: its
+    profile is laid out from them when first read (a shot here fails the test), and it is the band
+    the numpy path gives, whose pieces are shot again densely."""
+    from eulag.shots import compiled
+    if not compiled.enabled():
+        pytest.skip("the numpy path's pieces keep no steps (its profile is shot again)")
+    cells = [(0.5, dict(layers=((0.25, 2.0),))),
+             (0.61, dict(surcharge=0.17, layers=((0.13, 0.7), (0.29, 1.9), (0.41, 0.8))))]
+    found = [(H, kwargs, b) for H, kwargs in cells for b in eulag.extremals(H, **kwargs) if b.segments]
+    assert len(found) >= 2 and any(b.kind == "open" for _, _, b in found)     # with an upper piece, and a lid
+
+    def no_shot(*args, **kwargs):
+        raise AssertionError("a piece was shot again")
+    t = np.linspace(0.0, 1.0, 301)
+    with monkeypatch.context() as patch:
+        patch.setattr(compiled, "shots", no_shot)
+        read = [b.point(t) for _, _, b in found]
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    for (H, kwargs, band), (r, h) in zip(found, read):
+        again = next(b for b in eulag.extremals(H, **kwargs) if b.segments and b.kind == band.kind
+                     and abs(b.dissipation - band.dissipation) < 1e-10)
+        rr, hh = again.point(t)
+        np.testing.assert_allclose(r, rr, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(h, hh, rtol=0, atol=1e-11)

@@ -145,8 +145,8 @@ def assemble(cell, stretches, lower, middles, upper, rtol, stats):
     bottom first, joined by the middle pieces ``middles`` (:class:`LowerShot` s from each stretch
     down to the one below), and the upper piece ``upper`` (a free-end shot stopped at the top
     stretch, or None: a lid to the axis, or to a Couette cell's cylinder).  None when the band
-    would leave a stretch outside where it arrives (r_b > r_a).  The profile is shot again,
-    densely, when first drawn."""
+    would leave a stretch outside where it arrives (r_b > r_a).  The profile is laid out when
+    first drawn, from the pieces' stored steps (shot again, densely, on the numpy path)."""
     top = cell.H + cell.surcharge
     above_pieces = list(middles) + [upper]
     r_a = [lower.param] + [m.param for m in middles]
@@ -162,13 +162,16 @@ def assemble(cell, stretches, lower, middles, upper, rtol, stats):
     D += upper.dissipation if upper is not None else (cell.wall_cost(h_last) if cell.has_wall else 0.0)
 
     def profile():
+        # a compiled shot kept its steps: each piece is read from them; the numpy path's shots
+        # without dense output are shot again, densely
         pieces = []
         for piece, (_, h_k, _, _), a, b in zip([lower] + list(middles), stretches, r_a, r_b):
-            pieces += refraction.stage_pieces(piece.redo(cell, rtol, dense=True).descent, top)
+            kept = piece if piece.descent.trace is not None else piece.redo(cell, rtol, dense=True)
+            pieces += refraction.stage_pieces(kept.descent, top)
             pieces.append((max(a - b, 1e-300), lambda tau, a=a, b=b, h_k=h_k: (a - (a - b) * np.asarray(tau),
                                                                                h_k + 0.0 * np.asarray(tau))))
         if upper is not None:
-            up = dataclasses.replace(upper, dense=True)
+            up = upper if upper.descent.trace is not None else dataclasses.replace(upper, dense=True)
             pieces += refraction.stage_pieces(up.descent, top) + list(up.pieces_top)
         return PiecewiseCurve(pieces)
     crossings = list(reversed(lower.descent.crossings))
