@@ -57,10 +57,11 @@ def series_point(kind, x):
 #: A shared series piece serves bands scaled by at most this: its quintics, made to a tenth of the
 #: profile's tolerance, then stay within the tolerance (a larger scale samples its own piece).
 SHARED_SERIES_SCALE = 10.0
-#: Its grid: four times a band's own, so that a band whose series is only the part next to its end
-#: (handed over nearer the end) still reads it finely (the error falls as the sixth power of the
-#: spacing, to rounding: the apex of a cupola, where r(h) turns, amplifies every error in h).
-SHARED_SERIES_INTERVALS = 256
+#: Its grid: twice a band's own, so that a band whose series is only the part next to its end
+#: (handed over nearer the end) still reads it finely: the apex of a cupola, where r(h) turns,
+#: amplifies every error in h (at H = 3 r within 1.1e-12 of the series up to 1e-5 h_top below the
+#: apex; 1.0e-11 on a band's own 64, 1.05e-12 on 256).
+SHARED_SERIES_INTERVALS = 128
 
 
 class _SeriesPiece:
