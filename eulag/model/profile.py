@@ -268,16 +268,25 @@ class Profile:
         i = rising[j]
         c = self._ch_rows.take(i, axis=1)              # (degree + 1, heights): each power a row
         slope = self._ch_slope_rows.take(i, axis=1)
-        a, b = np.zeros(h.size), np.ones(h.size)
         tiny = 4e-16 * np.maximum(1.0, np.abs(h))
         with np.errstate(all="ignore"):
             v = np.minimum(np.maximum((h - lo[j]) / (hi[j] - lo[j]), 0.0), 1.0)
+            # plain Newton while every iterate stays on its interval (h(v) rises there: it converges
+            # from the linear guess in three steps), then Newton safeguarded by each bracket
+            a = b = None
             for _ in range(60):
                 g = _horner_rows(c, v)
                 g -= h
                 done = np.abs(g) <= tiny
                 if done.all():
                     break
+                if a is None:
+                    new = v - g / _horner_rows(slope, v)
+                    if np.all((new >= 0.0) & (new <= 1.0)):     # (NaN fails it)
+                        v = np.where(done, v, new)
+                        continue
+                    # the brackets the iterates so far give: h rises on each interval
+                    a, b = np.zeros(h.size), np.ones(h.size)
                 below = g < 0
                 a = np.where(below, v, a)
                 b = np.where(below, b, v)

@@ -84,12 +84,18 @@ class PiecewiseCurve:
     def __init__(self, pieces):
         self.pieces = pieces                       # [(length, f(tau) -> (r, h))]
         self._units = None                         # made on the first evaluation: a solve reads none
+        self._edges = None
 
     @property
     def edges(self):
-        """The pieces' shares of t: [0, ..., 1]."""
-        if self._units is None:
-            self._layout()
+        """The pieces' shares of t: [0, ..., 1] (what a dense profile needs; the evaluation's merged
+        tables are made only when the curve itself is evaluated)."""
+        if self._edges is None:
+            if len(self.pieces) == 1:
+                self._edges = _WHOLE
+            else:
+                lengths = np.array([p[0] for p in self.pieces], dtype=float)
+                self._edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
         return self._edges
 
     def _layout(self):
@@ -98,8 +104,7 @@ class PiecewiseCurve:
             self._edges, self._starts = _WHOLE, _WHOLE[:1]
             self._units = [(0.0, 1.0, pieces[0][1])]
             return
-        lengths = np.array([p[0] for p in pieces], dtype=float)
-        edges = self._edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
+        edges = self.edges
         # what is evaluated: [(t_a, t_b, f)], runs of step pieces merged into one table
         units, run = [], []
         for i, (_, f) in enumerate(pieces):
