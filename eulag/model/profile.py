@@ -112,14 +112,6 @@ def _horner_rows(c, v):
     return out
 
 
-def _horner_slope(c, v):
-    n = c.shape[1] - 1
-    out = n * c[:, n] * v + (n - 1) * c[:, n - 1]
-    for p in range(n - 2, 0, -1):
-        out = out * v + p * c[:, p]
-    return out
-
-
 def _samples_and_error(f, a, b, m):
     """Samples (r, h) of f on m intervals of [a, b] in tau, and the estimated error of their quintics:
     the half grid's quintics at the odd samples err about 64 times as much as this grid's."""
@@ -224,12 +216,11 @@ class Profile:
         self._t = np.concatenate(t_left)
         self._dt = np.concatenate(dt)
         width = max(c.shape[1] for c in cr)               # the highest degree of any piece
-        self._cr = np.concatenate([_padded(c, width) for c in cr])
-        self._ch = np.concatenate([_padded(c, width) for c in ch])
-        self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
-        # what radius() reads: the coefficients as rows, one a power (and h's derivative in v)
-        self._cr_rows, self._ch_rows = np.ascontiguousarray(self._cr.T), np.ascontiguousarray(self._ch.T)
+        # the coefficients as rows (degree + 1, intervals), one a power, and h's derivative in v
+        self._cr_rows = np.concatenate([_padded(c, width).T for c in cr], axis=1)
+        self._ch_rows = np.concatenate([_padded(c, width).T for c in ch], axis=1)
         self._ch_slope_rows = self._ch_rows[1:] * np.arange(1, width)[:, None]
+        self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
         #: (height, radius where the band arrives from below) of each stretch along an interface
         self.flat = tuple(flat)
         #: The band is a graph r(h): its heights never fall (they stay level only along its stretches).
@@ -242,7 +233,7 @@ class Profile:
         flat_t = np.atleast_1d(t).ravel()
         i = np.minimum(np.maximum(np.searchsorted(self._t, flat_t, side="right") - 1, 0), self._t.size - 1)
         v = (flat_t - self._t[i]) / self._dt[i]
-        r, h = _horner(self._cr[i], v), _horner(self._ch[i], v)
+        r, h = _horner_rows(self._cr_rows.take(i, axis=1), v), _horner_rows(self._ch_rows.take(i, axis=1), v)
         return r.reshape(t.shape), h.reshape(t.shape)
 
     def slope(self, t):
@@ -251,12 +242,14 @@ class Profile:
         flat_t = np.atleast_1d(t).ravel()
         i = np.minimum(np.maximum(np.searchsorted(self._t, flat_t, side="right") - 1, 0), self._t.size - 1)
         v = (flat_t - self._t[i]) / self._dt[i]
-        r, h = _horner_slope(self._cr[i], v) / self._dt[i], _horner_slope(self._ch[i], v) / self._dt[i]
+        powers = np.arange(1, self._cr_rows.shape[0])[:, None]
+        r = _horner_rows(self._cr_rows[1:].take(i, axis=1) * powers, v) / self._dt[i]
+        h = _horner_rows(self._ch_slope_rows.take(i, axis=1), v) / self._dt[i]
         return r.reshape(t.shape), h.reshape(t.shape)
 
     def foot_slope(self):
-        """dr/dh at the band's foot (t = 0), from its first interval's quintics."""
-        return float(self._cr[0, 1] / self._ch[0, 1])
+        """dr/dh at the band's foot (t = 0), from its first interval's polynomials."""
+        return float(self._cr_rows[1, 0] / self._ch_rows[1, 0])
 
     def radius(self, h):
         """r at heights h (a flat array, within the band's heights), the band being a graph r(h);
