@@ -281,6 +281,48 @@ def test_the_compile_notice_follows_numbas_own_cache(tmp_path, monkeypatch):
     assert not compiled._fresh_index(own, "_descend")
 
 
+def _solve_twice(env):
+    import subprocess
+    import sys
+    code = ("import eulag; from eulag.shots import compiled; b = eulag.solve(0.5, layers=((0.25, 0.5),)); "
+            "print(b.kind, compiled._cached())")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+            for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0]
+    return runs
+
+
+def test_a_cache_that_lacks_a_kernel_is_completed_by_the_process_that_announces_it(tmp_path):
+    """numba compiles a kernel on its first call: a process that needed only a layered cell's
+    kernels left the loaded cell's graph kernel uncompiled, and every later process announced an
+    18 s compilation that took 0.5 s.  A cache folder of its own holding every kernel but the graph
+    one (copied from this process's): the first layered solve announces and completes it, the
+    next announces nothing."""
+    import glob
+    import shutil
+    from eulag.shots import compiled
+    compiled.compile_every_kernel()                     # every kernel in the package's cache folder
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), EULAG_COMPILED="1")
+    own = os.path.join(str(tmp_path / "cache"), os.path.basename(compiled._cache_folders()[-1]))
+    os.makedirs(own)
+    for path in glob.glob(os.path.join(compiled.cache_folder(), "compiled.*")):
+        if "_graph_integrate" not in os.path.basename(path):
+            shutil.copy(path, own)
+    first, second = _solve_twice(env)
+    assert "compiling the numba kernels" in first.stderr and first.stdout.split() == ["open", "True"]
+    assert "compiling" not in second.stderr and second.stdout.split() == ["open", "True"]
+
+
+@pytest.mark.slow
+def test_after_one_announced_compilation_no_process_announces_another(tmp_path):
+    """The same from an empty cache folder: the first layered solve announces the compilation and
+    makes every kernel; the next process, a layered solve again, announces nothing."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), EULAG_COMPILED="1")
+    first, second = _solve_twice(env)
+    assert "compiling the numba kernels" in first.stderr and first.stdout.split() == ["open", "True"]
+    assert "compiling" not in second.stderr and second.stdout.split() == ["open", "True"]
+
+
 # ----------------------------------------------------------------- the CLI's words, bars and notices
 
 def test_the_help_no_longer_says_only_H_over_Rs_matters():

@@ -729,7 +729,8 @@ def load():
         return 0.0
     t0 = time.perf_counter()
     _drop_stale_kernels()
-    if not _cached() and not QUIET:
+    cached = _cached()
+    if not cached and not QUIET:
         _notice(f"eulag: compiling the numba kernels once (about {COMPILE_SECONDS} s; cached on disk for later "
                 "runs; `eulag warm` does it ahead)")
     import numba
@@ -748,7 +749,21 @@ def load():
     _cupola_compiled = jit(_cupola_starts)
     _open_series = jit(_open_series)
     _open_states_compiled = jit(_open_series_states)
+    if not cached:
+        compile_every_kernel()
     return time.perf_counter() - t0
+
+
+def compile_every_kernel():
+    """Call every kernel once, on cells that need them all (numba compiles a kernel on its first
+    call, or reads it from its cache): what ``eulag warm`` runs, and what :func:`load` runs where the
+    cache lacks a kernel.  Else a process that needs only some kernels (a layered cell's) would
+    leave the others uncompiled, and every later process would announce a compilation that does
+    not happen."""
+    import eulag
+    eulag.solve(0.5, layers=((0.25, 2.0),))          # the scan and accurate shots
+    eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell
+    eulag.solve(1.0, janssen_length=0.5)             # Janssen's head and its free ends' series
 
 
 #: Rows of a dense graph shot's trace (at its tolerance a band takes a few hundred steps).

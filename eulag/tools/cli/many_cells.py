@@ -262,10 +262,7 @@ def run_warm(args):
     t0 = time.perf_counter()
     compiled.ENABLED = True
     compiled.load()
-    import eulag
-    eulag.solve(0.5, layers=((0.25, 2.0),))          # the scan and accurate shots
-    eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell
-    eulag.solve(1.0, janssen_length=0.5)             # Janssen's head and its free ends' series
+    compiled.compile_every_kernel()                  # (where load found them all cached: read from it)
     print(f"numba kernels ready in {time.perf_counter() - t0:.1f} s (cached in {compiled.cache_folder()})")
     return 0
 
