@@ -249,7 +249,6 @@ def test_a_plain_bands_profile_is_its_scale_free_shot_and_series_read_as_they_ar
     scaled): it is the band's curve, each piece evaluated directly, to rounding (the series' shared
     quintics to within their tolerance), at H where the band crosses in the series (0.05: open; 3.0:
     closed) and beyond it."""
-    from eulag.shots.free_ends import SHARED_SERIES_SCALE
     for band in eulag.extremals(H):
         dense = band._dense()
         assert dense.error == 0.0                            # nothing sampled for this band
@@ -260,7 +259,7 @@ def test_a_plain_bands_profile_is_its_scale_free_shot_and_series_read_as_they_ar
         scale = max(1.0, band.H)
         assert np.max(np.abs(rr - r)[ode], initial=0.0) <= 4e-15 * scale, (H, band.kind)
         assert np.max(np.abs(hh - h)[ode], initial=0.0) <= 4e-15 * scale, (H, band.kind)
-        bound = profile.TOLERANCE / SHARED_SERIES_SCALE * SHARED_SERIES_SCALE * scale
+        bound = profile.TOLERANCE * scale                 # the shared series' quintics, within the tolerance
         assert np.max(np.abs(rr - r)) <= bound and np.max(np.abs(hh - h)) <= bound, (H, band.kind)
 
 

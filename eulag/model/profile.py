@@ -158,6 +158,15 @@ def _binomials(n):
     return np.array([[math.comb(k, j) for j in range(n)] for k in range(n)], dtype=float)
 
 
+@functools.lru_cache(maxsize=None)
+def reversal(width):
+    """The matrix taking monomial coefficients in x to those in v = 1 - x, of polynomials with
+    ``width`` coefficients (a step read backwards, from its far end; read-only)."""
+    out = _binomials(width) * (-1.0) ** np.arange(width)[None, :]
+    out.flags.writeable = False
+    return out
+
+
 def shifted(c, a):
     """Monomial coefficients (rows, n) of p(a + (1 - a) v) from those of p(u): a polynomial on [a, 1]
     of its interval read on the whole of a new one."""

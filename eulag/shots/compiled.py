@@ -754,12 +754,20 @@ def load():
     return time.perf_counter() - t0
 
 
+#: compile_every_kernel has run in this process.
+_every_kernel_called = False
+
+
 def compile_every_kernel():
     """Call every kernel once, on cells that need them all (numba compiles a kernel on its first
     call, or reads it from its cache): what ``eulag warm`` runs, and what :func:`load` runs where the
     cache lacks a kernel.  Else a process that needs only some kernels (a layered cell's) would
     leave the others uncompiled, and every later process would announce a compilation that does
-    not happen."""
+    not happen.  Once a process (``eulag warm`` after a load that ran it finds nothing to do)."""
+    global _every_kernel_called
+    if _every_kernel_called:
+        return
+    _every_kernel_called = True
     import eulag
     eulag.solve(0.5, layers=((0.25, 2.0),))          # the scan and accurate shots
     eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell

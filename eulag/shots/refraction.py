@@ -32,6 +32,7 @@ from scipy.integrate import solve_ivp
 
 from eulag.equations import pressure_rhs
 from eulag.model import Crossing
+from eulag.model.profile import reversal
 from eulag.shots import compiled
 from eulag.shots.common import StepsTable, stacked_dense_output
 
@@ -285,7 +286,7 @@ _DP_DENSE = np.array([
     [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
     [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
 #: Monomial coefficients in x to those in v = 1 - x (a step read backwards, from the bottom up).
-_REVERSED = np.array([[math.comb(k, j) * (-1) ** j for j in range(5)] for k in range(5)], dtype=float)
+_REVERSED = reversal(5)
 
 
 def step_polynomials(start, step, stages):

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from eulag.equations import _rhs
-from eulag.model import SolveError
+from eulag.model import SolveError, profile
 from eulag.shots.common import DEFAULT_RTOL, PiecewiseCurve, StepsTable, brentq, make_band
 from eulag.shots.free_ends import SERIES_HANDOVER, _series_piece, regular_start, series_point
 
@@ -283,18 +283,12 @@ class _ScaledPiece:
         c[:, :, -1] *= cut ** np.arange(c.shape[1])
         step = full.copy()
         step[-1] = s - left[-1]
-        c = np.einsum("akn,kj->ajn", c, _reversal(c.shape[1]))[:, :, ::-1]   # bottom first
+        c = np.einsum("akn,kj->ajn", c, profile.reversal(c.shape[1]))[:, :, ::-1]   # bottom first
         start = (1.0 - (left + step) / s)[::-1]
         start[0] = 0.0
         c_r, c_h = self.lam * c[0].T, -self.lam * c[1].T
         c_h[:, 0] += self.k
         return start, (step / s)[::-1], np.ascontiguousarray(c_r), np.ascontiguousarray(c_h)
-
-
-@functools.lru_cache(maxsize=None)
-def _reversal(width):
-    """Monomial coefficients in x to those in v = 1 - x, of polynomials with ``width`` coefficients."""
-    return np.array([[math.comb(k, j) * (-1) ** j for j in range(width)] for k in range(width)], dtype=float)
 
 
 def family_bands(cell, kind, shot, stats):

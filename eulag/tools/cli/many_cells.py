@@ -262,7 +262,7 @@ def run_warm(args):
     t0 = time.perf_counter()
     compiled.ENABLED = True
     compiled.load()
-    compiled.compile_every_kernel()                  # (where load found them all cached: read from it)
+    compiled.compile_every_kernel()                  # (done already where load compiled them)
     print(f"numba kernels ready in {time.perf_counter() - t0:.1f} s (cached in {compiled.cache_folder()})")
     return 0
 
