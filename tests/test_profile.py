@@ -9,6 +9,7 @@ from scipy.optimize import brentq
 
 import eulag
 from eulag.model import profile
+from eulag.shots import compiled
 
 
 def graph_rhs(h, y, top):
@@ -190,6 +191,7 @@ def test_the_samples_are_the_dense_profile(scene):
             np.testing.assert_allclose(band.radius(h[inside]), r[inside], rtol=1e-12)
 
 
+@pytest.mark.skipif(not compiled.enabled(), reason="the stored steps are the compiled shots'")
 def test_a_solve_lays_out_the_band_it_returns_and_a_run_of_cells_none_until_read():
     """A layered band is laid out from its shot's stored steps: a solve does it for the band it
     returns (its first band.h reads samples only), a run of cells (a map's) only when a band is
@@ -225,7 +227,9 @@ def test_a_cupolas_radius_up_to_its_apex_is_the_series_it_ends_on(scene):
     from eulag.shots.free_ends import series_point
     H, kwargs = CUPOLAS[scene]
     band = min((b for b in eulag.extremals(H, **kwargs) if b.kind == "closed"), key=lambda b: b.dissipation)
-    curve = band._curve.resolved() if hasattr(band._curve, "resolved") else band._curve
+    curve = band._curve
+    while hasattr(curve, "resolved"):     # (the numpy path's band is shot densely once drawn, laid out then)
+        curve = curve.resolved()
     apex = curve.pieces[-1][1]                             # the series piece: r = lam x, h = top - lam w(x)
     lam, top, x_from = apex.lam, apex.top, apex.x_from
     assert apex.x_to == 0.0 and top - lam == pytest.approx(band.h_top, abs=1e-14)
@@ -288,3 +292,49 @@ def test_a_deflected_bands_profile_is_read_from_its_pieces_stored_steps(monkeypa
         rr, hh = again.point(t)
         np.testing.assert_allclose(r, rr, rtol=0, atol=1e-11)
         np.testing.assert_allclose(h, hh, rtol=0, atol=1e-11)
+
+
+#: Bands of every scene whose radii the compiled and the numpy Newton must give to the bit: a
+#: stretch along an interface (the lid), cupolas read up to their apex, where r(h) turns and the
+#: Newton leaves its interval (the safeguarded branch), and a loaded, a Couette and a Janssen band.
+SAME_BITS_CELLS = [(0.5, {}), (1.2, {}), (0.5, dict(layers=((0.25, 0.5),))), (0.8, dict(layers=((0.5, 2.0),))),
+                   (0.3, dict(surcharge=0.5)), (1.0, dict(layers=((0.4, 0.6),))),
+                   (0.5, dict(inner_radius=0.6, wall_friction=0.5)), (0.6, dict(janssen_length=0.5))]
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled Newton needs numba")
+def test_a_profiles_radii_are_the_same_bits_compiled_and_with_numpy(monkeypatch):
+    """radius() reads with the compiled Newton once a process has loaded numba's kernels, and with
+    numpy's before: every band's radii must be the same either way, so that a band does not read
+    differently for what else its process did.  Every extremal of each cell, at heights spread over
+    the band and crowded at its top end (where the safeguarded branch runs)."""
+    compiled.load()
+    assert profile.compiled_radii is not None
+    reached_safeguard = 0
+    for H, kwargs in SAME_BITS_CELLS:
+        for band in eulag.extremals(H, **kwargs):
+            if not band._dense().graph:
+                continue
+            top = band.h_top / band.Rs
+            h = np.concatenate([np.linspace(0.0, top, 257), top * (1 - np.logspace(-1, -15, 40))])
+            fast = band._dense().radius(h)
+            monkeypatch.setattr(profile, "compiled_radii", None)
+            slow = band._dense().radius(h)
+            monkeypatch.undo()
+            assert np.array_equal(fast, slow), (H, kwargs, band.kind)
+            # one height alone (the plain branch) and the apex alone (the safeguarded one)
+            for alone in (h[100:101], h[-1:]):
+                monkeypatch.setattr(profile, "compiled_radii", None)
+                slow = band._dense().radius(alone)
+                monkeypatch.undo()
+                assert np.array_equal(band._dense().radius(alone), slow), (H, kwargs, band.kind)
+            reached_safeguard += band.kind == "closed"
+    assert reached_safeguard >= 3
+    # a piece whose height is level at one point (h - 1/8 = (tau - 1/2)^3): Newton overshoots its
+    # interval near it and the bracket's bisection runs, which no band above needed
+    level = profile.Profile([(0.0, 1.0, lambda t: (1.0 + t, 0.125 + (t - 0.5) ** 3))])
+    h = np.concatenate([np.linspace(0.0, 0.25, 101), 0.125 + np.logspace(-16, -2, 30), 0.125 - np.logspace(-16, -2, 30)])
+    fast = level.radius(h)
+    monkeypatch.setattr(profile, "compiled_radii", None)
+    assert np.array_equal(fast, level.radius(h))
+    assert np.max(np.abs(fast - (1.5 + np.cbrt(h - 0.125)))) < 1e-5     # (the cube root magnifies h's rounding)

@@ -62,6 +62,11 @@ def _monomial_maps():
 
 _MAPS = _monomial_maps()
 
+#: radius()'s Newton compiled (:func:`eulag.shots.compiled.profile_radii`, the same operations and
+#: bits): bound when a process loads numba's kernels, which reading never does on its own (a
+#: process that needed no kernel reads with numpy).
+compiled_radii = None
+
 
 def _coefficients(samples):
     """(intervals, 6) monomial coefficients in v of each interval's quintic, from a piece's samples:
@@ -72,16 +77,6 @@ def _coefficients(samples):
     out[2:m - 2] = windows[:m - 4] @ _MAPS[-2].T
     out[0], out[1] = _MAPS[0] @ windows[0], _MAPS[-1] @ windows[0]
     out[m - 2], out[m - 1] = _MAPS[-3] @ windows[m - 5], _MAPS[-4] @ windows[m - 5]
-    return out
-
-
-def _padded(c, width):
-    """Monomial coefficients of a lower degree as those of ``width`` (zeros above: Horner then gives
-    the same bits)."""
-    if c.shape[1] == width:
-        return c
-    out = np.zeros((c.shape[0], width))
-    out[:, :c.shape[1]] = c
     return out
 
 
@@ -225,9 +220,15 @@ class Profile:
         self._t = np.concatenate(t_left)
         self._dt = np.concatenate(dt)
         width = max(c.shape[1] for c in cr)               # the highest degree of any piece
-        # the coefficients as rows (degree + 1, intervals), one a power, and h's derivative in v
-        self._cr_rows = np.concatenate([_padded(c, width).T for c in cr], axis=1)
-        self._ch_rows = np.concatenate([_padded(c, width).T for c in ch], axis=1)
+        # the coefficients as rows (degree + 1, intervals), one a power (zeros above a piece's
+        # degree), and h's derivative in v
+        self._cr_rows, self._ch_rows = np.zeros((width, self._t.size)), np.zeros((width, self._t.size))
+        start = 0
+        for c_r, c_h in zip(cr, ch):
+            end = start + c_r.shape[0]
+            self._cr_rows[:c_r.shape[1], start:end] = c_r.T
+            self._ch_rows[:c_h.shape[1], start:end] = c_h.T
+            start = end
         self._ch_slope_rows = self._ch_rows[1:] * np.arange(1, width)[:, None]
         self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
         #: (height, radius where the band arrives from below) of each stretch along an interface
@@ -235,6 +236,7 @@ class Profile:
         #: The band is a graph r(h): its heights never fall (they stay level only along its stretches).
         self.graph = bool(np.all(self._h_hi >= self._h_lo))
         self._rising = np.nonzero(self._h_hi > self._h_lo)[0]
+        self._lo_rising, self._hi_rising = self._h_lo[self._rising], self._h_hi[self._rising]
 
     def point(self, t):
         """(r, h) at curve parameters t in [0, 1] (arrays of t's shape)."""
@@ -264,15 +266,25 @@ class Profile:
         """r at heights h (a flat array, within the band's heights), the band being a graph r(h);
         at a stretch's height, where the band arrives from below."""
         h = np.asarray(h, dtype=float)
-        rising = self._rising
-        lo, hi = self._h_lo[rising], self._h_hi[rising]
+        rising, lo, hi = self._rising, self._lo_rising, self._hi_rising
         j = np.minimum(np.searchsorted(hi, h, side="left"), rising.size - 1)   # (never below 0)
         i = rising[j]
+        if compiled_radii is not None:
+            r = compiled_radii(self._ch_rows, self._ch_slope_rows, self._cr_rows, i, lo[j], hi[j], h)
+        else:
+            r = self._newton_radii(h, i, lo[j], hi[j])
+        for height, r_from in self.flat:      # the band arrives along the stretch from below
+            r = np.where(h == height, r_from, r)
+        return r
+
+    def _newton_radii(self, h, i, lo, hi):
+        """The radii at heights h on the intervals i (their heights lo, hi): Newton on each interval's
+        h(v), vectorised (the numpy path; :func:`eulag.shots.compiled.profile_radii` compiled)."""
         c = self._ch_rows.take(i, axis=1)              # (degree + 1, heights): each power a row
         slope = self._ch_slope_rows.take(i, axis=1)
         tiny = 4e-16 * np.maximum(1.0, np.abs(h))
         with np.errstate(all="ignore"):
-            v = np.minimum(np.maximum((h - lo[j]) / (hi[j] - lo[j]), 0.0), 1.0)
+            v = np.minimum(np.maximum((h - lo) / (hi - lo), 0.0), 1.0)
             # plain Newton while every iterate stays on its interval (h(v) rises there: it converges
             # from the linear guess in three steps), then Newton safeguarded by each bracket
             a = b = None
@@ -296,10 +308,7 @@ class Profile:
                 bad = ~((new >= a) & (new <= b))          # NaN too: Newton left the bracket
                 new = np.where(bad, 0.5 * (a + b), new)
                 v = np.where(done, v, new)
-        r = _horner_rows(self._cr_rows.take(i, axis=1), v)
-        for height, r_from in self.flat:      # the band arrives along the stretch from below
-            r = np.where(h == height, r_from, r)
-        return r
+        return _horner_rows(self._cr_rows.take(i, axis=1), v)
 
 
 def _is_straight(f, r, h):

@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from eulag.equations import _rhs
-from eulag.model import heads
+from eulag.model import heads, profile
 
 #: numba is installed (found without importing it: the import costs about 0.4 s, which a command
 #: that needs no kernel, a plain solve among them, should not pay).
@@ -499,6 +499,82 @@ def family_at_heads(shot, target, newton):
     return out
 
 
+def _profile_radii(ch, slope, cr, i, lo, hi, h, out):
+    """:meth:`eulag.model.profile.Profile.radius`' Newton, in its operations and their order (the
+    same bits): r at each height h[j] on the interval i[j] of the profile's coefficient rows (ch:
+    h's, slope: h's derivative's, cr: r's; one power a row), from the linear guess between that
+    interval's heights lo[j], hi[j].  Plain Newton while every iterate of every height stays on its
+    interval, then Newton safeguarded by each bracket, as the numpy path switches all at once."""
+    n, rows, slope_rows = h.size, ch.shape[0], slope.shape[0]
+    v, g, new = np.empty(n), np.empty(n), np.empty(n)
+    a, b, tiny = np.zeros(n), np.ones(n), np.empty(n)
+    for j in range(n):
+        tiny[j] = 4e-16 * max(1.0, abs(h[j]))
+        x = (h[j] - lo[j]) / (hi[j] - lo[j])
+        v[j] = min(max(x, 0.0), 1.0)
+    bracketed = False
+    for _ in range(60):
+        all_done = True
+        for j in range(n):
+            k = i[j]
+            y = ch[rows - 1, k] * v[j]
+            y += ch[rows - 2, k]
+            for p in range(rows - 3, -1, -1):
+                y *= v[j]
+                y += ch[p, k]
+            y -= h[j]
+            g[j] = y
+            if not abs(y) <= tiny[j]:
+                all_done = False
+        if all_done:
+            break
+        inside = True
+        for j in range(n):
+            k = i[j]
+            d = slope[slope_rows - 1, k] * v[j]
+            d += slope[slope_rows - 2, k]
+            for p in range(slope_rows - 3, -1, -1):
+                d *= v[j]
+                d += slope[p, k]
+            new[j] = v[j] - g[j] / d
+            if not (new[j] >= 0.0 and new[j] <= 1.0):
+                inside = False
+        if not bracketed:
+            if inside:
+                for j in range(n):
+                    if not abs(g[j]) <= tiny[j]:
+                        v[j] = new[j]
+                continue
+            bracketed = True
+        for j in range(n):
+            if g[j] < 0:
+                a[j] = v[j]
+            else:
+                b[j] = v[j]
+            step = new[j]
+            if not (step >= a[j] and step <= b[j]):
+                step = 0.5 * (a[j] + b[j])
+            if not abs(g[j]) <= tiny[j]:
+                v[j] = step
+    rows_r = cr.shape[0]
+    for j in range(n):
+        k = i[j]
+        y = cr[rows_r - 1, k] * v[j]
+        y += cr[rows_r - 2, k]
+        for p in range(rows_r - 3, -1, -1):
+            y *= v[j]
+            y += cr[p, k]
+        out[j] = y
+
+
+def profile_radii(ch, slope, cr, i, lo, hi, h):
+    """:func:`_profile_radii` of a profile's coefficient rows at the heights h (intervals i, their
+    heights lo, hi): the radii, an array of h's size."""
+    out = np.empty(h.size)
+    _profile_radii_compiled(ch, slope, cr, i, lo, hi, np.ascontiguousarray(h, dtype=float), out)
+    return out
+
+
 def _series_reaching_powered(gap, x_max, two, three):
     """eulag.shots.free_ends._series_reaching's Newton, in its operations: x, or NaN where Newton does
     not settle inside the range (brentq decides that one, in Python)."""
@@ -585,6 +661,7 @@ _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _open_states_compiled = None
+_profile_radii_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -702,7 +779,8 @@ def _cached():
     so a compilation there is announced)."""
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
-               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_open_series_states"))
+               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_open_series_states",
+                "_profile_radii"))
 
 
 #: No compile notice (the CLI's --quiet).
@@ -724,7 +802,7 @@ def load():
     global _descend_compiled, _graph_compiled, _family_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
-    global _open_series, _open_states_compiled
+    global _open_series, _open_states_compiled, _profile_radii_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -749,6 +827,8 @@ def load():
     _cupola_compiled = jit(_cupola_starts)
     _open_series = jit(_open_series)
     _open_states_compiled = jit(_open_series_states)
+    _profile_radii_compiled = jit(_profile_radii)
+    profile.compiled_radii = profile_radii          # a band's radius() reads with it from now on
     if not cached:
         compile_every_kernel()
     return time.perf_counter() - t0
@@ -769,7 +849,8 @@ def compile_every_kernel():
         return
     _every_kernel_called = True
     import eulag
-    eulag.solve(0.5, layers=((0.25, 2.0),))          # the scan and accurate shots
+    band = eulag.solve(0.5, layers=((0.25, 2.0),))   # the scan and accurate shots
+    band.radius(0.25)                                # a profile's radii
     eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell
     eulag.solve(1.0, janssen_length=0.5)             # Janssen's head and its free ends' series
 
