@@ -358,3 +358,24 @@ def test_random_couette_cells_against_reference(seed):
     assert len(pinned) == len(ref)
     for (h, D), (h_ref, D_ref) in zip(pinned, ref):
         assert h == h_ref and abs(D - D_ref) < 1e-10
+
+
+def test_a_plain_open_band_narrows_all_the_way_up():
+    """The Couette cell keeps a plain cell's open band where its top end R_c stays off the cylinder
+    (eulag.methods.reverse._plain_couette_candidates): that needs r to fall as h rises along every
+    such band, which holds along the whole scale-free open family they are segments of (r and the
+    head w grow together): on its cached shot's dense output (dr/ds = cos phi > 0, dw/ds = -sin phi
+    > 0) and on the series at the free end (r = 1 + delta(x), x = w, delta rising)."""
+    from eulag.equations import _rhs
+    from eulag.shots.free_ends import SERIES_HANDOVER
+    from eulag.shots.scale_free import scale_free_shot
+    shot = scale_free_shot("open")
+    s = np.linspace(shot.s[0], shot.s[-1], 400_001)
+    phi = shot.sol(s)[2]
+    assert np.cos(phi).min() > 0.25 and (-np.sin(phi)).min() > 0.5
+    delta = _rhs.open_series(np.linspace(0.0, SERIES_HANDOVER["open"], 100_001))[0]
+    assert np.all(np.diff(delta) > 0)
+    for H in (0.05, 0.2, 0.45, 0.7, 1.0):
+        for band in eulag.extremals(H):
+            if band.kind == "open":
+                assert np.all(np.diff(band.r) < 0) and band.r.min() == band.R_c, H

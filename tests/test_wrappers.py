@@ -74,15 +74,16 @@ def test_layered_filling_events_and_windows_against_solves_on_either_side():
 
 
 def test_a_plain_couette_solve_counts_the_familys_evaluations_too():
-    """In a fresh process: the solve's shots and evaluations are those of the plain cell's family
-    (computed, not yet cached) and of the wall family's scan, each counted in a process of its own."""
+    """In a fresh process: the solve's shots and evaluations are those of the plain cell's open
+    family (computed, not yet cached; its cupolas would cross the cylinder, so that family is not
+    shot) and of the wall family's scan, each counted in a process of its own."""
     import subprocess
     import sys
     solve = ("import eulag; s = eulag.solve(0.5, inner_radius=0.5, wall_friction=0.5).stats; "
              "print(s.shots, s.nfev)")
     parts = ("from eulag.search import candidates; from eulag.methods.family import FamilyMethod; "
              "from eulag.model import Cell; c = Cell(0.5, 1.0, 0.0, (), 0.5, 0.5); "
-             "f = FamilyMethod().extremals(c.without_wall(), 1e-13).stats; "
+             "f = FamilyMethod().extremals(c.without_wall(), 1e-13, kinds=('open',)).stats; "
              "w = candidates.layered_candidates(c, 1e-12, kinds=('wall',)).stats; print(f.shots + w.shots, f.nfev + w.nfev)")
     got = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
            for code in (solve, parts)]

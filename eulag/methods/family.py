@@ -25,12 +25,14 @@ class FamilyMethod:
         shot = scale_free_shot(kind, rtol)
         return shot, scale_free_shot.cache_info().currsize > cached
 
-    def extremals(self, cell, rtol):
+    def extremals(self, cell, rtol, kinds=KINDS):
+        """Every extremal of the plain ``cell`` of each of ``kinds`` (a Couette cell asks for the open
+        ones alone: a cupola would cross its cylinder)."""
         if not cell.is_plain:
             return _unsupported(self.name, cell, "the scale-free family exists only in the plain cell")
         t0 = time.perf_counter()
         bands, shots, nfev = [], 0, 0
-        for kind in KINDS:
+        for kind in kinds:
             shot, fresh = self._shot(kind, rtol)
             shots, nfev = shots + fresh, nfev + (shot.nfev if fresh else 0)
             stats = SolverStats(self.name, int(fresh), shot.nfev if fresh else 0,

@@ -209,9 +209,10 @@ def _plain_couette_candidates(cell, rtol, warm=None, follow=None):
     :func:`eulag.search.candidates.layered_candidates`)."""
     t0 = time.perf_counter()
     inner = cell.inner_radius
-    plain = FamilyMethod().extremals(cell.without_wall(), DEFAULT_RTOL)
-    opens = [b._replaced(cell=cell) for b in plain.bands
-             if b.kind == "open" and b.R_c > inner and b.r.min() >= inner]
+    plain = FamilyMethod().extremals(cell.without_wall(), DEFAULT_RTOL, kinds=("open",))
+    # a plain open band narrows all the way up (r falls as h rises along the whole scale-free open
+    # family: tested), so it stays off the cylinder where its top end does
+    opens = [b._replaced(cell=cell) for b in plain.bands if b.kind == "open" and b.R_c > inner]
     walls = candidates.layered_candidates(cell, rtol, kinds=("wall",), warm=warm, follow=follow)
     shots = plain.stats.shots + walls.stats.shots
     # the plain cell's shots may come from the per-process cache; the wall family's never do
