@@ -87,6 +87,12 @@ def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced
     assert any("compare of 10,000 rows" in line for line in lines)
     # the compiled floor: a row for every scene that runs a kernel, the solve no faster than its kernels
     start = next(i for i, line in enumerate(lines) if line.startswith("The compiled floor")) + 2
+    from eulag.shots import compiled
+    if not compiled.enabled():          # the numpy path: no kernel, said so, and no ratio made up
+        assert lines[start].strip().startswith("not measured: the numpy path runs here")
+        assert any(line.strip() == "every scene's solve over its compiled floor: not measured (the numpy path runs)"
+                   for line in lines)
+        return
     floor = lines[start:start + len(reading_bench.FLOOR_SCENES)]
     assert [line[2:36].strip() for line in floor] == list(reading_bench.FLOOR_SCENES)
     for line in floor:

@@ -1,7 +1,12 @@
 """numba is paid for only where it pays: a plain solve, --help, --version, bad input and derive
 never import it; a layered solve does, and gives the numpy path's bands."""
+import os
 import subprocess
 import sys
+
+import pytest
+
+from eulag.shots import compiled
 
 SCRIPT = r"""
 import contextlib, io, sys
@@ -21,8 +26,10 @@ print("numba" in sys.modules)
 """
 
 
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
 def test_plain_paths_never_import_numba_and_a_layered_solve_does():
-    out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, check=True)
+    env = {k: v for k, v in os.environ.items() if k != "EULAG_COMPILED"}      # the default, as users run it
+    out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, check=True, env=env)
     first, second = out.stdout.strip().splitlines()
     assert first == "[0, 0, 2, 0, 0] False"
     assert second == "True"

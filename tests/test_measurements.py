@@ -279,8 +279,22 @@ def test_fit_command_json_has_the_fields_of_the_issue(tmp_path):
 
 
 def test_the_example_tables_are_what_their_script_writes():
+    """The committed tables are the script's output, to the character where the compiled kernels run
+    (they were written so); the numpy path's integrator rounds the model's radii differently in
+    their 12th digit, so there every number must agree to 1e-10 relative and every other
+    character exactly."""
+    from eulag.shots import compiled
     spec = importlib.util.spec_from_file_location("make_examples", ROOT / "examples" / "make_examples.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     for name, text in module.tables().items():
-        assert (ROOT / "examples" / name).read_text() == text, name
+        committed = (ROOT / "examples" / name).read_text()
+        if compiled.enabled():
+            assert committed == text, name
+            continue
+        lines, made = committed.splitlines(), text.splitlines()
+        assert len(lines) == len(made) and lines[:2] == made[:2], name          # the header, the columns
+        for a, b in zip(lines[2:], made[2:]):
+            x, y = a.split(","), b.split(",")
+            assert len(x) == len(y) and [v == "" for v in x] == [v == "" for v in y], name
+            assert np.allclose([float(v) for v in x if v], [float(v) for v in y if v], rtol=1e-10, atol=0), name

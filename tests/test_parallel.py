@@ -71,8 +71,11 @@ def test_transitions_sent_back_by_a_worker_carry_every_band(make):
     in it, those in its tuple field (the bands at H*) too, comes back with its numbers and draws the
     same profile (the quick version of the slow pool test above: the pool only pickles).  To 1e-9:
     the Couette transition's bands lie at its folds, where a re-solve places the marginal wall band
-    1e-12 from the shot that made it, and where the open minimum's saddle lies 2.2e-6 away."""
+    1e-12 from the shot that made it, and where the open minimum's saddle lies 2.2e-6 away.  The
+    numpy path's re-solve (its own integrator's rounding, a residual of 1e-15) moves the band at the
+    fold by the square root of that: measured 3.7e-8 in h, so 1e-7 there."""
     from eulag.model import Band
+    from eulag.shots import compiled
     t = make()
     again = pickle.loads(pickle.dumps(parallel.portable_fields(t)))
     assert len(t.bands_H_star) >= 2
@@ -80,5 +83,6 @@ def test_transitions_sent_back_by_a_worker_carry_every_band(make):
         old, new = getattr(t, name), getattr(again, name)
         old, new = (old, new) if isinstance(old, tuple) else ((old,), (new,))
         assert scalars(new) == scalars(old), name
+        atol = 1e-9 if compiled.enabled() or name != "band_fold" else 1e-7
         for a, b in zip(old, new):
-            assert np.allclose(b.r, a.r, rtol=0, atol=1e-9) and np.allclose(b.h, a.h, rtol=0, atol=1e-9), name
+            assert np.allclose(b.r, a.r, rtol=0, atol=atol) and np.allclose(b.h, a.h, rtol=0, atol=atol), name

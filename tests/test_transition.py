@@ -181,13 +181,17 @@ def test_sweep_matches_independent_solves():
     each H (eulag.search.candidates, which shares no shot with the family)."""
     from eulag.model import Cell
     from eulag.search import candidates
+    from eulag.shots import compiled
+    # the scan's shots at rtol 1e-12: the compiled kernel's D within 2.9e-13 of the family's
+    # (measured), the numpy path's batch integrator within 1.1e-12 (measured)
+    D_bound = 1e-12 if compiled.enabled() else 3e-12
     ks = np.linspace(0.65, 0.8, 31)
     for k, bands in zip(ks, branches.sweep(ks)):
         rev = sorted(candidates.layered_candidates(Cell(float(k)), 1e-12).bands, key=lambda b: b.dissipation)
         assert [(b.kind, b.morse_index) for b in bands] == [(b.kind, b.morse_index) for b in rev]
         for a, b in zip(bands, rev):
             assert abs(a.R_c - b.R_c) < 1e-10 and abs(a.h_top - b.h_top) < 1e-10   # measured: 4.4e-12
-            assert abs(a.dissipation - b.dissipation) < 1e-12                            # measured: 2.9e-13
+            assert abs(a.dissipation - b.dissipation) < D_bound
 
 
 @pytest.mark.parametrize("method", ["reverse", "family"])

@@ -141,8 +141,11 @@ def run(quick=False, log=print, examples=None):
                      f"{np.max(np.abs(r - r_before)):21.1e}")
     lines += ["", "The compiled floor (each scene's fresh solve against the time inside the compiled kernels; least of 5):",
               f"  {'scene':34s} {'solve ms':>9s} {'kernels ms':>11s} {'calls':>6s} {'ratio':>6s}"]
-    worst_floor = 0.0
-    for name, (H, kwargs) in FLOOR_SCENES.items():
+    from eulag.shots import compiled
+    worst_floor = 0.0 if compiled.enabled() else None
+    if worst_floor is None:             # no kernel runs: there is no compiled floor to stand against
+        lines.append("  not measured: the numpy path runs here (numba is not installed, or EULAG_COMPILED=0)")
+    for name, (H, kwargs) in FLOOR_SCENES.items() if worst_floor is not None else ():
         eulag.solve(1.1 * H, **kwargs)                 # its kernels loaded, on another cell
         offset = rng.uniform(0.1, 0.9)
         t_all, t_kernels, calls = compiled_floor(lambda i: eulag.solve(H * (1 + 1e-3 * (offset + i)), **kwargs))
@@ -191,8 +194,9 @@ def run(quick=False, log=print, examples=None):
                      f"{fitted.errors['layer_height_1']:.2g}; truth 0.6 and 0.25)")
     verdict = lambda ok: "met" if ok else "NOT met"
     lines += ["", "Targets (reading a band, compare, fits and the solve's compiled floor):",
-              f"  every scene's solve over its compiled floor, largest: {worst_floor:.1f}x (target <= 2.5): "
-              f"{verdict(worst_floor <= 2.5)}",
+              (f"  every scene's solve over its compiled floor, largest: {worst_floor:.1f}x (target <= 2.5): "
+               f"{verdict(worst_floor <= 2.5)}" if worst_floor is not None else
+               "  every scene's solve over its compiled floor: not measured (the numpy path runs)"),
               f"  band.radius at 100 heights, largest over the scenes once the profile is built: "
               f"{worst_radius * 1e3:.3f} ms (target <= {TARGET_RADIUS_100 * 1e3:g}): {verdict(worst_radius <= TARGET_RADIUS_100)}",
               f"  band.radius at 100 heights, largest over the scenes on a band's first call (its profile built "
