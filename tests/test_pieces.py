@@ -172,10 +172,13 @@ def test_a_cupola_below_every_interface_is_read_off_the_cached_family_at_the_flo
     4.4e-11); apexes above an interface, or all series to the floor, are left to the shots; the
     numpy path reads the same bits."""
     scan = candidates._Scan(cell)
-    params = np.linspace(0.001, 0.999 * cell.H, 120)
+    # (and apexes on the lowest interface and a rounding error beside it, where a margin decides)
+    lowest_w = scan._w_ifaces[-1]
+    params = np.concatenate([np.linspace(0.001, 0.999 * cell.H, 120),
+                             [cell.H - lowest_w * (1 + e) for e in (-1e-13, -4e-16, 0.0, 4e-16, 1e-13)]])
     (read, F, slope), rest = candidates.family_floor_ends(cell, params, scan._w_ifaces)
     lowest = min(h for _, h, _, _ in scan.corners)
-    assert read.size >= 5 and np.all(read < lowest) and sorted(read.tolist() + rest) == params.tolist()
+    assert read.size >= 5 and np.all(read < lowest) and sorted(read.tolist() + rest) == sorted(params.tolist())
     for q, f, d in zip(read.tolist(), F, slope):
         shot = free_ends.FreeEndShot(cell, "closed", q, 1e-12, dense=False)
         assert shot.ended == "foot" and abs(f - shot.residual) < 1e-9 and abs(d - shot.slope) < 1e-8 * max(1.0, abs(shot.slope))
@@ -193,10 +196,13 @@ def test_the_compiled_family_starts_are_the_numpy_paths_to_the_bit(cell, monkeyp
     """family_starts reads the cached shot at each interface's head by Newton on its dense output:
     the compiled loop (compiled.family_at_heads) does the numpy path's operations in its order, so
     every start is the same to the last bit, open bands and cupolas, first interface near the
-    surface and near the floor, parameters up to the family's end."""
+    surface and near the floor, parameters up to the family's end, and apexes on an interface and
+    a rounding error beside it (where the first interface below is taken with a margin)."""
     corners = refraction.interfaces(cell)
     read = 0
-    for kind, params in (("open", np.linspace(0.01, 0.999, 97)), ("closed", np.linspace(0.001, 0.999 * cell.H, 89))):
+    on_interfaces = [h_k * (1 + e) for _, h_k, _, _ in corners for e in (-1e-13, -4e-16, 0.0, 4e-16, 1e-13)]
+    for kind, params in (("open", np.linspace(0.01, 0.999, 97)),
+                         ("closed", np.concatenate([np.linspace(0.001, 0.999 * cell.H, 89), on_interfaces]))):
         got = {}
         for on in (True, False):
             monkeypatch.setattr(compiled, "ENABLED", on)

@@ -320,6 +320,11 @@ def family_starts(cell, kind, params, corners):
     w_nodes = shot.y[1]                                    # increasing along the shot (tested)
     w_ifaces = np.array([c[0] for c in corners])
     sign = 1.0 if kind == "open" else -1.0                 # the parameter is R_c = lambda, or h_top = H - lambda
+    if compiled.enabled():                                 # the same operations, compiled
+        out_params, states, rest = compiled.family_starts(
+            shot, kind == "open", params, params if kind == "open" else cell.H - params, w_ifaces,
+            _SERIES_REACH[kind], FAMILY_NEWTON)
+        return (out_params, states), rest
     if kind == "open":
         lam = params
         w_first = np.full(params.size, w_ifaces[0])
@@ -353,14 +358,11 @@ def family_starts(cell, kind, params, corners):
         x = target[series]                                 # (regular_start's state, for all of them at once)
         L = lam[series]
         out_params[n_read:] = params[series]
-        if compiled.enabled():                             # the same operations, compiled
-            states[n_read:] = compiled.open_series_states(x, L, w_first[series])
-        else:
-            delta, slope, diss = _rhs.open_series(x)
-            rows = states[n_read:]
-            rows[:, 0], rows[:, 1], rows[:, 3] = L * (1.0 + delta), w_first[series], L**4 * diss
-            rows[:, 2] = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
-            rows[:, 4], rows[:, 5], rows[:, 6] = 1.0 + delta, x, 0.0
+        delta, slope, diss = _rhs.open_series(x)
+        rows = states[n_read:]
+        rows[:, 0], rows[:, 1], rows[:, 3] = L * (1.0 + delta), w_first[series], L**4 * diss
+        rows[:, 2] = [math.atan2(-1.0, v) for v in slope.tolist()]     # math's, to the bit (numpy's may differ)
+        rows[:, 4], rows[:, 5], rows[:, 6] = 1.0 + delta, x, 0.0
     return (out_params, states), rest
 
 
@@ -372,6 +374,12 @@ def family_floor_ends(cell, params, w_ifaces):
     apexes above an interface, and those whose cupola is all series to the floor or reaches past
     the cached shot's end)."""
     shot = scale_free_shot("closed")
+    if compiled.enabled():                                 # the same operations, compiled
+        read, y, rest = compiled.family_floor_ends(shot, params, cell.H, w_ifaces[-1], _SERIES_REACH["closed"],
+                                                   FAMILY_NEWTON)
+        if not read.size:
+            return (np.zeros(0), np.zeros(0), np.zeros(0)), rest
+        return (read, y[0] - 1.0, refraction.foot_slope(y)), rest
     w_nodes = shot.y[1]
     lam = cell.H - params                                  # the head at the apex
     with np.errstate(all="ignore"):

@@ -575,6 +575,126 @@ def profile_radii(ch, slope, cr, i, lo, hi, h):
     return out
 
 
+def _family_starts(is_open, params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes, newton,
+                   out_params, states, rest):
+    """eulag.search.candidates.family_starts in its operations (the same bits): the free-end pieces
+    of an unloaded layered cell read off the cached scale-free shot to the first interface below
+    each free end.  ``lam``: each band's scale (R_c, or the head at a cupola's apex), ``lam4`` its
+    fourth power (numpy's).  Rows of ``states`` and ``out_params``: first those read off the shot,
+    then (open bands) those that reach their interface on the series, each in the params' order;
+    ``rest[j]`` where params[j] is left to integrate.  Returns how many rows were read, how many
+    on the series."""
+    m, n_if = params.size, w_ifaces.size
+    target, w_first = np.empty(m), np.empty(m)
+    code = np.zeros(m, dtype=np.int64)                 # 0: rest, 1: read off the shot, 2: on the series
+    n_read = n_series = 0
+    w_end = w_nodes[w_nodes.size - 1]
+    for j in range(m):
+        if is_open:
+            w_first[j] = w_ifaces[0]
+        else:
+            k = np.searchsorted(w_ifaces, lam[j] * (1 + 1e-12), side="right")
+            w_first[j] = w_ifaces[min(k, n_if - 1)] if k < n_if else np.nan
+        target[j] = w_first[j] / lam[j]
+        on_series = target[j] <= reach
+        use = np.isfinite(target[j]) and lam[j] > 0 and target[j] > 0 and target[j] < w_end
+        if not is_open and on_series:
+            use = False
+        rest[j] = not use
+        if use:
+            code[j] = 2 if on_series else 1
+            if on_series:
+                n_series += 1
+            else:
+                n_read += 1
+    t_read = np.empty(n_read)
+    i = 0
+    for j in range(m):
+        if code[j] == 1:
+            t_read[i] = target[j]
+            i += 1
+    yy = np.empty((y_old.shape[1], n_read))
+    _family_compiled(t_old, h, F, y_old, s, w_nodes, t_read, newton, yy)
+    sign = 1.0 if is_open else -1.0
+    i, q = 0, n_read
+    for j in range(m):
+        if code[j] == 1:
+            L = lam[j]
+            out_params[i] = params[j]
+            states[i, 0], states[i, 1], states[i, 2], states[i, 3] = L * yy[0, i], w_first[j], yy[2, i], lam4[j] * yy[3, i]
+            states[i, 4], states[i, 5], states[i, 6] = sign * yy[0, i], sign * t_read[i], 0.0
+            i += 1
+        elif code[j] == 2:                              # (numpy's x ** 2 on arrays multiplies, as numba does)
+            delta, slope, diss = _open_series(target[j])
+            out_params[q] = params[j]
+            states[q, 0], states[q, 1], states[q, 3] = lam[j] * (1.0 + delta), w_first[j], lam4[j] * diss
+            states[q, 2] = math.atan2(-1.0, slope)
+            states[q, 4], states[q, 5], states[q, 6] = 1.0 + delta, target[j], 0.0
+            q += 1
+    return n_read, n_series
+
+
+def family_starts(shot, is_open, params, lam, w_ifaces, reach, newton):
+    """:func:`_family_starts` on the cached shot ``shot``: (params of the rows (k,), their states
+    (k, 7), the params left to integrate, as a list)."""
+    load()
+    t_old, h, F, y_old = shot.stacked()
+    params = np.ascontiguousarray(params, dtype=float)
+    lam = np.ascontiguousarray(lam, dtype=float)
+    states, out_params, rest = np.empty((params.size, 7)), np.empty(params.size), np.empty(params.size, dtype=np.bool_)
+    n_read, n_series = _family_starts_compiled(
+        bool(is_open), params, lam, lam**4, np.ascontiguousarray(w_ifaces, dtype=float), float(reach), t_old, h, F,
+        y_old, np.ascontiguousarray(shot.s, dtype=float), np.ascontiguousarray(shot.y[1], dtype=float), int(newton),
+        out_params, states, rest)
+    n = n_read + n_series
+    return out_params[:n], states[:n], params[rest].tolist()
+
+
+def _family_floor_ends(params, lam, lam4, H, w_last, reach, t_old, h, F, y_old, s, w_nodes, newton, y, read):
+    """eulag.search.candidates.family_floor_ends in its operations (the same bits): the states at the
+    floor of the cupolas whose apex (head ``lam`` = H - h_top, ``lam4`` its fourth power, numpy's)
+    lies below every interface, read off the cached shot; columns of ``y`` (7, m) in the params'
+    order, ``read[j]`` where params[j] is one.  Returns how many."""
+    m = params.size
+    target = np.empty(m)
+    n = 0
+    w_end = w_nodes[w_nodes.size - 1]
+    for j in range(m):
+        target[j] = H / lam[j]
+        read[j] = lam[j] > 0 and lam[j] > w_last * (1 + 1e-12) and target[j] > reach and target[j] < w_end
+        if read[j]:
+            n += 1
+    t_floor = np.empty(n)
+    i = 0
+    for j in range(m):
+        if read[j]:
+            t_floor[i] = target[j]
+            i += 1
+    yy = np.empty((y_old.shape[1], n))
+    _family_compiled(t_old, h, F, y_old, s, w_nodes, t_floor, newton, yy)
+    i = 0
+    for j in range(m):
+        if read[j]:
+            y[0, i], y[1, i], y[2, i], y[3, i] = lam[j] * yy[0, i], H, yy[2, i], lam4[j] * yy[3, i]
+            y[4, i], y[5, i], y[6, i] = -yy[0, i], -t_floor[i], 0.0
+            i += 1
+    return n
+
+
+def family_floor_ends(shot, params, H, w_last, reach, newton):
+    """:func:`_family_floor_ends` on the cached shot ``shot``: (the params read, their states at the
+    floor (7, k), the params left, as a list)."""
+    load()
+    t_old, h, F, y_old = shot.stacked()
+    params = np.ascontiguousarray(params, dtype=float)
+    lam = H - params
+    y, read = np.empty((7, params.size)), np.empty(params.size, dtype=np.bool_)
+    n = _family_floor_compiled(params, lam, lam**4, float(H), float(w_last), float(reach), t_old, h, F, y_old,
+                               np.ascontiguousarray(shot.s, dtype=float), np.ascontiguousarray(shot.y[1], dtype=float),
+                               int(newton), y, read)
+    return params[read], y[:, :n], params[~read].tolist()
+
+
 def _series_reaching_powered(gap, x_max, two, three):
     """eulag.shots.free_ends._series_reaching's Newton, in its operations: x, or NaN where Newton does
     not settle inside the range (brentq decides that one, in Python)."""
@@ -632,26 +752,6 @@ def cupola_starts(params, heads, top, h0, x_max, st):
     return out, decided
 
 
-def _open_series_states(x, L, L4, w_first, out):
-    """eulag.search.candidates.family_starts' open bands that reach their interface on the series,
-    in its operations (numpy's ``x ** 2`` on arrays multiplies, as numba does; math's atan2): row j
-    of ``out`` the state at x[j] of a band of scale L[j] (L4 = L**4, numpy's) on the head w_first[j]."""
-    for j in range(x.size):
-        delta, slope, diss = _open_series(x[j])
-        out[j, 0], out[j, 1], out[j, 3] = L[j] * (1.0 + delta), w_first[j], L4[j] * diss
-        out[j, 2] = math.atan2(-1.0, slope)
-        out[j, 4], out[j, 5], out[j, 6] = 1.0 + delta, x[j], 0.0
-
-
-def open_series_states(x, L, w_first):
-    """:func:`_open_series_states`: the states (m, 7)."""
-    load()
-    x, L = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(L, dtype=float)
-    out = np.empty((x.size, 7))
-    _open_states_compiled(x, L, L**4, np.ascontiguousarray(w_first, dtype=float), out)
-    return out
-
-
 #: The exponents the compiled series take as arguments (so that the C library's pow runs, as for
 #: Python's ``x ** 2``; a constant exponent numba would turn into multiplications).
 _POWERS = np.array([2.0, 3.0, 4.0])
@@ -660,8 +760,8 @@ _hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_hea
 _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
-_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _open_states_compiled = None
-_profile_radii_compiled = None
+_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = None
+_profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -779,8 +879,8 @@ def _cached():
     so a compilation there is announced)."""
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
-               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_open_series_states",
-                "_profile_radii"))
+               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts",
+                "_profile_radii", "_family_starts", "_family_floor_ends"))
 
 
 #: No compile notice (the CLI's --quiet).
@@ -802,7 +902,8 @@ def load():
     global _descend_compiled, _graph_compiled, _family_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
-    global _open_series, _open_states_compiled, _profile_radii_compiled
+    global _open_series, _profile_radii_compiled, _family_starts_compiled
+    global _family_floor_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -826,8 +927,9 @@ def load():
     _series_reaching_powered = jit(_series_reaching_powered)
     _cupola_compiled = jit(_cupola_starts)
     _open_series = jit(_open_series)
-    _open_states_compiled = jit(_open_series_states)
     _profile_radii_compiled = jit(_profile_radii)
+    _family_starts_compiled = jit(_family_starts)
+    _family_floor_compiled = jit(_family_floor_ends)
     profile.compiled_radii = profile_radii          # a band's radius() reads with it from now on
     if not cached:
         compile_every_kernel()

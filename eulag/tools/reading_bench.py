@@ -79,7 +79,7 @@ def compiled_floor(solve, repeats=5):
     compiled.load()
     kernels = {name: getattr(compiled, name) for name in
                ("_descend_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
-                             "_open_states_compiled")}
+                "_family_starts_compiled", "_family_floor_compiled", "_profile_radii_compiled")}
     series = pressure_ends._bind()        # the series' recursions and a scan's ends (Janssen's), compiled
     spent = [0.0, 0]
 
