@@ -89,7 +89,7 @@ class ForwardShooting:
         residual."""
         h0, k = cell.surcharge, cell.H
         bottom = k + h0
-        above = refraction.interfaces(cell)[::-1]           # from the floor up
+        above = list(refraction.interfaces(cell))[::-1]     # from the floor up (popped below)
         y, s, mu, corners = [1.0, bottom, phi0, 0.0], 0.0, 1.0, 0.0
         stages = _Stages()
         length = 20.0 * (1.0 + bottom)
