@@ -765,9 +765,10 @@ _profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = Non
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
-#: measured by `eulag warm` with an empty cache in three fresh installs (17.8, 23.9 and 26.8 s,
-#: 2026-12-25, a busy machine); said on stderr before a compilation starts.
-COMPILE_SECONDS = 18
+#: measured by `eulag warm` with an empty cache in fresh installs (24.6 and 24.2 s with stop 44's
+#: three new kernels; 17.8, 23.9 and 26.8 s before them, a busy machine); said on stderr before a
+#: compilation starts.
+COMPILE_SECONDS = 25
 
 
 def cache_folder():
