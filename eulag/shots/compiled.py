@@ -499,13 +499,25 @@ def family_at_heads(shot, target, newton):
     return out
 
 
+def _horner_column(c, k, v):
+    """Column k of coefficient rows c (one power a row, lowest first) at v: Horner's steps in
+    eulag.model.profile._horner_rows' order."""
+    rows = c.shape[0]
+    y = c[rows - 1, k] * v
+    y += c[rows - 2, k]
+    for p in range(rows - 3, -1, -1):
+        y *= v
+        y += c[p, k]
+    return y
+
+
 def _profile_radii(ch, slope, cr, i, lo, hi, h, out):
     """:meth:`eulag.model.profile.Profile.radius`' Newton, in its operations and their order (the
     same bits): r at each height h[j] on the interval i[j] of the profile's coefficient rows (ch:
     h's, slope: h's derivative's, cr: r's; one power a row), from the linear guess between that
     interval's heights lo[j], hi[j].  Plain Newton while every iterate of every height stays on its
     interval, then Newton safeguarded by each bracket, as the numpy path switches all at once."""
-    n, rows, slope_rows = h.size, ch.shape[0], slope.shape[0]
+    n = h.size
     v, g, new = np.empty(n), np.empty(n), np.empty(n)
     a, b, tiny = np.zeros(n), np.ones(n), np.empty(n)
     for j in range(n):
@@ -516,13 +528,7 @@ def _profile_radii(ch, slope, cr, i, lo, hi, h, out):
     for _ in range(60):
         all_done = True
         for j in range(n):
-            k = i[j]
-            y = ch[rows - 1, k] * v[j]
-            y += ch[rows - 2, k]
-            for p in range(rows - 3, -1, -1):
-                y *= v[j]
-                y += ch[p, k]
-            y -= h[j]
+            y = _horner_column(ch, i[j], v[j]) - h[j]
             g[j] = y
             if not abs(y) <= tiny[j]:
                 all_done = False
@@ -530,13 +536,7 @@ def _profile_radii(ch, slope, cr, i, lo, hi, h, out):
             break
         inside = True
         for j in range(n):
-            k = i[j]
-            d = slope[slope_rows - 1, k] * v[j]
-            d += slope[slope_rows - 2, k]
-            for p in range(slope_rows - 3, -1, -1):
-                d *= v[j]
-                d += slope[p, k]
-            new[j] = v[j] - g[j] / d
+            new[j] = v[j] - g[j] / _horner_column(slope, i[j], v[j])
             if not (new[j] >= 0.0 and new[j] <= 1.0):
                 inside = False
         if not bracketed:
@@ -556,15 +556,8 @@ def _profile_radii(ch, slope, cr, i, lo, hi, h, out):
                 step = 0.5 * (a[j] + b[j])
             if not abs(g[j]) <= tiny[j]:
                 v[j] = step
-    rows_r = cr.shape[0]
     for j in range(n):
-        k = i[j]
-        y = cr[rows_r - 1, k] * v[j]
-        y += cr[rows_r - 2, k]
-        for p in range(rows_r - 3, -1, -1):
-            y *= v[j]
-            y += cr[p, k]
-        out[j] = y
+        out[j] = _horner_column(cr, i[j], v[j])
 
 
 def profile_radii(ch, slope, cr, i, lo, hi, h):
@@ -904,7 +897,7 @@ def load():
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     global _open_series, _profile_radii_compiled, _family_starts_compiled
-    global _family_floor_compiled
+    global _family_floor_compiled, _horner_column
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -928,6 +921,7 @@ def load():
     _series_reaching_powered = jit(_series_reaching_powered)
     _cupola_compiled = jit(_cupola_starts)
     _open_series = jit(_open_series)
+    _horner_column = jit(_horner_column)
     _profile_radii_compiled = jit(_profile_radii)
     _family_starts_compiled = jit(_family_starts)
     _family_floor_compiled = jit(_family_floor_ends)
