@@ -22,6 +22,7 @@ the grains slip along the cylinder at the cost
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from typing import Any, Optional
@@ -356,6 +357,18 @@ class Cell:
     def head(self, h: float) -> float:
         """Pressure head H + h0 - h (the variable w of the equations)."""
         return self.H + self.surcharge - h
+
+    @functools.cached_property
+    def interfaces(self) -> tuple:
+        """(w_k, h_k, mu_below, mu_above) of every interface where mu changes, from the top down
+        (w increasing); a layer of the same friction as the one below makes no corner.  Made once
+        a cell (a search asks for them some thirty times)."""
+        out, below = [], 1.0
+        for height, friction in self.layers:
+            if friction != below:
+                out.append((self.H + self.surcharge - height, height, below, friction))
+            below = friction
+        return tuple(sorted(out))
 
     def mu(self, h: float) -> float:
         """Friction coefficient at height h (bottom layer 1)."""

@@ -317,14 +317,14 @@ def family_starts(cell, kind, params, corners):
     (k, 7), each starting on its interface; the params left to integrate from the free end: a cupola
     with no interface below its apex or whose apex lies just above one, on the series)."""
     shot = scale_free_shot(kind)
-    w_nodes = shot.y[1]                                    # increasing along the shot (tested)
     w_ifaces = np.array([c[0] for c in corners])
-    sign = 1.0 if kind == "open" else -1.0                 # the parameter is R_c = lambda, or h_top = H - lambda
     if compiled.enabled():                                 # the same operations, compiled
         out_params, states, rest = compiled.family_starts(
             shot, kind == "open", params, params if kind == "open" else cell.H - params, w_ifaces,
             _SERIES_REACH[kind], FAMILY_NEWTON)
         return (out_params, states), rest
+    w_nodes = shot.y[1]                                    # increasing along the shot (tested)
+    sign = 1.0 if kind == "open" else -1.0                 # the parameter is R_c = lambda, or h_top = H - lambda
     if kind == "open":
         lam = params
         w_first = np.full(params.size, w_ifaces[0])

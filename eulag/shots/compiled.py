@@ -487,15 +487,20 @@ def _family_at_heads(t_old, h, F, y_old, s, w_nodes, target, newton, out):
             out[d, j] = y[d]
 
 
+def _shot_arrays(shot):
+    """The cached scale-free shot's arrays as the kernels on it take them: its DOP853 interpolants'
+    (t_old, h, F, y_old), its nodes' arc lengths s and heads w (loading the kernels first)."""
+    load()
+    return shot.stacked() + (np.ascontiguousarray(shot.s, dtype=float), np.ascontiguousarray(shot.y[1], dtype=float))
+
+
 def family_at_heads(shot, target, newton):
     """:func:`_family_at_heads` of the cached shot ``shot`` (:class:`eulag.shots.scale_free.ScaleFreeShot`)
     at the heads ``target`` (m,), scaled: its states (4, m)."""
-    load()
-    t_old, h, F, y_old = shot.stacked()
+    arrays = _shot_arrays(shot)
     target = np.ascontiguousarray(target, dtype=float)
-    out = np.empty((y_old.shape[1], target.size))
-    _family_compiled(t_old, h, F, y_old, np.ascontiguousarray(shot.s, dtype=float),
-                     np.ascontiguousarray(shot.y[1], dtype=float), target, int(newton), out)
+    out = np.empty((arrays[3].shape[1], target.size))
+    _family_compiled(*arrays, target, int(newton), out)
     return out
 
 
@@ -630,15 +635,13 @@ def _family_starts(is_open, params, lam, lam4, w_ifaces, reach, t_old, h, F, y_o
 def family_starts(shot, is_open, params, lam, w_ifaces, reach, newton):
     """:func:`_family_starts` on the cached shot ``shot``: (params of the rows (k,), their states
     (k, 7), the params left to integrate, as a list)."""
-    load()
-    t_old, h, F, y_old = shot.stacked()
+    arrays = _shot_arrays(shot)
     params = np.ascontiguousarray(params, dtype=float)
     lam = np.ascontiguousarray(lam, dtype=float)
     states, out_params, rest = np.empty((params.size, 7)), np.empty(params.size), np.empty(params.size, dtype=np.bool_)
     n_read, n_series = _family_starts_compiled(
-        bool(is_open), params, lam, lam**4, np.ascontiguousarray(w_ifaces, dtype=float), float(reach), t_old, h, F,
-        y_old, np.ascontiguousarray(shot.s, dtype=float), np.ascontiguousarray(shot.y[1], dtype=float), int(newton),
-        out_params, states, rest)
+        bool(is_open), params, lam, lam**4, np.ascontiguousarray(w_ifaces, dtype=float), float(reach), *arrays,
+        int(newton), out_params, states, rest)
     n = n_read + n_series
     return out_params[:n], states[:n], params[rest].tolist()
 
@@ -677,14 +680,11 @@ def _family_floor_ends(params, lam, lam4, H, w_last, reach, t_old, h, F, y_old, 
 def family_floor_ends(shot, params, H, w_last, reach, newton):
     """:func:`_family_floor_ends` on the cached shot ``shot``: (the params read, their states at the
     floor (7, k), the params left, as a list)."""
-    load()
-    t_old, h, F, y_old = shot.stacked()
+    arrays = _shot_arrays(shot)
     params = np.ascontiguousarray(params, dtype=float)
     lam = H - params
     y, read = np.empty((7, params.size)), np.empty(params.size, dtype=np.bool_)
-    n = _family_floor_compiled(params, lam, lam**4, float(H), float(w_last), float(reach), t_old, h, F, y_old,
-                               np.ascontiguousarray(shot.s, dtype=float), np.ascontiguousarray(shot.y[1], dtype=float),
-                               int(newton), y, read)
+    n = _family_floor_compiled(params, lam, lam**4, float(H), float(w_last), float(reach), *arrays, int(newton), y, read)
     return params[read], y[:, :n], params[~read].tolist()
 
 

@@ -63,20 +63,9 @@ def wall_radius(cell):
 
 
 def interfaces(cell):
-    """(w_k, h_k, mu_below, mu_above) of every interface where mu changes, from the top down
-    (w increasing); a layer of the same friction as the one below makes no corner.  A tuple, made
-    once a cell (a search asks for it some thirty times) and kept on the cell, which is frozen."""
-    made = cell.__dict__.get("_interfaces")
-    if made is not None:
-        return made
-    out, below = [], 1.0
-    for height, friction in cell.layers:
-        if friction != below:
-            out.append((cell.H + cell.surcharge - height, height, below, friction))
-        below = friction
-    made = tuple(sorted(out))
-    object.__setattr__(cell, "_interfaces", made)
-    return made
+    """:attr:`eulag.model.cell.Cell.interfaces`: (w_k, h_k, mu_below, mu_above) of every interface
+    where mu changes, from the top down (w increasing)."""
+    return cell.interfaces
 
 
 def angle_from_vertical(phi, ascending=False):
