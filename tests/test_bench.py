@@ -74,6 +74,15 @@ def test_stability_map_counts_a_right_kind_with_wrong_numbers_as_wrong(monkeypat
         assert bench.stability_map([0.72], ["family"], log=lambda m: None) == {"family": [expected]}
 
 
+def test_the_compiled_floor_times_every_kernel():
+    """The floor counts every kernel eulag.shots.compiled binds (a new kernel left out would make
+    the solve's ratio to its floor look worse than it is), besides the slope bound's and the series'."""
+    from eulag.shots import compiled
+    from eulag.tools import reading_bench
+    bound = {name for name in vars(compiled) if name.startswith("_") and name.endswith("_compiled")}
+    assert bound == set(reading_bench.FLOOR_KERNELS) and len(bound) == 8
+
+
 def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced():
     from eulag.tools import reading_bench
     lines = reading_bench.run(quick=True, log=lambda text: None)

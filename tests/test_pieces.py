@@ -284,6 +284,37 @@ def test_the_compiled_cupola_starts_are_pythons_to_the_bit(monkeypatch):
         free_ends._cupola_start(float(p), top, 0.0, heads, free_ends._CUPOLA_HANDOVER) for p in params] != []
 
 
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+def test_the_compiled_cupolas_on_series_are_pythons_to_the_bit(monkeypatch):
+    """compiled.cupolas_on_series answers the cupolas that are all series to the floor in
+    cupola_on_series' operations: over dense apexes next to the floor, the load's junction and
+    every interface of layered and loaded cells, each (residual, slope) is the one-by-one Python
+    path's, bit for bit, and so is every None; where the kernel leaves an apex to Python (brentq),
+    Python's answer is taken."""
+    answered = 0
+    for cell in (PLAIN_THREE, LOADED_THREE, Cell(0.5, layers=((0.25, 0.5),)), Cell(0.6, surcharge=0.3),
+                 Cell(1.2, layers=((0.01, 2.0),)), Cell(0.01, surcharge=0.5)):
+        top = cell.H + cell.surcharge
+        heads = [c[0] for c in refraction.interfaces(cell)] + [top, cell.surcharge]
+        near = [top - w + s * d for w in heads for d in np.geomspace(1e-12, 0.05, 40) for s in (1, -1)]
+        params = np.concatenate([np.linspace(-0.01, cell.H + 0.01, 300), near])
+        one = [(float(p), free_ends.cupola_on_series(cell, float(p))) for p in params]
+        assert free_ends.cupolas_on_series(cell, params) == one
+        answered += sum(got is not None for _, got in one)
+    assert answered > 200
+    original = compiled.cupolas_on_series
+
+    def leaves_every_other(*args):
+        rows, decided = original(*args)
+        decided[::2] = np.where(decided[::2] == 0, 2, decided[::2])
+        return rows, decided
+    monkeypatch.setattr(compiled, "cupolas_on_series", leaves_every_other)
+    cell = Cell(1.2, layers=((0.05, 2.0),))
+    params = np.linspace(0.01, 0.99 * cell.H, 80)
+    one = [(float(p), free_ends.cupola_on_series(cell, float(p))) for p in params]
+    assert free_ends.cupolas_on_series(cell, params) == one and any(got is not None for _, got in one)
+
+
 def _bands(cell):
     reverse.layered_candidates.cache_clear()
     return [(b.kind, b.deflected, b.morse_index, b.R_c, b.h_top, b.dissipation) for b in eulag.extremals(cell)]

@@ -105,7 +105,7 @@ from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import LOOSE_RTOL, _close_pair, _converged, _may_turn_through_zero, _polish, accurate_near_zero
 from eulag.shots import batch, compiled, quickshot, refraction
 from eulag.shots.common import cell_kinds
-from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series, start_states
+from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupolas_on_series, start_states
 from eulag.shots.root_finding import _param_grid
 from eulag.shots.scale_free import scale_free_shot
 
@@ -205,12 +205,12 @@ class _Scan:
                 direct += [_SeriesEnd(p, "foot", F, slope) for p, F, slope in zip(*floor)]
         else:
             rest = params
+        if kind == "closed":                           # a cupola all series to the floor: answered here
+            answered = cupolas_on_series(cell, rest)
+            direct += [_SeriesEnd(p, "foot", *on_series) for p, on_series in answered if on_series is not None]
+            rest = [p for p, on_series in answered if on_series is None]
         for p, y0 in start_states(cell, kind, rest):
             if y0 is None:
-                on_series = cupola_on_series(cell, p) if kind == "closed" else None
-                if on_series is not None:              # a cupola all series to the floor: answered here
-                    direct.append(_SeriesEnd(p, "foot", *on_series))
-                    continue
                 shot = FreeEndShot(cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
                 y0 = shot.y0
                 if y0 is None:

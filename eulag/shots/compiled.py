@@ -745,6 +745,45 @@ def cupola_starts(params, heads, top, h0, x_max, st):
     return out, decided
 
 
+def _cupolas_on_series(params, heads, top, h0, x_max, handover_head, powers, out, decided):
+    """eulag.shots.free_ends.cupola_on_series for each apex h_top = params[j], in its operations (the
+    C library's pow through ``powers``): row j of ``out`` its (residual, slope) and ``decided[j]`` 0
+    where the cupola is all series to the floor, 1 where it is not, 2 where the series' end needs
+    brentq (left to Python).  ``handover_head``: the apex series' (u - u_0)/u_0 + 1 at its handover."""
+    two, three = powers[0], powers[1]
+    for j in range(params.size):
+        p = params[j]
+        u0 = top - p
+        decided[j] = 1
+        if not (u0 >= h0 and u0 > 0 and p > 0):
+            continue
+        below = False
+        for w in heads:
+            if w > u0:
+                below = True
+        if below or not u0 * handover_head >= top:
+            continue
+        x = _series_reaching_powered(p / u0, x_max, two, three)
+        if math.isnan(x):
+            decided[j] = 2
+            continue
+        delta, slope, _ = _closed_powers(x, two, three)
+        out[j, 0] = u0 * x - 1.0
+        out[j, 1] = -(x - (1.0 + delta) / slope) if slope != 0.0 else math.nan
+        decided[j] = 0
+
+
+def cupolas_on_series(params, heads, top, h0, x_max, handover_head):
+    """:func:`_cupolas_on_series` for the apexes ``params``: (rows (m, 2), decided (m,))."""
+    load()
+    params = np.ascontiguousarray(params, dtype=float)
+    out = np.empty((params.size, 2))
+    decided = np.empty(params.size, dtype=np.int64)
+    _on_series_compiled(params, np.asarray(heads, dtype=float), float(top), float(h0), float(x_max),
+                        float(handover_head), _POWERS, out, decided)
+    return out, decided
+
+
 #: The exponents the compiled series take as arguments (so that the C library's pow runs, as for
 #: Python's ``x ** 2``; a constant exponent numba would turn into multiplications).
 _POWERS = np.array([2.0, 3.0, 4.0])
@@ -753,7 +792,7 @@ _hydrostatic_into, _heads_into = _rhs.arc_rhs_variational_into, _rhs.arc_rhs_hea
 _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
-_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = None
+_descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _on_series_compiled = None
 _profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
@@ -873,7 +912,7 @@ def _cached():
     so a compilation there is announced)."""
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
-               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts",
+               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_cupolas_on_series",
                 "_profile_radii", "_family_starts", "_family_floor_ends"))
 
 
@@ -897,7 +936,7 @@ def load():
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     global _open_series, _profile_radii_compiled, _family_starts_compiled
-    global _family_floor_compiled, _horner_column
+    global _family_floor_compiled, _horner_column, _on_series_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -920,6 +959,7 @@ def load():
     _closed_powers = jit(_closed_powers)
     _series_reaching_powered = jit(_series_reaching_powered)
     _cupola_compiled = jit(_cupola_starts)
+    _on_series_compiled = jit(_cupolas_on_series)
     _open_series = jit(_open_series)
     _horner_column = jit(_horner_column)
     _profile_radii_compiled = jit(_profile_radii)

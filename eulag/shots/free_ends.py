@@ -424,6 +424,20 @@ def cupola_on_series(cell, h_top):
     return u0 * x - 1.0, (-(x - (1.0 + delta) / slope) if slope else math.nan)
 
 
+def cupolas_on_series(cell, params):
+    """[(h_top, (residual, slope) or None)]: :func:`cupola_on_series` of each apex in ``params``, in
+    their order, compiled from :data:`COMPILED_CUPOLAS` apexes on (the same bits; where the series'
+    end needs brentq, Python's answer)."""
+    params = [float(p) for p in params]
+    if len(params) < COMPILED_CUPOLAS or not compiled.enabled() or not cell.is_hydrostatic:
+        return [(p, cupola_on_series(cell, p)) for p in params]
+    h0, top = cell.surcharge, cell.H + cell.surcharge
+    rows, decided = compiled.cupolas_on_series(params, [iface[0] for iface in refraction.interfaces(cell)], top, h0,
+                                               SERIES_HANDOVER["closed"], _CUPOLA_HANDOVER[1])
+    return [(p, (float(rows[j, 0]), float(rows[j, 1])) if decided[j] == 0 else
+             (cupola_on_series(cell, p) if decided[j] == 2 else None)) for j, p in enumerate(params)]
+
+
 def contact_cos(cell, h_w):
     """The vertical component of a wall band's tangent at a contact at height h_w: mu_wall/mu
     (:func:`eulag.equations.derivation.wall_contact_condition`), 1 where the wall is as rough as the layer."""

@@ -69,17 +69,22 @@ def two_parameter_rows(rng):
     return rows
 
 
+#: eulag.shots.compiled's kernels, each timed for the floor (a test keeps the list whole).
+FLOOR_KERNELS = ("_descend_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled", "_on_series_compiled",
+                 "_family_starts_compiled", "_family_floor_compiled", "_profile_radii_compiled")
+
+
 def compiled_floor(solve, repeats=5):
     """(seconds of the whole solve, seconds inside the compiled kernels, kernel calls), the least of
     ``repeats`` fresh calls of ``solve()``: the kernels (the shots, a layer's starts off the cached
-    family, the cupolas' starts, and the series of a pressure other than the hydrostatic one) are
-    wrapped by a timer for the measurement
+    family, the cupolas' starts and those all series to the floor, the scan's slope bound, and the
+    series of a pressure other than the hydrostatic one) are wrapped by a timer for the measurement
     (its own cost, a perf_counter pair a call, is in the whole solve's time, not the floor's)."""
+    from eulag.search import slope_bound
     from eulag.shots import compiled, pressure_ends
     compiled.load()
-    kernels = {name: getattr(compiled, name) for name in
-               ("_descend_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
-                "_family_starts_compiled", "_family_floor_compiled", "_profile_radii_compiled")}
+    kernels = {name: getattr(compiled, name) for name in FLOOR_KERNELS}
+    bound = slope_bound._kernel()
     series = pressure_ends._bind()        # the series' recursions and a scan's ends (Janssen's), compiled
     spent = [0.0, 0]
 
@@ -95,6 +100,7 @@ def compiled_floor(solve, repeats=5):
     try:
         for name, kernel in kernels.items():
             setattr(compiled, name, timed(kernel))
+        slope_bound._bound = timed(bound)
         pressure_ends._bound = tuple(timed(kernel) for kernel in series)
         for i in range(repeats):
             spent[:] = [0.0, 0]
@@ -104,6 +110,7 @@ def compiled_floor(solve, repeats=5):
     finally:
         for name, kernel in kernels.items():
             setattr(compiled, name, kernel)
+        slope_bound._bound = bound
         pressure_ends._bound = series
     return best
 
