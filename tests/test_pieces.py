@@ -264,7 +264,7 @@ def test_the_compiled_cupola_starts_are_pythons_to_the_bit(monkeypatch):
         near = [top - w + s * d for w in heads for d in np.geomspace(1e-12, 0.05, 40) for s in (1, -1)]
         params = np.concatenate([np.linspace(-0.01, cell.H + 0.01, 300), near])
         got = free_ends.start_states(cell, "closed", params)
-        one = [free_ends._cupola_start(float(p), top, cell.surcharge, heads, free_ends._CUPOLA_HANDOVER)
+        one = [free_ends._cupola_start(float(p), top, cell.surcharge, heads, free_ends.CUPOLA_HANDOVER)
                for p in params]
         assert [(p, None if y is None else list(y)) for p, y in got] == one
         compared += sum(y is not None for _, y in one)
@@ -281,7 +281,7 @@ def test_the_compiled_cupola_starts_are_pythons_to_the_bit(monkeypatch):
     params = np.linspace(0.01, 0.99 * cell.H, 50)
     top, heads = cell.H, [c[0] for c in refraction.interfaces(cell)]
     assert free_ends.start_states(cell, "closed", params) == [
-        free_ends._cupola_start(float(p), top, 0.0, heads, free_ends._CUPOLA_HANDOVER) for p in params] != []
+        free_ends._cupola_start(float(p), top, 0.0, heads, free_ends.CUPOLA_HANDOVER) for p in params] != []
 
 
 @pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
@@ -313,6 +313,67 @@ def test_the_compiled_cupolas_on_series_are_pythons_to_the_bit(monkeypatch):
     params = np.linspace(0.01, 0.99 * cell.H, 80)
     one = [(float(p), free_ends.cupola_on_series(cell, float(p))) for p in params]
     assert free_ends.cupolas_on_series(cell, params) == one and any(got is not None for _, got in one)
+
+
+def _closed_scan_starts(cell, params):
+    """free_end_starts('closed') of a scan of ``cell`` as comparable rows: the shots to integrate
+    (param, state bytes, on an interface?, the friction they start in) and the answered ones
+    (param, ended, residual, slope), each sorted."""
+    scan = candidates._Scan(cell)
+    p, states, on, direct, mus = scan.free_end_starts("closed", params)
+    if mus is None:                                    # as _Scan.run sets them
+        mus = scan._layer_mus[np.searchsorted(scan._layer_heights, cell.H - states[~on, 1], side="right")]
+        mus = np.concatenate([scan._mu_above[np.searchsorted(scan._w_ifaces, states[on, 1])], mus])
+    shots = sorted((float(q), y.tobytes(), bool(o), float(mu)) for q, y, o, mu in zip(p, states, on, mus))
+    answered = sorted((float(d.param), d.ended, float(d.residual), float(d.slope)) for d in direct)
+    return shots, answered
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+def test_the_compiled_cupola_stages_are_the_staged_paths_to_the_bit(monkeypatch):
+    """compiled.closed_starts runs a scan's cupola stages in one call (read to an interface, read at
+    the floor, all series, started on the series): over dense apexes next to every interface, the
+    floor and outside the cell, its shots, their starting frictions and its answers are those of
+    the stages one after another (the numpy path's), bit for bit; so they are where the kernel
+    leaves apexes to Python (brentq's cases)."""
+    cells = (PLAIN_THREE, Cell(0.5, layers=((0.25, 0.5),)), Cell(0.5, layers=((0.2, 2.0),)),
+             Cell(1.2, layers=((0.01, 2.0),)), Cell(0.45, layers=((0.09, 1.7), (0.21, 0.8), (0.33, 1.25))))
+    counted = [0, 0]
+    for cell in cells:
+        heads = [c[0] for c in refraction.interfaces(cell)] + [cell.H]
+        near = [cell.H - w + s * d for w in heads for d in np.geomspace(1e-12, 0.05, 25) for s in (1, -1)]
+        params = np.unique(np.concatenate([np.linspace(-0.01, cell.H + 0.01, 200), near]))
+        got = {}
+        for on in (True, False):
+            monkeypatch.setattr(compiled, "ENABLED", on)
+            got[on] = _closed_scan_starts(cell, params)
+        assert got[True] == got[False]
+        counted[0] += len(got[True][0])
+        counted[1] += len(got[True][1])
+    assert counted[0] > 500 and counted[1] > 500
+    original = compiled.closed_starts
+    moved_count = [0]
+
+    def leaves_some(*args):
+        p, states, on, mus, floor_p, floor_y, series, left = original(*args)
+        keep = np.arange(p.size) % 3 != 0             # every third start left to Python, as brentq's
+        moved = [(q, 2) for q in p[~keep & ~on].tolist()]
+        keep |= on
+        series_keep = np.arange(series.shape[1]) % 2 == 0
+        moved += [(q, 3) for q in series[0, ~series_keep].tolist()]
+        moved_count[0] += len(moved)
+        return (p[keep], states[keep], on[keep], mus[keep], floor_p, floor_y, series[:, series_keep],
+                left + moved)
+    cell = PLAIN_THREE
+    near = [cell.H - c[0] + s * d for c in refraction.interfaces(cell) for d in np.geomspace(1e-9, 0.05, 30)
+            for s in (1, -1)]
+    params = np.unique(np.concatenate([np.linspace(0.001, 0.999 * cell.H, 150), near]))
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    staged = _closed_scan_starts(cell, params)
+    monkeypatch.setattr(compiled, "ENABLED", True)
+    monkeypatch.setattr(compiled, "closed_starts", leaves_some)
+    assert _closed_scan_starts(cell, params) == staged and staged[0] and staged[1]
+    assert moved_count[0] > 20
 
 
 def _bands(cell):

@@ -105,7 +105,8 @@ from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import LOOSE_RTOL, _close_pair, _converged, _may_turn_through_zero, _polish, accurate_near_zero
 from eulag.shots import batch, compiled, quickshot, refraction
 from eulag.shots.common import cell_kinds
-from eulag.shots.free_ends import SERIES_HANDOVER, FreeEndShot, corner_angles, cupolas_on_series, start_states
+from eulag.shots.free_ends import (CUPOLA_HANDOVER, SERIES_HANDOVER, FreeEndShot, corner_angles, cupola_on_series,
+                                   cupolas_on_series, start_states)
 from eulag.shots.root_finding import _param_grid
 from eulag.shots.scale_free import scale_free_shot
 
@@ -198,6 +199,8 @@ class _Scan:
         interface below the free end, and only the pieces below are integrated."""
         cell = self.cell
         read, direct, rest_p, rest_y = (np.zeros(0), np.zeros((0, 7))), [], [], []
+        if kind == "closed" and cell.surcharge == 0.0 and self.corners and cell.is_hydrostatic and compiled.enabled():
+            return self._closed_starts(params)
         if cell.surcharge == 0.0 and self.corners and kind != "wall" and cell.is_hydrostatic:
             read, rest = family_starts(cell, kind, np.asarray(params, dtype=float), self.corners)
             if kind == "closed" and rest:
@@ -224,7 +227,48 @@ class _Scan:
             states = np.concatenate([states, np.array(rest_y, dtype=float).reshape(-1, 7)])
         on = np.zeros(params_out.size, dtype=bool)
         on[:read[0].size] = True
-        return params_out, states, on, direct
+        return params_out, states, on, direct, None
+
+    def _closed_starts(self, params):
+        """free_end_starts of an unloaded layered cell's cupolas, its stages in one compiled call
+        (:func:`eulag.shots.compiled.closed_starts`, the same bits), with the frictions the shots
+        start in; what the kernel leaves (FreeEndShot's own cases, brentq's) is decided here, as the
+        stages decide it."""
+        cell = self.cell
+        p, states, on, mus, floor_p, floor_y, series, left = compiled.closed_starts(
+            scale_free_shot("closed"), np.asarray(params, dtype=float), cell.H, self._w_ifaces, _SERIES_REACH["closed"],
+            FAMILY_NEWTON, self._w_ifaces, cell.H, 0.0, SERIES_HANDOVER["closed"], CUPOLA_HANDOVER,
+            CUPOLA_HANDOVER[1], self._layer_heights, self._layer_mus, self._mu_above)
+        direct = [_SeriesEnd(q, "foot", F, slope) for q, F, slope in
+                  zip(floor_p.tolist(), (floor_y[0] - 1.0).tolist(), refraction.foot_slope(floor_y).tolist())]
+        direct += [_SeriesEnd(q, "foot", F, slope) for q, F, slope in zip(*series.tolist())]
+        if not left:
+            return p, states, on, direct, mus
+        extra = []
+        for q, code in left:
+            on_series = cupola_on_series(cell, q) if code == 3 else None
+            if on_series is not None:
+                direct.append(_SeriesEnd(q, "foot", *on_series))
+            else:
+                extra.append(q)
+        rest_p, rest_y = [], []
+        for q, y0 in start_states(cell, "closed", extra):
+            if y0 is None:
+                shot = FreeEndShot(cell, "closed", q, SCAN_RTOL, dense=False, integrate=False)
+                if shot.y0 is None:
+                    direct.append(shot)
+                    continue
+                y0 = shot.y0
+            rest_p.append(q)
+            rest_y.append(y0)
+        if rest_p:
+            y_rest = np.array(rest_y, dtype=float).reshape(-1, 7)
+            heights = cell.H - y_rest[:, 1]
+            p = np.concatenate([p, np.array(rest_p, dtype=float)])
+            states = np.concatenate([states, y_rest])
+            on = np.concatenate([on, np.zeros(len(rest_p), dtype=bool)])
+            mus = np.concatenate([mus, self._layer_mus[np.searchsorted(self._layer_heights, heights, side="right")]])
+        return p, states, on, direct, mus
 
     def run(self, requests):
         """Shoot the requested scan points: {family name or (name, k): params}; returns the new
@@ -235,12 +279,13 @@ class _Scan:
         for key, params in requests.items():
             name, k = key if isinstance(key, tuple) else (key, -1)
             if name in self.kinds:
-                p, states, on, direct = self.free_end_starts(name, params)
-                # on an interface the shot starts in the layer above it
-                heights = top - states[~on, 1]
-                mus = self._layer_mus[np.searchsorted(self._layer_heights, heights, side="right")]
-                if on.any():
-                    mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
+                p, states, on, direct, mus = self.free_end_starts(name, params)
+                if mus is None:
+                    # on an interface the shot starts in the layer above it
+                    heights = top - states[~on, 1]
+                    mus = self._layer_mus[np.searchsorted(self._layer_heights, heights, side="right")]
+                    if on.any():
+                        mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
                 blocks.append((key, p, states, mus, on))
                 if direct:                             # answered without a shot of the batch
                     self.shots += len(direct)

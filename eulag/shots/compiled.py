@@ -688,6 +688,120 @@ def family_floor_ends(shot, params, H, w_last, reach, newton):
     return params[read], y[:, :n], params[~read].tolist()
 
 
+def _closed_starts(params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes, newton, H, heads, top, h0,
+                   x_max, st, handover_head, powers, layer_heights, layer_mus, mu_above,
+                   out_params, states, on, mus, floor_params, floor_y, series, left):
+    """A scan's cupolas' start states in one call, as eulag.search.candidates._Scan.free_end_starts
+    sets them one stage after another, each stage's kernel in its operations (the same bits): the
+    apexes above an interface read off the cached shot to it (:func:`_family_starts`), those below
+    every interface read off it at the floor (:func:`_family_floor_ends`), those all series to the
+    floor (:func:`_cupolas_on_series`), the rest started on the apex series (:func:`_cupola_starts`).
+    Rows of ``states``/``out_params``/``on`` (on an interface)/``mus`` (the friction the shot starts
+    in): the shots to integrate; columns of ``floor_y`` and ``floor_params``: the floor's states;
+    rows of ``series``: (param, residual, slope) of those all series; ``left``: the params left to
+    Python with their codes: 1 FreeEndShot's own cases, 2 a start whose series' end needs brentq, 3 a
+    cupola all series whose end needs brentq.  Returns (rows, floor columns, series rows, left)."""
+    m = params.size
+    rest = np.empty(m, dtype=np.bool_)
+    fs_states = np.empty((m, 7))
+    fs_params = np.empty(m)
+    n_read, n_series_open = _family_starts_compiled(False, params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes,
+                                                    newton, fs_params, fs_states, rest)
+    n = n_read + n_series_open
+    for i in range(n):
+        out_params[i] = fs_params[i]
+        for d in range(7):
+            states[i, d] = fs_states[i, d]
+        on[i] = True
+        mus[i] = mu_above[np.searchsorted(w_ifaces, states[i, 1])]
+    # the apexes below every interface, read at the floor
+    n_rest = 0
+    for j in range(m):
+        if rest[j]:
+            n_rest += 1
+    r_params, r_lam, r_lam4 = np.empty(n_rest), np.empty(n_rest), np.empty(n_rest)
+    i = 0
+    for j in range(m):
+        if rest[j]:
+            r_params[i], r_lam[i], r_lam4[i] = params[j], lam[j], lam4[j]
+            i += 1
+    read = np.empty(n_rest, dtype=np.bool_)
+    yf = np.empty((7, n_rest))
+    n_floor = _family_floor_compiled(r_params, r_lam, r_lam4, H, w_ifaces[w_ifaces.size - 1], reach, t_old, h, F,
+                                     y_old, s, w_nodes, newton, yf, read)
+    q = 0
+    for j in range(n_rest):
+        if read[j]:
+            floor_params[q] = r_params[j]
+            q += 1
+    for d in range(7):
+        for i in range(n_floor):
+            floor_y[d, i] = yf[d, i]
+    # the cupolas all series to the floor
+    n2 = n_rest - n_floor
+    p2 = np.empty(n2)
+    i = 0
+    for j in range(n_rest):
+        if not read[j]:
+            p2[i] = r_params[j]
+            i += 1
+    rows2 = np.empty((n2, 2))
+    decided2 = np.empty(n2, dtype=np.int64)
+    _on_series_compiled(p2, heads, top, h0, x_max, handover_head, powers, rows2, decided2)
+    n_on, n_left, n3 = 0, 0, 0
+    for j in range(n2):
+        if decided2[j] == 0:
+            series[n_on, 0], series[n_on, 1], series[n_on, 2] = p2[j], rows2[j, 0], rows2[j, 1]
+            n_on += 1
+        elif decided2[j] == 2:
+            left[n_left, 0], left[n_left, 1] = p2[j], 3.0
+            n_left += 1
+        else:
+            n3 += 1
+    # the rest on the apex series, integrated from its handover
+    p3 = np.empty(n3)
+    i = 0
+    for j in range(n2):
+        if decided2[j] == 1:
+            p3[i] = p2[j]
+            i += 1
+    st3 = np.empty((n3, 7))
+    decided3 = np.empty(n3, dtype=np.int64)
+    _cupola_compiled(p3, heads, top, h0, x_max, st, powers, st3, decided3)
+    for j in range(n3):
+        if decided3[j] == 0:
+            out_params[n] = p3[j]
+            for d in range(7):
+                states[n, d] = st3[j, d]
+            on[n] = False
+            mus[n] = layer_mus[np.searchsorted(layer_heights, top - states[n, 1], side="right")]
+            n += 1
+        else:
+            left[n_left, 0], left[n_left, 1] = p3[j], float(decided3[j])
+            n_left += 1
+    return n, n_floor, n_on, n_left
+
+
+def closed_starts(shot, params, H, w_ifaces, reach, newton, heads, top, h0, x_max, st, handover_head,
+                  layer_heights, layer_mus, mu_above):
+    """:func:`_closed_starts` for the apexes ``params``: (params, states (k, 7), on an interface?,
+    mus of the shots to integrate; the floor's params and states (7, f); (params, residuals, slopes)
+    of those all series; [(param, code)] left to Python)."""
+    arrays = _shot_arrays(shot)
+    params = np.ascontiguousarray(params, dtype=float)
+    lam = H - params
+    m = params.size
+    states, out_params, on, mus = np.empty((m, 7)), np.empty(m), np.empty(m, dtype=np.bool_), np.empty(m)
+    floor_params, floor_y, series, left = np.empty(m), np.empty((7, m)), np.empty((m, 3)), np.empty((m, 2))
+    n, n_floor, n_on, n_left = _closed_compiled(
+        params, lam, lam**4, np.ascontiguousarray(w_ifaces, dtype=float), float(reach), *arrays, int(newton), float(H),
+        np.ascontiguousarray(heads, dtype=float), float(top), float(h0), float(x_max), np.asarray(st, dtype=float),
+        float(handover_head), _POWERS, layer_heights, layer_mus, mu_above,
+        out_params, states, on, mus, floor_params, floor_y, series, left)
+    return (out_params[:n], states[:n], on[:n], mus[:n], floor_params[:n_floor], floor_y[:, :n_floor],
+            series[:n_on].T, [(float(p), int(c)) for p, c in left[:n_left].tolist()])
+
+
 def _series_reaching_powered(gap, x_max, two, three):
     """eulag.shots.free_ends._series_reaching's Newton, in its operations: x, or NaN where Newton does
     not settle inside the range (brentq decides that one, in Python)."""
@@ -793,6 +907,7 @@ _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _on_series_compiled = None
+_closed_compiled = None
 _profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
@@ -912,7 +1027,7 @@ def _cached():
     so a compilation there is announced)."""
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
-               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_cupolas_on_series",
+               ("_descend", "_graph_integrate", "_family_at_heads", "_cupola_starts", "_cupolas_on_series", "_closed_starts",
                 "_profile_radii", "_family_starts", "_family_floor_ends"))
 
 
@@ -936,7 +1051,7 @@ def load():
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     global _open_series, _profile_radii_compiled, _family_starts_compiled
-    global _family_floor_compiled, _horner_column, _on_series_compiled
+    global _family_floor_compiled, _horner_column, _on_series_compiled, _closed_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -965,6 +1080,7 @@ def load():
     _profile_radii_compiled = jit(_profile_radii)
     _family_starts_compiled = jit(_family_starts)
     _family_floor_compiled = jit(_family_floor_ends)
+    _closed_compiled = jit(_closed_starts)
     profile.compiled_radii = profile_radii          # a band's radius() reads with it from now on
     if not cached:
         compile_every_kernel()

@@ -309,8 +309,8 @@ class FreeEndShot:
 
 
 #: The scale-free cupola's state where its series hands over (read-only: shared by every scan).
-_CUPOLA_HANDOVER = regular_start("closed", SERIES_HANDOVER["closed"])
-_CUPOLA_HANDOVER.flags.writeable = False
+CUPOLA_HANDOVER = regular_start("closed", SERIES_HANDOVER["closed"])
+CUPOLA_HANDOVER.flags.writeable = False
 
 
 def surface_start(R_c, h0):
@@ -354,7 +354,7 @@ def start_states(cell, kind, params):
         return _janssen_starts(cell, kind, params)
     if kind != "closed" or not cell.is_hydrostatic:   # a law's series: FreeEndShot's, end by end
         return [(float(p), None) for p in params]
-    st = _CUPOLA_HANDOVER
+    st = CUPOLA_HANDOVER
     heads = [iface[0] for iface in refraction.interfaces(cell)]
     if len(params) >= COMPILED_CUPOLAS and compiled.enabled():     # the same operations, compiled
         states, decided = compiled.cupola_starts(params, heads, top, h0, SERIES_HANDOVER["closed"], st)
@@ -416,7 +416,7 @@ def cupola_on_series(cell, h_top):
     if any(iface[0] > u0 for iface in refraction.interfaces(cell)):
         return None
     x0 = SERIES_HANDOVER["closed"]
-    if not u0 * _CUPOLA_HANDOVER[1] >= top:
+    if not u0 * CUPOLA_HANDOVER[1] >= top:
         return None
     # as FreeEndShot._series_only: the floor is where (u - u_0)/u_0 = h_top/u_0
     x = _series_reaching(h_top / u0, x0)
@@ -433,7 +433,7 @@ def cupolas_on_series(cell, params):
         return [(p, cupola_on_series(cell, p)) for p in params]
     h0, top = cell.surcharge, cell.H + cell.surcharge
     rows, decided = compiled.cupolas_on_series(params, [iface[0] for iface in refraction.interfaces(cell)], top, h0,
-                                               SERIES_HANDOVER["closed"], _CUPOLA_HANDOVER[1])
+                                               SERIES_HANDOVER["closed"], CUPOLA_HANDOVER[1])
     return [(p, (float(rows[j, 0]), float(rows[j, 1])) if decided[j] == 0 else
              (cupola_on_series(cell, p) if decided[j] == 2 else None)) for j, p in enumerate(params)]
 
