@@ -39,7 +39,7 @@ def _scan_columns(cell):
     top = cell.H + cell.surcharge
     for key, params in requests.items():
         if key in scan.kinds:
-            _, states, on_interface, _ = scan.free_end_starts(key, params)
+            _, states, on_interface, _, _ = scan.free_end_starts(key, params)
             for y0, on in zip(states.tolist(), on_interface.tolist()):
                 columns.append(y0)
                 mus.append(next(c[3] for c in scan.corners if c[0] == y0[1]) if on else cell.mu(top - y0[1]))
@@ -72,6 +72,42 @@ def test_the_compiled_scan_is_the_numpy_scan(cell, numpy_paths):
     assert (fast.nfev, fast.steps) == (slow.nfev, slow.steps)
     for a, b in ((fast.y, slow.y), (fast.dissipation, slow.dissipation), (fast.above, slow.above)):
         np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13, equal_nan=True)
+
+
+def _numpy_trig_is_the_c_librarys():
+    """Whether numpy's sin and cos of float64 arrays give the C library's bits here (numpy may take
+    SIMD versions of its own on some machines, a last bit apart)."""
+    import math
+    x = np.random.default_rng(7).uniform(-4.0, 4.0, 20000)
+    return (np.array_equal(np.sin(x), [math.sin(v) for v in x])
+            and np.array_equal(np.cos(x), [math.cos(v) for v in x]))
+
+
+@pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, COUETTE], ids=["loaded-three", "plain-three", "couette"])
+def test_the_compiled_landings_are_what_the_search_read_of_the_batch(cell):
+    """compiled.scan_landings shoots a hydrostatic scan and reads it in the kernel: the foot's
+    residual and slope and, at every interface, cos(phi) above it and its slope along the family
+    are what eulag.shots.batch.Batch gives of the same shots, bit for bit where numpy's sine and
+    cosine are the C library's (to the last bits elsewhere), NaN where Batch's are NaN."""
+    y0, mus, flags = _scan_columns(cell)
+    b = batch.descend_many(cell, y0, mus, 1e-6, start_on_interface=flags)
+    crossed = list(range(len(cell.interfaces)))
+    res, slope, cos_above, cos_slope, nfev = compiled.scan_landings(
+        y0, mus, 1e-6, flags, np.array([c[0] for c in cell.interfaces] + [np.inf]),
+        np.array([c[2] for c in cell.interfaces] + [1.0]), np.array([c[3] for c in cell.interfaces] + [1.0]),
+        cell.H + cell.surcharge, refraction.surface_head(cell), refraction.wall_radius(cell), batch.MAX_STEPS, crossed)
+    assert nfev == b.nfev and np.isfinite(res).sum() > 5 and np.isnan(res).sum() > 0
+    expected = [b.foot_residual(), b.foot_slope()]
+    for k in crossed:
+        expected += list(b.interface_cos(k))
+    got = [res, slope] + [row for k in range(len(crossed)) for row in (cos_above[k], cos_slope[k])]
+    assert sum(np.isfinite(row).sum() for row in got[2:]) > 20
+    for a, e in zip(got, expected):
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(e))
+        if _numpy_trig_is_the_c_librarys():              # (a NaN's sign bit may differ: no number)
+            assert a[~np.isnan(a)].tobytes() == e[~np.isnan(e)].tobytes()
+        else:
+            np.testing.assert_allclose(a, e, rtol=1e-14, atol=1e-14, equal_nan=True)
 
 
 def _accurate_starts():

@@ -188,6 +188,13 @@ class _Scan:
         # Cell.mu as arrays: the friction from each interface's height up (heights increasing)
         self._layer_heights = np.array([height for height, _ in cell.layers], dtype=float)
         self._layer_mus = np.array([1.0] + [friction for _, friction in cell.layers], dtype=float)
+        # the cell as the compiled hydrostatic scan takes it (None: eulag.shots.batch.descend_many)
+        self._landings = None
+        if compiled.takes(cell.pressure) and cell.is_hydrostatic:
+            self._landings = (np.array([c[0] for c in self.corners] + [np.inf]),
+                              np.array([c[2] for c in self.corners] + [1.0]),
+                              np.array([c[3] for c in self.corners] + [1.0]), cell.H + cell.surcharge,
+                              refraction.surface_head(cell), refraction.wall_radius(cell))
 
     def free_end_starts(self, kind, params):
         """Start states for the batch: (params (m,), states (m, 7), each on an interface? (m,), and
@@ -312,12 +319,18 @@ class _Scan:
         blocks = [block for block in blocks if block[1].size]
         if blocks:
             columns = np.concatenate([block[2] for block in blocks]).T
-            b = batch.descend_many(cell, columns, np.concatenate([block[3] for block in blocks]), SCAN_RTOL,
-                                   start_on_interface=np.concatenate([block[4] for block in blocks]))
+            mus = np.concatenate([block[3] for block in blocks])
+            on = np.concatenate([block[4] for block in blocks])
+            if self._landings is not None:             # the shots and what is read of them, compiled
+                res, slope, cos_above, cos_slope, nfev = compiled.scan_landings(
+                    columns, mus, SCAN_RTOL, on, *self._landings, batch.MAX_STEPS, self.deflecting)
+                uppers = {j: (cos_above[i], cos_slope[i]) for i, j in enumerate(self.deflecting)}
+            else:
+                b = batch.descend_many(cell, columns, mus, SCAN_RTOL, start_on_interface=on)
+                res, slope, nfev = b.foot_residual(), b.foot_slope(), b.nfev
+                uppers = {j: b.interface_cos(j) for j in self.deflecting}
             self.shots += columns.shape[1]
-            self.nfev += b.nfev
-            res, slope = b.foot_residual(), b.foot_slope()
-            uppers = {j: b.interface_cos(j) for j in self.deflecting}
+            self.nfev += nfev
             start = 0
             for key, p, _, _, _ in blocks:
                 idx = slice(start, start + p.size)
