@@ -231,3 +231,20 @@ def test_the_stable_crossing_is_the_first_of_all_crossings_below_the_fold(kind, 
         assert got == (every[0] if every else None), k
         found += got is not None
     assert found > 100                                   # the grid crosses the stable branch
+
+
+def test_the_plain_cells_stable_cupola_top_is_the_family_bands():
+    """A loaded cupola's guess, scale_free.stable_cupola_top(k), is the h_top of the plain cell's
+    stable cupola (FamilyMethod.minimum) to the bit, on the series and on the shot, and None where
+    the cupola branch folds back before k; the default tolerance and the one given name one cached
+    shot."""
+    from eulag.methods.family import FamilyMethod
+    from eulag.shots import scale_free
+    answered = 0
+    for k in np.concatenate([np.geomspace(0.05, 150.0, 400), [0.69, 0.7, 0.75]]):
+        band = FamilyMethod().minimum(Cell(k) if k <= 100 else Cell._beyond_range(k), "closed", 1e-13)
+        got = scale_free.stable_cupola_top(float(k))
+        assert got == (band.bands[0].h_top if band.success else None), k
+        answered += got is not None
+    assert 100 < answered < 400
+    assert scale_free.scale_free_shot("closed") is scale_free.scale_free_shot("closed", 1e-13)

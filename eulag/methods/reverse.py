@@ -12,8 +12,8 @@ from eulag.search import candidates
 from eulag.shots.common import DEFAULT_RTOL, KINDS, _LazyCurve, _success, make_band
 from eulag.shots.free_ends import FreeEndShot, _RootFinder
 from eulag.shots.graph_shots import fast_minimum, graph_curve, small_height_deficit
-from eulag.shots.loaded_branches import _plain_cell, stable_branch_root
-from eulag.shots.scale_free import ScaleFreeShot, band_on_shot, family_bands
+from eulag.shots.loaded_branches import stable_branch_root
+from eulag.shots.scale_free import ScaleFreeShot, band_on_shot, family_bands, stable_cupola_top
 
 
 class ReverseShooting:
@@ -82,12 +82,11 @@ class ReverseShooting:
             # cell's of height H + h0 if its apex lies below the surface: the cached scale-free
             # cupola gives the guess, and says when there is none (this cell's own shots decide
             # the band itself).
-            plain = FamilyMethod().minimum(_plain_cell(cell.H + cell.surcharge), "closed", DEFAULT_RTOL)
-            if not plain.success or plain.bands[0].h_top > cell.H:
+            guess = stable_cupola_top(cell.H + cell.surcharge)
+            if guess is None or guess > cell.H:
                 return MethodResult(Status.NO_BRANCH, message=(
                     "no stable cupola with its apex below the loaded surface"), stats=SolverStats(
                         self.name, 0, 0, time.perf_counter() - t0))
-            guess = plain.bands[0].h_top
         found = None
         if self.graph_fast_path:
             found = fast_minimum(cell, kind, max(rtol, self.graph_rtol[kind]), guess, finder.count_many,

@@ -224,13 +224,22 @@ class ScaleFreeShot:
         return int(np.count_nonzero(self.folds < s))
 
 
-@functools.lru_cache(maxsize=8)
 def scale_free_shot(kind, rtol=DEFAULT_RTOL):
-    """The cached scale-free regular band of ``kind`` ('open' or 'closed')."""
+    """The cached scale-free regular band of ``kind`` ('open' or 'closed'): one shot a tolerance,
+    whether the tolerance is given or left to its default (``cache_info``, ``cache_clear``: the
+    cache's)."""
+    return _scale_free_shot(kind, float(rtol))
+
+
+@functools.lru_cache(maxsize=8)
+def _scale_free_shot(kind, rtol):
     t0 = time.perf_counter()
     shot = ScaleFreeShot(kind, rtol)
     shot.seconds = time.perf_counter() - t0
     return shot
+
+
+scale_free_shot.cache_info, scale_free_shot.cache_clear = _scale_free_shot.cache_info, _scale_free_shot.cache_clear
 
 
 def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
@@ -255,6 +264,21 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
     else:
         R_c, h_top, deficit = 0.0, delta * lam, 1.0
     return make_band(cell, kind, R_c, h_top, diss * lam**4, deficit, index, PiecewiseCurve(pieces), stats)
+
+
+def stable_cupola_top(k):
+    """h_top / R_s of the plain cell's stable cupola at H/R_s = k, as :func:`band_on_shot` makes it
+    (the same bits) without the band, or None where the cupola branch folds back before k."""
+    x = ScaleFreeShot.series_crossing("closed", k)
+    if x is not None:
+        r_u, _ = (float(v) for v in series_point("closed", x))
+        return _rhs.closed_series(x)[0] * (1.0 / r_u)
+    shot = scale_free_shot("closed")
+    s = shot.first_crossing(k)
+    if s is None:
+        return None
+    r_u, w_u, _, _ = shot.state_at(s)
+    return (w_u - 1.0) * (1.0 / r_u)
 
 
 class _ScaledPiece:
