@@ -918,6 +918,59 @@ def test_the_compiled_slope_bound_flags_the_numpy_forms_intervals(monkeypatch):
     assert flagged > 300 and cleared > 2 * flagged
 
 
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+def test_a_compiled_round_merges_and_asks_for_what_the_numpy_steps_do(monkeypatch):
+    """eulag.search.scan_round does a cold round's three steps of a family in one call: on random
+    scans and new points (F of both signs and NaN where a shot went astray, so that landed ranges
+    have edges; repeated points; kinks), the merged scan is Family.add's bit for bit and the points
+    asked for are _uncertain's and _edges' (the slope bound's midpoints and the edge points), with
+    each step on and off; and a whole cold search makes the same scan both ways."""
+    from eulag.search import scan_round
+    rng = np.random.default_rng(11)
+    asked = edges = 0
+    for trial in range(300):
+        old_n, new_n = int(rng.integers(0, 40)), int(rng.integers(1, 30))
+        p_old = np.sort(rng.uniform(0.0, 1.0, old_n))
+        p_new = rng.uniform(0.0, 1.0, new_n)
+        if trial % 6 == 0 and old_n:
+            p_new[0] = p_old[old_n // 2]                          # a point shot twice
+        values = []
+        for p in (p_old, p_new):
+            x = p - 0.4
+            F = np.sign(np.cos(7 * trial)) * (x**2 - 0.01) + rng.normal(0, 1e-3, p.size) * (trial % 3 == 0)
+            F[(p > 0.75) & (p < 0.78 + 0.1 * (trial % 2))] = np.nan     # astray: a landed range ends
+            values.append((F, 2 * x + rng.normal(0, 0.05, p.size) * (trial % 4 == 1)))
+        breaks = tuple(rng.uniform(0.0, 1.0, int(rng.integers(0, 3)))) if trial % 2 else ()
+        unclear_too, edges_too = trial % 5 != 1, trial % 7 != 2
+        fam = candidates.Family("closed" if breaks else "open")
+        if old_n:
+            fam.params, fam.value, fam.slope = p_old, values[0][0], values[0][1]
+        got = scan_round.family_round(fam, p_new, values[1][0], values[1][1], breaks, unclear_too, edges_too,
+                                      candidates.EDGE_POINTS, candidates._FRACTIONS_FLAT)
+        fam.add(p_new, values[1][0], values[1][1])
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(got[:3], (fam.params, fam.value, fam.slope))), trial
+        monkeypatch.setattr(compiled, "ENABLED", False)
+        want = ((candidates._uncertain(fam, breaks) if unclear_too else [])
+                + (candidates._edges(fam) if edges_too else []))
+        monkeypatch.setattr(compiled, "ENABLED", True)
+        assert sorted(got[3]) == sorted(want), trial
+        asked += len(want)
+        edges += len(candidates._edges(fam)) if edges_too else 0
+    assert asked > 1000 and edges > 300
+    # a whole cold search: the same families, to the bit
+    cell = Cell(0.6, layers=((0.3, 1.7),))
+    scans = {}
+    for on in (True, False):
+        monkeypatch.setattr(scan_round, "family_round", scan_round.family_round if on else lambda *args: None)
+        scan = candidates._Scan(cell)
+        scans[on] = candidates._scanned(cell, scan, scan.kinds, None)
+        monkeypatch.undo()
+    assert scans[True].keys() == scans[False].keys() and len(scans[True]) >= 5
+    for key, fam in scans[True].items():
+        other = scans[False][key]
+        assert fam.params.tobytes() == other.params.tobytes() and fam.value.tobytes() == other.value.tobytes(), key
+
+
 def test_the_refinement_rounds_bring_a_hidden_pair_to_light():
     """The search's own refinement loop (eulag.search.candidates._refine) on a synthetic family,
     F = x**3 - s x + c with x = p - 0.4 and s = 3.42e-4 on a scan of step 0.24: its two roots in

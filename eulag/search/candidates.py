@@ -100,7 +100,7 @@ import numpy as np
 
 from eulag.equations import _rhs
 from eulag.model import MethodResult, SolverStats, Status
-from eulag.search import slope_bound
+from eulag.search import scan_round, slope_bound
 from eulag.search.deflection import LowerShot, assemble
 from eulag.search.polish import LOOSE_RTOL, _close_pair, _converged, _may_turn_through_zero, _polish, accurate_near_zero
 from eulag.shots import batch, compiled, quickshot, refraction
@@ -607,8 +607,18 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
     unclear = {}                                  # each family's intervals the bound could not clear
     for round_ in range(1 + last):
         changed = run(requests)
+        asked = {}                                # a cold round's new points, merged in compiled code
         for key, (params, value, slope) in changed.items():
-            families[key].add(params, value, slope)
+            fam = families[key]
+            got = None
+            if near is None and spacing is None and round_ < last:
+                got = scan_round.family_round(fam, params, value, slope, breaks if fam.kinked else (),
+                                              round_ < certify_rounds, round_ < EDGE_ROUNDS, EDGE_POINTS,
+                                              _FRACTIONS_FLAT)
+            if got is None:
+                fam.add(params, value, slope)
+            else:
+                fam.params, fam.value, fam.slope, asked[key] = got
         if round_ == last:
             break
         # new points: towards edges, and where the slope bound cannot rule a root out (a family no
@@ -616,9 +626,13 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
         requests = {}
         for key in changed:
             fam = families[key]
-            unclear[key] = _uncertain(fam, breaks if fam.kinked else (), floor(key)) if round_ < certify_rounds else []
-            pts = (_edges(fam, None if spacing is None else spacing[_source(key)]) if round_ < EDGE_ROUNDS
-                   else []) + unclear[key]
+            if key in asked:
+                pts = asked[key]
+            else:
+                unclear[key] = (_uncertain(fam, breaks if fam.kinked else (), floor(key)) if round_ < certify_rounds
+                                else [])
+                pts = (_edges(fam, None if spacing is None else spacing[_source(key)]) if round_ < EDGE_ROUNDS
+                       else []) + unclear[key]
             if pts:
                 # the upper pieces are free-end shots: their new points are shot as such
                 shoot_as = key
