@@ -315,12 +315,12 @@ def test_the_compiled_cupolas_on_series_are_pythons_to_the_bit(monkeypatch):
     assert free_ends.cupolas_on_series(cell, params) == one and any(got is not None for _, got in one)
 
 
-def _closed_scan_starts(cell, params):
-    """free_end_starts('closed') of a scan of ``cell`` as comparable rows: the shots to integrate
+def _closed_scan_starts(cell, params, kind="closed"):
+    """free_end_starts(kind) of a scan of ``cell`` as comparable rows: the shots to integrate
     (param, state bytes, on an interface?, the friction they start in) and the answered ones
     (param, ended, residual, slope), each sorted."""
     scan = candidates._Scan(cell)
-    p, states, on, direct, mus = scan.free_end_starts("closed", params)
+    p, states, on, direct, mus = scan.free_end_starts(kind, params)
     if mus is None:                                    # as _Scan.run sets them
         mus = scan._layer_mus[np.searchsorted(scan._layer_heights, cell.H - states[~on, 1], side="right")]
         mus = np.concatenate([scan._mu_above[np.searchsorted(scan._w_ifaces, states[on, 1])], mus])
@@ -374,6 +374,30 @@ def test_the_compiled_cupola_stages_are_the_staged_paths_to_the_bit(monkeypatch)
     monkeypatch.setattr(compiled, "closed_starts", leaves_some)
     assert _closed_scan_starts(cell, params) == staged and staged[0] and staged[1]
     assert moved_count[0] > 20
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled loop needs numba")
+def test_the_compiled_open_starts_are_the_staged_paths_to_the_bit(monkeypatch):
+    """compiled.open_starts reads a scan's open bands off the cached shot to their first interface
+    (or on the series to it) with the frictions they start in: over dense top radii (the edge of
+    the series' reach included) its shots are those of the numpy path, bit for bit, and so are the
+    ends it leaves to Python (outside the range)."""
+    cells = (PLAIN_THREE, Cell(0.5, layers=((0.25, 0.5),)), Cell(0.5, layers=((0.2, 2.0),)),
+             Cell(1.2, layers=((0.01, 2.0),)), Cell(0.3, layers=((0.29, 1.5),)))
+    shots = left = 0
+    for cell in cells:
+        w = refraction.interfaces(cell)[0][0]
+        reach = w / candidates._SERIES_REACH["open"]           # where the series meets the interface
+        params = np.unique(np.concatenate([np.linspace(-0.01, 1.01, 300),
+                                           [reach * (1 + s * d) for d in np.geomspace(1e-12, 1e-3, 10) for s in (1, -1)]]))
+        got = {}
+        for on in (True, False):
+            monkeypatch.setattr(compiled, "ENABLED", on)
+            got[on] = _closed_scan_starts(cell, params, "open")
+        assert got[True] == got[False]
+        shots += len(got[True][0])
+        left += sum(not on for _, _, on, _ in got[True][0]) + len(got[True][1])
+    assert shots > 1400 and left >= 5
 
 
 def _bands(cell):

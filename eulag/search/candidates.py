@@ -206,8 +206,8 @@ class _Scan:
         interface below the free end, and only the pieces below are integrated."""
         cell = self.cell
         read, direct, rest_p, rest_y = (np.zeros(0), np.zeros((0, 7))), [], [], []
-        if kind == "closed" and cell.surcharge == 0.0 and self.corners and cell.is_hydrostatic and compiled.enabled():
-            return self._closed_starts(params)
+        if kind != "wall" and cell.surcharge == 0.0 and self.corners and cell.is_hydrostatic and compiled.enabled():
+            return self._closed_starts(params) if kind == "closed" else self._open_starts(params)
         if cell.surcharge == 0.0 and self.corners and kind != "wall" and cell.is_hydrostatic:
             read, rest = family_starts(cell, kind, np.asarray(params, dtype=float), self.corners)
             if kind == "closed" and rest:
@@ -258,10 +258,29 @@ class _Scan:
                 direct.append(_SeriesEnd(q, "foot", *on_series))
             else:
                 extra.append(q)
+        return self._left_starts("closed", extra, p, states, on, direct, mus)
+
+    def _open_starts(self, params):
+        """free_end_starts of an unloaded layered cell's open bands in one compiled call
+        (:func:`eulag.shots.compiled.open_starts`, the same bits), with the frictions the shots start
+        in; the bands it leaves start as the stages start them."""
+        p, states, mus, rest = compiled.open_starts(scale_free_shot("open"), np.asarray(params, dtype=float),
+                                                    self._w_ifaces, _SERIES_REACH["open"], FAMILY_NEWTON,
+                                                    self._mu_above)
+        on = np.ones(p.size, dtype=bool)
+        if not rest:
+            return p, states, on, [], mus
+        return self._left_starts("open", rest, p, states, on, [], mus)
+
+    def _left_starts(self, kind, params, p, states, on, direct, mus):
+        """The rows (p, states, on, direct, mus) of a compiled start with the free ends it left to
+        Python (``params``) started as free_end_starts starts them: off the series, or by
+        FreeEndShot's own cases (answered where it decides without a shot)."""
+        cell = self.cell
         rest_p, rest_y = [], []
-        for q, y0 in start_states(cell, "closed", extra):
+        for q, y0 in start_states(cell, kind, params):
             if y0 is None:
-                shot = FreeEndShot(cell, "closed", q, SCAN_RTOL, dense=False, integrate=False)
+                shot = FreeEndShot(cell, kind, q, SCAN_RTOL, dense=False, integrate=False)
                 if shot.y0 is None:
                     direct.append(shot)
                     continue
@@ -270,7 +289,7 @@ class _Scan:
             rest_y.append(y0)
         if rest_p:
             y_rest = np.array(rest_y, dtype=float).reshape(-1, 7)
-            heights = cell.H - y_rest[:, 1]
+            heights = cell.H + cell.surcharge - y_rest[:, 1]
             p = np.concatenate([p, np.array(rest_p, dtype=float)])
             states = np.concatenate([states, y_rest])
             on = np.concatenate([on, np.zeros(len(rest_p), dtype=bool)])

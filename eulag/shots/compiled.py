@@ -688,6 +688,31 @@ def family_floor_ends(shot, params, H, w_last, reach, newton):
     return params[read], y[:, :n], params[~read].tolist()
 
 
+def _open_starts(params, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes, newton, mu_above,
+                 out_params, states, mus, rest):
+    """A scan's open bands' start states in one call: :func:`_family_starts` (read off the cached
+    shot to the first interface, or on the series to it), with the friction each shot starts in
+    (the layer above its interface).  Returns the rows."""
+    n_read, n_series = _family_starts_compiled(True, params, params, lam4, w_ifaces, reach, t_old, h, F, y_old, s,
+                                               w_nodes, newton, out_params, states, rest)
+    n = n_read + n_series
+    for i in range(n):
+        mus[i] = mu_above[np.searchsorted(w_ifaces, states[i, 1])]
+    return n
+
+
+def open_starts(shot, params, w_ifaces, reach, newton, mu_above):
+    """:func:`_open_starts` for the top radii ``params``: (params, states (k, 7), mus of the shots
+    to integrate; the params left to Python, as a list)."""
+    arrays = _shot_arrays(shot)
+    params = np.ascontiguousarray(params, dtype=float)
+    m = params.size
+    states, out_params, mus, rest = np.empty((m, 7)), np.empty(m), np.empty(m), np.empty(m, dtype=np.bool_)
+    n = _open_compiled(params, params**4, np.ascontiguousarray(w_ifaces, dtype=float), float(reach), *arrays,
+                       int(newton), mu_above, out_params, states, mus, rest)
+    return out_params[:n], states[:n], mus[:n], params[rest].tolist()
+
+
 def _closed_starts(params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes, newton, H, heads, top, h0,
                    x_max, st, handover_head, powers, layer_heights, layer_mus, mu_above,
                    out_params, states, on, mus, floor_params, floor_y, series, left):
@@ -907,7 +932,7 @@ _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _on_series_compiled = None
-_closed_compiled = _landings_compiled = None
+_closed_compiled = _landings_compiled = _open_compiled = None
 _profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
@@ -1028,7 +1053,8 @@ def _cached():
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
                ("_descend", "_scan_landings", "_graph_integrate", "_family_at_heads", "_cupola_starts",
-                "_cupolas_on_series", "_closed_starts", "_profile_radii", "_family_starts", "_family_floor_ends"))
+                "_cupolas_on_series", "_open_starts", "_closed_starts", "_profile_radii", "_family_starts",
+                "_family_floor_ends"))
 
 
 #: No compile notice (the CLI's --quiet).
@@ -1052,6 +1078,7 @@ def load():
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     global _open_series, _profile_radii_compiled, _family_starts_compiled
     global _family_floor_compiled, _horner_column, _on_series_compiled, _closed_compiled, _landings_compiled
+    global _open_compiled
     if _descend_compiled is not None:
         return 0.0
     t0 = time.perf_counter()
@@ -1082,6 +1109,7 @@ def load():
     _family_starts_compiled = jit(_family_starts)
     _family_floor_compiled = jit(_family_floor_ends)
     _closed_compiled = jit(_closed_starts)
+    _open_compiled = jit(_open_starts)
     profile.compiled_radii = profile_radii          # a band's radius() reads with it from now on
     if not cached:
         compile_every_kernel()

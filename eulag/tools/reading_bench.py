@@ -71,8 +71,8 @@ def two_parameter_rows(rng):
 
 #: eulag.shots.compiled's kernels, each timed for the floor (a test keeps the list whole).
 FLOOR_KERNELS = ("_descend_compiled", "_landings_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
-                 "_on_series_compiled", "_closed_compiled", "_family_starts_compiled", "_family_floor_compiled",
-                 "_profile_radii_compiled")
+                 "_on_series_compiled", "_open_compiled", "_closed_compiled", "_family_starts_compiled",
+                 "_family_floor_compiled", "_profile_radii_compiled")
 
 
 def compiled_floor(solve, repeats=5):
