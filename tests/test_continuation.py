@@ -7,7 +7,7 @@ import eulag
 from eulag.methods import reverse
 from eulag.methods.continuation import Continuation
 from eulag.model import Cell
-from eulag.search import candidates
+from eulag.search import candidates, scan_round
 
 
 def _signature(result):
@@ -101,12 +101,22 @@ def test_a_warm_scan_the_certificate_does_not_clear_runs_cold_and_counts_both(mo
     a, b = Cell(0.5, layers=((0.25, 2.0),)), Cell(0.505, layers=((0.252, 2.0),))
     record = candidates.layered_candidates(a, 1e-12).search
     cold = candidates.layered_candidates(b, 1e-12)
-    real = candidates._uncertain
+    real, real_round = candidates._uncertain, scan_round.family_round
 
     def never_clear(fam, breaks=(), floor=None):
         found = real(fam, breaks, floor)
         return found + [0.5 * (fam.params[0] + fam.params[1])] if floor is not None and fam.name == "open" else found
+
+    def never_clear_compiled(fam, params, value, slope, breaks, unclear_too, edges_too, edge_points, fractions,
+                             near=None, grid=None, narrow=0.0):
+        got = real_round(fam, params, value, slope, breaks, unclear_too, edges_too, edge_points, fractions, near,
+                         grid, narrow)
+        if got is None or near is None or fam.name != "open" or not unclear_too:
+            return got
+        extra = [0.5 * (got[0][0] + got[0][1])]
+        return got[:3] + (got[3] + extra, got[4] + extra)
     monkeypatch.setattr(candidates, "_uncertain", never_clear)
+    monkeypatch.setattr(scan_round, "family_round", never_clear_compiled)
     fallback = candidates.layered_candidates(b, 1e-12, warm=record)
     monkeypatch.undo()
     assert fallback.stats.method == "reverse"

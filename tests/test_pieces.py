@@ -948,14 +948,18 @@ def test_a_compiled_round_merges_and_asks_for_what_the_numpy_steps_do(monkeypatc
     scans and new points (F of both signs and NaN where a shot went astray, so that landed ranges
     have edges; repeated points; kinks), the merged scan is Family.add's bit for bit and the points
     asked for are _uncertain's and _edges' (the slope bound's midpoints and the edge points), with
-    each step on and off; and a whole cold search makes the same scan both ways."""
+    each step on and off, a warm search's nearby curvature and cold grid too; and a whole cold
+    search makes the same scan both ways."""
     from eulag.search import scan_round
     rng = np.random.default_rng(11)
-    asked = edges = 0
+    asked = edges = narrowed = 0
     for trial in range(300):
         old_n, new_n = int(rng.integers(0, 40)), int(rng.integers(1, 30))
         p_old = np.sort(rng.uniform(0.0, 1.0, old_n))
         p_new = rng.uniform(0.0, 1.0, new_n)
+        if trial % 3 == 1:          # an edge already bracketed narrowly (three quarters of the bound)
+            half = 0.5 * 0.75 * candidates._NARROW_EDGE / 39 if trial % 2 else 1e-7
+            p_new = np.concatenate([p_new, [0.75 - half, 0.75 + half]])
         if trial % 6 == 0 and old_n:
             p_new[0] = p_old[old_n // 2]                          # a point shot twice
         values = []
@@ -969,18 +973,29 @@ def test_a_compiled_round_merges_and_asks_for_what_the_numpy_steps_do(monkeypatc
         fam = candidates.Family("closed" if breaks else "open")
         if old_n:
             fam.params, fam.value, fam.slope = p_old, values[0][0], values[0][1]
+        # a warm search's: a nearby cell's denser scan, and the cold grid an edge's interval is measured by
+        near = spacing = None
+        if trial % 3 == 1:
+            dense = candidates.Family("open")
+            q = np.linspace(0.0, 1.0, 200)
+            dense.params, dense.value, dense.slope = q, (q - 0.41) ** 2 - 0.01, 2 * (q - 0.41) + 40 * (q > 0.8) * (q - 0.8)
+            near = candidates._near_curvature(dense, breaks, ())
+            spacing = candidates._Spacing(np.linspace(0.0, 1.0, 40) if trial % 2 else
+                                          np.linspace(0.0, 1.0, int(rng.integers(3, 40))) ** 1.5)
         got = scan_round.family_round(fam, p_new, values[1][0], values[1][1], breaks, unclear_too, edges_too,
-                                      candidates.EDGE_POINTS, candidates._FRACTIONS_FLAT)
+                                      candidates.EDGE_POINTS, candidates._FRACTIONS_FLAT, near,
+                                      None if spacing is None else spacing.grid, candidates._NARROW_EDGE)
         fam.add(p_new, values[1][0], values[1][1])
         assert all(a.tobytes() == b.tobytes() for a, b in zip(got[:3], (fam.params, fam.value, fam.slope))), trial
         monkeypatch.setattr(compiled, "ENABLED", False)
-        want = ((candidates._uncertain(fam, breaks) if unclear_too else [])
-                + (candidates._edges(fam) if edges_too else []))
+        unclear = candidates._uncertain(fam, breaks, near) if unclear_too else []
+        want = unclear + (candidates._edges(fam, spacing) if edges_too else [])
         monkeypatch.setattr(compiled, "ENABLED", True)
-        assert sorted(got[3]) == sorted(want), trial
+        assert sorted(got[3]) == sorted(want) and sorted(got[4]) == sorted(unclear), trial
         asked += len(want)
-        edges += len(candidates._edges(fam)) if edges_too else 0
-    assert asked > 1000 and edges > 300
+        edges += len(candidates._edges(fam, spacing)) if edges_too else 0
+        narrowed += spacing is not None and edges_too and len(candidates._edges(fam, spacing)) < len(candidates._edges(fam))
+    assert asked > 1000 and edges > 300 and narrowed > 5
     # a whole cold search: the same families, to the bit
     cell = Cell(0.6, layers=((0.3, 1.7),))
     scans = {}

@@ -577,6 +577,13 @@ def _moved_ends(ours, theirs):
             if abs(mine - other) > 1e-12 * max(1.0, abs(mine)) for x in (mine, other)]
 
 
+def _merged_ends(params, new):
+    """The first and last of a family's scan ``params`` (or None) once the points ``new`` are merged in."""
+    if params is None or not params.size:
+        return np.array([new.min(), new.max()]) if new.size else None
+    return np.array([min(params[0], new.min()), max(params[-1], new.max())]) if new.size else params[[0, -1]]
+
+
 def _edge_points(fam):
     """Where the family's landed ranges end: the midpoints between a landed shot and one astray."""
     if fam.params is None:
@@ -584,6 +591,11 @@ def _edge_points(fam):
     ok = fam.landed
     i = np.nonzero(ok[:-1] != ok[1:])[0]
     return list(0.5 * (fam.params[i] + fam.params[i + 1]))
+
+
+#: The width of an edge's interval, in the cold grid's spacing, below which a warm search puts no
+#: more points in it (as narrow as the cold search's rounds make it).
+_NARROW_EDGE = (EDGE_POINTS + 1.0) ** -EDGE_ROUNDS
 
 
 def _edges(fam, spacing=None):
@@ -594,7 +606,7 @@ def _edges(fam, spacing=None):
     pts = []
     for i in np.nonzero(ok[:-1] != ok[1:])[0]:
         a, b = fam.params[i], fam.params[i + 1]
-        if spacing is not None and b - a <= spacing(a) * (EDGE_POINTS + 1.0) ** -EDGE_ROUNDS:
+        if spacing is not None and b - a <= spacing(a) * _NARROW_EDGE:
             continue
         if b - a > 1e-13 * max(1.0, abs(a)):
             pts += list(a + (b - a) * np.arange(1, EDGE_POINTS + 1) / (EDGE_POINTS + 1))
@@ -613,31 +625,33 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
 
     prepared = {}
 
-    def floor(key):
-        """The nearby cell's scan of this family as _curvature_floor reads it, or None."""
+    def floor(key, ours=None):
+        """The nearby cell's scan of this family as _curvature_floor reads it, or None; ``ours``: this
+        search's first and last points (default: the family's scan so far)."""
         if near is None or key not in near.families:
             return None
         fam = near.families[key]
         # the ends of its range where they moved (ours are this search's first and last points)
-        ends = tuple(_moved_ends(families[key].params, fam.params))
+        ends = tuple(_moved_ends(families[key].params if ours is None else ours, fam.params))
         if (key, ends) not in prepared:
             prepared[key, ends] = _near_curvature(fam, near.breaks if fam.kinked else (), ends)
         return prepared[key, ends]
     unclear = {}                                  # each family's intervals the bound could not clear
     for round_ in range(1 + last):
         changed = run(requests)
-        asked = {}                                # a cold round's new points, merged in compiled code
+        asked = {}                                # the round's new points, merged in compiled code
         for key, (params, value, slope) in changed.items():
             fam = families[key]
             got = None
-            if near is None and spacing is None and round_ < last:
+            if round_ < last:
                 got = scan_round.family_round(fam, params, value, slope, breaks if fam.kinked else (),
                                               round_ < certify_rounds, round_ < EDGE_ROUNDS, EDGE_POINTS,
-                                              _FRACTIONS_FLAT)
+                                              _FRACTIONS_FLAT, floor(key, _merged_ends(fam.params, params)),
+                                              None if spacing is None else spacing[_source(key)].grid, _NARROW_EDGE)
             if got is None:
                 fam.add(params, value, slope)
             else:
-                fam.params, fam.value, fam.slope, asked[key] = got
+                fam.params, fam.value, fam.slope, asked[key], unclear[key] = got
         if round_ == last:
             break
         # new points: towards edges, and where the slope bound cannot rule a root out (a family no
@@ -741,10 +755,19 @@ def _cold_grid(cell, scan, kinds, fraction=COLD_FRACTION):
     return requests, heights
 
 
-def _spacing(grid):
-    """The spacing of a grid at a parameter: of its interval that holds it (its nearest at the ends)."""
-    gaps = np.diff(grid)
-    return lambda x: float(gaps[min(max(int(np.searchsorted(grid, x)) - 1, 0), gaps.size - 1)])
+class _Spacing:
+    """The spacing of a grid at a parameter: of its interval that holds it (its nearest at the ends);
+    ``grid``, as the compiled round reads it."""
+
+    def __init__(self, grid):
+        self.grid = np.ascontiguousarray(grid, dtype=float)
+        self._gaps = np.diff(self.grid)
+
+    def __call__(self, x):
+        return float(self._gaps[min(max(int(np.searchsorted(self.grid, x)) - 1, 0), self._gaps.size - 1)])
+
+
+_spacing = _Spacing
 
 
 def _source(key):

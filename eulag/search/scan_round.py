@@ -5,8 +5,8 @@ its scan (in order of the parameter), asks the slope bound which intervals it ca
 (:mod:`eulag.search.slope_bound`) and puts points towards the edges of the landed ranges: three
 numpy steps a family and a round, each a few array operations.  :func:`family_round` does the three
 in one compiled call, in the same operations and order (the same bits: the same scan, the same new
-points), for a cold search (a warm one, which borrows a nearby cell's curvature, keeps the numpy
-steps).
+points), a warm search's too (its nearby cell's curvature bound, and no more points in an edge's
+interval already as narrow as the cold search makes it).
 """
 from __future__ import annotations
 
@@ -17,12 +17,15 @@ from eulag.shots import compiled
 
 
 def _family_round(p_old, F_old, S_old, p_new, F_new, S_new, breaks, unclear_too, edges_too, edge_points,
-                  fractions, none, out_p, out_F, out_S, pts):
+                  fractions, near_q, near_dd, grid, narrow, out_p, out_F, out_S, pts):
     """Rows of ``out_p``/``out_F``/``out_S``: the family's scan with the new points merged in order of
     the parameter (a stable sort, as Family.add's); ``pts``: the midpoints of the intervals the slope
-    bound cannot clear (``unclear_too``), then the points towards each edge of a landed range
-    (``edges_too``: ``edge_points`` evenly inside each interval where a landed shot neighbours one
-    astray), as candidates._uncertain and candidates._edges make them.  Returns how many points."""
+    bound cannot clear (``unclear_too``; a warm search's nearby scan (``near_q``, ``near_dd``) bounds
+    the curvature too), then the points towards each edge of a landed range (``edges_too``:
+    ``edge_points`` evenly inside each interval where a landed shot neighbours one astray, none in
+    one already ``narrow`` times the spacing of the cold ``grid`` there, where a grid is given), as
+    candidates._uncertain and candidates._edges make them.  Returns (how many points, how many of
+    them the slope bound's)."""
     n_old, n_new = p_old.size, p_new.size
     n = n_old + n_new
     p_all, F_all, S_all = np.empty(n), np.empty(n), np.empty(n)
@@ -36,20 +39,25 @@ def _family_round(p_old, F_old, S_old, p_new, F_new, S_new, breaks, unclear_too,
     k = 0
     if unclear_too and n >= 2:
         flagged = np.empty(n - 1, dtype=np.bool_)
-        _unclear(out_p[:n], out_F[:n], out_S[:n], breaks, none, none, fractions, flagged)
+        _unclear(out_p[:n], out_F[:n], out_S[:n], breaks, near_q, near_dd, fractions, flagged)
         for i in range(n - 1):
             if flagged[i]:
                 pts[k] = 0.5 * (out_p[i] + out_p[i + 1])
                 k += 1
+    k_unclear = k
     if edges_too:
         for i in range(n - 1):
             if np.isfinite(out_F[i]) != np.isfinite(out_F[i + 1]):
                 a, b = out_p[i], out_p[i + 1]
+                if grid.size > 1:                     # candidates._spacing(grid)(a)
+                    g = min(max(np.searchsorted(grid, a) - 1, 0), grid.size - 2)
+                    if b - a <= (grid[g + 1] - grid[g]) * narrow:
+                        continue
                 if b - a > 1e-13 * max(1.0, abs(a)):
                     for q in range(1, edge_points + 1):
                         pts[k] = a + (b - a) * float(q) / float(edge_points + 1)
                         k += 1
-    return k
+    return k, k_unclear
 
 
 _unclear = None
@@ -65,12 +73,17 @@ def _kernel():
     return _bound
 
 
-def family_round(fam, params, value, slope, breaks, unclear_too, edges_too, edge_points, fractions):
-    """(params, F, F') of the family ``fam`` (a candidates.Family) with the new points merged, and the
-    points it asks for next, as a list; None where the compiled path does not run (the numpy
-    steps then do)."""
+def family_round(fam, params, value, slope, breaks, unclear_too, edges_too, edge_points, fractions, near=None,
+                 grid=None, narrow=0.0):
+    """(params, F, F') of the family ``fam`` (a candidates.Family) with the new points merged, the
+    points it asks for next, as a list, and of them those the slope bound asks for; None where the
+    compiled path does not run (the numpy steps then do).  A warm search's ``near`` (the nearby
+    scan as candidates._near_curvature gives it, or None), ``grid`` (the cold grid whose spacing
+    an edge's interval is measured by) and ``narrow`` (the fraction of it that needs no more
+    points) as :func:`_family_round` takes them."""
     if not compiled.enabled():
         return None
+    near_q, near_dd = (_NONE, _NONE) if near is None else near
     if fam.params is None:
         old = _NONE, _NONE, _NONE
     else:
@@ -78,10 +91,13 @@ def family_round(fam, params, value, slope, breaks, unclear_too, edges_too, edge
     n = old[0].size + params.size
     out_p, out_F, out_S = np.empty(n), np.empty(n), np.empty(n)
     pts = np.empty(max(n - 1, 0) * (1 + edge_points))
-    k = _kernel()(*(np.ascontiguousarray(a, dtype=float) for a in old + (params, value, slope)),
-                  np.asarray(breaks, dtype=float).reshape(-1), bool(unclear_too), bool(edges_too), int(edge_points),
-                  fractions, _NONE, out_p, out_F, out_S, pts)
-    return out_p, out_F, out_S, pts[:k].tolist()
+    k, k_unclear = _kernel()(*(np.ascontiguousarray(a, dtype=float) for a in old + (params, value, slope)),
+                             np.asarray(breaks, dtype=float).reshape(-1), bool(unclear_too), bool(edges_too),
+                             int(edge_points), fractions, np.ascontiguousarray(near_q, dtype=float),
+                             np.ascontiguousarray(near_dd, dtype=float), _NONE if grid is None else grid, float(narrow),
+                             out_p, out_F, out_S, pts)
+    pts = pts[:k].tolist()
+    return out_p, out_F, out_S, pts, pts[:k_unclear]
 
 
 _NONE = np.zeros(0)
