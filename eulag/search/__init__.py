@@ -5,7 +5,9 @@
 - :mod:`~eulag.search.polish`: brackets polished into roots, and the close pairs near a fold
   that no sign change shows;
 - :mod:`~eulag.search.deflection`: bands that run along an interface (stretches), their junctions
-  and their second variation on the critical cone.
+  and their second variation on the critical cone;
+- :mod:`~eulag.search.slope_bound` and :mod:`~eulag.search.scan_round`: the scan's certificate on
+  every interval of a family, and a family's bookkeeping after each round, compiled.
 
 Imports: the shots and below.
 """
