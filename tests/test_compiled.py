@@ -84,11 +84,12 @@ def _numpy_trig_is_the_c_librarys():
 
 
 @pytest.mark.parametrize("cell", [LOADED_THREE, PLAIN_THREE, COUETTE], ids=["loaded-three", "plain-three", "couette"])
-def test_the_compiled_landings_are_what_the_search_read_of_the_batch(cell):
+def test_the_compiled_landings_are_what_the_search_read_of_the_batch(cell, numpy_paths):
     """compiled.scan_landings shoots a hydrostatic scan and reads it in the kernel: the foot's
     residual and slope and, at every interface, cos(phi) above it and its slope along the family
-    are what eulag.shots.batch.Batch gives of the same shots, bit for bit where numpy's sine and
-    cosine are the C library's (to the last bits elsewhere), NaN where Batch's are NaN."""
+    are what eulag.shots.batch.Batch gives of the same compiled shots, bit for bit where numpy's
+    sine and cosine are the C library's (to the last bits elsewhere), NaN where Batch's are NaN."""
+    numpy_paths(True)                     # the batch's compiled shots (under EULAG_COMPILED=0 too)
     y0, mus, flags = _scan_columns(cell)
     b = batch.descend_many(cell, y0, mus, 1e-6, start_on_interface=flags)
     crossed = list(range(len(cell.interfaces)))

@@ -291,6 +291,7 @@ def test_the_compiled_cupolas_on_series_are_pythons_to_the_bit(monkeypatch):
     every interface of layered and loaded cells, each (residual, slope) is the one-by-one Python
     path's, bit for bit, and so is every None; where the kernel leaves an apex to Python (brentq),
     Python's answer is taken."""
+    monkeypatch.setattr(compiled, "ENABLED", True)        # the kernel (under EULAG_COMPILED=0 too)
     answered = 0
     for cell in (PLAIN_THREE, LOADED_THREE, Cell(0.5, layers=((0.25, 0.5),)), Cell(0.6, surcharge=0.3),
                  Cell(1.2, layers=((0.01, 2.0),)), Cell(0.01, surcharge=0.5)):
@@ -951,6 +952,7 @@ def test_a_compiled_round_merges_and_asks_for_what_the_numpy_steps_do(monkeypatc
     each step on and off, a warm search's nearby curvature and cold grid too; and a whole cold
     search makes the same scan both ways."""
     from eulag.search import scan_round
+    monkeypatch.setattr(compiled, "ENABLED", True)        # the compiled round (under EULAG_COMPILED=0 too)
     rng = np.random.default_rng(11)
     asked = edges = narrowed = 0
     for trial in range(300):
@@ -1000,6 +1002,7 @@ def test_a_compiled_round_merges_and_asks_for_what_the_numpy_steps_do(monkeypatc
     cell = Cell(0.6, layers=((0.3, 1.7),))
     scans = {}
     for on in (True, False):
+        monkeypatch.setattr(compiled, "ENABLED", True)
         monkeypatch.setattr(scan_round, "family_round", scan_round.family_round if on else lambda *args: None)
         scan = candidates._Scan(cell)
         scans[on] = candidates._scanned(cell, scan, scan.kinds, None)

@@ -740,40 +740,21 @@ def _closed_starts(params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_
         on[i] = True
         mus[i] = mu_above[np.searchsorted(w_ifaces, states[i, 1])]
     # the apexes below every interface, read at the floor
-    n_rest = 0
-    for j in range(m):
-        if rest[j]:
-            n_rest += 1
-    r_params, r_lam, r_lam4 = np.empty(n_rest), np.empty(n_rest), np.empty(n_rest)
-    i = 0
-    for j in range(m):
-        if rest[j]:
-            r_params[i], r_lam[i], r_lam4[i] = params[j], lam[j], lam4[j]
-            i += 1
+    r_params, r_lam, r_lam4 = params[rest], lam[rest], lam4[rest]
+    n_rest = r_params.size
     read = np.empty(n_rest, dtype=np.bool_)
     yf = np.empty((7, n_rest))
     n_floor = _family_floor_compiled(r_params, r_lam, r_lam4, H, w_ifaces[w_ifaces.size - 1], reach, t_old, h, F,
                                      y_old, s, w_nodes, newton, yf, read)
-    q = 0
-    for j in range(n_rest):
-        if read[j]:
-            floor_params[q] = r_params[j]
-            q += 1
-    for d in range(7):
-        for i in range(n_floor):
-            floor_y[d, i] = yf[d, i]
+    floor_params[:n_floor] = r_params[read]
+    floor_y[:, :n_floor] = yf[:, :n_floor]
     # the cupolas all series to the floor
-    n2 = n_rest - n_floor
-    p2 = np.empty(n2)
-    i = 0
-    for j in range(n_rest):
-        if not read[j]:
-            p2[i] = r_params[j]
-            i += 1
+    p2 = r_params[~read]
+    n2 = p2.size
     rows2 = np.empty((n2, 2))
     decided2 = np.empty(n2, dtype=np.int64)
     _on_series_compiled(p2, heads, top, h0, x_max, handover_head, powers, rows2, decided2)
-    n_on, n_left, n3 = 0, 0, 0
+    n_on, n_left = 0, 0
     for j in range(n2):
         if decided2[j] == 0:
             series[n_on, 0], series[n_on, 1], series[n_on, 2] = p2[j], rows2[j, 0], rows2[j, 1]
@@ -781,15 +762,9 @@ def _closed_starts(params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_
         elif decided2[j] == 2:
             left[n_left, 0], left[n_left, 1] = p2[j], 3.0
             n_left += 1
-        else:
-            n3 += 1
     # the rest on the apex series, integrated from its handover
-    p3 = np.empty(n3)
-    i = 0
-    for j in range(n2):
-        if decided2[j] == 1:
-            p3[i] = p2[j]
-            i += 1
+    p3 = p2[decided2 == 1]
+    n3 = p3.size
     st3 = np.empty((n3, 7))
     decided3 = np.empty(n3, dtype=np.int64)
     _cupola_compiled(p3, heads, top, h0, x_max, st, powers, st3, decided3)
@@ -873,15 +848,20 @@ def _cupola_starts(params, heads, top, h0, x_max, st, powers, out, decided):
         decided[j] = 0
 
 
-def cupola_starts(params, heads, top, h0, x_max, st):
-    """:func:`_cupola_starts` for the apexes ``params``: (states (m, 7), decided (m,))."""
+def _per_apex(kernel, columns, params, heads, top, h0, x_max, extra):
+    """A kernel over apexes (``kernel()`` once loaded: :func:`_cupola_starts`, :func:`_cupolas_on_series`)
+    for ``params``: (rows (m, ``columns``), decided (m,))."""
     load()
     params = np.ascontiguousarray(params, dtype=float)
-    out = np.empty((params.size, 7))
+    out = np.empty((params.size, columns))
     decided = np.empty(params.size, dtype=np.int64)
-    _cupola_compiled(params, np.asarray(heads, dtype=float), float(top), float(h0), float(x_max),
-                     np.asarray(st, dtype=float), _POWERS, out, decided)
+    kernel()(params, np.asarray(heads, dtype=float), float(top), float(h0), float(x_max), extra, _POWERS, out, decided)
     return out, decided
+
+
+def cupola_starts(params, heads, top, h0, x_max, st):
+    """:func:`_cupola_starts` for the apexes ``params``: (states (m, 7), decided (m,))."""
+    return _per_apex(lambda: _cupola_compiled, 7, params, heads, top, h0, x_max, np.asarray(st, dtype=float))
 
 
 def _cupolas_on_series(params, heads, top, h0, x_max, handover_head, powers, out, decided):
@@ -914,13 +894,7 @@ def _cupolas_on_series(params, heads, top, h0, x_max, handover_head, powers, out
 
 def cupolas_on_series(params, heads, top, h0, x_max, handover_head):
     """:func:`_cupolas_on_series` for the apexes ``params``: (rows (m, 2), decided (m,))."""
-    load()
-    params = np.ascontiguousarray(params, dtype=float)
-    out = np.empty((params.size, 2))
-    decided = np.empty(params.size, dtype=np.int64)
-    _on_series_compiled(params, np.asarray(heads, dtype=float), float(top), float(h0), float(x_max),
-                        float(handover_head), _POWERS, out, decided)
-    return out, decided
+    return _per_apex(lambda: _on_series_compiled, 2, params, heads, top, h0, x_max, float(handover_head))
 
 
 #: The exponents the compiled series take as arguments (so that the C library's pow runs, as for
@@ -937,10 +911,10 @@ _profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = Non
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
-#: measured by `eulag warm` with an empty cache in fresh installs (24.6 and 24.2 s with stop 44's
-#: three new kernels; 17.8, 23.9 and 26.8 s before them, a busy machine); said on stderr before a
-#: compilation starts.
-COMPILE_SECONDS = 25
+#: measured by `eulag warm` with an empty cache in fresh installs (36.9, 34.8 and 31.9 s with stop
+#: 45's kernels that call the others, which compile them into themselves; 24.6 and 24.2 s at stop
+#: 44); said on stderr before a compilation starts.
+COMPILE_SECONDS = 35
 
 
 def cache_folder():
