@@ -301,13 +301,23 @@ def test_a_cache_that_lacks_a_kernel_is_completed_by_the_process_that_announces_
     import glob
     import shutil
     from eulag.shots import compiled
-    compiled.compile_every_kernel()                     # every kernel in the package's cache folder
+    import hashlib
+    compiled.compile_every_kernel()                     # every kernel in the package's cache folders
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), EULAG_COMPILED="1")
-    own = os.path.join(str(tmp_path / "cache"), os.path.basename(compiled._cache_folders()[-1]))
-    os.makedirs(own)
-    for path in glob.glob(os.path.join(compiled.cache_folder(), "compiled.*")):
-        if "_graph_integrate" not in os.path.basename(path):
-            shutil.copy(path, own)
+    # each stage folder's kernels where numba looks for them under NUMBA_CACHE_DIR (the folder's name
+    # and the sha1 of its path): the shots' (the graph kernel left out), and the search's, the
+    # equations' and the model's, which are not what this test is about (compiling them costs seconds)
+    package = os.path.dirname(os.path.dirname(os.path.abspath(compiled.__file__)))
+    for stage in ("shots", "search", "equations", "model"):
+        folder = os.path.join(package, stage)
+        theirs = os.path.join(str(tmp_path / "cache"), stage + "_" + hashlib.sha1(folder.encode()).hexdigest())
+        os.makedirs(theirs)
+        source = compiled.cache_folder() if stage == "shots" else os.path.join(folder, "__pycache__")
+        # (with the kernels' stamp of their callees, compiled.callees.sha256: without it they are stale)
+        for path in glob.glob(os.path.join(source, "*.nb[ic]")) + glob.glob(os.path.join(source, "*.sha256")):
+            if "_graph_integrate" not in os.path.basename(path):
+                shutil.copy(path, theirs)
+    assert os.path.basename(compiled._cache_folders()[-1]) in os.listdir(str(tmp_path / "cache"))
     first, second = _solve_twice(env)
     assert "compiling the numba kernels" in first.stderr and first.stdout.split() == ["open", "True"]
     assert "compiling" not in second.stderr and second.stdout.split() == ["open", "True"]

@@ -906,7 +906,7 @@ _janssen_terms = heads.janssen_terms
 _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _on_series_compiled = None
-_closed_compiled = _landings_compiled = _open_compiled = None
+_closed_compiled = _readings_compiled = _open_compiled = None
 _profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
@@ -1026,7 +1026,7 @@ def _cached():
     so a compilation there is announced)."""
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
-               ("_descend", "_scan_landings", "_graph_integrate", "_family_at_heads", "_cupola_starts",
+               ("_descend", "_scan_readings", "_graph_integrate", "_family_at_heads", "_cupola_starts",
                 "_cupolas_on_series", "_open_starts", "_closed_starts", "_profile_radii", "_family_starts",
                 "_family_floor_ends"))
 
@@ -1051,7 +1051,7 @@ def load():
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     global _open_series, _profile_radii_compiled, _family_starts_compiled
-    global _family_floor_compiled, _horner_column, _on_series_compiled, _closed_compiled, _landings_compiled
+    global _family_floor_compiled, _horner_column, _on_series_compiled, _closed_compiled, _readings_compiled
     global _open_compiled
     if _descend_compiled is not None:
         return 0.0
@@ -1071,7 +1071,7 @@ def load():
     _record = jit(_record)
     _depth_into, _cupola_into, _graph_rhs = jit(_depth_into), jit(_cupola_into), jit(_graph_rhs)
     _descend_compiled, _graph_compiled = jit(_descend), jit(_graph_integrate)
-    _landings_compiled = jit(_scan_landings)
+    _readings_compiled = jit(_scan_readings)
     _family_compiled = jit(_family_at_heads)
     _closed_powers = jit(_closed_powers)
     _series_reaching_powered = jit(_series_reaching_powered)
@@ -1147,18 +1147,15 @@ def descend(y0, mu_start, rtol, to_radius, start_on, w_iface, mu_b_iface, mu_a_i
                              np.array(pk, dtype=float))
 
 
-def _scan_landings(y0, mu_start, rtol, start_on, w_iface, mu_b_iface, mu_a_iface, bottom, surface_w, inner,
-                   max_steps, A, B, E, trace, pk, crossed, res, slope, cos_above, cos_slope):
-    """A hydrostatic scan's shots (:func:`_descend`) and what the search reads of them, in numpy's
-    operations on the batch (eulag.shots.batch.Batch: the same bits where numpy's sin and cos are
-    the C library's): ``res`` r - R_s at the floor and ``slope`` its derivative along the family
-    (NaN where a shot did not land), and for each interface index in ``crossed`` the rows of
-    ``cos_above`` (cos(phi) just above it) and ``cos_slope`` (its derivative along the family; NaN
-    where a shot did not reach it).  Returns the evaluations of all the shots."""
-    ended, y, _, above, _, _, nfev, _, _ = _descend_compiled(
-        y0, mu_start, rtol, False, start_on, w_iface, mu_b_iface, mu_a_iface, bottom, surface_w, inner, max_steps,
-        False, -1, A, B, E, trace, pk)
-    m = y0.shape[1]
+def _scan_readings(ended, y, above, crossed, res, slope, cos_above, cos_slope):
+    """What the search reads of a hydrostatic scan's shots (:func:`_descend`'s ``ended``, ``y`` and
+    ``above``), in numpy's operations on the batch (eulag.shots.batch.Batch: the same bits where
+    numpy's sine and cosine are the C library's): ``res`` r - R_s at the floor and ``slope`` its
+    derivative along the family (NaN where a shot did not land), and for each interface index in
+    ``crossed`` the rows of ``cos_above`` (cos(phi) just above it) and ``cos_slope`` (its
+    derivative along the family; NaN where a shot did not reach it).  (A kernel of its own: one
+    that called :func:`_descend` would compile it into itself again, some seconds more.)"""
+    m = y.shape[1]
     f = np.empty(7)
     yk = np.empty(7)
     for j in range(m):
@@ -1177,26 +1174,24 @@ def _scan_landings(y0, mu_start, rtol, start_on, w_iface, mu_b_iface, mu_a_iface
             _hydrostatic_into(yk, f)
             cos_above[q, j] = math.cos(yk[2])
             cos_slope[q, j] = -sp * (yk[6] + f[2] * ds)
-    total = 0
-    for j in range(m):
-        total += nfev[j]
-    return total
 
 
 def scan_landings(y0, mu_start, rtol, start_on, w_iface, mu_b_iface, mu_a_iface, bottom, surface_w, inner, max_steps,
                   crossed):
-    """:func:`_scan_landings` of the columns of ``y0`` (7, m): (res, slope, cos_above (k, m),
-    cos_slope (k, m), nfev) for the interfaces ``crossed`` (k,)."""
+    """A hydrostatic scan's shots from the columns of ``y0`` (7, m) (:func:`_descend`) and what the
+    search reads of them (:func:`_scan_readings`): (res, slope, cos_above (k, m), cos_slope (k, m),
+    nfev) for the interfaces ``crossed`` (k,)."""
     load()
     m = y0.shape[1]
     crossed = np.asarray(crossed, dtype=np.int64)
+    ended, y, _, above, _, _, nfev, _, _ = _descend_compiled(
+        np.ascontiguousarray(y0, dtype=float), np.ascontiguousarray(mu_start, dtype=float), float(rtol), False,
+        np.ascontiguousarray(start_on, dtype=np.bool_), w_iface, mu_b_iface, mu_a_iface, float(bottom),
+        float(surface_w), float(inner), int(max_steps), False, -1, DP_A, DP_B, DP_E, _NO_TRACE, _HYDROSTATIC_PK)
     res, slope = np.empty(m), np.empty(m)
     cos_above, cos_slope = np.empty((crossed.size, m)), np.empty((crossed.size, m))
-    nfev = _landings_compiled(np.ascontiguousarray(y0, dtype=float), np.ascontiguousarray(mu_start, dtype=float),
-                              float(rtol), np.ascontiguousarray(start_on, dtype=np.bool_), w_iface, mu_b_iface,
-                              mu_a_iface, float(bottom), float(surface_w), float(inner), int(max_steps), DP_A, DP_B,
-                              DP_E, _NO_TRACE, _HYDROSTATIC_PK, crossed, res, slope, cos_above, cos_slope)
-    return res, slope, cos_above, cos_slope, int(nfev)
+    _readings_compiled(ended, y, above, crossed, res, slope, cos_above, cos_slope)
+    return res, slope, cos_above, cos_slope, int(nfev.sum())
 
 
 _HYDROSTATIC_PK = np.zeros(2)

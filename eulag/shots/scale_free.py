@@ -224,13 +224,6 @@ class ScaleFreeShot:
         return int(np.count_nonzero(self.folds < s))
 
 
-def scale_free_shot(kind, rtol=DEFAULT_RTOL):
-    """The cached scale-free regular band of ``kind`` ('open' or 'closed'): one shot a tolerance,
-    whether the tolerance is given or left to its default (``cache_info``, ``cache_clear``: the
-    cache's)."""
-    return _scale_free_shot(kind, float(rtol))
-
-
 @functools.lru_cache(maxsize=8)
 def _scale_free_shot(kind, rtol):
     t0 = time.perf_counter()
@@ -239,7 +232,24 @@ def _scale_free_shot(kind, rtol):
     return shot
 
 
-scale_free_shot.cache_info, scale_free_shot.cache_clear = _scale_free_shot.cache_info, _scale_free_shot.cache_clear
+class _ScaleFreeShots:
+    """``scale_free_shot(kind, rtol=DEFAULT_RTOL)``: the cached scale-free regular band of ``kind``
+    ('open' or 'closed'), one shot a tolerance whether the tolerance is given or left to its default
+    (an lru_cache keys the two apart); ``cache_info()`` and ``cache_clear()`` are the cache's."""
+
+    def __call__(self, kind, rtol=DEFAULT_RTOL):
+        return _scale_free_shot(kind, float(rtol))
+
+    @staticmethod
+    def cache_info():
+        return _scale_free_shot.cache_info()
+
+    @staticmethod
+    def cache_clear():
+        _scale_free_shot.cache_clear()
+
+
+scale_free_shot = _ScaleFreeShots()
 
 
 def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):

@@ -70,7 +70,7 @@ def two_parameter_rows(rng):
 
 
 #: eulag.shots.compiled's kernels, each timed for the floor (a test keeps the list whole).
-FLOOR_KERNELS = ("_descend_compiled", "_landings_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
+FLOOR_KERNELS = ("_descend_compiled", "_readings_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
                  "_on_series_compiled", "_open_compiled", "_closed_compiled", "_family_starts_compiled",
                  "_family_floor_compiled", "_profile_radii_compiled")
 
