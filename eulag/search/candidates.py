@@ -197,15 +197,15 @@ class _Scan:
                               refraction.surface_head(cell), refraction.wall_radius(cell))
 
     def free_end_starts(self, kind, params):
-        """Start states for the batch: (params (m,), states (m, 7), each on an interface? (m,), and
-        the shots that need no integration, answered directly: all on the series, or astray from the
-        start).
+        """Start states for the batch: (params (m,), states (m, 7), each on an interface? (m,), the
+        shots that need no integration, answered directly: all on the series, or astray from the
+        start; the friction each shot starts in (m,)).
 
         Without a load the free-end piece is a piece of the plain cell's cached scale-free family
         (the head alone enters the equation), so it is read off that shot down to the first
         interface below the free end, and only the pieces below are integrated."""
         cell = self.cell
-        read, direct, rest_p, rest_y = (np.zeros(0), np.zeros((0, 7))), [], [], []
+        read, direct = (np.zeros(0), np.zeros((0, 7))), []
         if kind != "wall" and cell.surcharge == 0.0 and self.corners and cell.is_hydrostatic and compiled.enabled():
             return self._closed_starts(params) if kind == "closed" else self._open_starts(params)
         if cell.surcharge == 0.0 and self.corners and kind != "wall" and cell.is_hydrostatic:
@@ -219,22 +219,9 @@ class _Scan:
             answered = cupolas_on_series(cell, rest)
             direct += [_SeriesEnd(p, "foot", *on_series) for p, on_series in answered if on_series is not None]
             rest = [p for p, on_series in answered if on_series is None]
-        for p, y0 in start_states(cell, kind, rest):
-            if y0 is None:
-                shot = FreeEndShot(cell, kind, p, SCAN_RTOL, dense=False, integrate=False)
-                y0 = shot.y0
-                if y0 is None:
-                    direct.append(shot)
-                    continue
-            rest_p.append(p)
-            rest_y.append(y0)
-        params_out, states = read
-        if rest_p:
-            params_out = np.concatenate([params_out, np.array(rest_p, dtype=float)])
-            states = np.concatenate([states, np.array(rest_y, dtype=float).reshape(-1, 7)])
-        on = np.zeros(params_out.size, dtype=bool)
-        on[:read[0].size] = True
-        return params_out, states, on, direct, None
+        p, states = read                               # on an interface: the shot starts in the layer above it
+        mus = self._mu_above[np.searchsorted(self._w_ifaces, states[:, 1])]
+        return self._left_starts(kind, rest, p, states, np.ones(p.size, dtype=bool), direct, mus)
 
     def _closed_starts(self, params):
         """free_end_starts of an unloaded layered cell's cupolas, its stages in one compiled call
@@ -273,9 +260,9 @@ class _Scan:
         return self._left_starts("open", rest, p, states, on, [], mus)
 
     def _left_starts(self, kind, params, p, states, on, direct, mus):
-        """The rows (p, states, on, direct, mus) of a compiled start with the free ends it left to
-        Python (``params``) started as free_end_starts starts them: off the series, or by
-        FreeEndShot's own cases (answered where it decides without a shot)."""
+        """The rows (p, states, on, direct, mus) of the starts made so far with the free ends ``params``
+        started too: off the series, or by FreeEndShot's own cases (answered where it decides without
+        a shot)."""
         cell = self.cell
         rest_p, rest_y = [], []
         for q, y0 in start_states(cell, kind, params):
@@ -299,19 +286,12 @@ class _Scan:
     def run(self, requests):
         """Shoot the requested scan points: {family name or (name, k): params}; returns the new
         {family key: (params, value, slope)}, arrays, for every family, upper pieces included."""
-        cell, top = self.cell, self.cell.H + self.cell.surcharge
-        w_ifaces, mu_above = self._w_ifaces, self._mu_above
+        cell = self.cell
         blocks, out = [], {}                           # (key, params, states (k, 7), mus, on an interface?)
         for key, params in requests.items():
             name, k = key if isinstance(key, tuple) else (key, -1)
             if name in self.kinds:
                 p, states, on, direct, mus = self.free_end_starts(name, params)
-                if mus is None:
-                    # on an interface the shot starts in the layer above it
-                    heights = top - states[~on, 1]
-                    mus = self._layer_mus[np.searchsorted(self._layer_heights, heights, side="right")]
-                    if on.any():
-                        mus = np.concatenate([mu_above[np.searchsorted(w_ifaces, states[on, 1])], mus])
                 blocks.append((key, p, states, mus, on))
                 if direct:                             # answered without a shot of the batch
                     self.shots += len(direct)
@@ -646,7 +626,8 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
             if round_ < last:
                 got = scan_round.family_round(fam, params, value, slope, breaks if fam.kinked else (),
                                               round_ < certify_rounds, round_ < EDGE_ROUNDS, EDGE_POINTS,
-                                              _FRACTIONS_FLAT, floor(key, _merged_ends(fam.params, params)),
+                                              _FRACTIONS_FLAT,
+                                              None if near is None else floor(key, _merged_ends(fam.params, params)),
                                               None if spacing is None else spacing[_source(key)].grid, _NARROW_EDGE)
             if got is None:
                 fam.add(params, value, slope)
@@ -767,8 +748,6 @@ class _Spacing:
         return float(self._gaps[min(max(int(np.searchsorted(self.grid, x)) - 1, 0), self._gaps.size - 1)])
 
 
-_spacing = _Spacing
-
 
 def _source(key):
     """The requested family whose shots give the family ``key`` (an upper piece's are free-end
@@ -804,7 +783,7 @@ def _scanned(cell, scan, kinds, warm):
         if set(warm.families) != set(families):
             return None
         cold, _ = _cold_grid(cell, scan, kinds)
-        spacing = {key: _spacing(grid) for key, grid in cold.items()}
+        spacing = {key: _Spacing(grid) for key, grid in cold.items()}
         for key, fam in warm.families.items():
             source = _source(key)
             if source not in requests:

@@ -49,7 +49,7 @@ def _family_round(p_old, F_old, S_old, p_new, F_new, S_new, breaks, unclear_too,
         for i in range(n - 1):
             if np.isfinite(out_F[i]) != np.isfinite(out_F[i + 1]):
                 a, b = out_p[i], out_p[i + 1]
-                if grid.size > 1:                     # candidates._spacing(grid)(a)
+                if grid.size > 1:                     # candidates._Spacing(grid)(a)
                     g = min(max(np.searchsorted(grid, a) - 1, 0), grid.size - 2)
                     if b - a <= (grid[g + 1] - grid[g]) * narrow:
                         continue

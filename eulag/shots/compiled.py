@@ -726,17 +726,11 @@ def _closed_starts(params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_
     rows of ``series``: (param, residual, slope) of those all series; ``left``: the params left to
     Python with their codes: 1 FreeEndShot's own cases, 2 a start whose series' end needs brentq, 3 a
     cupola all series whose end needs brentq.  Returns (rows, floor columns, series rows, left)."""
-    m = params.size
-    rest = np.empty(m, dtype=np.bool_)
-    fs_states = np.empty((m, 7))
-    fs_params = np.empty(m)
-    n_read, n_series_open = _family_starts_compiled(False, params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes,
-                                                    newton, fs_params, fs_states, rest)
-    n = n_read + n_series_open
+    rest = np.empty(params.size, dtype=np.bool_)
+    n_read, n_series_open = _family_starts_compiled(False, params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s,
+                                                    w_nodes, newton, out_params, states, rest)
+    n = n_read + n_series_open                          # (its rows first, then the series starts below)
     for i in range(n):
-        out_params[i] = fs_params[i]
-        for d in range(7):
-            states[i, d] = fs_states[i, d]
         on[i] = True
         mus[i] = mu_above[np.searchsorted(w_ifaces, states[i, 1])]
     # the apexes below every interface, read at the floor
