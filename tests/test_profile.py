@@ -176,14 +176,18 @@ def test_the_scale_free_table_is_the_shots_dense_output(kind):
 
 @pytest.mark.parametrize("scene", SCENES)
 def test_the_samples_are_the_dense_profile(scene):
-    """band.h and band.r (read from the band's pieces, the compiled steps of its layers as one table)
-    lie on the dense profile that band.radius reads, on every scene."""
+    """band.h and band.r lie on the dense profile that band.radius reads, on every scene: read off it
+    (the same bits) where the band's pieces come as polynomials, which they do for the solve's band
+    of each scene here; else from the pieces, to the profile's tolerance."""
     H, kwargs, kind = SCENES[scene]
     for band in eulag.extremals(H, **kwargs) + [eulag.solve(H, **kwargs)]:
         h, r = band.h, band.r
         assert h.size == eulag.model.cell.PROFILE_POINTS
         t = np.linspace(0.0, 1.0, h.size)
+        read = "dense" in band._samples                 # the samples were read off the profile
         rr, hh = band._dense().point(t[1:-1])
+        if read:
+            assert np.array_equal(r[1:-1], rr) and np.array_equal(h[1:-1], hh), scene
         np.testing.assert_allclose(r[1:-1], rr, rtol=0, atol=1e-12)
         np.testing.assert_allclose(h[1:-1], hh, rtol=0, atol=1e-12)
         if band.kind in ("open", "closed") and not band.segments:
@@ -305,8 +309,8 @@ SAME_BITS_CELLS = [(0.5, {}), (1.2, {}), (0.5, dict(layers=((0.25, 0.5),))), (0.
 @pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled Newton needs numba")
 def test_a_profiles_radii_are_the_same_bits_compiled_and_with_numpy(monkeypatch):
     """radius() reads with the compiled Newton once a process has loaded numba's kernels, and with
-    numpy's before: every band's radii must be the same either way, so that a band does not read
-    differently for what else its process did.  Every extremal of each cell, at heights spread over
+    numpy's before, and point() likewise: every band's radii and points must be the same either way,
+    so that a band does not read differently for what else its process did.  Every extremal of each cell, at heights spread over
     the band and crowded at its top end (where the safeguarded branch runs)."""
     compiled.load()
     assert profile.compiled_radii is not None
@@ -322,6 +326,13 @@ def test_a_profiles_radii_are_the_same_bits_compiled_and_with_numpy(monkeypatch)
             slow = band._dense().radius(h)
             monkeypatch.undo()
             assert np.array_equal(fast, slow), (H, kwargs, band.kind)
+            # and its points (the samples, point()), at parameters in order and not
+            t = np.concatenate([np.linspace(0.0, 1.0, 241), np.random.default_rng(7).uniform(0.0, 1.0, 50), [1.0]])
+            fast = band._dense().point(t)
+            monkeypatch.setattr(profile, "compiled_points", None)
+            slow = band._dense().point(t)
+            monkeypatch.undo()
+            assert all(np.array_equal(a, b) for a, b in zip(fast, slow)), (H, kwargs, band.kind)
             # one height alone (the plain branch) and the apex alone (the safeguarded one)
             for alone in (h[100:101], h[-1:]):
                 monkeypatch.setattr(profile, "compiled_radii", None)
@@ -338,3 +349,32 @@ def test_a_profiles_radii_are_the_same_bits_compiled_and_with_numpy(monkeypatch)
     monkeypatch.setattr(profile, "compiled_radii", None)
     assert np.array_equal(fast, level.radius(h))
     assert np.max(np.abs(fast - (1.5 + np.cbrt(h - 0.125)))) < 1e-5     # (the cube root magnifies h's rounding)
+
+
+def test_recentring_a_polynomial_is_the_exact_expansion():
+    """profile.recentred (a Taylor shift in floats, then powers of the scale: how a step cut at a
+    band's foot or the series cut at its hand-over is read) against the expansion of p(a + b v) in
+    exact rationals, on random polynomials of the degrees the pieces have and cuts across [0, 1]."""
+    from fractions import Fraction
+    from math import comb
+    rng = np.random.default_rng(11)
+    for width in (5, 6, 8):
+        for a, b in [(0.0, 1.0), (0.37, 0.63), (0.999, 0.001), (0.25, -0.25), (0.8, -0.8), (1e-9, 1 - 1e-9)]:
+            c = rng.normal(size=(2, width))
+            got = np.array(profile.recentred(c, a, b))
+            for row, out in zip(c, got):
+                exact = [sum(Fraction(row[k]) * comb(k, j) * Fraction(a) ** (k - j) * Fraction(b) ** j
+                             for k in range(j, width)) for j in range(width)]
+                size = sum(abs(float(x)) for x in row) + 1.0
+                assert max(abs(float(e) - g) for e, g in zip(exact, out)) <= 4e-16 * width * size, (width, a, b)
+
+
+def test_a_curves_shares_of_t_are_its_edges():
+    """PiecewiseCurve.parts sums the pieces' lengths in Python floats for a few pieces: the same
+    shares, bit for bit, as the edges numpy sums (what the curve itself is evaluated on)."""
+    from eulag.shots.common import PiecewiseCurve
+    rng = np.random.default_rng(5)
+    for count in range(1, 11):
+        curve = PiecewiseCurve([(float(x), None) for x in rng.uniform(0.01, 3.0, count)])
+        got = [(a, b) for a, b, _ in curve.parts()]
+        assert got == [(float(curve.edges[i]), float(curve.edges[i + 1])) for i in range(count)], count

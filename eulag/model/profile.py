@@ -7,7 +7,10 @@ samples of its piece (local Lagrange interpolation, error O(dtau**6)); a piece's
 until halving it would change the interpolant by less than :data:`TOLERANCE` (the even samples'
 quintic is compared with the odd samples, whose error is 64 times this grid's).  Then
 
-- ``point(t)`` is one ``searchsorted`` over the intervals and one Horner evaluation;
+- ``point(t)`` is one ``searchsorted`` over the intervals and one Horner evaluation of r and h
+  together (the coefficients are kept as rows (2, degree + 1, intervals): r's and h's, one power
+  a row); a band's samples are a ``point`` where its pieces come as polynomials
+  (:func:`read_profile`);
 - ``radius(h)`` (a band that is a graph r(h)) is a ``searchsorted`` over the intervals' heights,
   which increase along such a band, and Newton on each interval's quintic h(v), safeguarded by its
   bracket: no root finder calls the integrator, and every height is answered at once.
@@ -28,6 +31,7 @@ every error in h shows in r magnified.
 """
 from __future__ import annotations
 
+import bisect
 import fractions
 import functools
 import math
@@ -61,11 +65,17 @@ def _monomial_maps():
 
 
 _MAPS = _monomial_maps()
+#: One interval's start (a stretch's), read-only.
+_START = np.zeros(1)
+_START.flags.writeable = False
 
 #: radius()'s Newton compiled (:func:`eulag.shots.compiled.profile_radii`, the same operations and
 #: bits): bound when a process loads numba's kernels, which reading never does on its own (a
 #: process that needed no kernel reads with numpy).
 compiled_radii = None
+#: point()'s evaluation compiled (:func:`eulag.shots.compiled.profile_points`, the same bits), bound
+#: with compiled_radii.
+compiled_points = None
 
 
 def _coefficients(samples):
@@ -80,19 +90,23 @@ def _coefficients(samples):
     return out
 
 
-def _line(ends):
-    """The coefficients of the straight interval between two samples."""
-    c = np.zeros((1, _NODES))
-    c[0, 0], c[0, 1] = ends[0], ends[1] - ends[0]
-    return c
-
-
 def _horner(c, v):
     """The polynomials of monomial coefficients c (rows, degree + 1) at v, row by row."""
     n = c.shape[1] - 1
     out = c[:, n] * v + c[:, n - 1]
     for p in range(n - 2, -1, -1):
         out = out * v + c[:, p]
+    return out
+
+
+def _horner_pairs(c, v):
+    """:func:`_horner_rows` of r's and h's coefficients at once, c (2, degree + 1, points): the same
+    operations on each."""
+    out = c[:, -1] * v
+    out += c[:, -2]
+    for p in range(c.shape[1] - 3, -1, -1):
+        out *= v
+        out += c[:, p]
     return out
 
 
@@ -133,19 +147,19 @@ def _refined(f, scale, a=0.0, b=1.0, depth=0, intervals=INTERVALS):
 def sampled_intervals(f, scale, intervals=INTERVALS):
     """A piece f(tau) -> (r, h) as quintics on intervals of its own tau in [0, 1], refined to
     :data:`TOLERANCE` times ``scale``: (each interval's start, its length, the monomial coefficients
-    of r and of h (intervals, 6), the sampled heights at each interval's ends, the interpolation's
-    estimated error).  What :class:`Profile` makes of a piece given only as a function, and what a
-    piece shared by many bands keeps, made once (on a finer grid of ``intervals``)."""
-    left, dt, cr, ch, h_lo, h_hi, error = [], [], [], [], [], [], 0.0
+    (2, 6, intervals): r's and h's, one power a row, the sampled heights at each interval's ends, the
+    interpolation's estimated error).  What :class:`Profile` makes of a piece given only as a
+    function, and what a piece shared by many bands keeps, made once (on a finer grid of ``intervals``)."""
+    left, dt, rows, h_lo, h_hi, error = [], [], [], [], [], 0.0
     for tau_a, tau_b, r_s, h_s, err in _refined(f, scale, intervals=intervals):
         m = r_s.size - 1
-        cr.append(_coefficients(r_s) if m >= _NODES else _line(r_s))
-        ch.append(_coefficients(h_s) if m >= _NODES else _line(h_s))
+        rows.append(np.stack([_coefficients(r_s).T, _coefficients(h_s).T]))     # (m >= INTERVALS)
         error = max(error, err)
         left.append(tau_a + (tau_b - tau_a) * np.arange(m) / m)
         dt.append(np.full(m, (tau_b - tau_a) / m))
         h_lo.append(h_s[:-1]); h_hi.append(h_s[1:])
-    return tuple(np.concatenate(x) for x in (left, dt, cr, ch, h_lo, h_hi)) + (error,)
+    return (np.concatenate(left), np.concatenate(dt), np.concatenate(rows, axis=2), np.concatenate(h_lo),
+            np.concatenate(h_hi), error)
 
 
 @functools.lru_cache(maxsize=None)
@@ -162,90 +176,162 @@ def reversal(width):
     return out
 
 
+def recentred(c, a, b):
+    """Monomial coefficients of p(a + b v) from those of p(u), ``c`` (rows, n), each row a
+    polynomial lowest first: a Taylor shift by a (Horner's, n**2/2 multiply-adds), then v's powers
+    of b.  In Python floats: a band's profile recentres a step or two, and a few dozen scalar
+    operations cost less than the array operations of a matrix product on a few numbers."""
+    out = []
+    for row in c.tolist():
+        n = len(row)
+        for i in range(n - 1):
+            for j in range(n - 2, i - 1, -1):
+                row[j] += a * row[j + 1]
+        power = 1.0
+        for j in range(1, n):
+            power *= b
+            row[j] *= power
+        out.append(row)
+    return out
+
+
 def shifted(c, a):
     """Monomial coefficients (rows, n) of p(a + (1 - a) v) from those of p(u): a polynomial on [a, 1]
     of its interval read on the whole of a new one."""
-    n = c.shape[1]
-    k, j = np.arange(n)[:, None], np.arange(n)[None, :]
-    return c @ (_binomials(n) * a ** np.maximum(k - j, 0) * (1.0 - a) ** j)
+    return recentred(c, a, 1.0 - a)
 
 
-def tail(left, step, c_r, c_h, a):
-    """Intervals (start, length, coefficients of r, of h) in tau in [0, 1] of a piece's part from
-    its tau = a to 1, read on [0, 1]: the interval met at a cut there."""
-    i = max(int(np.searchsorted(left, a, side="right")) - 1, 0)
+def tail(left, step, rows, a):
+    """Intervals (start, length, coefficients (2, degree + 1, intervals)) in tau in [0, 1] of a
+    piece's part from its tau = a to 1, read on [0, 1]: the interval met at a cut there."""
+    i = max(bisect.bisect_right(left, a) - 1, 0)
     v0 = (a - left[i]) / step[i]
-    c_r, c_h = c_r[i:].copy(), c_h[i:].copy()
+    rows = rows[:, :, i:].copy()
     if v0 > 0.0:
-        c_r[0], c_h[0] = shifted(np.stack([c_r[0], c_h[0]]), v0)
-    right = left[i:] + step[i:]
-    start = np.concatenate([[a], left[i + 1:]])
+        rows[:, :, 0] = shifted(rows[:, :, 0], v0)
     scale = 1.0 / (1.0 - a)
-    start = (start - a) * scale
+    start = left[i:] - a
+    start *= scale
     start[0] = 0.0
-    return start, (right - np.concatenate([[a], left[i + 1:]])) * scale, c_r, c_h
+    length = left[i:] + step[i:]                   # each interval's end, less its start (the cut's: a)
+    length[1:] -= left[i + 1:]
+    length[0] -= a
+    length *= scale
+    return start, length, rows
+
+
+class _NeedsSampling(Exception):
+    """A piece is given only as a function: its profile must sample it (:func:`read_profile`)."""
 
 
 class Profile:
     """The dense profile of a band from its pieces [(t_start, t_end, f)], f(tau) -> (r, h) vectorised
-    (lengths at R_s = 1; t in [0, 1] from the bottom to the top end)."""
+    (lengths at R_s = 1; t in [0, 1] from the bottom to the top end).
 
-    def __init__(self, parts, scale=1.0):
-        t_left, dt, cr, ch, h_lo, h_hi = [], [], [], [], [], []
+    Its intervals' starts and lengths in t and their coefficients (2, degree + 1, intervals), r's
+    and h's, one power a row, are all a reading needs; what only :meth:`radius` needs (the
+    intervals' heights, whether the band is a graph r(h)) is made when first asked for."""
+
+    def __init__(self, parts, scale=1.0, sample=True):
+        blocks, ends, flat = [], [], []
         self.error = 0.0
-        flat = []
         for t_a, t_b, f in parts:
             if not t_b > t_a:
                 continue
             intervals = getattr(f, "intervals", None)
+            sampled = None                          # the heights sampled at the intervals' ends
             if intervals is not None:
                 # a piece given as polynomials on its intervals (a shot's steps, or a piece that many
                 # bands share, made once): read as it is (a stretch is never given so)
-                left, step, c_r, c_h = intervals
-                h_lo.append(c_h[:, 0]); h_hi.append(np.sum(c_h, axis=1))
+                left, step, rows = intervals
             else:
-                r, h = (np.asarray(a, dtype=float) for a in f(np.array([0.0, 1.0])))
+                r, h = (np.asarray(x, dtype=float) for x in f(np.array([0.0, 1.0])))
                 if abs(h[1] - h[0]) <= 1e-15 * scale and _is_straight(f, r, h):
                     # a stretch along an interface: exactly one straight interval
                     flat.append((float(h[0]), float(r[0])))
-                    cr.append(_line(r)); ch.append(_line(h))
-                    t_left.append(np.array([t_a])); dt.append(np.array([t_b - t_a]))
-                    h_lo.append(h[:1]); h_hi.append(h[1:])
-                    continue
-                left, step, c_r, c_h, lo, hi, err = sampled_intervals(f, scale)
-                self.error = max(self.error, err)
-                h_lo.append(lo); h_hi.append(hi)
-            cr.append(c_r); ch.append(c_h)
-            t_left.append(t_a + (t_b - t_a) * left); dt.append((t_b - t_a) * step)
-        self._t = np.concatenate(t_left)
-        self._dt = np.concatenate(dt)
-        width = max(c.shape[1] for c in cr)               # the highest degree of any piece
-        # the coefficients as rows (degree + 1, intervals), one a power (zeros above a piece's
-        # degree), and h's derivative in v
-        self._cr_rows, self._ch_rows = np.zeros((width, self._t.size)), np.zeros((width, self._t.size))
-        start = 0
-        for c_r, c_h in zip(cr, ch):
-            end = start + c_r.shape[0]
-            self._cr_rows[:c_r.shape[1], start:end] = c_r.T
-            self._ch_rows[:c_h.shape[1], start:end] = c_h.T
-            start = end
-        self._ch_slope_rows = self._ch_rows[1:] * np.arange(1, width)[:, None]
-        self._h_lo, self._h_hi = np.concatenate(h_lo), np.concatenate(h_hi)
+                    left, step, rows = _START, _START + 1.0, np.array([[[r[0]], [r[1] - r[0]]],
+                                                                       [[h[0]], [h[1] - h[0]]]])
+                    sampled = (h[:1], h[1:])
+                elif not sample:
+                    raise _NeedsSampling
+                else:
+                    left, step, rows, lo, hi, err = sampled_intervals(f, scale)
+                    self.error = max(self.error, err)
+                    sampled = (lo, hi)
+            blocks.append((t_a, t_b, left, step, rows))
+            ends.append((rows.shape[2], sampled))
+        if len(blocks) == 1 and blocks[0][:2] == (0.0, 1.0):   # (contiguous, as the compiled reading takes them)
+            _, _, left, step, rows = blocks[0]
+            self._t, self._dt, self._rows = (np.ascontiguousarray(x) for x in (left, step, rows))
+        else:
+            # each piece's intervals mapped into its share of t, written where they go
+            size = sum(b[4].shape[2] for b in blocks)
+            width = max(b[4].shape[1] for b in blocks)           # the highest degree of any piece
+            self._t, self._dt = np.empty(size), np.empty(size)
+            # zeros above a piece's degree (Horner passes them exactly)
+            same = all(b[4].shape[1] == width for b in blocks)
+            self._rows = np.empty((2, width, size)) if same else np.zeros((2, width, size))
+            start = 0
+            for t_a, t_b, left, step, rows in blocks:
+                end = start + rows.shape[2]
+                span = t_b - t_a
+                np.multiply(left, span, out=self._t[start:end])
+                self._t[start:end] += t_a
+                np.multiply(step, span, out=self._dt[start:end])
+                self._rows[:, :rows.shape[1], start:end] = rows
+                start = end
+        self._ends = ends
         #: (height, radius where the band arrives from below) of each stretch along an interface
         self.flat = tuple(flat)
-        #: The band is a graph r(h): its heights never fall (they stay level only along its stretches).
-        self.graph = bool(np.all(self._h_hi >= self._h_lo))
-        self._rising = np.nonzero(self._h_hi > self._h_lo)[0]
-        self._lo_rising, self._hi_rising = self._h_lo[self._rising], self._h_hi[self._rising]
+
+    @functools.cached_property
+    def _heights(self):
+        """(each interval's height at its start, at its end; the intervals where h rises, their
+        heights): from the sampled heights where a piece was sampled, else its polynomials."""
+        ch = self._rows[1]
+        h_lo, h_hi = ch[0].copy(), ch.sum(axis=0)
+        start = 0
+        for size, sampled in self._ends:
+            if sampled is not None:
+                h_lo[start:start + size], h_hi[start:start + size] = sampled
+            start += size
+        rising = np.nonzero(h_hi > h_lo)[0]
+        return h_lo, h_hi, rising, h_lo[rising], h_hi[rising]
+
+    @property
+    def _h_lo(self):
+        return self._heights[0]
+
+    @property
+    def _h_hi(self):
+        return self._heights[1]
+
+    @functools.cached_property
+    def graph(self) -> bool:
+        """The band is a graph r(h): its heights never fall (they stay level only along its stretches)."""
+        h_lo, h_hi = self._heights[:2]
+        return bool(np.all(h_hi >= h_lo))
+
+    @functools.cached_property
+    def _ch_slope_rows(self):
+        """h's derivative in v, one power a row."""
+        width = self._rows.shape[1]
+        return self._rows[1, 1:] * np.arange(1, width)[:, None]
 
     def point(self, t):
         """(r, h) at curve parameters t in [0, 1] (arrays of t's shape)."""
         t = np.asarray(t, dtype=float)
-        flat_t = np.atleast_1d(t).ravel()
-        i = np.minimum(np.maximum(np.searchsorted(self._t, flat_t, side="right") - 1, 0), self._t.size - 1)
-        v = (flat_t - self._t[i]) / self._dt[i]
-        r, h = _horner_rows(self._cr_rows.take(i, axis=1), v), _horner_rows(self._ch_rows.take(i, axis=1), v)
-        return r.reshape(t.shape), h.reshape(t.shape)
+        flat_t = t if t.ndim == 1 else t.ravel()
+        if compiled_points is not None:
+            y = compiled_points(self._t, self._dt, self._rows, flat_t)
+            return y[0].reshape(t.shape), y[1].reshape(t.shape)
+        i = np.searchsorted(self._t, flat_t, side="right")
+        i -= 1
+        np.minimum(np.maximum(i, 0, out=i), self._t.size - 1, out=i)
+        v = flat_t - self._t[i]
+        v /= self._dt[i]
+        y = _horner_pairs(self._rows.take(i, axis=2), v)
+        return y[0].reshape(t.shape), y[1].reshape(t.shape)
 
     def slope(self, t):
         """(dr/dt, dh/dt) at curve parameters t in [0, 1] (arrays of t's shape)."""
@@ -253,24 +339,24 @@ class Profile:
         flat_t = np.atleast_1d(t).ravel()
         i = np.minimum(np.maximum(np.searchsorted(self._t, flat_t, side="right") - 1, 0), self._t.size - 1)
         v = (flat_t - self._t[i]) / self._dt[i]
-        powers = np.arange(1, self._cr_rows.shape[0])[:, None]
-        r = _horner_rows(self._cr_rows[1:].take(i, axis=1) * powers, v) / self._dt[i]
+        powers = np.arange(1, self._rows.shape[1])[:, None]
+        r = _horner_rows(self._rows[0, 1:].take(i, axis=1) * powers, v) / self._dt[i]
         h = _horner_rows(self._ch_slope_rows.take(i, axis=1), v) / self._dt[i]
         return r.reshape(t.shape), h.reshape(t.shape)
 
     def foot_slope(self):
         """dr/dh at the band's foot (t = 0), from its first interval's polynomials."""
-        return float(self._cr_rows[1, 0] / self._ch_rows[1, 0])
+        return float(self._rows[0, 1, 0] / self._rows[1, 1, 0])
 
     def radius(self, h):
         """r at heights h (a flat array, within the band's heights), the band being a graph r(h);
         at a stretch's height, where the band arrives from below."""
         h = np.asarray(h, dtype=float)
-        rising, lo, hi = self._rising, self._lo_rising, self._hi_rising
+        _, _, rising, lo, hi = self._heights
         j = np.minimum(np.searchsorted(hi, h, side="left"), rising.size - 1)   # (never below 0)
         i = rising[j]
         if compiled_radii is not None:
-            r = compiled_radii(self._ch_rows, self._ch_slope_rows, self._cr_rows, i, lo[j], hi[j], h)
+            r = compiled_radii(self._rows[1], self._ch_slope_rows, self._rows[0], i, lo[j], hi[j], h)
         else:
             r = self._newton_radii(h, i, lo[j], hi[j])
         for height, r_from in self.flat:      # the band arrives along the stretch from below
@@ -280,7 +366,7 @@ class Profile:
     def _newton_radii(self, h, i, lo, hi):
         """The radii at heights h on the intervals i (their heights lo, hi): Newton on each interval's
         h(v), vectorised (the numpy path; :func:`eulag.shots.compiled.profile_radii` compiled)."""
-        c = self._ch_rows.take(i, axis=1)              # (degree + 1, heights): each power a row
+        c = self._rows[1].take(i, axis=1)              # (degree + 1, heights): each power a row
         slope = self._ch_slope_rows.take(i, axis=1)
         tiny = 4e-16 * np.maximum(1.0, np.abs(h))
         with np.errstate(all="ignore"):
@@ -308,7 +394,17 @@ class Profile:
                 bad = ~((new >= a) & (new <= b))          # NaN too: Newton left the bracket
                 new = np.where(bad, 0.5 * (a + b), new)
                 v = np.where(done, v, new)
-        return _horner_rows(self._cr_rows.take(i, axis=1), v)
+        return _horner_rows(self._rows[0].take(i, axis=1), v)
+
+
+def read_profile(parts, scale=1.0):
+    """The :class:`Profile` of the pieces if every piece comes as polynomials (or is a stretch), so
+    that nothing is sampled; else None (what a band's first samples read: a piece given only as a
+    function is then evaluated at the samples, cheaper than sampling it to the tolerance)."""
+    try:
+        return Profile(parts, scale, sample=False)
+    except _NeedsSampling:
+        return None
 
 
 def _is_straight(f, r, h):

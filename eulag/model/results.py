@@ -18,7 +18,7 @@ from eulag.model.cell import PROFILE_POINTS, Cell, check_Rs
 #: The curve parameters of a band's samples (read-only: every band reads the same array).
 _SAMPLE_T = np.linspace(0.0, 1.0, PROFILE_POINTS)
 _SAMPLE_T.flags.writeable = False
-from eulag.model.profile import Profile
+from eulag.model.profile import Profile, read_profile
 
 
 #: Standard gravity, m/s**2.
@@ -57,7 +57,7 @@ def _real_array(name, x):
     arr = np.asarray(x)
     if arr.dtype.kind not in "iuf":
         raise ValueError(f"{name} must be a real number or an array of them, not {x!r}")
-    return arr.astype(float)
+    return arr.astype(float, copy=False)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,19 +186,26 @@ class Band:
         band._samples.update(self._samples)
         return band
 
+    def _parts(self):
+        return self._curve.parts() if hasattr(self._curve, "parts") else [(0.0, 1.0, self._curve)]
+
     def _dense(self):
         """The band's dense profile (:class:`eulag.model.profile.Profile`), built once from its pieces."""
         dense = self._samples.get("dense")
         if dense is None:
-            parts = self._curve.parts() if hasattr(self._curve, "parts") else [(0.0, 1.0, self._curve)]
-            dense = self._samples["dense"] = Profile(parts, scale=max(1.0, self.H / self.Rs))
+            dense = self._samples["dense"] = Profile(self._parts(), scale=max(1.0, self.H / self.Rs))
         return dense
 
     def _profile(self):
         if "h" not in self._samples:
-            # the samples straight from the pieces (one evaluation each); radius() and point() build
-            # the dense profile when first asked, and agree with these to its tolerance, 1e-13
+            # the samples read off the dense profile where its pieces come as polynomials (nothing is
+            # sampled to build it, and it is kept for radius() and point()); else straight from the
+            # pieces, one evaluation each, which agree with the profile to its tolerance, 1e-13
             dense = self._samples.get("dense")
+            if dense is None:
+                dense = read_profile(self._parts(), scale=max(1.0, self.H / self.Rs))
+                if dense is not None:
+                    self._samples["dense"] = dense
             r, h = dense.point(_SAMPLE_T) if dense is not None else self._curve(_SAMPLE_T)
             if self.Rs != 1.0:
                 r, h = r * self.Rs, h * self.Rs
@@ -228,7 +235,7 @@ class Band:
         return self._point(_real_array("t", t))
 
     def _point(self, t):
-        if np.any((t < 0) | (t > 1)) or not np.all(np.isfinite(t)):
+        if t.size and not (t.min() >= 0 and t.max() <= 1):      # (NaN fails it)
             raise ValueError("t must lie in [0, 1]")
         rr, hh = self._dense().point(t)
         if not t.ndim:
@@ -242,7 +249,7 @@ class Band:
         return self._radius(_real_array("h", h))
 
     def _radius(self, h):
-        if np.any((h < 0) | (h > self.h_top * (1 + 1e-14))) or not np.all(np.isfinite(h)):
+        if h.size and not (h.min() >= 0 and h.max() <= self.h_top * (1 + 1e-14)):    # (NaN fails it)
             raise ValueError(f"h must lie in [0, h_top={self.h_top:.12g}]")
         dense = self._dense()
         if not dense.graph:

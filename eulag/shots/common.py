@@ -37,7 +37,8 @@ class StepsTable:
     """tau -> (r, h), tau in [0, 1], from polynomials on intervals: ``left`` (each interval's start in
     tau, increasing), ``dt`` (its length), ``coefficients`` (2, degree + 1, intervals) the monomial
     coefficients of r and of h in v = (tau - left)/dt, lowest first: one lookup, one gather, one
-    Horner.  ``intervals`` is what a band's dense profile reads (:class:`eulag.model.profile.Profile`)."""
+    Horner.  ``intervals`` (left, dt, coefficients) is what a band's dense profile reads
+    (:class:`eulag.model.profile.Profile`)."""
 
     def __init__(self, left, dt, coefficients):
         self.left, self.dt, self.coefficients = left, dt, np.ascontiguousarray(coefficients)
@@ -45,7 +46,7 @@ class StepsTable:
 
     @property
     def intervals(self):
-        return self.left, self.dt, self.coefficients[0].T, self.coefficients[1].T
+        return self.left, self.dt, self.coefficients
 
     def __call__(self, tau):
         tau = np.asarray(tau, dtype=float)
@@ -148,8 +149,20 @@ class PiecewiseCurve:
         return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
 
     def parts(self):
-        """[(t_start, t_end, f)] of the pieces, bottom first: what a band's dense profile is built from."""
-        return [(float(self.edges[i]), float(self.edges[i + 1]), f) for i, (_, f) in enumerate(self.pieces)]
+        """[(t_start, t_end, f)] of the pieces, bottom first: what a band's dense profile is built from
+        (the shares summed as :attr:`edges` sums them, in Python floats: a few pieces' numpy costs more)."""
+        if len(self.pieces) == 1:
+            return [(0.0, 1.0, self.pieces[0][1])]
+        if len(self.pieces) >= 8:                  # (numpy sums eight or more pairwise)
+            return [(float(self.edges[i]), float(self.edges[i + 1]), f) for i, (_, f) in enumerate(self.pieces)]
+        lengths = [float(p[0]) for p in self.pieces]
+        total = sum(lengths)
+        parts, below = [], 0.0
+        for length, (_, f) in zip(lengths, self.pieces):
+            start = below / total
+            below += length
+            parts.append((start, below / total, f))
+        return parts
 
 
 def stacked_dense_output(sol, components=(0, 1)):

@@ -573,6 +573,32 @@ def profile_radii(ch, slope, cr, i, lo, hi, h):
     return out
 
 
+def _profile_points(t_left, dt, rows, t, out):
+    """:meth:`eulag.model.profile.Profile.point` in its operations (the same bits): (r, h) into
+    out (2, points) at each curve parameter t[j], on the interval of ``t_left`` holding it (its
+    length dt), from the coefficient rows (2, degree + 1, intervals) of r and of h."""
+    last = t_left.size - 1
+    width = rows.shape[1]
+    for j in range(t.size):
+        k = min(max(np.searchsorted(t_left, t[j], side="right") - 1, 0), last)
+        v = t[j] - t_left[k]
+        v /= dt[k]
+        for a in range(2):
+            y = rows[a, width - 1, k] * v
+            y += rows[a, width - 2, k]
+            for p in range(width - 3, -1, -1):
+                y *= v
+                y += rows[a, p, k]
+            out[a, j] = y
+
+
+def profile_points(t_left, dt, rows, t):
+    """:func:`_profile_points` at the curve parameters t (a flat array): (2, t's size)."""
+    out = np.empty((2, t.size))
+    _profile_points_compiled(t_left, dt, rows, np.ascontiguousarray(t, dtype=float), out)
+    return out
+
+
 def _family_starts(is_open, params, lam, lam4, w_ifaces, reach, t_old, h, F, y_old, s, w_nodes, newton,
                    out_params, states, rest):
     """eulag.search.candidates.family_starts in its operations (the same bits): the free-end pieces
@@ -901,7 +927,7 @@ _hermite_crossing = hermite_crossing
 _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph_variational_into
 _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _on_series_compiled = None
 _closed_compiled = _readings_compiled = _open_compiled = None
-_profile_radii_compiled = _family_starts_compiled = _family_floor_compiled = None
+_profile_radii_compiled = _profile_points_compiled = _family_starts_compiled = _family_floor_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -1021,7 +1047,8 @@ def _cached():
     folder = cache_folder()
     return all(_fresh_index(folder, name) for name in
                ("_descend", "_scan_readings", "_graph_integrate", "_family_at_heads", "_cupola_starts",
-                "_cupolas_on_series", "_open_starts", "_closed_starts", "_profile_radii", "_family_starts",
+                "_cupolas_on_series", "_open_starts", "_closed_starts", "_profile_radii", "_profile_points",
+                "_family_starts",
                 "_family_floor_ends"))
 
 
@@ -1044,7 +1071,7 @@ def load():
     global _descend_compiled, _graph_compiled, _family_compiled, _rhs_into, _rhs_scaled, _clip01, _event_fraction
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
-    global _open_series, _profile_radii_compiled, _family_starts_compiled
+    global _open_series, _profile_radii_compiled, _profile_points_compiled, _family_starts_compiled
     global _family_floor_compiled, _horner_column, _on_series_compiled, _closed_compiled, _readings_compiled
     global _open_compiled
     if _descend_compiled is not None:
@@ -1074,11 +1101,13 @@ def load():
     _open_series = jit(_open_series)
     _horner_column = jit(_horner_column)
     _profile_radii_compiled = jit(_profile_radii)
+    _profile_points_compiled = jit(_profile_points)
     _family_starts_compiled = jit(_family_starts)
     _family_floor_compiled = jit(_family_floor_ends)
     _closed_compiled = jit(_closed_starts)
     _open_compiled = jit(_open_starts)
     profile.compiled_radii = profile_radii          # a band's radius() reads with it from now on
+    profile.compiled_points = profile_points        # and its samples and point()
     if not cached:
         compile_every_kernel()
     return time.perf_counter() - t0
@@ -1100,7 +1129,7 @@ def compile_every_kernel():
     _every_kernel_called = True
     import eulag
     band = eulag.solve(0.5, layers=((0.25, 2.0),))   # the scan and accurate shots
-    band.radius(0.25)                                # a profile's radii
+    band.radius(0.25), band.h                        # a profile's radii and points
     eulag.solve(0.5, surcharge=0.1)                  # the graph shots of a loaded cell
     eulag.solve(1.0, janssen_length=0.5)             # Janssen's head and its free ends' series
 

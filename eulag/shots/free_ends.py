@@ -80,30 +80,32 @@ class _SeriesPiece:
 
     @property
     def intervals(self):
-        """(start, length, coefficients of r, of h) of the shared piece's quintics, scaled to this
-        band (:class:`eulag.model.profile.Profile` reads them), or None where the piece is not the
-        shared one (it is then sampled)."""
+        """(start, length, coefficients (2, 6, intervals): r's and h's) of the shared piece's quintics,
+        scaled to this band (:class:`eulag.model.profile.Profile` reads them), or None where the piece
+        is not the shared one (it is then sampled)."""
         handover = SERIES_HANDOVER[self.kind]
         if not (self.x_to == 0.0 and 0.0 < self.x_from <= handover and 0.0 < self.lam <= SHARED_SERIES_SCALE):
             return None
-        left, step, c_r, c_h = _unit_series(self.kind)
+        left, step, rows = _unit_series(self.kind)
         if self.x_from < handover:                    # a hand-over nearer the end: the shared piece's part
-            left, step, c_r, c_h = profile.tail(left, step, c_r, c_h, 1.0 - self.x_from / handover)
-        c_h = self.lam * c_h
-        c_h[:, 0] += self.top
-        return left, step, self.lam * c_r, c_h
+            left, step, rows = profile.tail(left, step, rows, 1.0 - self.x_from / handover)
+            rows *= self.lam                          # (the tail's own copy)
+        else:
+            rows = self.lam * rows
+        rows[1, 0] += self.top
+        return left, step, rows
 
 
 @functools.lru_cache(maxsize=None)
 def _unit_series(kind):
     """The quintics of the series piece from the hand-over to the free end at lam = 1, top = 0, to a
-    tenth of the profile's tolerance (read-only)."""
-    left, step, c_r, c_h, _, _, _ = profile.sampled_intervals(
+    tenth of the profile's tolerance (read-only): starts, lengths, coefficients (2, 6, intervals)."""
+    left, step, rows, _, _, _ = profile.sampled_intervals(
         _SeriesPiece(kind, SERIES_HANDOVER[kind], 0.0, 1.0, 0.0), 1.0 / SHARED_SERIES_SCALE,
         SHARED_SERIES_INTERVALS)
-    for a in (left, step, c_r, c_h):
+    for a in (left, step, rows):
         a.flags.writeable = False
-    return left, step, c_r, c_h
+    return left, step, rows
 
 
 def _series_piece(kind, x_from, x_to, lam, top):

@@ -219,6 +219,19 @@ class ScaleFreeShot:
             self._table = StepsTable(t_old, h, c.transpose(2, 1, 0))     # the steps ascend in s
         return self._table
 
+    def steps_read_back(self):
+        """(each step's end in s, the steps' monomials in v = 1 - x (2, degree + 1, steps)): each
+        step's polynomial read from its far end back, made once (read-only): what a plain band's
+        profile reads from its foot up (:class:`_ScaledPiece`)."""
+        if not hasattr(self, "_read_back"):
+            table = self.table()
+            back = np.einsum("akn,kj->ajn", table.coefficients, profile.reversal(table.coefficients.shape[1]))
+            ends = table.left + table.dt
+            for a in (back, ends):
+                a.flags.writeable = False
+            self._read_back = ends, back
+        return self._read_back
+
     def morse_index(self, s):
         """Folds strictly between the singular end and arc length s."""
         return int(np.count_nonzero(self.folds < s))
@@ -266,7 +279,7 @@ def band_on_shot(kind, shot, cell, s=None, x=None, stats=None):
         r_u, w_u, _, diss = shot.state_at(s)
         delta = r_u - 1.0 if kind == "open" else w_u - 1.0
         lam = 1.0 / r_u
-        ode = _ScaledPiece(shot.table(), s, lam, k)
+        ode = _ScaledPiece(shot, s, lam, k)
         pieces = [(s, ode), (SERIES_HANDOVER[kind], _series_piece(kind, SERIES_HANDOVER[kind], 0.0, lam, k))]
         index = shot.morse_index(s)
     if kind == "open":
@@ -297,8 +310,8 @@ class _ScaledPiece:
     Its ``intervals`` are the shot's own steps, cut at the foot and scaled: the band's dense
     profile reads the integrator's interpolant as it is, and samples nothing."""
 
-    def __init__(self, table, s, lam, k):
-        self.table, self.s, self.lam, self.k = table, s, lam, k
+    def __init__(self, shot, s, lam, k):
+        self.shot, self.table, self.s, self.lam, self.k = shot, shot.table(), s, lam, k
 
     def __call__(self, tau):
         r, w = self.table(self.s * (1.0 - np.asarray(tau, dtype=float)))
@@ -306,23 +319,24 @@ class _ScaledPiece:
 
     @property
     def intervals(self):
-        """(start, length, coefficients of r, of h) in tau, tau increasing from the foot: each
-        step's polynomial rewritten in v = 1 - x (read from the foot up), the step met by the foot
-        cut there."""
-        table, s = self.table, self.s
-        n = max(int(np.searchsorted(table.left, s, side="left")), 1)    # the steps that start below s
-        left, full = table.left[:n], table.dt[:n]
-        c = table.coefficients[:, :, :n].copy()                        # (r and w, degree + 1, steps)
-        cut = (s - left[-1]) / full[-1]                                 # the foot's fraction of its step
-        c[:, :, -1] *= cut ** np.arange(c.shape[1])
-        step = full.copy()
-        step[-1] = s - left[-1]
-        c = np.einsum("akn,kj->ajn", c, profile.reversal(c.shape[1]))[:, :, ::-1]   # bottom first
-        start = (1.0 - (left + step) / s)[::-1]
+        """(start, length, coefficients (2, degree + 1, steps): r's and h's) in tau, tau increasing
+        from the foot: each step's polynomial read from its far end (the shot's own, rewritten once:
+        :meth:`ScaleFreeShot.steps_read_back`), the step met by the foot cut there, and scaled."""
+        table, s, lam = self.table, self.s, self.lam
+        ends, back = self.shot.steps_read_back()
+        k = max(bisect.bisect_left(table.left, s), 1) - 1          # the step met by the foot
+        rows = back[:, :, k::-1] * lam                                  # bottom first
+        np.negative(rows[1], out=rows[1])                                # r = lam r_u, h = k - lam w_u
+        cut = (s - float(table.left[k])) / float(table.dt[k])           # the foot's fraction of its step
+        r_cut, w_cut = profile.recentred(table.coefficients[:, :, k], cut, -cut)   # from the foot up
+        rows[0, :, 0] = [lam * c for c in r_cut]
+        rows[1, :, 0] = [-lam * c for c in w_cut]
+        rows[1, 0] += self.k
+        start = 1.0 - ends[k::-1] / s
         start[0] = 0.0
-        c_r, c_h = self.lam * c[0].T, -self.lam * c[1].T
-        c_h[:, 0] += self.k
-        return start, (step / s)[::-1], np.ascontiguousarray(c_r), np.ascontiguousarray(c_h)
+        length = table.dt[k::-1] / s
+        length[0] = (s - float(table.left[k])) / s
+        return start, length, rows
 
 
 def family_bands(cell, kind, shot, stats):

@@ -2,7 +2,7 @@
 
 For each scene a cell the process has not solved (H moved by a fresh offset each run; the plain
 cell reads its cached scale-free trajectory, which is its design) is solved, then its band is read:
-the first ``band.h`` (samples straight from the band's pieces), ``band.radius`` at 100 heights on
+the first ``band.h`` (samples read off the dense profile it builds), ``band.radius`` at 100 heights on
 a band's first call (which builds the dense profile, :mod:`eulag.model.profile`) and once it is built, and beside them the way a band was read before
 (a brentq per height on the band's dense curve, the peer this replaced).  Then a compare of
 100,000 rows at 5 filling heights, and the example fits (from ``examples/`` in a clone), each
@@ -72,7 +72,8 @@ def two_parameter_rows(rng):
 #: eulag.shots.compiled's kernels, each timed for the floor (a test keeps the list whole).
 FLOOR_KERNELS = ("_descend_compiled", "_readings_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
                  "_on_series_compiled", "_open_compiled", "_closed_compiled", "_family_starts_compiled",
-                 "_family_floor_compiled", "_profile_radii_compiled")
+                 "_family_floor_compiled", "_profile_radii_compiled",
+                 "_profile_points_compiled")
 
 
 def compiled_floor(solve, repeats=5):
