@@ -80,7 +80,7 @@ def test_the_compiled_floor_times_every_kernel():
     from eulag.shots import compiled
     from eulag.tools import reading_bench
     bound = {name for name in vars(compiled) if name.startswith("_") and name.endswith("_compiled")}
-    assert bound == set(reading_bench.FLOOR_KERNELS) and len(bound) == 12
+    assert bound == set(reading_bench.FLOOR_KERNELS) and len(bound) == 13
 
 
 def test_the_reading_section_times_a_band_against_the_brentq_reading_it_replaced():

@@ -378,3 +378,71 @@ def test_a_curves_shares_of_t_are_its_edges():
         curve = PiecewiseCurve([(float(x), None) for x in rng.uniform(0.01, 3.0, count)])
         got = [(a, b) for a, b, _ in curve.parts()]
         assert got == [(float(curve.edges[i]), float(curve.edges[i + 1])) for i in range(count)], count
+
+
+def _layer_pieces_in_numpy(trace, top):
+    """The layers of a compiled dense shot's trace as polynomials, written in numpy from the
+    continuous extension's definition (y = y_old + step K^T P(x), then read in v = 1 - x): what
+    compiled.trace_layers must give, a layer at a time, highest first."""
+    from eulag.model.profile import reversal
+    from eulag.shots.refraction import _DP_DENSE
+    out = []
+    layers = trace[:, 18]
+    for layer in np.unique(layers)[::-1]:
+        rows = trace[layers == layer]
+        if rows.shape[0] < 2:
+            continue
+        step = rows[1:, 3]
+        keep = step > 0
+        start, K, step = rows[:-1][keep], rows[1:][keep], step[keep]
+        sigma = rows[0, 0] + np.concatenate([[0.0], np.cumsum(step)])
+        polys = []
+        for column, stages in ((1, slice(4, 11)), (2, slice(11, 18))):
+            c = np.empty((step.size, 5))
+            c[:, 0] = start[:, column]
+            c[:, 1:] = step[:, None] * (K[:, stages] @ _DP_DENSE)
+            polys.append(c @ reversal(5))
+        c_h = -polys[1]
+        c_h[:, 0] += top
+        span = sigma[-1] - sigma[0]
+        out.append(((sigma[-1] - sigma[1:])[::-1] / span, (step / span)[::-1],
+                    np.stack([polys[0][::-1].T, c_h[::-1].T]),
+                    float(np.sum(np.hypot(np.diff(rows[:, 1]), np.diff(rows[:, 2]))))))
+    return out
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="a dense shot's trace is the compiled kernel's")
+def test_a_traces_layers_are_their_steps_continuous_extensions():
+    """compiled.trace_layers (a layered band's pieces made in one call from its shot's trace)
+    against the continuous extension written in numpy, on the traces (of one layer and of two) of
+    every extremal of two-, three- and four-layer cells, a lid's among them: the same steps, shares
+    and coefficients to rounding."""
+    from eulag.shots import common
+    from eulag.shots.refraction import _DP_DENSE, _REVERSED
+    from eulag.methods import reverse
+    reverse.layered_candidates.cache_clear()             # bands laid out afresh
+    cells = [(0.51, dict(layers=((0.25, 0.5),))), (0.5, dict(layers=((0.25, 2.0),))),
+             (0.84, dict(layers=((0.2, 1.5), (0.5, 0.7)))),
+             (0.61, dict(surcharge=0.17, layers=((0.13, 0.7), (0.29, 1.9), (0.41, 0.8))))]
+    traces = []
+    original = compiled.trace_layers
+
+    def keep(trace, *args):
+        traces.append((trace.copy(), args[0]))
+        return original(trace, *args)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(compiled, "trace_layers", keep)
+        for H, kwargs in cells:
+            for band in eulag.extremals(H, **kwargs):
+                band.h
+    assert len(traces) >= 5 and max(len(np.unique(t[:, 18])) for t, _ in traces) >= 2
+    for trace, top in traces:
+        got = original(trace, top, _DP_DENSE, _REVERSED)
+        expected = _layer_pieces_in_numpy(trace, top)
+        assert len(got) == len(expected)
+        for (left, dt, coef, length), (left_e, dt_e, coef_e, length_e) in zip(got, expected):
+            assert left.shape == left_e.shape and coef.shape == coef_e.shape
+            np.testing.assert_allclose(left, left_e, rtol=0, atol=4e-16)
+            np.testing.assert_allclose(dt, dt_e, rtol=4e-15, atol=0)
+            np.testing.assert_allclose(coef, coef_e, rtol=0, atol=2e-15 * np.max(np.abs(coef_e)))
+            assert abs(length - length_e) <= 1e-15 * length_e

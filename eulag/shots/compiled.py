@@ -573,6 +573,83 @@ def profile_radii(ch, slope, cr, i, lo, hi, h):
     return out
 
 
+def _trace_layers(trace, top, dense, reverse, left, dt, coef, spans):
+    """Each layer of a compiled dense shot's trace as polynomials on its steps (what
+    :func:`eulag.shots.refraction.trace_pieces` makes a piece of): for each layer, highest
+    first, the steps of positive length, bottom first, as ``left`` (tau at each step's start)
+    and ``dt`` (its length in tau), tau in [0, 1] the layer's arc length from its bottom, and
+    ``coef`` (2, 5, steps): the Dormand-Prince continuous extension (``dense``, scipy's RK45.P)
+    of r and of h = top - w in v = 1 - x (``reverse``), read from each step's lower end.  Rows
+    of ``spans``: (the layer's first step in the outputs, its steps, its chord length).  Returns
+    how many layers were written (one of fewer than two rows is left out)."""
+    layers = trace[:, 18]
+    values = np.unique(layers)
+    written = 0
+    at = 0
+    c = np.empty(5)
+    for q in range(values.size - 1, -1, -1):
+        rows = np.nonzero(layers == values[q])[0]
+        if rows.size < 2:
+            continue
+        length = 0.0
+        m = 0
+        for k in range(1, rows.size):
+            length += math.hypot(trace[rows[k], 1] - trace[rows[k - 1], 1], trace[rows[k], 2] - trace[rows[k - 1], 2])
+            if trace[rows[k], 3] > 0:
+                m += 1
+        # the arc length at each kept step's end, from the layer's first row
+        sigma = np.empty(m + 1)
+        sigma[0] = 0.0
+        j = 0
+        for k in range(1, rows.size):
+            if trace[rows[k], 3] > 0:
+                sigma[j + 1] = sigma[j] + trace[rows[k], 3]
+                j += 1
+        base = trace[rows[0], 0]
+        span = (base + sigma[m]) - (base + sigma[0])
+        j = 0
+        for k in range(1, rows.size):
+            step = trace[rows[k], 3]
+            if not step > 0:
+                continue
+            p = at + m - 1 - j                                  # bottom first
+            left[p] = ((base + sigma[m]) - (base + sigma[j + 1])) / span
+            dt[p] = step / span
+            for comp in range(2):                               # r, then w (its stages 11 .. 17)
+                first = 4 + 7 * comp
+                c[0] = trace[rows[k - 1], 1 + comp]
+                for e in range(4):
+                    d = 0.0
+                    for g in range(7):
+                        d += trace[rows[k], first + g] * dense[g, e]
+                    c[e + 1] = step * d
+                for e in range(5):
+                    y = 0.0
+                    for g in range(5):
+                        y += c[g] * reverse[g, e]
+                    coef[comp, e, p] = y if comp == 0 else -y
+            coef[1, 0, p] += top
+            j += 1
+        spans[written, 0], spans[written, 1], spans[written, 2] = at, m, length
+        written += 1
+        at += m
+    return written
+
+
+def trace_layers(trace, top, dense, reverse):
+    """:func:`_trace_layers` of a trace: ([(left, dt, coefficients, chord length)] a layer, highest
+    first; views of one table)."""
+    n = trace.shape[0]
+    left, dt, coef = np.empty(n), np.empty(n), np.empty((2, 5, n))
+    spans = np.empty((n, 3))
+    count = _trace_layers_compiled(trace, float(top), dense, reverse, left, dt, coef, spans)
+    out = []
+    for first, m, length in spans[:count].tolist():
+        a, b = int(first), int(first) + int(m)
+        out.append((left[a:b], dt[a:b], coef[:, :, a:b], length))
+    return out
+
+
 def _profile_points(t_left, dt, rows, t, out):
     """:meth:`eulag.model.profile.Profile.point` in its operations (the same bits): (r, h) into
     out (2, points) at each curve parameter t[j], on the interval of ``t_left`` holding it (its
@@ -928,6 +1005,7 @@ _depth_into, _cupola_into = _rhs.depth_graph_variational_into, _rhs.cupola_graph
 _descend_compiled = _graph_compiled = _family_compiled = _cupola_compiled = _on_series_compiled = None
 _closed_compiled = _readings_compiled = _open_compiled = None
 _profile_radii_compiled = _profile_points_compiled = _family_starts_compiled = _family_floor_compiled = None
+_trace_layers_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
@@ -1048,7 +1126,7 @@ def _cached():
     return all(_fresh_index(folder, name) for name in
                ("_descend", "_scan_readings", "_graph_integrate", "_family_at_heads", "_cupola_starts",
                 "_cupolas_on_series", "_open_starts", "_closed_starts", "_profile_radii", "_profile_points",
-                "_family_starts",
+                "_trace_layers", "_family_starts",
                 "_family_floor_ends"))
 
 
@@ -1072,6 +1150,7 @@ def load():
     global _rk_step, _normal_sign, _hermite_crossing, _depth_into, _cupola_into, _graph_rhs, _record
     global _hydrostatic_into, _heads_into, _janssen_terms, _closed_powers, _series_reaching_powered, _cupola_compiled
     global _open_series, _profile_radii_compiled, _profile_points_compiled, _family_starts_compiled
+    global _trace_layers_compiled
     global _family_floor_compiled, _horner_column, _on_series_compiled, _closed_compiled, _readings_compiled
     global _open_compiled
     if _descend_compiled is not None:
@@ -1102,6 +1181,7 @@ def load():
     _horner_column = jit(_horner_column)
     _profile_radii_compiled = jit(_profile_radii)
     _profile_points_compiled = jit(_profile_points)
+    _trace_layers_compiled = jit(_trace_layers)
     _family_starts_compiled = jit(_family_starts)
     _family_floor_compiled = jit(_family_floor_ends)
     _closed_compiled = jit(_closed_starts)

@@ -297,39 +297,21 @@ def step_polynomials(start, step, stages):
 def trace_pieces(trace, top):
     """PiecewiseCurve pieces (bottom first) of a compiled dense shot's steps, one a layer: each its
     steps' continuous extensions (quartic, the accuracy of the step), kept for the band's profile
-    (:class:`StepsPiece`)."""
-    pieces = []
-    layers = trace[:, 18]
-    for layer in np.unique(layers)[::-1]:                   # the last layer reached is the bottom one
-        rows = trace[layers == layer]
-        if rows.shape[0] < 2:
-            continue
-        piece = StepsPiece(rows, top)
-        if piece.intervals[0].size:
-            pieces.append((piece.length, piece))
-    return pieces
+    (:class:`StepsPiece`), made in one compiled call (:func:`eulag.shots.compiled.trace_layers`)."""
+    return [(length, StepsPiece(left, dt, coefficients, length))
+            for left, dt, coefficients, length in compiled.trace_layers(trace, top, _DP_DENSE, _REVERSED)
+            if left.size]
 
 
 class StepsPiece(StepsTable):
     """One layer of a compiled dense shot as tau -> (r, h), tau in [0, 1] from the bottom: its steps'
     continuous extensions.  ``intervals`` = (tau at each interval's start, its length in tau, the
-    monomial coefficients in v in [0, 1] of r and of h on it), tau increasing."""
+    monomial coefficients (2, 5, intervals) in v in [0, 1] of r and of h on it), tau increasing;
+    ``length`` the layer's chord length (its share of the band's curve)."""
 
-    def __init__(self, rows, top):
-        step = rows[1:, 3]
-        keep = step > 0                                       # a step of no length (onto an event) adds nothing
-        start = rows[:-1][keep]
-        step, K = step[keep], rows[1:][keep]
-        sigma0 = rows[0, 0] + np.concatenate([[0.0], np.cumsum(step)])
-        c_r, c_w = (step_polynomials(old, step, stages)
-                    for old, stages in ((start[:, 1], K[:, 4:11]), (start[:, 2], K[:, 11:18])))
-        c_h = -c_w
-        c_h[:, 0] += top
-        span = sigma0[-1] - sigma0[0]
-        order = slice(None, None, -1)                          # bottom first
-        super().__init__((sigma0[-1] - sigma0[1:])[order] / span, (step / span)[order],
-                         np.stack([c_r[order].T, c_h[order].T]))
-        self.length = float(np.sum(np.hypot(np.diff(rows[:, 1]), np.diff(rows[:, 2]))))
+    def __init__(self, left, dt, coefficients, length):
+        super().__init__(left, dt, coefficients)
+        self.length = length
 
 
 def _graph_of(y, top, shape):

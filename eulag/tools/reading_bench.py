@@ -73,7 +73,7 @@ def two_parameter_rows(rng):
 FLOOR_KERNELS = ("_descend_compiled", "_readings_compiled", "_graph_compiled", "_family_compiled", "_cupola_compiled",
                  "_on_series_compiled", "_open_compiled", "_closed_compiled", "_family_starts_compiled",
                  "_family_floor_compiled", "_profile_radii_compiled",
-                 "_profile_points_compiled")
+                 "_profile_points_compiled", "_trace_layers_compiled")
 
 
 def compiled_floor(solve, repeats=5):
