@@ -124,6 +124,28 @@ EDGE_ROUNDS, EDGE_POINTS = 3, 9
 COLD_FRACTION, CERTIFY_ROUNDS = 1 / 3, 5
 
 
+def _union(*arrays):
+    """np.union1d of the arrays (their values once each, ascending), in one sort: np.unique's own
+    steps without its checks, which cost more than the sort on a scan's few hundred points."""
+    out = np.concatenate(arrays)
+    out.sort()
+    if out.size > 1:
+        keep = np.empty(out.size, dtype=bool)
+        keep[0] = True
+        np.not_equal(out[1:], out[:-1], out=keep[1:])
+        out = out[keep]
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _open_fractions(n, uniform, ends):
+    """The open bands' cold grid in (0, 1) (read-only, shared): the free-end grid and the points
+    clustered to both ends."""
+    out = _union(_param_grid("open", None, n, uniform), _grid_fractions(ends))
+    out.flags.writeable = False
+    return out
+
+
 def _grid_ends(lo, hi, n=44):
     """Clustered (logistically) to both ends of (lo, hi), with as many more evenly spaced."""
     return lo + (hi - lo) * _grid_fractions(n)
@@ -654,7 +676,7 @@ def _refine(families, requests, run, breaks=(), near=None, certify_rounds=CERTIF
                     shoot_as = key[0][len("upper-"):]
                 elif isinstance(key, tuple) and key[0] == "middle":    # shot as the lower piece of its stretch
                     shoot_as = ("lower", key[1])
-                requests[shoot_as] = np.union1d(requests.get(shoot_as, np.zeros(0)), pts)
+                requests[shoot_as] = _union(requests[shoot_as], pts) if shoot_as in requests else _union(pts)
         if not requests:
             return near is None or not any(unclear.values())
     return near is None or not any(_uncertain(fam, breaks if fam.kinked else (), floor(key))
@@ -722,11 +744,10 @@ def _cold_grid(cell, scan, kinds, fraction=COLD_FRACTION):
     # A cupola's (or a contact's) residual is smooth only while the apex stays in one layer: each
     # layer's span of heights is scanned on its own, clustered to both of its ends.
     heights = [0.0] + sorted(c[1] for c in scan.corners) + [cell.H]
-    tops = _param_grid("closed", cell, n(24), n(30))
-    for lo, hi in zip(heights, heights[1:]):
-        tops = np.union1d(tops, _grid_ends(lo, hi, n(24)))
+    tops = _union(_param_grid("closed", cell, n(24), n(30)),
+                  *(_grid_ends(lo, hi, n(24)) for lo, hi in zip(heights, heights[1:])))
     inner = cell.inner_radius                  # open bands and stretches reach no further in
-    radii = inner + (1.0 - inner) * np.union1d(_param_grid("open", cell, n(24), n(30)), _grid_ends(0.0, 1.0, n(44)))
+    radii = inner + (1.0 - inner) * _open_fractions(n(24), n(30), n(44))
     requests = {kind: (radii if kind == "open" else tops) for kind in kinds}
     for k in scan.deflecting:
         requests[("lower", k)] = inner + (1.0 - inner) * _grid_ends(0.0, 1.0, n(44))
@@ -805,8 +826,8 @@ def _scanned(cell, scan, kinds, warm):
             close = np.zeros(fam.params.size, dtype=bool)
             for b in _edge_points(fam):
                 close |= np.abs(fam.params - b) <= spacing[source](b) * (EDGE_POINTS + 1.0) ** (2 - EDGE_ROUNDS)
-            requests[source] = np.union1d(requests[source], np.concatenate(
-                [warm.found.get(key, []), grid[near_feature], fam.params[close]]))
+            requests[source] = _union(requests[source], np.asarray(warm.found.get(key, []), dtype=float),
+                                      grid[near_feature], fam.params[close])
         certified = _refine(families, requests, scan.run, heights[1:-1], warm, WARM_ROUNDS, spacing)
         if not certified:
             return None
