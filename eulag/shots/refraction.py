@@ -247,8 +247,9 @@ def _compiled_descent(cell, y0, rtol, mu, stop_at, to_radius):
             continue                                 # not reached, or met but not crossed
         w_k, h_k, mu_below, mu_above = corners[k]
         y_above = list(shot.above[k])
-        jumped = _jump(y_above, mu_below, mu_above, cell.pressure)
-        out.crossings.append(Crossing(height=h_k, radius=float(y_above[0]), angle_below=angle_from_vertical(float(jumped[2])),
+        # the angle below by Snell's law, in :func:`jump`'s operations (its Jacobi field is not needed)
+        phi_below = -np.arccos(np.clip(mu_above * np.cos(np.float64(y_above[2])) / mu_below, -1.0, 1.0))
+        out.crossings.append(Crossing(height=h_k, radius=float(y_above[0]), angle_below=angle_from_vertical(float(phi_below)),
                                       angle_above=angle_from_vertical(float(y_above[2])),
                                       mu_below=mu_below, mu_above=mu_above))
     if shot.ended == "critical":
