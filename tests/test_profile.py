@@ -411,7 +411,7 @@ def _layer_pieces_in_numpy(trace, top):
     return out
 
 
-@pytest.mark.skipif(not compiled.AVAILABLE, reason="a dense shot's trace is the compiled kernel's")
+@pytest.mark.skipif(not compiled.enabled(), reason="a dense shot's trace is the compiled kernel's")
 def test_a_traces_layers_are_their_steps_continuous_extensions():
     """compiled.trace_layers (a layered band's pieces made in one call from its shot's trace)
     against the continuous extension written in numpy, on the traces (of one layer and of two) of

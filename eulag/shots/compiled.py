@@ -491,7 +491,11 @@ def _shot_arrays(shot):
     """The cached scale-free shot's arrays as the kernels on it take them: its DOP853 interpolants'
     (t_old, h, F, y_old), its nodes' arc lengths s and heads w (loading the kernels first)."""
     load()
-    return shot.stacked() + (np.ascontiguousarray(shot.s, dtype=float), np.ascontiguousarray(shot.y[1], dtype=float))
+    arrays = getattr(shot, "_kernel_arrays", None)
+    if arrays is None:                      # made once a shot (a scan round reads them a few times)
+        arrays = shot._kernel_arrays = shot.stacked() + (np.ascontiguousarray(shot.s, dtype=float),
+                                                         np.ascontiguousarray(shot.y[1], dtype=float))
+    return arrays
 
 
 def family_at_heads(shot, target, newton):
