@@ -1013,10 +1013,11 @@ _trace_layers_compiled = None
 _NO_TRACE = np.empty((0, TRACE_WIDTH))
 
 #: Seconds a first compilation of the kernels takes on the project machine (2 cores, x86_64):
-#: measured by `eulag warm` with an empty cache in fresh installs (36.9, 34.8 and 31.9 s with stop
-#: 45's kernels that call the others, which compile them into themselves; 24.6 and 24.2 s at stop
-#: 44); said on stderr before a compilation starts.
-COMPILE_SECONDS = 35
+#: measured by `eulag warm` with an empty cache in fresh installs (37.1, 46.5 and 56.2 s at stop 46,
+#: on a busier machine; stop 45's kernels compiled in 37.4 s and stop 46's in 37.8 s one after the
+#: other on it; 36.9, 34.8 and 31.9 s at stop 45, 24.6 and 24.2 s at stop 44); said on stderr
+#: before a compilation starts.
+COMPILE_SECONDS = 40
 
 
 def cache_folder():

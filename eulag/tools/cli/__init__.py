@@ -249,7 +249,7 @@ def build_parser():
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(run=run_torque)
 
-    p = sub.add_parser("warm", help="compile numba's kernels now (once per install; about 35 s)", description=(
+    p = sub.add_parser("warm", help="compile numba's kernels now (once per install; about 40 s)", description=(
         "Compile the numba kernels of layered, loaded and Couette cells into numba's on-disk cache, "
         "so that no later call pays the compilation (a first call that needs a kernel would "
         "otherwise compile it, saying so on stderr).  Prints the seconds it took."))
