@@ -370,8 +370,8 @@ def test_recentring_a_polynomial_is_the_exact_expansion():
 
 
 def test_a_curves_shares_of_t_are_its_edges():
-    """PiecewiseCurve.parts sums the pieces' lengths in Python floats for a few pieces: the same
-    shares, bit for bit, as the edges numpy sums (what the curve itself is evaluated on)."""
+    """PiecewiseCurve.parts (what a band's profile is built on) gives the same shares, bit for bit,
+    as the edges the curve itself is evaluated on, for one piece to ten."""
     from eulag.shots.common import PiecewiseCurve
     rng = np.random.default_rng(5)
     for count in range(1, 11):

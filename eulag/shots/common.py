@@ -85,18 +85,26 @@ class PiecewiseCurve:
     def __init__(self, pieces):
         self.pieces = pieces                       # [(length, f(tau) -> (r, h))]
         self._units = None                         # made on the first evaluation: a solve reads none
-        self._edges = None
+        self._edges = self._shares = None
+
+    def _share_list(self):
+        """The pieces' shares of t as Python floats [0, ..., 1], the lengths summed in order (a few
+        pieces' sums cost less in floats than in numpy)."""
+        if self._shares is None:
+            total = sum(float(p[0]) for p in self.pieces)
+            shares, below = [0.0], 0.0
+            for length, _ in self.pieces:
+                below += float(length)
+                shares.append(below / total)
+            self._shares = shares
+        return self._shares
 
     @property
     def edges(self):
         """The pieces' shares of t: [0, ..., 1] (what a dense profile needs; the evaluation's merged
         tables are made only when the curve itself is evaluated)."""
         if self._edges is None:
-            if len(self.pieces) == 1:
-                self._edges = _WHOLE
-            else:
-                lengths = np.array([p[0] for p in self.pieces], dtype=float)
-                self._edges = np.concatenate([[0.0], np.cumsum(lengths) / lengths.sum()])
+            self._edges = _WHOLE if len(self.pieces) == 1 else np.array(self._share_list())
         return self._edges
 
     def _layout(self):
@@ -149,20 +157,11 @@ class PiecewiseCurve:
         return (r.reshape(t.shape), h.reshape(t.shape)) if t.ndim else (float(r[0]), float(h[0]))
 
     def parts(self):
-        """[(t_start, t_end, f)] of the pieces, bottom first: what a band's dense profile is built from
-        (the shares summed as :attr:`edges` sums them, in Python floats: a few pieces' numpy costs more)."""
+        """[(t_start, t_end, f)] of the pieces, bottom first: what a band's dense profile is built from."""
         if len(self.pieces) == 1:
             return [(0.0, 1.0, self.pieces[0][1])]
-        if len(self.pieces) >= 8:                  # (numpy sums eight or more pairwise)
-            return [(float(self.edges[i]), float(self.edges[i + 1]), f) for i, (_, f) in enumerate(self.pieces)]
-        lengths = [float(p[0]) for p in self.pieces]
-        total = sum(lengths)
-        parts, below = [], 0.0
-        for length, (_, f) in zip(lengths, self.pieces):
-            start = below / total
-            below += length
-            parts.append((start, below / total, f))
-        return parts
+        shares = self._share_list()
+        return [(shares[i], shares[i + 1], f) for i, (_, f) in enumerate(self.pieces)]
 
 
 def stacked_dense_output(sol, components=(0, 1)):
